@@ -1,0 +1,52 @@
+"""The exceptions rigidpts raises.
+
+Every error a user can provoke with bad input is a subclass of :class:`RigidptsError`,
+so a script can catch them all at once; the subclasses say what went wrong.
+
+- :class:`InvalidPackingError` (also a ``ValueError``): positions, radii or box that do not
+  describe a valid periodic disk packing (NaN/inf, wrong shape or dtype, non-positive radii or
+  box, fewer than two grains, coincident centres, a box too small for minimum-image contacts).
+- :class:`PackingFormatError` (also a ``ValueError``): a file that is not a packing file
+  rigidpts can read (unknown extension, missing keys, unknown ``format_version``).
+- :class:`RegionError` (also a ``ValueError``): a boundary that cannot be built (size <= 0,
+  non-finite centre, an empty region, ``min(L) <= R < max(L)``).
+- :class:`ConvergenceError` (also a ``RuntimeError``): a minimiser or bisection that did not
+  reach its tolerance within its budget.
+- :class:`ConsistencyError` (also a ``RuntimeError``): an internal check of the physics failed,
+  e.g. ``A(R) f0(R) = b(R)`` does not hold to the packing's residual.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RigidptsError",
+    "InvalidPackingError",
+    "PackingFormatError",
+    "RegionError",
+    "ConvergenceError",
+    "ConsistencyError",
+]
+
+
+class RigidptsError(Exception):
+    """Base class of every error raised by rigidpts."""
+
+
+class InvalidPackingError(RigidptsError, ValueError):
+    """Positions, radii or box do not describe a valid periodic packing."""
+
+
+class PackingFormatError(RigidptsError, ValueError):
+    """A file is not a packing file that rigidpts can read."""
+
+
+class RegionError(RigidptsError, ValueError):
+    """A boundary (size, centre) cannot be built on this packing."""
+
+
+class ConvergenceError(RigidptsError, RuntimeError):
+    """An iterative method did not reach its tolerance within its budget."""
+
+
+class ConsistencyError(RigidptsError, RuntimeError):
+    """An internal physics check failed (e.g. A f0 != b beyond the residual)."""

@@ -1,0 +1,157 @@
+"""The packing model: disks in a periodic rectangular box.
+
+Lengths are in units of the small-grain diameter ``d = 1``. The pair energy is harmonic,
+``U_ij = (k/2) (1 - r_ij/s_ij)^2`` for ``r_ij < s_ij = R_i + R_j``, so the contact force
+magnitude is ``f_ij = (k/s_ij) (1 - r_ij/s_ij) >= 0`` along the unit normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from rigidpts.errors import InvalidPackingError
+
+__all__ = ["Packing", "wrap_positions"]
+
+
+def _as_real_array(name: str, value: ArrayLike, ndim: int) -> NDArray[np.float64]:
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "fiu":
+        raise InvalidPackingError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    if arr.ndim != ndim:
+        raise InvalidPackingError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+    arr = arr.astype(np.float64, copy=False)  # float16/32 and small ints convert exactly
+    if not np.all(np.isfinite(arr)):
+        raise InvalidPackingError(f"{name} contains NaN or inf")
+    return arr
+
+
+def wrap_positions(positions: NDArray[np.float64], box: NDArray[np.float64]) -> NDArray:
+    """Wrap positions into ``[0, L)`` per axis.
+
+    Already wrapped coordinates are returned bit-identical. ``np.mod`` can round a tiny
+    negative coordinate up to exactly ``L``; that value is mapped to ``0.0`` (a shift far
+    below one ulp of ``L``).
+
+    Examples
+    --------
+    >>> wrap_positions(np.array([[-0.5, 3.25]]), np.array([2.0, 3.0])).tolist()
+    [[1.5, 0.25]]
+    """
+    wrapped = np.mod(positions, box)
+    wrapped[wrapped >= box] = 0.0
+    return wrapped
+
+
+@dataclass(frozen=True, eq=False)
+class Packing:
+    """Disks with ``positions`` (N, 2) and ``radii`` (N,) in a periodic ``box`` (Lx, Ly).
+
+    Construction validates and wraps positions into ``[0, L)``; nothing else is changed.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        Disk centres; any real values, wrapped into the box.
+    radii : array_like, shape (N,)
+        Disk radii (the small grain has radius 0.5).
+    box : array_like, shape (2,)
+        Box side lengths ``(Lx, Ly)``.
+    k : float
+        Spring constant of the harmonic repulsion.
+    metadata : dict
+        Free-form information carried along (``phi_J``, ``dphi``, ``seed``, ...).
+
+    Raises
+    ------
+    InvalidPackingError
+        NaN/inf, wrong shape or dtype, non-positive radii or box, ``N < 2``, coincident
+        centres, or a box shorter than twice the largest contact distance (then a pair could
+        touch through two periodic images, which the minimum-image contact model excludes).
+
+    Examples
+    --------
+    >>> p = Packing([[0.5, 0.5], [1.4, 0.5]], [0.5, 0.5], [3.0, 3.0])
+    >>> p.n, round(p.phi, 4)
+    (2, 0.1745)
+    """
+
+    positions: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    box: NDArray[np.float64]
+    k: float = 1.0
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        pos = _as_real_array("positions", self.positions, 2)
+        radii = _as_real_array("radii", self.radii, 1)
+        box = _as_real_array("box", self.box, 1)
+        if pos.shape[1] != 2:
+            raise InvalidPackingError(f"positions must have shape (N, 2), got {pos.shape}")
+        if box.shape != (2,):
+            raise InvalidPackingError(f"box must have shape (2,), got {box.shape}")
+        if radii.shape[0] != pos.shape[0]:
+            raise InvalidPackingError(
+                f"radii has {radii.shape[0]} entries but positions has {pos.shape[0]} rows"
+            )
+        if pos.shape[0] < 2:
+            raise InvalidPackingError(f"a packing needs at least 2 grains, got {pos.shape[0]}")
+        if np.any(radii <= 0):
+            raise InvalidPackingError(f"radii must be positive (min {radii.min()!r})")
+        if np.any(box <= 0):
+            raise InvalidPackingError(f"box lengths must be positive, got {box.tolist()}")
+        if not (np.isfinite(self.k) and self.k > 0):
+            raise InvalidPackingError(f"spring constant k must be positive, got {self.k!r}")
+        if box.min() <= 4.0 * radii.max():
+            raise InvalidPackingError(
+                f"box {box.tolist()} is too small: min(L) must exceed twice the largest contact"
+                f" distance ({4.0 * radii.max():g}) for minimum-image contacts"
+            )
+        pos = wrap_positions(pos, box)
+        tree = cKDTree(pos, boxsize=box)
+        same = tree.query_pairs(0.0, output_type="ndarray")
+        if len(same):
+            a, b = same[0]
+            raise InvalidPackingError(
+                f"{len(same)} pair(s) of coincident centres, e.g. grains {a} and {b}"
+            )
+        for name, arr in (("positions", pos), ("radii", radii), ("box", box)):
+            arr = np.ascontiguousarray(arr)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "k", float(self.k))
+        object.__setattr__(self, "metadata", dict(self.metadata))
+
+    @property
+    def n(self) -> int:
+        """Number of grains N (rattlers included)."""
+        return int(self.positions.shape[0])
+
+    @property
+    def volume(self) -> float:
+        """Box area ``Lx * Ly``."""
+        return float(self.box[0] * self.box[1])
+
+    @property
+    def phi(self) -> float:
+        """Packing fraction: total disk area over box area."""
+        return float(np.pi * np.sum(self.radii**2) / self.volume)
+
+    def with_positions(self, positions: ArrayLike, **metadata: Any) -> Packing:
+        """A packing with the same radii and box, new positions and updated metadata."""
+        return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata})
+
+    def scaled_to_phi(self, phi: float, **metadata: Any) -> Packing:
+        """Affinely rescale positions and box (radii fixed) to packing fraction ``phi``."""
+        if not (np.isfinite(phi) and phi > 0):
+            raise InvalidPackingError(f"packing fraction must be positive, got {phi!r}")
+        factor = np.sqrt(self.phi / phi)
+        return Packing(
+            self.positions * factor, self.radii, self.box * factor, self.k,
+            {**self.metadata, **metadata},
+        )
