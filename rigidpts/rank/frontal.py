@@ -1,0 +1,253 @@
+"""Incremental exact rank of a growing column set: one pass gives a whole nested sweep.
+
+The column of contact ``c`` in ``A(R)`` is the same vector for every ``R`` at which ``c`` is
+variable (its entries sit on the rows of its two end grains, both constraint grains), and
+growing ``R`` only adds columns. So for nested squares at one centre,
+
+    rank A(R) = rank of the columns inserted so far, in the order contacts become variable,
+
+and the nullity ``dn(R)`` counts the inserted columns that were dependent on earlier ones.
+
+This module does that pass as a *frontal* Gaussian elimination over F_p (p a ~50-bit prime):
+the active basis is kept in reduced column-echelon form on the rows that are still *open*
+(grains that can still receive a new column). When a grain becomes interior all its contacts
+are in, its rows *close*, and the span is replaced by its intersection with ``{x_r = 0}``,
+which removes one active vector when the row carries one. Membership of later columns is
+unchanged by this (they vanish on closed rows), and the active set never exceeds the number
+of open rows, so the cost is ``O(n_columns x front^2)`` with the front the boundary shell.
+
+The arithmetic is exact over F_p; the rank over F_p is a lower bound on the rank over Q and
+equals it unless ``p`` divides every maximal non-zero minor (see ``docs/rank.md`` for the
+probability bound). ``run_frontal`` is the numba kernel; ``frontal_rank_reference`` is a
+plain Python implementation of the same pass used by the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = [
+    "DEFAULT_PRIME",
+    "run_frontal",
+    "frontal_rank_reference",
+    "EVENT_RECORD",
+    "EVENT_INSERT",
+    "EVENT_CLOSE",
+]
+
+#: largest prime below 2^50; products of two residues stay exact in the float trick below
+DEFAULT_PRIME = 1125899906842597
+
+EVENT_RECORD = 0  # store the current (inserted, rank) counts
+EVENT_INSERT = 1  # insert column k
+EVENT_CLOSE = 2  # close row r
+
+
+@njit(cache=True, inline="always")
+def _mulmod(a: int, b: int, p: int, pinv: float) -> int:
+    # q is floor(ab/p) up to +-1 for p < 2^50, so ab - qp is exact in wrapping int64
+    q = np.int64(float(a) * float(b) * pinv)
+    r = a * b - q * p
+    if r < 0:
+        r += p
+        if r < 0:
+            r += p
+    elif r >= p:
+        r -= p
+        if r >= p:
+            r -= p
+    return r
+
+
+@njit(cache=True)
+def _invmod(a: int, p: int, pinv: float) -> int:
+    result, base, e = np.int64(1), a, p - 2
+    while e > 0:
+        if e & 1:
+            result = _mulmod(result, base, p, pinv)
+        base = _mulmod(base, base, p, pinv)
+        e >>= 1
+    return result
+
+
+@njit(cache=True)
+def run_frontal(
+    col_ptr: NDArray[np.int64],
+    col_rows: NDArray[np.int64],
+    col_vals: NDArray[np.int64],
+    n_rows: int,
+    ev_type: NDArray[np.int64],
+    ev_index: NDArray[np.int64],
+    p: int,
+    capacity: int,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], int]:
+    """Process insert/close/record events; return per-record (inserted, rank), per-column
+    independence (in insertion order) and the peak front size.
+
+    Columns are CSC-like: column ``k`` has rows ``col_rows[col_ptr[k]:col_ptr[k+1]]`` with
+    values ``col_vals[...]`` already reduced into ``[0, p)``.
+    """
+    pinv = 1.0 / p
+    slot_of_row = np.full(n_rows, -1, np.int64)
+    owner = np.full(capacity, -1, np.int64)  # active vector whose pivot is this slot
+    free = np.arange(capacity - 1, -1, -1).astype(np.int64)  # stack of free slots
+    n_free = capacity
+    hi = 0  # slots [0, hi) may be in use
+    basis = np.zeros((capacity, capacity), np.int64)  # basis[:, a] = active vector a
+    pivot = np.full(capacity, -1, np.int64)
+    n_active = 0
+    x = np.zeros(capacity, np.int64)
+    n_cols = col_ptr.shape[0] - 1
+    independent = np.zeros(n_cols, np.bool_)
+    n_records = 0
+    for e in range(ev_type.shape[0]):
+        if ev_type[e] == 0:
+            n_records += 1
+    rec_inserted = np.zeros(n_records, np.int64)
+    rec_rank = np.zeros(n_records, np.int64)
+    inserted = 0
+    rank = 0
+    rec = 0
+    peak = 0
+    for e in range(ev_type.shape[0]):
+        kind = ev_type[e]
+        if kind == 0:
+            rec_inserted[rec] = inserted
+            rec_rank[rec] = rank
+            rec += 1
+        elif kind == 1:
+            k = ev_index[e]
+            inserted += 1
+            for t in range(col_ptr[k], col_ptr[k + 1]):
+                r = col_rows[t]
+                if slot_of_row[r] < 0:
+                    if n_free == 0:
+                        raise RuntimeError("frontal capacity exceeded")
+                    n_free -= 1
+                    s = free[n_free]
+                    slot_of_row[r] = s
+                    if s + 1 > hi:
+                        hi = s + 1
+            if capacity - n_free > peak:
+                peak = capacity - n_free
+            for s in range(hi):
+                x[s] = 0
+            for t in range(col_ptr[k], col_ptr[k + 1]):
+                s = slot_of_row[col_rows[t]]
+                x[s] = (x[s] + col_vals[t]) % p
+            # reduce against active vectors whose pivot lies in the support (basis is RREF)
+            for t in range(col_ptr[k], col_ptr[k + 1]):
+                s = slot_of_row[col_rows[t]]
+                a = owner[s]
+                if a >= 0 and x[s] != 0:
+                    c = x[s]
+                    for u in range(hi):
+                        if basis[u, a] != 0:
+                            v = x[u] - _mulmod(c, basis[u, a], p, pinv)
+                            x[u] = v + p if v < 0 else v
+            best = -1
+            for s in range(hi):
+                if x[s] != 0 and owner[s] < 0:
+                    best = s
+                    break
+            if best < 0:
+                continue
+            independent[k] = True
+            rank += 1
+            inv = _invmod(x[best], p, pinv)
+            for u in range(hi):
+                if x[u] != 0:
+                    x[u] = _mulmod(x[u], inv, p, pinv)
+            for a in range(n_active):
+                c = basis[best, a]
+                if c != 0:
+                    for u in range(hi):
+                        if x[u] != 0:
+                            v = basis[u, a] - _mulmod(c, x[u], p, pinv)
+                            basis[u, a] = v + p if v < 0 else v
+            for u in range(hi):
+                basis[u, n_active] = x[u]
+            pivot[n_active] = best
+            owner[best] = n_active
+            n_active += 1
+        else:
+            r = ev_index[e]
+            s = slot_of_row[r]
+            if s < 0:
+                continue
+            a = owner[s]
+            if a < 0:
+                # non-pivot row: intersect the span with {x_s = 0} using one vector, drop it
+                for b in range(n_active):
+                    if basis[s, b] != 0:
+                        a = b
+                        break
+                if a >= 0:
+                    inv = _invmod(basis[s, a], p, pinv)
+                    for b in range(n_active):
+                        c = basis[s, b]
+                        if b != a and c != 0:
+                            c = _mulmod(c, inv, p, pinv)
+                            for u in range(hi):
+                                if basis[u, a] != 0:
+                                    v = basis[u, b] - _mulmod(c, basis[u, a], p, pinv)
+                                    basis[u, b] = v + p if v < 0 else v
+                    owner[pivot[a]] = -1
+            if a >= 0:
+                # drop vector a: move the last active vector into its column
+                last = n_active - 1
+                if a != last:
+                    for u in range(hi):
+                        basis[u, a] = basis[u, last]
+                    pivot[a] = pivot[last]
+                    owner[pivot[a]] = a
+                owner[s] = -1
+                pivot[last] = -1
+                n_active -= 1
+            for b in range(n_active):
+                basis[s, b] = 0  # already zero in exact arithmetic; keep the slot clean
+            slot_of_row[r] = -1
+            free[n_free] = s
+            n_free += 1
+    return rec_inserted, rec_rank, independent, peak
+
+
+def frontal_rank_reference(
+    columns: list[dict[int, int]], events: list[tuple[int, int]], p: int = DEFAULT_PRIME
+) -> list[tuple[int, int]]:
+    """Plain-Python version of :func:`run_frontal` without closing rows (closing is an
+    optimisation that must not change any count): returns ``(inserted, rank)`` per record.
+
+    ``columns[k]`` maps row -> value mod p; ``events`` are ``(kind, index)`` pairs.
+
+    Examples
+    --------
+    >>> cols = [{0: 1}, {0: 2}, {1: 1}]
+    >>> frontal_rank_reference(cols, [(1, 0), (1, 1), (0, 0), (1, 2), (0, 0)])
+    [(2, 1), (3, 2)]
+    """
+    basis: dict[int, dict[int, int]] = {}  # pivot row -> vector (row-echelon, not reduced)
+    out, inserted, rank = [], 0, 0
+    for kind, index in events:
+        if kind == EVENT_RECORD:
+            out.append((inserted, rank))
+        elif kind == EVENT_INSERT:
+            inserted += 1
+            v = {r: val % p for r, val in columns[index].items() if val % p}
+            while v:
+                r = min(v)
+                if r not in basis:
+                    basis[r] = v
+                    rank += 1
+                    break
+                b = basis[r]
+                c = v[r] * pow(b[r], p - 2, p) % p
+                for rr, bv in b.items():
+                    nv = (v.get(rr, 0) - c * bv) % p
+                    if nv:
+                        v[rr] = nv
+                    else:
+                        v.pop(rr, None)
+    return out

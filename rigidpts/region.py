@@ -1,0 +1,192 @@
+"""Square boundaries in a periodic box: interior grains, variable contacts, constraint grains.
+
+A boundary is a square of side ``R`` centred at ``c``, compared with grain centres by minimum
+image. The paper's rule, made exact:
+
+- interior grains: non-rattlers with ``|dx| < R/2`` and ``|dy| < R/2`` (``dx`` the minimum-image
+  offset of the centre from ``c``);
+- variable contacts: every network contact with at least one interior end;
+- constraint grains: the interior grains plus the other ends of variable contacts (the
+  boundary grains).
+
+Equivalently a grain is interior for every ``R > 2 max(|dx|, |dy|)`` (its *entry size*), and a
+contact is variable for ``R`` above the smaller entry size of its ends. Sweeps use these
+thresholds directly.
+
+When ``R >= max(Lx, Ly)`` the region is the whole periodic system; ``min(L) <= R < max(L)``
+(only possible in a rectangular box) is an error, because the square would cover the short
+axis fully but not the long one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.errors import RegionError
+from rigidpts.network import ContactNetwork
+
+__all__ = ["Boundary", "Region", "entry_sizes", "contact_entry_sizes", "wrap_flags"]
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """A square of side ``size`` centred at ``center`` (box coordinates).
+
+    Examples
+    --------
+    >>> Boundary(4.0, (1.0, 2.0)).size
+    4.0
+    >>> Boundary(-1.0, (0, 0))
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.RegionError: boundary size must be a positive finite number, got -1.0
+    """
+
+    size: float
+    center: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        size = float(self.size)
+        if not (np.isfinite(size) and size > 0):
+            raise RegionError(f"boundary size must be a positive finite number, got {self.size!r}")
+        center = np.asarray(self.center, dtype=float)
+        if center.shape != (2,):
+            raise RegionError(f"centre must be two numbers (x, y), got {self.center!r}")
+        if not np.all(np.isfinite(center)):
+            raise RegionError(f"centre must be finite, got {self.center!r}")
+        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "center", (float(center[0]), float(center[1])))
+
+
+def _offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
+    """Minimum-image offsets of every grain centre from ``center``, in ``[-L/2, L/2)``."""
+    box = network.packing.box
+    d = network.packing.positions - np.asarray(center, dtype=float)
+    return d - box * np.floor(d / box + 0.5)
+
+
+def entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
+    """Per grain: ``2 max(|dx|, |dy|)``; the grain is interior for ``R`` above it.
+
+    Rattlers get ``inf``: they are never interior.
+    """
+    d = _offsets(network, center)
+    sizes = 2.0 * np.max(np.abs(d), axis=1)
+    sizes[network.rattler] = np.inf
+    return sizes
+
+
+def contact_entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
+    """Per contact: the smaller entry size of its two ends (variable for ``R`` above it)."""
+    g = entry_sizes(network, center)
+    return np.minimum(g[network.i], g[network.j])
+
+
+def wrap_flags(network: ContactNetwork, center: ArrayLike) -> NDArray[np.bool_]:
+    """Per contact: does its minimum-image vector differ from the unwrapped difference?
+
+    Grains are unwrapped around ``center`` (``u = c + minimum-image offset``). A region that
+    contains a flagged contact cannot be drawn in the plane without cutting it: it is a
+    periodic framework with two trivial motions instead of three.
+    """
+    u = _offsets(network, center)
+    diff = u[network.j] - u[network.i] - network.vector
+    # a consistent contact gives 0; an inconsistent one a whole multiple of L on some axis
+    return np.any(np.abs(diff) > 0.5 * network.packing.box, axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """The grains and contacts selected by a boundary on a contact network.
+
+    Attributes are index arrays into the packing (grains) and into the network's contact
+    arrays (contacts), sorted ascending; nothing is renumbered.
+
+    Examples
+    --------
+    >>> from rigidpts.packing import Packing
+    >>> from rigidpts.network import ContactNetwork
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> p = Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0])
+    >>> region = Region(ContactNetwork.from_packing(p), Boundary(3.0, (3.0, 3.0)))
+    >>> bool(np.all(np.isin(region.interior, region.grains)))
+    True
+    """
+
+    network: ContactNetwork
+    boundary: Boundary
+
+    def __post_init__(self) -> None:
+        box = self.network.packing.box
+        size = self.boundary.size
+        if box.min() <= size < box.max():
+            raise RegionError(
+                f"size {size:g} covers the short side of the box {box.tolist()} but not the"
+                " long one; use R < min(L) for a region or R >= max(L) for the whole system"
+            )
+
+    @property
+    def is_whole(self) -> bool:
+        """True when ``R >= max(Lx, Ly)``: every non-rattler interior, plus stress rows."""
+        return bool(self.boundary.size >= self.network.packing.box.max())
+
+    @cached_property
+    def interior(self) -> NDArray[np.int64]:
+        """Interior grains (non-rattlers inside the square)."""
+        if self.is_whole:
+            return np.flatnonzero(~self.network.rattler)
+        sizes = entry_sizes(self.network, self.boundary.center)
+        return np.flatnonzero(sizes < self.boundary.size)
+
+    @cached_property
+    def contacts(self) -> NDArray[np.int64]:
+        """Variable contacts: at least one interior end."""
+        inside = np.zeros(self.network.packing.n, dtype=bool)
+        inside[self.interior] = True
+        return np.flatnonzero(inside[self.network.i] | inside[self.network.j])
+
+    @cached_property
+    def grains(self) -> NDArray[np.int64]:
+        """Constraint grains: interior grains and the other ends of variable contacts."""
+        ends = np.concatenate([self.network.i[self.contacts], self.network.j[self.contacts]])
+        return np.union1d(self.interior, ends)
+
+    @cached_property
+    def boundary_grains(self) -> NDArray[np.int64]:
+        """Constraint grains that are not interior."""
+        return np.setdiff1d(self.grains, self.interior, assume_unique=True)
+
+    @cached_property
+    def wraps(self) -> bool:
+        """True for a periodic framework: the whole system, or a region whose constraint grains
+        cannot be unwrapped consistently around the centre."""
+        if self.is_whole:
+            return True
+        flags = wrap_flags(self.network, self.boundary.center)
+        return bool(np.any(flags[self.contacts]))
+
+    @property
+    def n_contacts(self) -> int:
+        """n(R), the number of variable contacts."""
+        return int(len(self.contacts))
+
+    @property
+    def n_grains(self) -> int:
+        """m(R), the number of constraint grains."""
+        return int(len(self.grains))
+
+    @property
+    def n_interior(self) -> int:
+        """Number of interior grains."""
+        return int(len(self.interior))
+
+    @property
+    def nominal_nullity(self) -> int:
+        """``n - 2m`` (whole system: ``n - (2M + 3)``)."""
+        extra = 3 if self.is_whole else 0
+        return self.n_contacts - (2 * self.n_grains + extra)

@@ -1,0 +1,213 @@
+"""The force-balance system ``A(R) f(R) = b(R)`` inside a boundary.
+
+Rows: two (x, y) per constraint grain, in ascending grain index; for the whole system three
+more rows fix the stress, ``sum_c f_c r^a r^b / r = V sigma_ab`` for ``ab = xx, xy, yy``.
+Columns: one per variable contact, in ascending network order. Contact ``(i, j)`` with unit
+normal ``n`` from ``i`` to ``j`` pushes ``i`` along ``-n`` and ``j`` along ``+n``, so grain
+``i``'s rows get ``-n`` and grain ``j``'s rows get ``+n``.
+
+``b(R)`` is zero for interior grains; for a boundary grain it is minus the sum of the fixed
+forces ``f0 n`` of its contacts that are not variable. The spring forces ``f0(R)`` solve the
+system to the packing's force-balance residual; building a system checks this.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.errors import ConsistencyError, RegionError
+from rigidpts.network import ContactNetwork
+from rigidpts.region import Boundary, Region
+
+__all__ = ["ForceBalanceSystem", "build_system", "force_matrix"]
+
+
+def force_matrix(
+    network: ContactNetwork,
+    contacts: NDArray[np.int64],
+    grains: NDArray[np.int64],
+    stress_rows: bool = False,
+) -> sp.csr_matrix:
+    """Sparse ``A`` for the given columns (contacts) and constraint grains (rows).
+
+    Both ends of every contact must be among ``grains``. With ``stress_rows`` the three
+    rows ``r^a r^b / r`` (xx, xy, yy) are appended.
+    """
+    row_of = np.full(network.packing.n, -1, dtype=np.int64)
+    row_of[grains] = np.arange(len(grains))
+    ri, rj = row_of[network.i[contacts]], row_of[network.j[contacts]]
+    if np.any(ri < 0) or np.any(rj < 0):
+        raise ValueError("every end of a variable contact must be a constraint grain")
+    nrm = network.normal[contacts]
+    cols = np.arange(len(contacts))
+    rows = [2 * ri, 2 * ri + 1, 2 * rj, 2 * rj + 1]
+    vals = [-nrm[:, 0], -nrm[:, 1], nrm[:, 0], nrm[:, 1]]
+    n_rows = 2 * len(grains)
+    if stress_rows:
+        vec, r = network.vector[contacts], network.distance[contacts]
+        base = n_rows
+        rows += [np.full_like(cols, base + k) for k in range(3)]
+        vals += [vec[:, 0] ** 2 / r, vec[:, 0] * vec[:, 1] / r, vec[:, 1] ** 2 / r]
+        n_rows += 3
+    return sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.tile(cols, len(rows)))),
+        shape=(n_rows, len(contacts)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ForceBalanceSystem:
+    """``A(R) f = b(R)`` for one region, with ``f0(R)`` and the counts.
+
+    Build it with :func:`build_system`. ``A`` is a ``scipy.sparse.csr_matrix``; ``b`` and
+    ``f0`` are dense. ``balance_error`` is ``max_g |(A f0 - b)_g| / mean(f0)`` over constraint
+    grains (and the stress rows, relative to ``V |sigma|``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rigidpts.packing import Packing
+    >>> from rigidpts.network import ContactNetwork
+    >>> rng = np.random.default_rng(1)
+    >>> net = ContactNetwork.from_packing(Packing(rng.uniform(0, 6, (60, 2)),
+    ...                                           np.full(60, 0.6), [6.0, 6.0]))
+    >>> s = build_system(net, 6.0, (3.0, 3.0), check=False)   # whole system
+    >>> s.A.shape == (2 * s.n_grains + 3, s.n_contacts)
+    True
+    >>> s.nominal_nullity == s.n_contacts - 2 * s.n_grains - 3
+    True
+    """
+
+    region: Region
+    A: sp.csr_matrix
+    b: NDArray[np.float64]
+    f0: NDArray[np.float64]
+    balance_error: float
+
+    @property
+    def network(self) -> ContactNetwork:
+        """The contact network the region lives on."""
+        return self.region.network
+
+    @property
+    def contacts(self) -> NDArray[np.int64]:
+        """Network indices of the columns."""
+        return self.region.contacts
+
+    @property
+    def grains(self) -> NDArray[np.int64]:
+        """Grain indices of the row pairs."""
+        return self.region.grains
+
+    @property
+    def is_whole(self) -> bool:
+        """Whole periodic system (stress rows present)."""
+        return self.region.is_whole
+
+    @property
+    def wraps(self) -> bool:
+        """Periodic framework (two trivial motions): wrapped region or whole system."""
+        return self.region.wraps
+
+    @property
+    def n_contacts(self) -> int:
+        """n(R)."""
+        return self.region.n_contacts
+
+    @property
+    def n_grains(self) -> int:
+        """m(R)."""
+        return self.region.n_grains
+
+    @property
+    def n_interior(self) -> int:
+        """Number of interior grains."""
+        return self.region.n_interior
+
+    @property
+    def nominal_nullity(self) -> int:
+        """``n - 2m`` (whole system ``n - (2M + 3)``)."""
+        return self.region.nominal_nullity
+
+    @cached_property
+    def interior_mask(self) -> NDArray[np.bool_]:
+        """Per constraint grain (row pair): is it interior?"""
+        return np.isin(self.grains, self.region.interior)
+
+
+def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
+    """b(R): minus the fixed contact forces on each boundary grain (plus V sigma if whole)."""
+    grains = region.grains
+    row_of = np.full(network.packing.n, -1, dtype=np.int64)
+    row_of[grains] = np.arange(len(grains))
+    fixed = np.ones(network.n_contacts, dtype=bool)
+    fixed[region.contacts] = False
+    push = network.force[fixed, None] * network.normal[fixed]
+    ext = np.zeros((len(grains), 2))
+    for ends, sign in ((network.i[fixed], -1.0), (network.j[fixed], 1.0)):
+        rows = row_of[ends]
+        on = rows >= 0
+        np.add.at(ext, rows[on], sign * push[on])
+    b = -ext.reshape(-1)
+    if region.is_whole:
+        sig = network.stress * network.packing.volume
+        b = np.concatenate([b, [sig[0, 0], sig[0, 1], sig[1, 1]]])
+    return b
+
+
+def build_system(
+    network: ContactNetwork,
+    size: float,
+    center: ArrayLike,
+    *,
+    check: bool = True,
+) -> ForceBalanceSystem:
+    """Build ``A(R)``, ``b(R)`` and ``f0(R)`` for the square of side ``size`` at ``center``.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    size : float
+        Side ``R`` of the square; ``R >= max(L)`` gives the whole system.
+    center : (float, float)
+        Centre in box coordinates (any real numbers; compared by minimum image).
+    check : bool
+        Verify ``A f0 = b`` to the packing's residual (plus round-off) and raise
+        :class:`~rigidpts.errors.ConsistencyError` otherwise.
+
+    Raises
+    ------
+    RegionError
+        ``size <= 0``, a non-finite centre, ``min(L) <= R < max(L)``, or an empty region
+        (no interior grain).
+    """
+    region = Region(network, Boundary(size, tuple(np.asarray(center, dtype=float))))
+    if region.n_interior == 0:
+        raise RegionError(
+            f"the square of side {region.boundary.size:g} at {region.boundary.center} contains"
+            " no non-rattler grain centre"
+        )
+    A = force_matrix(network, region.contacts, region.grains, stress_rows=region.is_whole)
+    f0 = network.force[region.contacts]
+    b = _rhs(network, region)
+    mismatch = A @ f0 - b
+    scale = float(np.mean(network.force)) if network.n_contacts else 1.0
+    m2 = 2 * region.n_grains
+    per_grain = np.hypot(mismatch[0:m2:2], mismatch[1:m2:2])
+    err = float(per_grain.max() / scale) if len(per_grain) else 0.0
+    if region.is_whole:
+        stress_scale = max(float(np.abs(b[-3:]).max()), np.finfo(float).tiny)
+        err = max(err, float(np.abs(mismatch[-3:]).max() / stress_scale))
+    if check:
+        limit = network.residual * (1.0 + 1e-6) + 1e-11
+        if not err <= limit:
+            raise ConsistencyError(
+                f"A f0 - b = {err:.3g} (relative) exceeds the packing residual"
+                f" {network.residual:.3g}"
+            )
+    return ForceBalanceSystem(region, A, b, f0, err)

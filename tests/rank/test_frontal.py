@@ -1,0 +1,103 @@
+"""The frontal pass against exact rank over Q (flint fmpz_mat) and its plain reference."""
+
+from __future__ import annotations
+
+import flint
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rigidpts.rank.frontal import (
+    DEFAULT_PRIME,
+    EVENT_CLOSE,
+    EVENT_INSERT,
+    EVENT_RECORD,
+    _mulmod,
+    frontal_rank_reference,
+    run_frontal,
+)
+
+
+def _rank_q(cols: list[dict[int, int]], n_rows: int) -> int:
+    if not cols:
+        return 0
+    M = flint.fmpz_mat(n_rows, len(cols), [cols[c].get(r, 0) for r in range(n_rows)
+                                           for c in range(len(cols))])
+    return M.rank()
+
+
+def _random_problem(rng: np.random.Generator, n_rows: int, n_cols: int, per_col: int):
+    cols = []
+    for _ in range(n_cols):
+        rows = rng.choice(n_rows, size=min(per_col, n_rows), replace=False)
+        cols.append({int(r): int(rng.integers(-3, 4)) for r in rows})
+    # close each row at a random time after its last column, record after every insert
+    last = {r: -1 for r in range(n_rows)}
+    for k, col in enumerate(cols):
+        for r in col:
+            last[r] = k
+    events: list[tuple[int, int]] = []
+    pending = sorted(range(n_rows), key=lambda r: last[r])
+    for k in range(n_cols):
+        events.append((EVENT_INSERT, k))
+        events.append((EVENT_RECORD, 0))
+        while pending and last[pending[0]] <= k and rng.random() < 0.7:
+            events.append((EVENT_CLOSE, pending.pop(0)))
+    return cols, events
+
+
+def _run(cols, events, n_rows):
+    ptr = np.zeros(len(cols) + 1, np.int64)
+    rows, vals = [], []
+    for k, col in enumerate(cols):
+        ptr[k + 1] = ptr[k] + len(col)
+        rows += list(col)
+        vals += [v % DEFAULT_PRIME for v in col.values()]
+    ev = np.array(events, dtype=np.int64).reshape(-1, 2)
+    return run_frontal(ptr, np.array(rows, np.int64), np.array(vals, np.int64), n_rows,
+                       ev[:, 0].copy(), ev[:, 1].copy(), np.int64(DEFAULT_PRIME), n_rows + 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_rows=st.integers(2, 14), n_cols=st.integers(1, 20),
+       per_col=st.integers(1, 4))
+def test_frontal_equals_rank_over_q_of_every_prefix(seed, n_rows, n_cols, per_col):
+    rng = np.random.default_rng(seed)
+    cols, events = _random_problem(rng, n_rows, n_cols, per_col)
+    rec_n, rec_rank, independent, _ = _run(cols, events, n_rows)
+    expected = [_rank_q(cols[: k + 1], n_rows) for k in range(n_cols)]
+    assert rec_n.tolist() == list(range(1, n_cols + 1))
+    assert rec_rank.tolist() == expected
+    # a column is independent exactly when it raises the rank of the prefix
+    jumps = np.diff([0] + expected) == 1
+    assert independent.tolist() == jumps.tolist()
+    assert [r for _, r in frontal_rank_reference(cols, events)] == expected
+
+
+def test_closing_rows_changes_no_count():
+    rng = np.random.default_rng(7)
+    cols, events = _random_problem(rng, 30, 60, 4)
+    no_close = [e for e in events if e[0] != EVENT_CLOSE]
+    a = _run(cols, events, 30)
+    b = _run(cols, no_close, 30)
+    assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
+    assert a[3] <= b[3]  # closing can only shrink the front
+
+
+def test_mulmod_is_exact_at_the_extremes():
+    p = DEFAULT_PRIME
+    pinv = 1.0 / p
+    vals = [0, 1, 2, p // 3, p // 2, p - 2, p - 1, 2**49 + 12345]
+    for a in vals:
+        for b in vals:
+            assert _mulmod(np.int64(a), np.int64(b), np.int64(p), pinv) == (a * b) % p
+
+
+def test_capacity_overflow_raises():
+    cols = [{0: 1, 1: 1, 2: 1}]
+    with pytest.raises(RuntimeError, match="capacity"):
+        ev = np.array([[EVENT_INSERT, 0]], np.int64)
+        run_frontal(np.array([0, 3], np.int64), np.array([0, 1, 2], np.int64),
+                    np.array([1, 1, 1], np.int64), 3, ev[:, 0].copy(), ev[:, 1].copy(),
+                    np.int64(DEFAULT_PRIME), 2)

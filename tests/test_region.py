@@ -1,0 +1,90 @@
+"""Region selection and the system A(R) f = b(R)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rigidpts.errors import RegionError
+from rigidpts.network import ContactNetwork
+from rigidpts.packing import Packing
+from rigidpts.region import Boundary, Region
+from rigidpts.system import build_system
+
+from .conftest import dense_random_packing
+
+
+def test_region_follows_the_papers_rule(random_network):
+    net = random_network
+    c = np.array([2.0, 6.9])  # near an edge: the square wraps through the box
+    R = 3.0
+    reg = Region(net, Boundary(R, tuple(c)))
+    box = net.packing.box
+    d = net.packing.positions - c
+    d -= box * np.round(d / box)
+    inside = (np.abs(d[:, 0]) < R / 2) & (np.abs(d[:, 1]) < R / 2) & ~net.rattler
+    assert np.array_equal(reg.interior, np.flatnonzero(inside))
+    var = inside[net.i] | inside[net.j]
+    assert np.array_equal(reg.contacts, np.flatnonzero(var))
+    ends = set(net.i[var]) | set(net.j[var]) | set(np.flatnonzero(inside))
+    assert set(reg.grains.tolist()) == ends
+    assert set(reg.boundary_grains) == ends - set(np.flatnonzero(inside))
+
+
+def test_rhs_is_minus_fixed_forces_and_residual_identity(random_network):
+    """(A f0 - b)_g is the network net force on g, in or out of equilibrium."""
+    net = random_network
+    s = build_system(net, 4.0, (3.0, 3.0), check=False)
+    mismatch = (s.A @ s.f0 - s.b).reshape(-1, 2)
+    assert np.allclose(mismatch, net.net_force[s.grains], atol=1e-13)
+    # interior grains carry no right-hand side
+    assert np.all(s.b.reshape(-1, 2)[s.interior_mask] == 0)
+    # the check compares with the packing's own residual (construction, not equilibrium)
+    nf = net.net_force[s.grains]
+    assert np.isclose(s.balance_error, np.hypot(nf[:, 0], nf[:, 1]).max() / net.force.mean())
+    assert s.balance_error <= net.residual
+    assert build_system(net, 4.0, (3.0, 3.0)).balance_error == s.balance_error
+
+
+def test_whole_system_has_stress_rows(random_network):
+    net = random_network
+    s = build_system(net, net.packing.box.max(), (0.0, 0.0), check=False)
+    assert s.is_whole and s.wraps
+    assert s.n_contacts == net.n_contacts and s.n_grains == net.n_nonrattlers
+    V = net.packing.volume
+    sig = net.stress * V
+    assert np.allclose(s.b[-3:], [sig[0, 0], sig[0, 1], sig[1, 1]])
+    assert np.allclose((s.A @ s.f0)[-3:], s.b[-3:], rtol=1e-13)
+    assert s.nominal_nullity == net.n_contacts - 2 * net.n_nonrattlers - 3
+
+
+def test_wrapping_is_detected():
+    net = ContactNetwork.from_packing(dense_random_packing(80, 7.5, seed=1))
+    assert not build_system(net, 2.5, (3.7, 3.7), check=False).wraps
+    assert build_system(net, 7.0, (3.7, 3.7), check=False).wraps
+
+
+@pytest.mark.parametrize("size, center, message", [
+    (0.0, (1, 1), "positive"),
+    (-2.0, (1, 1), "positive"),
+    (float("nan"), (1, 1), "positive"),
+    (2.0, (float("inf"), 1), "finite"),
+    (0.01, (1.234, 1.234), "no non-rattler"),
+])
+def test_bad_regions_raise(random_network, size, center, message):
+    with pytest.raises(RegionError, match=message):
+        build_system(random_network, size, center, check=False)
+
+
+def test_rectangular_box_between_sides_is_an_error():
+    rng = np.random.default_rng(0)
+    p = Packing(rng.uniform(0, 6, (80, 2)) * [1, 1.5], rng.choice([0.5, 0.7], 80), [6.0, 9.0])
+    net = ContactNetwork.from_packing(p)
+    with pytest.raises(RegionError, match="short side"):
+        build_system(net, 7.0, (3, 3), check=False)
+    assert build_system(net, 9.0, (3, 3), check=False).is_whole
+
+
+def test_dense_random_fixture_is_dense():
+    net = ContactNetwork.from_packing(dense_random_packing(80, 7.5, seed=11))
+    assert net.n_nonrattlers > 60
