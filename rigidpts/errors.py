@@ -7,13 +7,18 @@ so a script can catch them all at once; the subclasses say what went wrong.
   describe a valid periodic disk packing (NaN/inf, wrong shape or dtype, non-positive radii or
   box, fewer than two grains, coincident centres, a box too small for minimum-image contacts).
 - :class:`PackingFormatError` (also a ``ValueError``): a file that is not a packing file
-  rigidpts can read (unknown extension, missing keys, unknown ``format_version``).
+  rigidpts can read (unknown extension, missing keys, unknown ``format_version``, a corrupted
+  file, metadata that cannot be stored, a frame out of range, or several frames where one
+  was asked for without ``frame=``).
 - :class:`RegionError` (also a ``ValueError``): a boundary that cannot be built (size <= 0,
   non-finite centre, an empty region, ``min(L) <= R < max(L)``).
 - :class:`ConvergenceError` (also a ``RuntimeError``): a minimiser or bisection that did not
   reach its tolerance within its budget.
 - :class:`ConsistencyError` (also a ``RuntimeError``): an internal check of the physics failed,
   e.g. ``A(R) f0(R) = b(R)`` does not hold to the packing's residual.
+
+Reading a GSD frame without rigidpts' float64 chunks warns
+:class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used.
 """
 
 from __future__ import annotations

@@ -15,7 +15,13 @@ from rigidpts.cli import generate, info, nullity, run
 from rigidpts.cli.common import fail
 from rigidpts.errors import RigidptsError
 
-COMMANDS = (run, generate, info, nullity)
+# one line per command module; each module has add_parser(sub) and run(args)
+COMMANDS = (
+    run,
+    generate,
+    info,
+    nullity,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

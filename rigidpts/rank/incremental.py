@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.network import ContactNetwork
+from rigidpts.rank.exact import exact_integer_state, random_primes
 from rigidpts.rank.frontal import (
     DEFAULT_PRIME,
     EVENT_CLOSE,
@@ -37,19 +38,13 @@ def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int
     Examples
     --------
     >>> from rigidpts.packing import Packing
-    >>> p = Packing([[0.25, 1.0], [2.75, 1.0], [1.5, 2.0]], [0.5] * 3, [3.0, 3.0])
+    >>> p = Packing([[0.25, 1.0], [1.0, 1.0], [2.5, 1.0]], [0.5] * 3, [3.0, 3.0])
     >>> D, K = exact_separations(ContactNetwork.from_packing(p))
     >>> D.shape, K
     ((0, 2), 2)
     """
-    pos, box = network.packing.positions, network.packing.box
-    ratios = [float(v).as_integer_ratio() for v in np.concatenate([pos.ravel(), box])]
-    K = max(den.bit_length() - 1 for _, den in ratios)
-    ints = np.array([num << (K - (den.bit_length() - 1)) for num, den in ratios], dtype=object)
-    X = ints[: pos.size].reshape(pos.shape)
-    L = ints[pos.size :]
-    shift = network.shift.astype(object)
-    D = X[network.j] + shift * L - X[network.i]
+    X, L, K = exact_integer_state(network.packing)
+    D = X[network.j] + network.shift.astype(object) * L - X[network.i]
     return D.reshape(-1, 2), K
 
 
@@ -110,13 +105,15 @@ def incremental_ranks(
     sizes: ArrayLike,
     *,
     stress_rows: bool = False,
-    prime: int = DEFAULT_PRIME,
+    prime: int | None = None,
+    seed: int | None = None,
 ) -> IncrementalRanks:
     """Exact (mod ``prime``) ranks of ``A(R)`` for every size, in one pass.
 
     With ``stress_rows`` the three stress rows are attached to every column; that is the
     whole-system matrix once every contact is in (pass a size above ``max(L)``, which
-    inserts every contact).
+    inserts every contact). The prime is drawn uniformly from the primes in
+    ``[2^49, 2^50)`` with ``seed`` (reproducible by default), unless given.
 
     Examples
     --------
@@ -130,6 +127,10 @@ def incremental_ranks(
     True
     """
     t0 = time.perf_counter()
+    if prime is None:
+        prime = random_primes(1, seed, bits=50)[0]
+    if not 2 < prime < DEFAULT_PRIME + 1:
+        raise ValueError(f"the frontal pass needs a prime below 2^50, got {prime}")
     sizes = np.asarray(sizes, dtype=float)
     if sizes.ndim != 1:
         raise ValueError("sizes must be a 1-d sequence")

@@ -95,7 +95,6 @@ def test_mulmod_is_exact_at_the_extremes():
 
 
 def test_capacity_overflow_raises():
-    cols = [{0: 1, 1: 1, 2: 1}]
     with pytest.raises(RuntimeError, match="capacity"):
         ev = np.array([[EVENT_INSERT, 0]], np.int64)
         run_frontal(np.array([0, 3], np.int64), np.array([0, 1, 2], np.int64),

@@ -1,0 +1,192 @@
+"""True nullity: four methods agree; bounds, monotonicity and symmetries hold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rigidpts.errors import RegionError
+from rigidpts.network import ContactNetwork
+from rigidpts.nullity import METHODS, nullity, region_counts, sweep_nullity
+from rigidpts.packing import Packing
+from rigidpts.region import Region
+from rigidpts.system import build_system
+
+from .conftest import dense_random_packing
+
+
+@pytest.fixture(scope="module")
+def jammed():
+    """Small generated packings: (N, dphi, large fraction) spanning the tested range."""
+    from rigidpts.packing.generate import generate_trajectory
+
+    out = []
+    for n, dphis, frac, seed in ((40, [0.1, 0.001], 1 / 3, 1), (64, [0.01], 0.5, 2)):
+        traj = generate_trajectory(n, dphis, seed, frac, jamming_tol=1e-5)
+        out += [ContactNetwork.from_packing(p) for p in traj.packings]
+    return out
+
+
+def _all_methods(system):
+    return {m: nullity(system, m).nullity for m in METHODS}
+
+
+def test_methods_agree_on_every_size_of_jammed_packings(jammed):
+    for net in jammed:
+        L = net.packing.box[0]
+        center = net.packing.box * [0.3, 0.6]
+        for R in [*np.arange(1.0, np.floor(L) + 1), L]:
+            if R >= L:
+                R = L
+            try:
+                system = build_system(net, R, center)
+            except RegionError:
+                continue
+            got = _all_methods(system)
+            assert len(set(got.values())) == 1, (R, got)
+
+
+def test_sweep_auto_equals_per_size_exact_and_is_monotone(jammed):
+    for net in jammed:
+        L = net.packing.box[0]
+        sizes = [*np.arange(1.0, np.ceil(L)), L]
+        center = net.packing.box * [0.71, 0.13]
+        auto = sweep_nullity(net, sizes, center, "auto")
+        exact = sweep_nullity(net, sizes, center, "exact")
+        assert np.array_equal(auto.nullities, exact.nullities)
+        assert np.array_equal(auto.nominal_nullities, exact.nominal_nullities)
+        regions = auto.nullities[:-1]  # below the whole system
+        assert np.all(np.diff(regions) >= 0)
+        assert auto.R0 == exact.R0 and auto.R0_nominal == exact.R0_nominal
+
+
+def test_whole_system_nullity_matches_the_periodic_count(jammed):
+    """Force rows of a rigid periodic packing in a fixed box have rank 2N'-2 (two
+    translations); the three stress rows add three, so dn = n - (2N' + 1) = nominal + 2."""
+    for net in jammed:
+        system = build_system(net, net.packing.box.max(), (0.0, 0.0))
+        expected = net.n_contacts - (2 * net.n_nonrattlers + 1)
+        assert _all_methods(system) == {m: expected for m in METHODS}
+        assert system.nominal_nullity + 2 == expected
+
+
+def test_counting_bounds_on_random_regions():
+    rng = np.random.default_rng(0)
+    for seed in range(4):
+        net = ContactNetwork.from_packing(dense_random_packing(90, 8.0, seed=seed))
+        for _ in range(6):
+            R = rng.uniform(1.5, 7.9)
+            try:
+                system = build_system(net, R, rng.uniform(0, 8, 2), check=False)
+            except RegionError:
+                continue
+            dn = nullity(system, "exact").nullity
+            slack = 2 if system.wraps else 3
+            assert dn >= max(0, system.n_contacts - 2 * system.n_grains + slack)
+
+
+def test_invariance_under_translation_rotation_relabelling():
+    p = dense_random_packing(90, 8.0, seed=7)
+    c = np.array([2.5, 5.0])
+    sizes = [2.0, 3.5, 5.0, 6.5, 7.5]
+    base = sweep_nullity(ContactNetwork.from_packing(p), sizes, c).nullities
+    shift = np.array([1.25, -3.5])  # dyadic: the moved configuration stays exact
+    moved = Packing(p.positions + shift, p.radii, p.box)
+    assert np.array_equal(sweep_nullity(ContactNetwork.from_packing(moved), sizes,
+                                        c + shift).nullities, base)
+    L = p.box[0]
+    rot = Packing(np.column_stack([L - p.positions[:, 1], p.positions[:, 0]]), p.radii, p.box)
+    assert np.array_equal(sweep_nullity(ContactNetwork.from_packing(rot), sizes,
+                                        [L - c[1], c[0]]).nullities, base)
+    perm = np.random.default_rng(1).permutation(p.n)
+    relab = Packing(p.positions[perm], p.radii[perm], p.box)
+    assert np.array_equal(sweep_nullity(ContactNetwork.from_packing(relab), sizes, c).nullities,
+                          base)
+
+
+def test_region_counts_match_regions():
+    net = ContactNetwork.from_packing(dense_random_packing(90, 8.0, seed=3))
+    c = (7.7, 0.2)
+    sizes = np.array([0.5, 1.0, 2.2, 4.0, 6.0, 7.9, 8.0])
+    counts = region_counts(net, c, sizes)
+    for k, R in enumerate(sizes):
+        reg = Region(net, build_system.__globals__["Boundary"](float(R), c))
+        assert counts["n_contacts"][k] == reg.n_contacts
+        assert counts["n_grains"][k] == reg.n_grains
+        assert counts["n_interior"][k] == reg.n_interior
+        assert counts["nominal_nullity"][k] == reg.nominal_nullity
+        assert counts["wraps"][k] == reg.wraps
+
+
+def test_saturated_sweep_reports_system_size():
+    net = ContactNetwork.from_packing(dense_random_packing(90, 8.0, seed=3))
+    sw = sweep_nullity(net, [0.5, 0.8], (4.0, 4.0))
+    if not np.any(sw.nullities > 0):
+        assert sw.saturated and sw.R0 == 8.0
+    with pytest.raises(RegionError, match="no size"):
+        sweep_nullity(net, [1e-3], (4.0, 4.0))
+    with pytest.raises(RegionError):
+        sweep_nullity(net, [-1.0, 2.0], (4.0, 4.0))
+    with pytest.raises(ValueError, match="unknown method"):
+        sweep_nullity(net, [2.0], (4.0, 4.0), "magic")
+
+
+def _triangular_crystal(nx: int = 8, ny: int = 8, a: float = 0.96875) -> Packing:
+    """Equal disks (d = 1) on a compressed triangular lattice; dyadic spacing, so the
+    stored geometry is exactly as intended up to the rounding of sqrt(3)."""
+    h = a * np.sqrt(3) / 2
+    pts = [((i + 0.5 * (j % 2)) * a + 0.1, j * h + 0.1) for j in range(ny) for i in range(nx)]
+    return Packing(np.array(pts), np.full(len(pts), 0.5), [nx * a, ny * h])
+
+
+def _wheels(net: ContactNetwork, interior: set[int]) -> int:
+    """Complete wheels: a grain whose 6 spokes and 6 rim bonds are all variable."""
+    nbrs: dict[int, set[int]] = {g: set() for g in range(net.packing.n)}
+    for u, v in zip(net.i.tolist(), net.j.tolist(), strict=True):
+        nbrs[u].add(v)
+        nbrs[v].add(u)
+
+    def variable(u: int, v: int) -> bool:
+        return u in interior or v in interior
+
+    count = 0
+    for g, nb in nbrs.items():
+        rim = [(u, v) for u in nb for v in nb if u < v and v in nbrs[u]]
+        if len(nb) == 6 and len(rim) == 6 and all(variable(g, x) for x in nb) \
+                and all(variable(u, v) for u, v in rim):
+            count += 1
+    return count
+
+
+def test_triangular_crystal_nullity_counts_wheel_moves():
+    """In a triangulated window every self-stress is a combination of wheel moves (one per
+    complete hexagon), and they are independent: dn = number of complete wheels. The whole
+    periodic crystal has force-row rank 2N - 2 (rigid on the torus, two translations) and the
+    three families of lattice-line stresses give the three stress rows: dn = N - 1."""
+    p = _triangular_crystal()
+    net = ContactNetwork.from_packing(p)
+    assert net.n_contacts == 3 * p.n and not net.rattler.any()
+    box = p.box
+    for frac in ([0.5, 0.5], [0.3, 0.7], [0.55, 0.45]):
+        center = box * frac + [0.013, 0.021]
+        for R in (2.0, 3.0, 3.5, 4.0, 4.5, 5.0):
+            system = build_system(net, R, center)
+            assert not system.wraps
+            dn = {m: nullity(system, m).nullity for m in METHODS}
+            wheels = _wheels(net, set(system.region.interior.tolist()))
+            assert dn == {m: wheels for m in METHODS}, (R, frac, dn, wheels)
+    whole = build_system(net, box.max(), (0.0, 0.0))
+    assert nullity(whole, "exact").nullity == p.n - 1 == nullity(whole, "auto").nullity
+
+
+def test_wrapped_crystal_has_special_position_stresses():
+    """A window that wraps around the torus contains whole straight lattice lines. A line of
+    collinear bonds that closes on itself balances every grain on it, so it is a self-stress
+    that a generic perturbation of the positions destroys: exact nullity exceeds generic."""
+    p = _triangular_crystal()
+    net = ContactNetwork.from_packing(p)
+    system = build_system(net, 6.0, p.box / 2 + [0.013, 0.021])
+    assert system.wraps
+    exact = nullity(system, "exact").nullity
+    assert nullity(system, "auto").nullity == exact
+    assert exact > nullity(system, "generic").nullity
