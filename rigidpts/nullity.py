@@ -182,6 +182,8 @@ def _rank(system: ForceBalanceSystem, method: str) -> tuple[int, float | None, b
 
 
 def _generic_rank(system: ForceBalanceSystem) -> int:
+    """Pebble game for a planar region; the frontal pass on random integer positions (same
+    contacts and periodic shifts) for a wrapped region or the whole periodic system."""
     net = system.network
     if not system.wraps:
         from rigidpts.rank.pebble import pebble_game
@@ -190,12 +192,12 @@ def _generic_rank(system: ForceBalanceSystem) -> int:
         row_of[system.grains] = np.arange(system.n_grains)
         u, v = row_of[net.i[system.contacts]], row_of[net.j[system.contacts]]
         return int(pebble_game(system.n_grains, u, v).generic_rank)
-    from rigidpts.rank.generic import generic_rank_randomized
+    from rigidpts.rank.incremental import incremental_ranks
 
-    return int(generic_rank_randomized(
-        net.i, net.j, net.shift, net.packing.n, net.packing.box, system.contacts,
-        system.grains, stress_rows=system.is_whole, seed=0,
-    ))
+    boundary = system.region.boundary
+    res = incremental_ranks(net, boundary.center, [boundary.size], stress_rows=system.is_whole,
+                            generic=True)
+    return int(res.rank[0])
 
 
 def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike) -> dict:

@@ -62,12 +62,18 @@ def test_sweep_auto_equals_per_size_exact_and_is_monotone(jammed):
 
 def test_whole_system_nullity_matches_the_periodic_count(jammed):
     """Force rows of a rigid periodic packing in a fixed box have rank 2N'-2 (two
-    translations); the three stress rows add three, so dn = n - (2N' + 1) = nominal + 2."""
+    translations), leaving self-stresses of dimension s = n - 2N' + 2. The three stress rows
+    restricted to them have rank min(3, s) (a jammed packing has s >= 1: f0 itself). So
+    dn = max(0, n - (2N' + 1)): nominal + 2 above isostaticity, 0 at n = 2N' - 1."""
+    saw_isostatic = saw_hyperstatic = False
     for net in jammed:
         system = build_system(net, net.packing.box.max(), (0.0, 0.0))
-        expected = net.n_contacts - (2 * net.n_nonrattlers + 1)
-        assert _all_methods(system) == {m: expected for m in METHODS}
-        assert system.nominal_nullity + 2 == expected
+        excess = net.n_contacts - (2 * net.n_nonrattlers + 1)
+        assert net.n_contacts >= net.n_contacts_isostatic
+        assert _all_methods(system) == {m: max(0, excess) for m in METHODS}
+        saw_isostatic |= excess < 0
+        saw_hyperstatic |= excess > 0
+    assert saw_hyperstatic
 
 
 def test_counting_bounds_on_random_regions():

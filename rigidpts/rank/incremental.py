@@ -27,7 +27,7 @@ from rigidpts.rank.frontal import (
 )
 from rigidpts.region import contact_entry_sizes, entry_sizes
 
-__all__ = ["exact_separations", "IncrementalRanks", "incremental_ranks"]
+__all__ = ["exact_separations", "random_separations", "IncrementalRanks", "incremental_ranks"]
 
 
 def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int]:
@@ -48,12 +48,26 @@ def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int
     return D.reshape(-1, 2), K
 
 
+def random_separations(network: ContactNetwork, p: int, seed: int | None = 0) -> NDArray:
+    """Separations ``P_j + shift * Lambda - P_i`` for random positions ``P`` and a random
+    lattice ``Lambda`` in ``F_p``: the same combinatorics and periodic shifts, generic
+    geometry. The rank of these columns is the generic rank with probability at least
+    ``1 - (r + 3) / p`` (Schwartz-Zippel; an ``r x r`` minor has degree at most ``r + 3``).
+    """
+    rng = np.random.default_rng(seed)
+    P = rng.integers(0, p, size=(network.packing.n, 2)).astype(object)
+    lam = rng.integers(0, p, size=2).astype(object)
+    D = P[network.j] + network.shift.astype(object) * lam - P[network.i]
+    return D.reshape(-1, 2)
+
+
 def _columns_mod_p(
-    network: ContactNetwork, stress_rows: bool, p: int
+    network: ContactNetwork, stress_rows: bool, p: int, D: NDArray | None = None
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """CSC arrays (ptr, rows, values mod p) of the integer columns on global rows 2g, 2g+1
-    (stress rows at 2N, 2N+1, 2N+2)."""
-    D, _ = exact_separations(network)
+    (stress rows at 2N, 2N+1, 2N+2), from separations ``D`` (exact ones by default)."""
+    if D is None:
+        D, _ = exact_separations(network)
     n = network.n_contacts
     dx = np.array([int(v) % p for v in D[:, 0]], dtype=np.int64) if n else np.zeros(0, np.int64)
     dy = np.array([int(v) % p for v in D[:, 1]], dtype=np.int64) if n else np.zeros(0, np.int64)
@@ -107,13 +121,15 @@ def incremental_ranks(
     stress_rows: bool = False,
     prime: int | None = None,
     seed: int | None = None,
+    generic: bool = False,
 ) -> IncrementalRanks:
     """Exact (mod ``prime``) ranks of ``A(R)`` for every size, in one pass.
 
     With ``stress_rows`` the three stress rows are attached to every column; that is the
     whole-system matrix once every contact is in (pass a size above ``max(L)``, which
     inserts every contact). The prime is drawn uniformly from the primes in
-    ``[2^49, 2^50)`` with ``seed`` (reproducible by default), unless given.
+    ``[2^49, 2^50)`` with ``seed`` (reproducible by default), unless given. With
+    ``generic`` the columns use :func:`random_separations` (same seed): the generic rank.
 
     Examples
     --------
@@ -154,7 +170,8 @@ def incremental_ranks(
     order = np.lexsort((kind, thr))
     ev_type, ev_index = kind[order], index[order]
     n_rows = 2 * network.packing.n + (3 if stress_rows else 0)
-    col_ptr, col_rows, col_vals = _columns_mod_p(network, stress_rows, prime)
+    D = random_separations(network, prime, seed) if generic else None
+    col_ptr, col_rows, col_vals = _columns_mod_p(network, stress_rows, prime, D)
     capacity = _front_capacity(network, ev_type, ev_index) + (3 if stress_rows else 0) + 2
     rec_n, rec_rank, independent, peak = run_frontal(
         col_ptr, col_rows, col_vals, n_rows, ev_type, ev_index, np.int64(prime), capacity

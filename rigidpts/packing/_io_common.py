@@ -1,0 +1,288 @@
+"""Helpers shared by the ``.npz`` and ``.gsd`` readers and writers (internal).
+
+Metadata values are scalars: ``bool``, ``int`` (stored as int64), ``float`` (float64), ``str``,
+or a NumPy scalar / 0-d array of kind bool, signed or unsigned integer (8 to 64 bits),
+float32/float64 or unicode string. They are stored with their dtype and come back bit-identical;
+values whose dtype is the Python-native one (bool, int64, float64, str) come back as Python
+scalars, the others as NumPy scalars of their dtype.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rigidpts.errors import InvalidPackingError, PackingFormatError
+from rigidpts.packing.model import Packing
+
+__all__ = [
+    "FORMAT_VERSION",
+    "STRUCTURAL_KEYS",
+    "PrecisionWarning",
+    "atomic_write",
+    "check_metadata_key",
+    "check_packings",
+    "decode_scalar",
+    "encode_scalar",
+    "make_packing",
+    "resolve_frame",
+    "storable_metadata",
+]
+
+FORMAT_VERSION = 1
+"""The rigidpts file-format version written to every file."""
+
+STRUCTURAL_KEYS = frozenset({"positions", "radii", "box", "k", "format_version", "n_frames"})
+"""Names that carry the packing itself and cannot be used as metadata keys."""
+
+_INT64 = np.iinfo(np.int64)
+_KEY_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.+-")
+
+
+class PrecisionWarning(UserWarning):
+    """A packing was read from float32 data: equilibrium is lost at the 1e-7 level.
+
+    Raised (as a warning) when a ``.gsd`` frame has no float64 ``log/rigidpts/*`` chunks, e.g.
+    a file written by HOOMD-blue. Re-minimise such a packing before any rigidity analysis.
+    """
+
+
+def check_metadata_key(key: object) -> str:
+    """Return ``key`` if it can name a metadata entry, else raise :class:`PackingFormatError`.
+
+    Keys are non-empty strings of letters, digits and ``_ . + -``, other than the structural
+    names ``positions, radii, box, k, format_version, n_frames``.
+
+    Examples
+    --------
+    >>> check_metadata_key("phi_J")
+    'phi_J'
+    >>> check_metadata_key("box")
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.PackingFormatError: metadata key 'box' is reserved for the packing itself
+    """
+    if not isinstance(key, str) or not key or not set(key) <= _KEY_CHARS:
+        raise PackingFormatError(
+            f"metadata key {key!r} is not allowed: use a non-empty string of letters, digits"
+            " and '_.+-'"
+        )
+    if key in STRUCTURAL_KEYS:
+        raise PackingFormatError(f"metadata key {key!r} is reserved for the packing itself")
+    return key
+
+
+def _check_dtype(key: str, dtype: np.dtype) -> None:
+    kind, size = dtype.kind, dtype.itemsize
+    if kind in "biuU" or (kind == "f" and size in (4, 8)):
+        return
+    raise PackingFormatError(
+        f"metadata {key!r} has dtype {dtype}; metadata must be bool, integer, float32/float64"
+        " or str"
+    )
+
+
+def encode_scalar(key: str, value: Any) -> NDArray:
+    """Metadata value as a 0-d array of its dtype, or :class:`PackingFormatError`.
+
+    Examples
+    --------
+    >>> encode_scalar("seed", 7).dtype, encode_scalar("dphi", np.float32(1e-3)).dtype
+    (dtype('int64'), dtype('float32'))
+    """
+    if isinstance(value, np.ndarray | np.generic):
+        arr = np.asarray(value)
+        if arr.ndim != 0:
+            raise PackingFormatError(
+                f"metadata {key!r} is an array of shape {arr.shape}; only scalars are stored"
+            )
+    elif isinstance(value, bool):
+        arr = np.array(value, dtype=np.bool_)
+    elif isinstance(value, int):
+        if not _INT64.min <= value <= _INT64.max:
+            raise PackingFormatError(
+                f"metadata {key!r} = {value} does not fit in int64; store it as a string"
+            )
+        arr = np.array(value, dtype=np.int64)
+    elif isinstance(value, float):
+        arr = np.array(value, dtype=np.float64)
+    elif isinstance(value, str):
+        arr = np.array(value, dtype=np.str_)
+    else:
+        raise PackingFormatError(
+            f"metadata {key!r} has type {type(value).__name__}; metadata values must be"
+            " scalars (bool, int, float, str, or a NumPy scalar of those kinds)"
+        )
+    _check_dtype(key, arr.dtype)
+    if arr.dtype.kind == "U":
+        text = value if isinstance(value, str) else str(arr[()])
+        if "\x00" in text:  # NumPy strips trailing NULs: refuse rather than alter the value
+            raise PackingFormatError(f"metadata {key!r} contains a NUL character")
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError as exc:
+            raise PackingFormatError(f"metadata {key!r} is not valid Unicode: {exc}") from None
+    return arr
+
+
+def decode_scalar(where: str, key: str, arr: Any) -> Any:
+    """The metadata value held by a 0-d array read from a file.
+
+    Python scalars for bool, int64, float64 and str; NumPy scalars for other dtypes.
+
+    Examples
+    --------
+    >>> decode_scalar("f.npz", "seed", np.array(7)), decode_scalar("f.npz", "x", np.array(7, "i4"))
+    (7, np.int32(7))
+    """
+    if not isinstance(arr, np.ndarray):
+        raise PackingFormatError(f"{where}: metadata {key!r} is not a NumPy array")
+    if arr.ndim != 0:
+        raise PackingFormatError(
+            f"{where}: metadata {key!r} has shape {arr.shape}; metadata must be scalars (0-d)"
+        )
+    try:
+        _check_dtype(key, arr.dtype)
+    except PackingFormatError as exc:
+        raise PackingFormatError(f"{where}: {exc}") from None
+    value = arr[()]
+    kind, size = arr.dtype.kind, arr.dtype.itemsize
+    if kind == "b":
+        return bool(value)
+    if kind == "U":
+        return str(value)
+    if (kind, size) == ("i", 8):
+        return int(value)
+    if (kind, size) == ("f", 8):
+        return float(value)
+    return value
+
+
+def make_packing(
+    where: str,
+    positions: Any,
+    radii: Any,
+    box: Any,
+    k: Any,
+    metadata: dict[str, Any],
+) -> Packing:
+    """Build a :class:`Packing` from file data; errors name ``where`` (file and frame)."""
+    for name, arr in (("positions", positions), ("radii", radii), ("box", box)):
+        if isinstance(arr, np.ndarray) and arr.dtype.kind == "f" and arr.dtype.itemsize > 8:
+            raise InvalidPackingError(
+                f"{where}: {name} has dtype {arr.dtype}; rigidpts works in float64 and will not"
+                " round it silently"
+            )
+    if k is None:
+        k_value = 1.0
+    else:
+        k_arr = np.asarray(k)
+        if k_arr.ndim != 0 or k_arr.dtype.kind not in "fiu" or k_arr.dtype.itemsize > 8:
+            raise InvalidPackingError(
+                f"{where}: k must be a real scalar, got dtype {k_arr.dtype} shape {k_arr.shape}"
+            )
+        k_value = float(k_arr)
+    try:
+        return Packing(positions, radii, box, k_value, metadata)
+    except InvalidPackingError as exc:
+        raise InvalidPackingError(f"{where}: {exc}") from exc
+
+
+def check_packings(packings: Iterable[Packing]) -> list[Packing]:
+    """A non-empty list of :class:`Packing` with storable metadata, or raise."""
+    if isinstance(packings, Packing):
+        raise TypeError("save_packings takes a sequence of packings; use save_packing for one")
+    result = list(packings)
+    if not result:
+        raise PackingFormatError("cannot save an empty list of packings")
+    for i, p in enumerate(result):
+        if not isinstance(p, Packing):
+            raise TypeError(f"item {i} is a {type(p).__name__}, not a Packing")
+        storable_metadata(p)
+    return result
+
+
+def storable_metadata(p: Packing) -> dict[str, Any]:
+    """``p.metadata`` as it is written: validated, without a redundant ``"k"`` entry.
+
+    The spring constant lives in ``Packing.k`` (the file key ``k``). A metadata entry
+    ``"k"`` is accepted only if it equals ``p.k``; it is then not stored a second time, so it
+    is absent from the metadata read back. A different value raises
+    :class:`PackingFormatError`.
+
+    Examples
+    --------
+    >>> p = Packing([[0.5, 0.5], [1.5, 0.5]], [0.5, 0.5], [3.0, 3.0], 2.0, {"k": 2, "seed": 1})
+    >>> storable_metadata(p)
+    {'seed': 1}
+    """
+    metadata = dict(p.metadata)
+    if "k" in metadata:
+        value = metadata.pop("k")
+        real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+            value, bool | np.bool_
+        )
+        if not real or float(value) != p.k:
+            raise PackingFormatError(
+                f"metadata 'k' = {value!r} conflicts with the spring constant Packing.k ="
+                f" {p.k!r}; the file key 'k' stores Packing.k"
+            )
+    for key, value in metadata.items():
+        encode_scalar(check_metadata_key(key), value)
+    return metadata
+
+
+def resolve_frame(where: str, n_frames: int, frame: int | None) -> int:
+    """The frame index (0-based, negative counts from the end) ``load_packing`` reads.
+
+    Examples
+    --------
+    >>> resolve_frame("t.gsd", 3, -1), resolve_frame("p.npz", 1, None)
+    (2, 0)
+    """
+    if frame is None:
+        if n_frames == 1:
+            return 0
+        raise PackingFormatError(
+            f"{where} holds {n_frames} packings (frames 0..{n_frames - 1}); pass frame=k to"
+            " choose one, or call load_packings to read them all"
+        )
+    if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
+        raise TypeError(f"frame must be an integer or None, got {type(frame).__name__}")
+    if not -n_frames <= frame < n_frames:
+        raise PackingFormatError(
+            f"frame {frame} is out of range: {where} holds {n_frames} packing(s)"
+            f" (frames 0..{n_frames - 1})"
+        )
+    return int(frame) % n_frames
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a fresh temporary file next to ``path``, then rename it.
+
+    The temporary file sits in the same directory (so :func:`os.replace` is atomic); it is
+    removed if ``write`` fails, and ``path`` is then left untouched.
+    """
+    path = Path(path)
+    while True:
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # umask applies
+        except FileExistsError:  # pragma: no cover - a 48-bit collision
+            continue
+        os.close(fd)
+        break
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

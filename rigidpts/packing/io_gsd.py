@@ -1,0 +1,382 @@
+"""GSD trajectories (HOOMD-blue schema), one frame per packing, float64 kept losslessly.
+
+The standard HOOMD chunks are written for other tools (box-centred float32 positions, Lz = 0,
+``dimensions = 2``, ``diameter = 2 R``, types ``A`` small / ``B`` large). Because float32
+destroys mechanical equilibrium near jamming, every frame also carries the exact float64
+state in ``log/rigidpts/*`` chunks, which the reader prefers. Frames without them (files from
+HOOMD) are read from the float32 chunks with a :class:`PrecisionWarning`. See ``docs/files.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gsd.fl
+import gsd.hoomd
+import numpy as np
+from numpy.typing import NDArray
+
+from rigidpts.errors import PackingFormatError
+from rigidpts.packing._io_common import (
+    FORMAT_VERSION,
+    PrecisionWarning,
+    atomic_write,
+    check_packings,
+    decode_scalar,
+    encode_scalar,
+    make_packing,
+    resolve_frame,
+    storable_metadata,
+)
+from rigidpts.packing.model import Packing
+
+__all__ = [
+    "PrecisionWarning",
+    "box_centred_float32",
+    "load_gsd_packing",
+    "load_gsd_packings",
+    "save_gsd_packing",
+    "save_gsd_packings",
+]
+
+_NS = "log/rigidpts/"  # chunk-name prefix of the float64 state
+_META = "meta/"  # metadata values live under log/rigidpts/meta/<key>
+_POSITION_TOL = 1e-6  # float32 vs float64 agreement, relative to max(L)
+
+
+def box_centred_float32(positions: NDArray, box: NDArray) -> NDArray[np.float32]:
+    """Positions in ``[0, L)`` as HOOMD float32 coordinates in ``[-L32/2, L32/2)``.
+
+    ``L32`` is the float32 box written to ``configuration/box``; a coordinate that rounds
+    onto the upper face is moved to the lower one, so HOOMD accepts every particle.
+
+    Examples
+    --------
+    >>> box_centred_float32(np.array([[0.0, 2.999999999]]), np.array([3.0, 3.0])).tolist()
+    [[-1.5, -1.5]]
+    """
+    box32 = np.asarray(box, dtype=np.float32)
+    half = box32 / np.float32(2)
+    c32 = (np.asarray(positions, dtype=np.float64) - box / 2.0).astype(np.float32)
+    c32 = np.where(c32 >= half, c32 - box32, c32)
+    return np.where(c32 < -half, c32 + box32, c32).astype(np.float32)
+
+
+def _frame(p: Packing, step: int) -> gsd.hoomd.Frame:
+    frame = gsd.hoomd.Frame()
+    frame.configuration.step = step
+    frame.configuration.dimensions = 2
+    frame.configuration.box = [p.box[0], p.box[1], 0.0, 0.0, 0.0, 0.0]
+    frame.particles.N = p.n
+    position = np.zeros((p.n, 3), dtype=np.float32)
+    position[:, :2] = box_centred_float32(p.positions, p.box)
+    frame.particles.position = position
+    frame.particles.diameter = (2.0 * p.radii).astype(np.float32)
+    sizes = np.unique(p.radii)
+    if len(sizes) <= 2:
+        frame.particles.types = ["A", "B"][: len(sizes)]
+        frame.particles.typeid = np.searchsorted(sizes, p.radii).astype(np.uint32)
+    else:  # polydisperse: one type, the sizes live in the diameters
+        frame.particles.types = ["A"]
+        frame.particles.typeid = np.zeros(p.n, dtype=np.uint32)
+    log: dict[str, NDArray] = {
+        "rigidpts/format_version": np.array([FORMAT_VERSION], dtype=np.int64),
+        "rigidpts/positions": np.ascontiguousarray(p.positions, dtype=np.float64),
+        "rigidpts/radii": np.ascontiguousarray(p.radii, dtype=np.float64),
+        "rigidpts/box": np.ascontiguousarray(p.box, dtype=np.float64),
+        "rigidpts/k": np.array([p.k], dtype=np.float64),
+    }
+    types: dict[str, str] = {}
+    for key, value in storable_metadata(p).items():
+        arr = encode_scalar(key, value)
+        if arr.dtype.kind == "U":
+            types[key], chunk = "str", np.frombuffer(str(arr).encode("utf-8"), dtype=np.uint8)
+        elif arr.dtype.kind == "b":
+            types[key], chunk = "bool", arr.astype(np.uint8).reshape(1)
+        else:
+            native = arr.astype(arr.dtype.newbyteorder("="))
+            types[key], chunk = native.dtype.name, native.reshape(1)
+        log["rigidpts/" + _META + key] = chunk
+    log["rigidpts/metadata"] = np.frombuffer(json.dumps(types).encode("utf-8"), dtype=np.uint8)
+    frame.log = log
+    return frame
+
+
+def save_gsd_packings(path: str | os.PathLike[str], packings: Sequence[Packing]) -> None:
+    """Write packings as the frames of a HOOMD GSD file (atomically).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = Packing([[0.5, 0.5], [1.5, 0.5]], [0.5, 0.7], [3.0, 3.0], metadata={"dphi": 1e-3})
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_gsd_packings(os.path.join(d, "t.gsd"), [p, p])
+    ...     with gsd.hoomd.open(os.path.join(d, "t.gsd")) as t:
+    ...         len(t), t[0].particles.types, t[0].log["rigidpts/meta/dphi"].tolist()
+    (2, ['A', 'B'], [0.001])
+    """
+    frames = [_frame(p, i) for i, p in enumerate(check_packings(packings))]
+
+    def write(tmp: Path) -> None:
+        with gsd.hoomd.open(os.fspath(tmp), mode="w") as traj:
+            for frame in frames:
+                traj.append(frame)
+
+    atomic_write(path, write)
+
+
+def save_gsd_packing(path: str | os.PathLike[str], packing: Packing) -> None:
+    """Write one packing as a one-frame GSD file (atomically)."""
+    save_gsd_packings(path, [packing])
+
+
+class _Trajectory:
+    """An open GSD file (read with :mod:`gsd.fl`); frames are built on demand.
+
+    ``gsd.hoomd`` is not used for reading: it substitutes frame 0's log chunks for missing
+    ones (so a HOOMD frame appended to a rigidpts file would inherit stale float64 state) and
+    fails on log chunks present in a later frame only. The few standard chunks needed are
+    read here with the schema's fallback rules (this frame, else frame 0, else the default).
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = os.fspath(path)
+        with open(self.path, "rb"):  # FileNotFoundError etc. propagate unchanged
+            pass
+        try:
+            self.file = gsd.fl.open(self.path, mode="r")
+        except (RuntimeError, ValueError, OSError) as exc:
+            raise PackingFormatError(
+                f"{self.path} is not a readable HOOMD GSD file: {exc}"
+            ) from exc
+        version = tuple(self.file.schema_version)
+        if self.file.schema != "hoomd" or not (1, 0) <= version < (3, 0):
+            self.file.close()
+            raise PackingFormatError(
+                f"{self.path} is not a readable HOOMD GSD file: schema {self.file.schema!r}"
+                f" version {version}"
+            )
+        if self.file.nframes == 0:
+            self.file.close()
+            raise PackingFormatError(f"{self.path} holds no frames")
+        self.imprecise: list[int] = []
+
+    def __len__(self) -> int:
+        return int(self.file.nframes)
+
+    def __enter__(self) -> _Trajectory:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.file.close()
+
+    def _read(self, index: int, name: str) -> NDArray:
+        try:
+            return self.file.read_chunk(frame=index, name=name)
+        except Exception as exc:
+            raise PackingFormatError(
+                f"{self.path}, frame {index}: chunk {name} cannot be read: {exc}"
+            ) from exc
+
+    def _standard(self, index: int, name: str, per_particle_n: int | None = None) -> Any:
+        """A standard chunk of frame ``index``, else of frame 0 (same N), else None."""
+        if self.file.chunk_exists(frame=index, name=name):
+            return self._read(index, name)
+        if index and self.file.chunk_exists(frame=0, name=name):
+            if per_particle_n is None or per_particle_n == self._n(0):
+                return self._read(0, name)
+        return None
+
+    def _scalar(self, index: int, name: str, default: int) -> int:
+        chunk = self._standard(index, name)
+        if chunk is None:
+            return default
+        if chunk.shape != (1,) or chunk.dtype.kind not in "iu":
+            raise PackingFormatError(f"{self.path}, frame {index}: malformed chunk {name}")
+        return int(chunk[0])
+
+    def _n(self, index: int) -> int:
+        return self._scalar(index, "particles/N", 0)
+
+    def _has(self, index: int, name: str) -> bool:
+        return bool(self.file.chunk_exists(frame=index, name=_NS + name))
+
+    def _chunk(self, index: int, name: str) -> NDArray:
+        return self._read(index, _NS + name)
+
+    def packing(self, index: int) -> Packing:
+        where = f"{self.path}, frame {index}"
+        box = self._standard(index, "configuration/box")
+        box6 = np.array([1, 1, 1, 0, 0, 0] if box is None else box, dtype=np.float64)
+        if box6.shape != (6,):
+            raise PackingFormatError(f"{where}: configuration/box must have 6 entries")
+        dimensions = self._scalar(index, "configuration/dimensions", 3)  # schema default 3
+        if dimensions != 2:
+            raise PackingFormatError(
+                f"{where}: configuration/dimensions is {dimensions}; rigidpts reads 2D"
+                " packings only"
+            )
+        if box6[3] != 0.0:
+            raise PackingFormatError(f"{where}: tilted box (xy = {box6[3]}) is not supported")
+        n = self._n(index)
+        position = self._standard(index, "particles/position", n)
+        position = np.zeros((n, 3), np.float32) if position is None else position
+        if position.shape != (n, 3) or np.any(position[:, 2] != 0):
+            raise PackingFormatError(f"{where}: particles/position must be (N, 3) with z = 0")
+        diameter = self._standard(index, "particles/diameter", n)
+        diameter = np.ones(n, np.float32) if diameter is None else diameter
+        if diameter.shape != (n,):
+            raise PackingFormatError(f"{where}: particles/diameter must have N = {n} entries")
+        if self._has(index, "format_version") or self._has(index, "positions"):
+            return self._exact(index, where, box6[:2], position, diameter)
+        self.imprecise.append(index)
+        box = box6[:2]
+        return make_packing(
+            where,
+            position[:, :2].astype(np.float64) + box / 2.0,
+            diameter.astype(np.float64) / 2.0,
+            box,
+            None,
+            {},
+        )
+
+    def _exact(
+        self, index: int, where: str, box32: NDArray, position: NDArray, diameter: NDArray
+    ) -> Packing:
+        required = ("format_version", "positions", "radii", "box")
+        missing = [name for name in required if not self._has(index, name)]
+        if missing:
+            raise PackingFormatError(f"{where}: incomplete rigidpts state, missing {missing}")
+        version = self._chunk(index, "format_version")
+        if version.shape != (1,) or version.dtype.kind not in "iu":
+            raise PackingFormatError(f"{where}: malformed {_NS}format_version")
+        if int(version[0]) != FORMAT_VERSION:
+            raise PackingFormatError(
+                f"{where}: unknown format_version {int(version[0])}; this rigidpts reads"
+                f" version {FORMAT_VERSION}"
+            )
+        k = self._chunk(index, "k") if self._has(index, "k") else None
+        if k is not None:
+            k = k.reshape(()) if k.shape == (1,) else k
+        packing = make_packing(
+            where,
+            self._chunk(index, "positions"),
+            self._chunk(index, "radii"),
+            self._chunk(index, "box"),
+            k,
+            self._metadata(index, where),
+        )
+        self._check_agreement(where, packing, box32, position, diameter)
+        return packing
+
+    def _metadata(self, index: int, where: str) -> dict[str, Any]:
+        if not self._has(index, "metadata"):
+            return {}
+        try:
+            types = json.loads(self._chunk(index, "metadata").tobytes().decode("utf-8"))
+        except ValueError as exc:  # includes UnicodeDecodeError and JSONDecodeError
+            raise PackingFormatError(f"{where}: malformed {_NS}metadata: {exc}") from exc
+        if not isinstance(types, dict):
+            raise PackingFormatError(f"{where}: {_NS}metadata must be a JSON object")
+        metadata: dict[str, Any] = {}
+        for key, tag in types.items():
+            name = _META + key
+            if not self._has(index, name):
+                raise PackingFormatError(f"{where}: missing metadata chunk {_NS}{name}")
+            chunk = self._chunk(index, name)
+            if tag == "str" and chunk.dtype == np.uint8:
+                try:
+                    arr = np.array(chunk.tobytes().decode("utf-8"), dtype=np.str_)
+                except UnicodeDecodeError as exc:
+                    raise PackingFormatError(f"{where}: {_NS}{name} is not UTF-8") from exc
+            elif tag == "bool" and chunk.shape == (1,) and chunk[0] in (0, 1):
+                arr = chunk.astype(np.bool_).reshape(())
+            elif chunk.shape == (1,) and chunk.dtype.name == tag:
+                arr = chunk.reshape(())
+            else:
+                raise PackingFormatError(
+                    f"{where}: metadata chunk {_NS}{name} ({chunk.dtype}, {chunk.shape}) does"
+                    f" not match its declared type {tag!r}"
+                )
+            metadata[key] = decode_scalar(where, key, arr)
+        return metadata
+
+    @staticmethod
+    def _check_agreement(
+        where: str, p: Packing, box32: NDArray, position: NDArray, diameter: NDArray
+    ) -> None:
+        """The float64 state must describe the same packing as the standard chunks."""
+        diameter = diameter.astype(np.float64)
+        ok = position.shape[0] == p.n and diameter.shape == (p.n,)
+        ok = ok and bool(np.all(np.abs(box32 - p.box) <= _POSITION_TOL * p.box))
+        ok = ok and bool(np.all(np.abs(diameter - 2 * p.radii) <= _POSITION_TOL * 2 * p.radii))
+        if ok:
+            delta = position[:, :2].astype(np.float64) + p.box / 2.0 - p.positions
+            delta -= np.round(delta / p.box) * p.box
+            ok = bool(np.all(np.abs(delta) <= _POSITION_TOL * p.box.max()))
+        if not ok:
+            raise PackingFormatError(
+                f"{where}: the float64 chunks {_NS}* disagree with the standard particle chunks"
+                " (N, box, diameter or position); the frame was modified by another program"
+                " after rigidpts wrote it"
+            )
+
+    def warn(self, stacklevel: int) -> None:
+        if self.imprecise:
+            n_bad = len(self.imprecise)
+            frames = self.imprecise if n_bad <= 10 else f"{n_bad} frames"
+            warnings.warn(
+                f"{self.path}: frame(s) {frames} carry no float64 state ({_NS}*), e.g. a file"
+                " written by HOOMD-blue; the packing was built from the float32 chunks, so"
+                " positions, radii and box are rounded at the 1e-7 level and mechanical"
+                " equilibrium is lost. Re-minimise it before rigidity analysis.",
+                PrecisionWarning,
+                stacklevel=stacklevel + 1,
+            )
+
+
+def load_gsd_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> list[Packing]:
+    """Every frame of a GSD file as a packing.
+
+    Warns :class:`PrecisionWarning` if some frame lacks the float64 ``log/rigidpts/*`` state.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = Packing([[0.5, 0.5], [1.5, 0.5]], [0.5, 0.5], [3.0, 3.0])
+    >>> frames = [p, p.scaled_to_phi(0.1)]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_gsd_packings(os.path.join(d, "t.gsd"), frames)
+    ...     back = load_gsd_packings(os.path.join(d, "t.gsd"))
+    >>> [np.array_equal(q.box, f.box) for q, f in zip(back, frames)]
+    [True, True]
+    """
+    with _Trajectory(path) as traj:
+        packings = [traj.packing(i) for i in range(len(traj))]
+        traj.warn(_stacklevel + 1)
+    return packings
+
+
+def load_gsd_packing(
+    path: str | os.PathLike[str], frame: int | None = None, *, _stacklevel: int = 1
+) -> Packing:
+    """One frame of a GSD file; ``frame`` is required if the file holds several.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = Packing([[0.5, 0.5], [1.5, 0.5]], [0.5, 0.5], [3.0, 3.0])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_gsd_packing(os.path.join(d, "p.gsd"), p)
+    ...     np.array_equal(load_gsd_packing(os.path.join(d, "p.gsd")).positions, p.positions)
+    True
+    """
+    with _Trajectory(path) as traj:
+        packing = traj.packing(resolve_frame(traj.path, len(traj), frame))
+        traj.warn(_stacklevel + 1)
+    return packing
