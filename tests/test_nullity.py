@@ -196,3 +196,38 @@ def test_wrapped_crystal_has_special_position_stresses():
     exact = nullity(system, "exact").nullity
     assert nullity(system, "auto").nullity == exact
     assert exact > nullity(system, "generic").nullity
+
+
+def _squeezed_grain(delta: float) -> Packing:
+    """A small grain B whose three contacts are collinear up to ``delta``: one neighbour on
+    the left, two on the right, offset by +-delta. At delta = 0, B can slide perpendicular to
+    the line to first order (a flex), so rank A drops; near 0 the flex is a tiny singular
+    value that float arithmetic cannot resolve. B, U, W, V touch pairwise (a K4): generic K4
+    bars have rank 5, collinear ones rank 3 (they act in one dimension), so the exact
+    nullity at delta = 0 is larger by exactly 2."""
+    base = dense_random_packing(70, 7.5, seed=0)
+    b = np.array([3.75, 3.75])
+    keep = np.hypot(*(base.positions - b).T) > 1.05
+    pos = [*base.positions[keep], b, b + [-0.55, 0.0], b + [0.55, delta], b + [1.0, -delta]]
+    radii = [*base.radii[keep], 0.1, 0.7, 0.7, 0.95]
+    return Packing(np.array(pos), np.array(radii), base.box)
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-6, 1e-12, 1e-13, 1e-14, 1e-15, 3e-16, 0.0])
+def test_near_collinear_contacts_raise_the_flag(delta):
+    p = _squeezed_grain(delta)
+    net = ContactNetwork.from_packing(p)
+    b = p.n - 4
+    assert net.degree[b] == 3
+    system = build_system(net, 3.0, p.positions[b], check=False)
+    numeric, exact = nullity(system, "numeric"), nullity(system, "exact")
+    assert nullity(system, "auto").nullity == exact.nullity
+    if numeric.nullity != exact.nullity:
+        assert numeric.ambiguous, (delta, numeric, exact)
+    if delta in (1e-2, 1e-6, 0.0):  # clear cases: no flag, and the answers agree
+        assert not numeric.ambiguous and numeric.nullity == exact.nullity
+    if delta in (1e-13, 1e-14, 1e-15):  # resolved by exact arithmetic only
+        assert numeric.ambiguous
+    collinear = nullity(build_system(ContactNetwork.from_packing(_squeezed_grain(0.0)), 3.0,
+                                     p.positions[b], check=False), "exact").nullity
+    assert exact.nullity == (collinear if delta == 0.0 else collinear - 2)

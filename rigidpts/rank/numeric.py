@@ -25,6 +25,13 @@ exist and the gap is ``inf``). Why ``1e3``: rounding noise sits at ``~eps * sigm
 times the largest noise a stable SVD can produce, while a value inside that window may be
 noise on a genuinely singular matrix (or a true but tiny value); such cases should be
 settled by :func:`rigidpts.rank.exact.exact_rank`.
+
+The band is two-sided: the result is also ambiguous when the largest *discarded* value
+``sigma_(r+1)`` exceeds ``tol / noise_band`` (default ``noise_band = 10``). Round-off zeros
+of a stable SVD sit well below ``tol`` (measured: at most ``0.05 tol`` on exactly collinear
+contacts and ``0.02 tol`` over 60 random regions), while a genuine singular value squeezed
+just under the line by near-degenerate geometry lands at ``0.3``-``0.5 tol``; that case
+(numeric rank too low) would otherwise pass unflagged with a huge gap.
 """
 
 from __future__ import annotations
@@ -52,6 +59,8 @@ __all__ = [
 
 DEFAULT_GAP_THRESHOLD = 1e3
 """Kept singular values must exceed ``DEFAULT_GAP_THRESHOLD * tol`` to be unambiguous."""
+NOISE_BAND = 10.0
+"""Discarded singular values must lie below ``tol / NOISE_BAND`` to be unambiguous."""
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -212,7 +221,8 @@ def _summarize(shape, blocks, tol, gap_threshold, method, t0) -> tuple[RankResul
         sigma_r = float(allsv[rank - 1])
         gap = sigma_r / sigma_next if sigma_next else float("inf")
         relative = sigma_r / sigma_1
-    ambiguous = rank > 0 and float(allsv[rank - 1]) < gap_threshold * tol
+    ambiguous = bool(rank > 0 and float(allsv[rank - 1]) < gap_threshold * tol) or bool(
+        sigma_next is not None and sigma_next > tol / NOISE_BAND)
     block_gaps = []
     for (_, s, _, _), rb in zip(blocks, block_ranks, strict=True):
         if rb > 0:
@@ -222,6 +232,7 @@ def _summarize(shape, blocks, tol, gap_threshold, method, t0) -> tuple[RankResul
         "tol": tol,
         "tol_rule": "user" if tol_given else "sigma_1 * max(m, n) * eps",
         "gap_threshold": float(gap_threshold),
+        "noise_band": NOISE_BAND,
         "sigma_1": sigma_1,
         "sigma_next": sigma_next,
         "n_blocks": len(blocks),
