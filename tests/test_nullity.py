@@ -231,3 +231,25 @@ def test_near_collinear_contacts_raise_the_flag(delta):
     collinear = nullity(build_system(ContactNetwork.from_packing(_squeezed_grain(0.0)), 3.0,
                                      p.positions[b], check=False), "exact").nullity
     assert exact.nullity == (collinear if delta == 0.0 else collinear - 2)
+
+
+@pytest.mark.parametrize("dphi", [1e-6, 0.3])
+def test_stiff_extremes_agree_across_methods(dphi):
+    """At dphi = 1e-6 (N^2 dphi ~ 1e-3) a 32-grain packing is exactly isostatic: n = 2N' - 1,
+    so the whole system has dn = 0. At 0.3 it is far above (z ~ 5.8). All methods agree
+    on every size and the numeric rank is never ambiguous."""
+    from rigidpts.packing.generate import generate_packing
+
+    p = generate_packing(32, dphi, seed=5)
+    net = ContactNetwork.from_packing(p)
+    L = p.box[0]
+    sizes = [*np.arange(1.0, np.ceil(L)), L]
+    sweeps = {m: sweep_nullity(net, sizes, p.box * 0.4, m) for m in METHODS}
+    ref = sweeps["auto"].nullities
+    for m, sw in sweeps.items():
+        assert np.array_equal(sw.nullities, ref), m
+    assert not any(r.ambiguous for r in sweeps["numeric"].records)
+    if dphi == 1e-6:
+        assert net.n_contacts == net.n_contacts_isostatic and ref[-1] == 0
+    else:
+        assert net.z > 5.0 and ref[-1] == net.n_contacts - 2 * net.n_nonrattlers - 1

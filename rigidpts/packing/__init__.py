@@ -1,8 +1,12 @@
-"""Packings: the model, file formats, and (in :mod:`rigidpts.packing.generate`) the generator.
+"""Packings: the model, file formats, and the generator.
 
-The generator and the FIRE kernels are not imported here, so that ``import rigidpts`` does not
-compile numba code.
+The generator and FIRE names (``generate_trajectory``, ``minimize``, ...) are loaded on first
+use, so ``import rigidpts`` neither compiles numba code nor imports the network module
+through this package (the FIRE polish uses :mod:`rigidpts.network`, which imports the model).
 """
+
+from importlib import import_module
+from typing import Any
 
 from rigidpts.packing.io import (
     PrecisionWarning,
@@ -14,6 +18,18 @@ from rigidpts.packing.io import (
 )
 from rigidpts.packing.model import Packing, wrap_positions
 
+_LAZY = {
+    "MinimizeResult": "rigidpts.packing.fire",
+    "energy_and_forces": "rigidpts.packing.fire",
+    "minimize": "rigidpts.packing.fire",
+    "JammingResult": "rigidpts.packing.generate",
+    "Trajectory": "rigidpts.packing.generate",
+    "find_jamming": "rigidpts.packing.generate",
+    "generate_packing": "rigidpts.packing.generate",
+    "generate_trajectory": "rigidpts.packing.generate",
+    "random_packing": "rigidpts.packing.generate",
+}
+
 __all__ = [
     "Packing",
     "wrap_positions",
@@ -23,4 +39,11 @@ __all__ = [
     "save_packings",
     "file_format",
     "PrecisionWarning",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'rigidpts.packing' has no attribute {name!r}")
