@@ -40,6 +40,7 @@ __all__ = [
     "sweep_nullity",
     "sweep_nullity_centers",
     "region_counts",
+    "validate_sizes",
 ]
 
 METHODS = ("auto", "numeric", "exact", "generic")
@@ -226,7 +227,8 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike) 
             "nominal_nullity": nominal, "wraps": wraps, "whole": whole}
 
 
-def _validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
+def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
+    """Raise RegionError for sizes <= 0, non-finite, or in ``[min(L), max(L))``."""
     box = network.packing.box
     for R in sizes:
         Boundary(float(R), (0.0, 0.0))  # raises RegionError for R <= 0 or non-finite
@@ -268,7 +270,7 @@ def sweep_nullity(
         raise RegionError("no sizes given")
     center = np.asarray(center, dtype=float)
     Boundary(1.0, tuple(center))  # validates the centre
-    _validate_sizes(network, sizes)
+    validate_sizes(network, sizes)
     counts = region_counts(network, center, sizes)
     if not np.any(counts["n_interior"] > 0):
         raise RegionError(f"no size in the sweep contains a grain centre around {center.tolist()}")

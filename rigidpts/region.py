@@ -29,7 +29,14 @@ from numpy.typing import ArrayLike, NDArray
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
 
-__all__ = ["Boundary", "Region", "entry_sizes", "contact_entry_sizes", "wrap_flags"]
+__all__ = [
+    "Boundary",
+    "Region",
+    "entry_sizes",
+    "contact_entry_sizes",
+    "wrap_flags",
+    "minimum_image_offsets",
+]
 
 
 @dataclass(frozen=True)
@@ -62,7 +69,7 @@ class Boundary:
         object.__setattr__(self, "center", (float(center[0]), float(center[1])))
 
 
-def _offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
+def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
     """Minimum-image offsets of every grain centre from ``center``, in ``[-L/2, L/2)``."""
     box = network.packing.box
     d = network.packing.positions - np.asarray(center, dtype=float)
@@ -74,7 +81,7 @@ def entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float6
 
     Rattlers get ``inf``: they are never interior.
     """
-    d = _offsets(network, center)
+    d = minimum_image_offsets(network, center)
     sizes = 2.0 * np.max(np.abs(d), axis=1)
     sizes[network.rattler] = np.inf
     return sizes
@@ -93,7 +100,7 @@ def wrap_flags(network: ContactNetwork, center: ArrayLike) -> NDArray[np.bool_]:
     contains a flagged contact cannot be drawn in the plane without cutting it: it is a
     periodic framework with two trivial motions instead of three.
     """
-    u = _offsets(network, center)
+    u = minimum_image_offsets(network, center)
     diff = u[network.j] - u[network.i] - network.vector
     # a consistent contact gives 0; an inconsistent one a whole multiple of L on some axis
     return np.any(np.abs(diff) > 0.5 * network.packing.box, axis=1)

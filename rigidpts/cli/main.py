@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from rigidpts import __version__
-from rigidpts.cli import generate, info, nullity, run
+from rigidpts.cli import clusters, draw, generate, info, nullity, run
 from rigidpts.cli.common import fail
 from rigidpts.errors import RigidptsError
 
@@ -21,6 +21,8 @@ COMMANDS = (
     generate,
     info,
     nullity,
+    clusters,
+    draw,
 )
 
 

@@ -30,6 +30,8 @@ from numpy.typing import NDArray
 
 __all__ = [
     "DEFAULT_PRIME",
+    "mulmod",
+    "invmod",
     "run_frontal",
     "frontal_rank_reference",
     "EVENT_RECORD",
@@ -46,7 +48,8 @@ EVENT_CLOSE = 2  # close row r
 
 
 @njit(cache=True, inline="always")
-def _mulmod(a: int, b: int, p: int, pinv: float) -> int:
+def mulmod(a: int, b: int, p: int, pinv: float) -> int:
+    """``a * b mod p`` for residues of a prime ``p < 2^50`` (``pinv = 1.0 / p``), in numba."""
     # q is floor(ab/p) up to +-1 for p < 2^50, so ab - qp is exact in wrapping int64
     q = np.int64(float(a) * float(b) * pinv)
     r = a * b - q * p
@@ -62,12 +65,13 @@ def _mulmod(a: int, b: int, p: int, pinv: float) -> int:
 
 
 @njit(cache=True)
-def _invmod(a: int, p: int, pinv: float) -> int:
+def invmod(a: int, p: int, pinv: float) -> int:
+    """``a^-1 mod p`` by Fermat (``a^(p-2)``), in numba."""
     result, base, e = np.int64(1), a, p - 2
     while e > 0:
         if e & 1:
-            result = _mulmod(result, base, p, pinv)
-        base = _mulmod(base, base, p, pinv)
+            result = mulmod(result, base, p, pinv)
+        base = mulmod(base, base, p, pinv)
         e >>= 1
     return result
 
@@ -145,7 +149,7 @@ def run_frontal(
                     c = x[s]
                     for u in range(hi):
                         if basis[u, a] != 0:
-                            v = x[u] - _mulmod(c, basis[u, a], p, pinv)
+                            v = x[u] - mulmod(c, basis[u, a], p, pinv)
                             x[u] = v + p if v < 0 else v
             best = -1
             for s in range(hi):
@@ -156,16 +160,16 @@ def run_frontal(
                 continue
             independent[k] = True
             rank += 1
-            inv = _invmod(x[best], p, pinv)
+            inv = invmod(x[best], p, pinv)
             for u in range(hi):
                 if x[u] != 0:
-                    x[u] = _mulmod(x[u], inv, p, pinv)
+                    x[u] = mulmod(x[u], inv, p, pinv)
             for a in range(n_active):
                 c = basis[best, a]
                 if c != 0:
                     for u in range(hi):
                         if x[u] != 0:
-                            v = basis[u, a] - _mulmod(c, x[u], p, pinv)
+                            v = basis[u, a] - mulmod(c, x[u], p, pinv)
                             basis[u, a] = v + p if v < 0 else v
             for u in range(hi):
                 basis[u, n_active] = x[u]
@@ -185,14 +189,14 @@ def run_frontal(
                         a = b
                         break
                 if a >= 0:
-                    inv = _invmod(basis[s, a], p, pinv)
+                    inv = invmod(basis[s, a], p, pinv)
                     for b in range(n_active):
                         c = basis[s, b]
                         if b != a and c != 0:
-                            c = _mulmod(c, inv, p, pinv)
+                            c = mulmod(c, inv, p, pinv)
                             for u in range(hi):
                                 if basis[u, a] != 0:
-                                    v = basis[u, b] - _mulmod(c, basis[u, a], p, pinv)
+                                    v = basis[u, b] - mulmod(c, basis[u, a], p, pinv)
                                     basis[u, b] = v + p if v < 0 else v
                     owner[pivot[a]] = -1
             if a >= 0:

@@ -13,8 +13,8 @@ from rigidpts.rank.frontal import (
     EVENT_CLOSE,
     EVENT_INSERT,
     EVENT_RECORD,
-    _mulmod,
     frontal_rank_reference,
+    mulmod,
     run_frontal,
 )
 
@@ -91,7 +91,7 @@ def test_mulmod_is_exact_at_the_extremes():
     vals = [0, 1, 2, p // 3, p // 2, p - 2, p - 1, 2**49 + 12345]
     for a in vals:
         for b in vals:
-            assert _mulmod(np.int64(a), np.int64(b), np.int64(p), pinv) == (a * b) % p
+            assert mulmod(np.int64(a), np.int64(b), np.int64(p), pinv) == (a * b) % p
 
 
 def test_capacity_overflow_raises():

@@ -1,0 +1,391 @@
+"""Why the true nullity departs from counting: the analysis object and the identity.
+
+For one region ``A(R)`` (``n`` variable contacts, ``m`` constraint grains) the correction to
+the nominal count splits into five terms, each computed by its own algorithm:
+
+    dn - dn_nom = dn_local + dn_iso + 3 k + dn_glue + dn_special
+
+- ``dn_local = 2 |G_red| - |D_red|`` (recursive local determination, no linear algebra);
+- ``dn_iso = 2 |G_yel| - |D_yel|`` (exact determined set, isostatic clusters);
+- ``3 k`` (``k`` green clusters, each with its own three stress-tensor dependencies);
+- ``dn_glue = sum_k (2 |G_k| - 3 - grank_k)`` (generic rank: pebble game, or randomized for a
+  wrapped cluster, where it can be ``-1``): floppy hinges between stressed blocks;
+- ``dn_special = sum_k (grank_k - rank_k)`` (exact rank of each cluster): dependencies
+  that exist only because of special positions (zero for generic geometry).
+
+Why it holds: every null vector vanishes on the determined set ``D``, so
+``rank A = |D| + rank A_U``; ``A_U`` is block diagonal over the green clusters (they share no
+grain), and the grains split into consumed, yellow and green ones:
+``2m - rank A = (2|G_red| - |D_red|) + (2|G_yel| - |D_yel|) + sum_k (2|G_k| - rank_k)``.
+The true nullity ``dn`` comes from yet another computation (the exact frontal pass of
+:mod:`rigidpts.rank.incremental`), so the identity is a test of all of them.
+
+Whole system (``R >= max(L)``). The three stress rows couple every green cluster, so ``A_U``
+is no longer block diagonal. There the stress rows are counted with the green clusters as a
+whole: ``dn_glue = 2 sum_k |G_k| + 3 - 3k - grank_U`` and ``dn_special = grank_U - rank_U``,
+with ``grank_U`` / ``rank_U`` the generic / actual rank of all undetermined columns on the
+green grains' rows plus the three stress rows (and ``nominal = n - 2m - 3``). The identity
+then holds in the same form; with no undetermined contact ``dn_glue = 3`` (the stress rows
+are implied by the determined forces).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from functools import cached_property
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.analysis.clusters import (
+    Cluster,
+    StressedBlock,
+    contacts_wrap,
+    grain_colors,
+    green_clusters,
+    isostatic_clusters,
+    stressed_blocks,
+)
+from rigidpts.analysis.determination import (
+    DeterminedSet,
+    LocalDetermination,
+    determined_set,
+    local_determination,
+)
+from rigidpts.analysis.matroid import actual_rank, default_primes, generic_rank
+from rigidpts.errors import ConsistencyError, RegionError
+from rigidpts.network import ContactNetwork
+from rigidpts.region import Boundary, Region
+
+__all__ = ["RegionAnalysis", "CONTACT_CLASSES", "COLORS", "STEPS"]
+
+CONTACT_CLASSES = ("local", "isostatic", "undetermined")
+"""Contact classes; also the colour names of grains (index = :attr:`grain_color` value)."""
+COLORS = CONTACT_CLASSES
+STEPS = ("local determination", "exact determined set", "clusters", "matroid blocks",
+         "generic ranks", "actual ranks", "nullity")
+"""Keys of :attr:`RegionAnalysis.timings`."""
+
+T = TypeVar("T")
+
+
+class RegionAnalysis:
+    """Classification of every contact and grain of one region, the clusters and the terms.
+
+    Every attribute is computed on first use and only as far as needed: ``dn_local`` runs
+    local determination only; the classes need the exact determined set; ``dn_glue`` and
+    ``dn_special`` need cluster ranks; ``nullity`` runs the independent exact rank pass.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    size : float
+        Side ``R`` of the square (``R >= max(L)``: the whole system).
+    center : (float, float)
+    prime : int, optional
+        Prime (< 2^50) for the echelon forms; the independent ranks use a second one.
+    seed : int
+        Seed of the random embeddings for generic ranks of wrapped clusters.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rigidpts.packing import Packing
+    >>> rng = np.random.default_rng(3)
+    >>> net = ContactNetwork.from_packing(
+    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> a = RegionAnalysis(net, 4.0, (3.5, 3.5))
+    >>> a.dn_local == 2 * a.local.n_consumed - a.local.n_determined
+    True
+    >>> sorted(a.timings)          # nothing but local determination has run
+    ['local determination']
+    >>> a.nullity - a.nominal_nullity == sum(a.terms.values())
+    True
+    """
+
+    def __init__(self, network: ContactNetwork, size: float, center: ArrayLike, *,
+                 prime: int | None = None, seed: int = 0) -> None:
+        self.network = network
+        self.boundary = Boundary(size, tuple(np.asarray(center, dtype=float)))
+        p, q = default_primes()
+        self.prime = p if prime is None else int(prime)
+        self.check_prime = q if self.prime != q else p
+        self.seed = int(seed)
+        self.timings: dict[str, float] = {}
+
+    def _timed(self, step: str, fn: Callable[[], T]) -> T:
+        t0 = time.perf_counter()
+        out = fn()
+        self.timings[step] = self.timings.get(step, 0.0) + time.perf_counter() - t0
+        return out
+
+    # -- the region -----------------------------------------------------------------------
+    @cached_property
+    def region(self) -> Region:
+        """The grains and contacts inside the boundary (raises on an empty region)."""
+        region = Region(self.network, self.boundary)
+        if region.n_interior == 0:
+            raise RegionError(f"the square of side {self.boundary.size:g} at"
+                              f" {self.boundary.center} contains no non-rattler grain centre")
+        return region
+
+    @property
+    def size(self) -> float:
+        """``R``."""
+        return self.boundary.size
+
+    @property
+    def center(self) -> tuple[float, float]:
+        """Centre of the square."""
+        return self.boundary.center
+
+    @property
+    def is_whole(self) -> bool:
+        """Whole periodic system (stress rows)."""
+        return self.region.is_whole
+
+    @property
+    def nominal_nullity(self) -> int:
+        """``n - 2m`` (whole system ``n - 2m - 3``)."""
+        return self.region.nominal_nullity
+
+    # -- red: local determination ---------------------------------------------------------
+    @cached_property
+    def local(self) -> LocalDetermination:
+        """Recursive local determination (no linear algebra)."""
+        region = self.region
+        return self._timed("local determination", lambda: local_determination(region))
+
+    @property
+    def dn_local(self) -> int:
+        """``2 |G_red| - |D_red|``."""
+        return self.local.dn_local
+
+    # -- the exact determined set -----------------------------------------------------------
+    @cached_property
+    def determination(self) -> DeterminedSet:
+        """Exact coloops and fundamental circuits of ``A(R)``."""
+        local = self.local
+        return self._timed("exact determined set",
+                           lambda: determined_set(self.region, local, self.prime))
+
+    @property
+    def determined(self) -> NDArray[np.bool_]:
+        """Per variable contact (region order): determined exactly."""
+        return self.determination.determined
+
+    @cached_property
+    def contact_class(self) -> NDArray[np.int64]:
+        """Per variable contact: 0 local, 1 isostatic, 2 undetermined."""
+        out = np.where(self.determined, 1, 2)
+        out[self.local.determined] = 0
+        return out
+
+    @cached_property
+    def grain_color(self) -> NDArray[np.int64]:
+        """Per constraint grain (region order): 0 local, 1 isostatic, 2 undetermined."""
+        return grain_colors(self.region, self.local.consumed, self.determined)
+
+    # -- yellow and green clusters ----------------------------------------------------------
+    @cached_property
+    def isostatic(self) -> list[Cluster]:
+        """Isostatic (yellow) clusters, largest first."""
+        det = self.determined
+        return self._timed("clusters", lambda: isostatic_clusters(
+            self.region, self.local.consumed, self.local.determined, det))
+
+    @property
+    def dn_iso(self) -> int:
+        """``2 |G_yel| - |D_yel|`` (the sum of the isostatic clusters' counts)."""
+        return int(sum(c.count for c in self.isostatic))
+
+    @cached_property
+    def green(self) -> list[Cluster]:
+        """Underdetermined (green) clusters, largest first."""
+        det = self.determined
+        return self._timed("clusters", lambda: green_clusters(self.region, det))
+
+    @property
+    def k(self) -> int:
+        """Number of green clusters."""
+        return len(self.green)
+
+    @cached_property
+    def contact_cluster(self) -> NDArray[np.int64]:
+        """Per variable contact: index of its isostatic or green cluster (-1 for local)."""
+        return self._labels(self.region.contacts, "contacts")
+
+    @cached_property
+    def grain_cluster(self) -> NDArray[np.int64]:
+        """Per constraint grain: index of its isostatic or green cluster (-1 for local)."""
+        return self._labels(self.region.grains, "grains")
+
+    def _labels(self, items: NDArray, attr: str) -> NDArray[np.int64]:
+        pos = {int(x): k for k, x in enumerate(items.tolist())}
+        out = np.full(len(items), -1, dtype=np.int64)
+        for clusters in (self.isostatic, self.green):
+            for lab, cl in enumerate(clusters):
+                out[[pos[int(x)] for x in getattr(cl, attr).tolist()]] = lab
+        return out
+
+    # -- stressed blocks --------------------------------------------------------------------
+    @cached_property
+    def blocks(self) -> list[StressedBlock]:
+        """Matroid components of the undetermined contacts (cluster by cluster)."""
+        ds, green = self.determination, self.green
+        return self._timed("matroid blocks", lambda: stressed_blocks(
+            self.region, green, ds.circuit_free, ds.circuit_member))
+
+    @property
+    def wheel_blocks(self) -> list[StressedBlock]:
+        """Blocks hinged to a bigger block of their green cluster (the wheel moves)."""
+        return [b for b in self.blocks if b.wheel]
+
+    # -- ranks ------------------------------------------------------------------------------
+    @cached_property
+    def cluster_wraps(self) -> list[bool]:
+        """Per green cluster: does its contact graph wrap around the torus?"""
+        green = self.green
+        return self._timed("generic ranks",
+                           lambda: [contacts_wrap(self.network, c.contacts) for c in green])
+
+    @cached_property
+    def generic_ranks(self) -> list[int]:
+        """Per green cluster: generic rank (pebble game, or randomized if it wraps)."""
+        green, wraps = self.green, self.cluster_wraps
+        return self._timed("generic ranks", lambda: [
+            generic_rank(self.network, c.contacts, c.grains, wraps=w, center=self.center,
+                         seed=self.seed, prime=self.check_prime)
+            for c, w in zip(green, wraps, strict=True)])
+
+    @cached_property
+    def actual_ranks(self) -> list[int]:
+        """Per green cluster: exact rank of its block of ``A`` (force rows only)."""
+        green = self.green
+        return self._timed("actual ranks", lambda: [
+            actual_rank(self.network, c.contacts, c.grains, self.center,
+                        prime=self.check_prime) for c in green])
+
+    def _union(self) -> tuple[NDArray, NDArray]:
+        if not self.green:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (np.concatenate([c.contacts for c in self.green]),
+                np.concatenate([c.grains for c in self.green]))
+
+    @cached_property
+    def stress_generic_rank(self) -> int:
+        """Whole system: generic rank of all undetermined columns with the stress rows."""
+        contacts, grains = self._union()
+        return self._timed("generic ranks", lambda: generic_rank(
+            self.network, contacts, grains, wraps=True, center=self.center, stress_rows=True,
+            seed=self.seed, prime=self.check_prime))
+
+    @cached_property
+    def stress_rank(self) -> int:
+        """Whole system: exact rank of all undetermined columns with the stress rows."""
+        contacts, grains = self._union()
+        return self._timed("actual ranks", lambda: actual_rank(
+            self.network, contacts, grains, self.center, stress_rows=True,
+            prime=self.check_prime))
+
+    @property
+    def dn_clusters(self) -> int:
+        """``3 k``."""
+        return 3 * self.k
+
+    @property
+    def dn_glue(self) -> int:
+        """``sum_k (2 |G_k| - 3 - grank_k)`` (whole system: see the module docstring)."""
+        if self.is_whole:
+            n_g = sum(c.n_grains for c in self.green)
+            return 2 * n_g + 3 - 3 * self.k - self.stress_generic_rank
+        return int(sum(2 * c.n_grains - 3 - g
+                       for c, g in zip(self.green, self.generic_ranks, strict=True)))
+
+    @property
+    def dn_special(self) -> int:
+        """``sum_k (grank_k - rank_k)`` (whole system: see the module docstring)."""
+        if self.is_whole:
+            return self.stress_generic_rank - self.stress_rank
+        return int(sum(g - r for g, r in zip(self.generic_ranks, self.actual_ranks,
+                                              strict=True)))
+
+    @property
+    def terms(self) -> dict[str, int]:
+        """The five terms: local, isostatic, clusters (``3k``), glue, special."""
+        return {"local": self.dn_local, "isostatic": self.dn_iso,
+                "clusters": self.dn_clusters, "glue": self.dn_glue,
+                "special": self.dn_special}
+
+    # -- the independent nullity and the identity -------------------------------------------
+    @cached_property
+    def nullity(self) -> int:
+        """True nullity ``n - rank A(R)`` from the exact frontal pass (independent)."""
+        from rigidpts.rank.incremental import incremental_ranks
+
+        region = self.region
+
+        def run() -> int:
+            res = incremental_ranks(self.network, self.center, [self.size],
+                                    stress_rows=region.is_whole)
+            return int(res.n_contacts[0] - res.rank[0])
+
+        return self._timed("nullity", run)
+
+    @property
+    def identity_residual(self) -> int:
+        """``(dn - dn_nom) - sum(terms)``; zero when the accounting closes."""
+        return (self.nullity - self.nominal_nullity) - sum(self.terms.values())
+
+    def check(self) -> None:
+        """Raise :class:`~rigidpts.errors.ConsistencyError` unless the identity holds and the
+        echelon rank matches the independent nullity."""
+        if self.determination.rank != self.region.n_contacts - self.nullity:
+            raise ConsistencyError(
+                f"echelon rank {self.determination.rank} != n - dn ="
+                f" {self.region.n_contacts - self.nullity}")
+        if self.identity_residual != 0:
+            raise ConsistencyError(f"accounting identity off by {self.identity_residual}:"
+                                   f" dn={self.nullity}, nominal={self.nominal_nullity},"
+                                   f" terms={self.terms}")
+
+    # -- export -----------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The ``rigidpts clusters --json`` record."""
+        net, region = self.network, self.region
+        interior = np.isin(region.grains, region.interior)
+        cls = self.contact_class
+        lab = self.contact_cluster
+        contacts = [{"i": int(net.i[c]), "j": int(net.j[c]), "class": CONTACT_CLASSES[k],
+                     "cluster": None if k == 0 else int(lb)}
+                    for c, k, lb in zip(region.contacts.tolist(), cls.tolist(), lab.tolist(),
+                                        strict=True)]
+        glab = self.grain_cluster
+        grains = [{"index": int(g), "class": ("interior " if inside else "boundary ")
+                   + COLORS[col], "cluster": None if col == 0 else int(lb)}
+                  for g, inside, col, lb in zip(region.grains.tolist(), interior.tolist(),
+                                                self.grain_color.tolist(), glab.tolist(),
+                                                strict=True)]
+        green = []
+        for k, c in enumerate(self.green):
+            row = {"grains": c.n_grains, "contacts": c.n_contacts,
+                   "blocks": sum(1 for b in self.blocks if b.cluster == k)}
+            if not self.is_whole:
+                row.update(wraps=self.cluster_wraps[k], generic_rank=self.generic_ranks[k],
+                           rank=self.actual_ranks[k])
+            green.append(row)
+        return {
+            "size": self.size, "center": list(self.center),
+            "n_contacts": region.n_contacts, "n_grains": region.n_grains,
+            "nullity": self.nullity, "nominal_nullity": self.nominal_nullity,
+            "terms": self.terms, "contacts": contacts, "grains": grains,
+            "whole": self.is_whole, "wraps": region.wraps,
+            "isostatic_clusters": [{"grains": c.n_grains, "contacts": c.n_contacts,
+                                    "count": c.count} for c in self.isostatic],
+            "green_clusters": green,
+            "wheel_blocks": [{"cluster": b.cluster, "contacts": b.n_contacts,
+                              "grains": int(len(b.grains))} for b in self.wheel_blocks],
+            "identity_residual": self.identity_residual,
+        }

@@ -1,0 +1,349 @@
+"""Energy minimisation of a disk packing: FIRE 2.0 in numba, then a sparse Newton polish.
+
+The numba kernels (:mod:`rigidpts.packing._fire_kernels`) are the fast path;
+:mod:`rigidpts.packing.reference` holds the plain O(N^2) formulas the tests compare them
+against. Units: small-grain diameter, ``k`` and the grain mass are 1, so one time unit is
+``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/8 of the fastest vibration period.
+
+FIRE (Bitzek et al. 2006) with the FIRE 2.0 modifications of Guenole et al. (2020): a
+semi-implicit Euler step, an initial delay before ``dt`` can shrink, and half a step back
+uphill when the power ``F.v`` turns negative. The convergence measure inside the loop is the
+one of :attr:`rigidpts.network.ContactNetwork.residual` evaluated over all grains,
+``max_i |F_i| / mean_c f_c``; the reported residual is always the network's own, computed on
+the returned :class:`~rigidpts.packing.model.Packing`.
+
+FIRE converges only linearly, and close to jamming the softest modes make it slow. Once the
+residual is small (``newton_switch``) the contact network no longer changes and a few
+Newton steps ``H dx = F`` on the non-rattlers (sparse LU, one grain pinned to remove the
+translations) bring the residual to the float64 floor; see ``docs/generation.md``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from rigidpts.errors import ConvergenceError
+from rigidpts.network import ContactNetwork
+from rigidpts.packing._fire_kernels import (
+    _CONVERGED,
+    _MAX_STEPS,
+    _ZERO_ENERGY,
+    _fire,
+    _forces,
+    _neighbor_list,
+)
+from rigidpts.packing.model import Packing
+
+__all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
+
+# ---------------------------------------------------------------------------------------
+# Python wrappers
+# ---------------------------------------------------------------------------------------
+def _safe_skin(packing: Packing, skin: float) -> float:
+    """Shrink the skin in tiny boxes so every listed pair is closer than L/2 (one image)."""
+    room = 0.5 * float(packing.box.min()) - 2.0 * float(packing.radii.max())
+    return float(min(skin, 0.9 * room))
+
+
+def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArray[np.float64]]:
+    """Total energy and the force ``-dU/dx_i`` on every grain, via the numba kernels.
+
+    Same quantities as :func:`rigidpts.packing.reference.energy` and
+    :func:`~rigidpts.packing.reference.grain_forces`, in O(N).
+
+    Examples
+    --------
+    >>> p = Packing([[0.5, 0.5], [1.4, 0.5]], [0.5, 0.5], [3.0, 3.0])
+    >>> e, f = energy_and_forces(p)
+    >>> round(e, 6), f.round(6).tolist()
+    (0.005, [[-0.1, 0.0], [0.1, 0.0]])
+    """
+    pos = np.ascontiguousarray(packing.positions)
+    pi, pj, po = _neighbor_list(pos, packing.radii, packing.box, _safe_skin(packing, skin))
+    out = np.zeros_like(pos)
+    energy, _, _ = _forces(pos, packing.radii, packing.k, pi, pj, po, out)
+    return float(energy), out
+
+
+@dataclass(frozen=True, eq=False)
+class MinimizeResult:
+    """Outcome of :func:`minimize`.
+
+    Attributes
+    ----------
+    packing : Packing
+        The minimised state (best residual seen), metadata updated with ``residual``.
+    steps : int
+        FIRE steps taken.
+    residual : float
+        ``ContactNetwork.from_packing(packing).residual``.
+    energy : float
+        Total energy of ``packing``.
+    seconds : float
+        Wall time.
+    converged : bool
+        ``residual <= tol``, or the energy fell to ``energy_floor`` (nothing overlaps: an
+        unjammed state is trivially in equilibrium).
+    status : str
+        ``"converged"``, ``"zero_energy"``, ``"stagnated"`` (no halving of the residual in
+        ``patience`` steps and Newton could not improve it) or ``"max_steps"``.
+    newton_steps : int
+        Accepted Newton steps.
+    """
+
+    packing: Packing
+    steps: int
+    residual: float
+    energy: float
+    seconds: float
+    converged: bool
+    status: str
+    newton_steps: int = 0
+
+    @property
+    def zero_energy(self) -> bool:
+        """True if the energy fell below the floor: the state is unjammed."""
+        return self.status == "zero_energy"
+
+
+def _hessian(net: ContactNetwork) -> tuple[sp.csc_matrix, NDArray[np.int64]]:
+    """Hessian of U over the non-rattlers' coordinates; returns it and their indices.
+
+    Per contact with normal n: K = (k/s^2) n n^T - (f/r)(1 - n n^T) on (i,i), (j,j) and
+    -K on (i,j), (j,i).
+    """
+    idx = np.flatnonzero(~net.rattler)
+    local = -np.ones(net.packing.n, np.int64)
+    local[idx] = np.arange(len(idx))
+    n = net.normal
+    s, r, f = net.contact_distance, net.distance, net.force
+    stiff = net.packing.k / s**2
+    tens = f / r
+    nn = n[:, :, None] * n[:, None, :]
+    kc = (stiff + tens)[:, None, None] * nn - tens[:, None, None] * np.eye(2)[None]
+    li, lj = local[net.i], local[net.j]
+    rows, cols, vals = [], [], []
+    for a in range(2):
+        for b in range(2):
+            kab = kc[:, a, b]
+            for p, q, sign in ((li, li, 1.0), (lj, lj, 1.0), (li, lj, -1.0), (lj, li, -1.0)):
+                rows.append(2 * p + a)
+                cols.append(2 * q + b)
+                vals.append(sign * kab)
+    m = 2 * len(idx)
+    h = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(m, m))
+    return h.tocsc(), idx
+
+
+def _floor_force(packing: Packing) -> float:
+    """Absolute force resolution of float64 positions: ~1.5 ulp(L/2) times k/d^2.
+
+    Measured (docs/generation.md): the best representable state has
+    ``max |F| ~ 1.4-1.6 ulp(L/2)`` for ``k = d = 1``.
+    """
+    s_min = 2.0 * float(packing.radii.min())
+    return 1.5 * float(np.spacing(0.5 * packing.box.max())) * packing.k / s_min**2
+
+
+def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing, float, int]:
+    """Newton steps on the network forces while they lower the residual and not the
+    energy merit; returns the best state, its residual and the accepted step count."""
+    net = ContactNetwork.from_packing(packing)
+    best, best_res, accepted = packing, net.residual, 0
+    best_energy = energy_and_forces(packing)[0]
+    for _ in range(max_iter):
+        if best_res <= tol or net.n_contacts == 0:
+            break
+        h, idx = _hessian(net)
+        rhs = net.net_force[idx].ravel()
+        # Pin the first non-rattler: the forces sum to zero, so the reduced system is
+        # consistent and (for a rigid network) non-singular.
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", spla.MatrixRankWarning)
+                dx = spla.splu(h[2:, 2:]).solve(rhs[2:])
+        except (RuntimeError, spla.MatrixRankWarning):
+            break
+        # Reject non-finite, ascent, or large steps (a wrong contact set far from the
+        # minimum): FIRE then takes over again.
+        if not np.all(np.isfinite(dx)) or rhs[2:] @ dx <= 0 or np.abs(dx).max() > 0.05:
+            break
+        pos = np.array(best.positions)
+        pos[idx[1:]] += dx.reshape(-1, 2)
+        trial = best.with_positions(pos)
+        tnet = ContactNetwork.from_packing(trial)
+        t_energy = energy_and_forces(trial)[0]
+        if not (tnet.residual < best_res and t_energy <= best_energy * (1 + 1e-9)):
+            break
+        best, best_res, net, accepted = trial, tnet.residual, tnet, accepted + 1
+        best_energy = t_energy
+    return best, best_res, accepted
+
+
+def minimize(
+    packing: Packing,
+    *,
+    tol: float = 1e-12,
+    max_steps: int = 1_000_000,
+    dt_max: float = 0.4,
+    alpha0: float = 0.25,
+    n_delay: int = 20,
+    patience: int = 20_000,
+    energy_floor: float = 1e-30,
+    newton: bool = True,
+    newton_switch: float = 1e-5,
+    skin: float = 0.3,
+    strict: bool = False,
+) -> MinimizeResult:
+    """Minimise the harmonic energy at fixed box: FIRE 2.0, then Newton polish.
+
+    FIRE runs until the residual reaches ``newton_switch``; Newton steps on the contact
+    network then take it to ``tol`` or to the float64 floor (``status == "floor"``). If
+    Newton cannot improve, FIRE continues with a tenfold tighter hand-over. Finally the
+    rattlers alone are relaxed, so that they carry no force either.
+
+    Parameters
+    ----------
+    packing : Packing
+        Start state (radii and box are kept).
+    tol : float
+        Target force-balance residual, ``ContactNetwork.residual``.
+    max_steps : int
+        FIRE step budget, summed over all FIRE rounds.
+    dt_max : float
+        Largest FIRE time step (units of d sqrt(m/k)). Above ~0.4 FIRE oscillates and
+        needs 10-100 times more steps; 0.2 is the measured optimum (docs/generation.md).
+    alpha0, n_delay : float, int
+        FIRE 2.0 mixing parameter and delay (Guenole et al. 2020 defaults).
+    patience : int
+        FIRE gives up (``"stagnated"``) if in this many steps the residual has not halved
+        and the energy has not dropped by a relative 1e-10; 40 times fewer steps once it is
+        within 3x of the round-off floor.
+    energy_floor : float
+        Stop as unjammed (``"zero_energy"``) once the energy per grain falls below this.
+    newton : bool
+        Polish with sparse Newton steps once FIRE reaches ``newton_switch``.
+    newton_switch : float
+        Residual at which FIRE hands over to Newton.
+    skin : float
+        Verlet-list skin; the list is rebuilt when a grain moves half of it.
+    strict : bool
+        Raise :class:`~rigidpts.errors.ConvergenceError` instead of returning
+        ``converged=False``.
+
+    Returns
+    -------
+    MinimizeResult
+
+    Raises
+    ------
+    ConvergenceError
+        Only with ``strict=True``, when the residual stays above ``tol``.
+    ValueError
+        Non-positive ``tol``, ``dt_max`` or ``max_steps``.
+
+    Examples
+    --------
+    Two overlapping grains in a box push apart until they no longer touch:
+
+    >>> p = Packing([[1.0, 1.5], [1.8, 1.5]], [0.5, 0.5], [4.0, 3.0])
+    >>> r = minimize(p)
+    >>> r.converged, r.status, r.energy
+    (True, 'zero_energy', 0.0)
+    """
+    if not (tol > 0 and dt_max > 0 and max_steps > 0):
+        raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
+                         f" {max_steps}")
+    start = time.perf_counter()
+    pos = np.array(packing.positions, dtype=np.float64, order="C")
+    best = np.empty_like(pos)
+    radii, box, k = packing.radii, packing.box, packing.k
+    floor_abs = _floor_force(packing)
+    skin = _safe_skin(packing, skin)
+    everyone = np.ones(packing.n, dtype=np.bool_)
+    current = packing
+    steps, newton_steps, code = 0, 0, _MAX_STEPS
+    switch = max(tol, newton_switch) if newton else tol
+    while steps < max_steps:
+        code, taken, _ = _fire(pos, radii, box, k, everyone, switch, max_steps - steps,
+                               dt_max, alpha0, n_delay, skin, patience, energy_floor,
+                               floor_abs, best)
+        steps += taken
+        current = packing.with_positions(best)
+        if code == _ZERO_ENERGY:
+            break
+        # Rattlers still pressing on the network would spoil the network's Newton step.
+        current, taken = _relax_rattlers(current, tol, max_steps - steps, dt_max, alpha0,
+                                         n_delay, skin, floor_abs)
+        steps += taken
+        net = ContactNetwork.from_packing(current)
+        res = net.residual
+        if newton and res > tol:
+            current, res, acc = _newton_polish(current, tol, max_iter=12)
+            newton_steps += acc
+            net = ContactNetwork.from_packing(current) if acc else net
+        mean_f = float(net.force.mean()) if net.n_contacts else 0.0
+        if res <= max(tol, floor_abs / mean_f if mean_f > 0 else tol):
+            break  # at tol, or at the floor estimate (one more FIRE round may still help)
+        if code != _CONVERGED or switch <= 0.01 * tol:
+            break  # FIRE stalled or out of budget, and Newton cannot go lower
+        # FIRE's all-grain residual can sit below the network's: tighten, even below tol.
+        switch = max(0.01 * tol, 0.1 * min(switch, res))
+        pos = np.array(current.positions, dtype=np.float64, order="C")
+    if code != _ZERO_ENERGY:
+        current, taken = _relax_rattlers(current, tol, max_steps - steps, dt_max, alpha0,
+                                         n_delay, skin, floor_abs)
+        steps += taken
+    net = ContactNetwork.from_packing(current)
+    residual = net.residual
+    energy, _ = energy_and_forces(current, skin)
+    mean_f = float(net.force.mean()) if net.n_contacts else 0.0
+    if code == _ZERO_ENERGY:
+        status = "zero_energy"
+    elif residual <= tol:
+        status = "converged"
+    elif mean_f > 0 and residual <= 3.0 * floor_abs / mean_f:
+        status = "floor"
+    else:
+        status = "max_steps" if code == _MAX_STEPS else "stagnated"
+    converged = status in ("zero_energy", "converged")
+    current = current.with_positions(current.positions, residual=residual)
+    result = MinimizeResult(current, steps, residual, energy, time.perf_counter() - start,
+                            converged, status, newton_steps)
+    if strict and not converged:
+        raise ConvergenceError(
+            f"minimize stopped ({status}) at residual {residual:.3g} > tol {tol:.3g}"
+            f" after {steps} FIRE steps")
+    return result
+
+
+def _relax_rattlers(packing: Packing, tol: float, budget: int, dt_max: float, alpha0: float,
+                    n_delay: int, skin: float, floor_abs: float) -> tuple[Packing, int]:
+    """FIRE on the rattlers alone (the network frozen) until they carry no force.
+
+    Their contacts are outside the network, so this leaves the residual unchanged while
+    making the whole packing, rattlers included, force-balanced.
+    """
+    net = ContactNetwork.from_packing(packing)
+    if net.n_all_contacts == net.n_contacts or budget <= 0:
+        return packing, 0
+    pos = np.array(packing.positions, dtype=np.float64, order="C")
+    best = np.empty_like(pos)
+    mobile = np.ascontiguousarray(net.rattler)
+    _, taken, _ = _fire(pos, packing.radii, packing.box, packing.k, mobile, tol,
+                        min(budget, 20_000),
+                        dt_max, alpha0, n_delay, skin, 1_000, 0.0, floor_abs, best)
+    relaxed = packing.with_positions(best)
+    still = ContactNetwork.from_packing(relaxed)
+    # Keep the relaxed state only if it leaves the network alone.
+    if still.n_contacts == net.n_contacts and np.array_equal(still.rattler, net.rattler):
+        return relaxed, taken
+    return packing, taken

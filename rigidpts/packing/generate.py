@@ -1,0 +1,411 @@
+"""Jammed bidisperse disk packings: random start, phi_J by bisection, dphi trajectories.
+
+Protocol (details and measured numbers in ``docs/generation.md``):
+
+1. :func:`random_packing` places N disks uniformly at random in a periodic box at
+   ``phi_start`` (0.9, well above jamming).
+2. :func:`find_jamming` minimises that state (a quench: jammed), then bisects on phi. Each
+   trial rescales the current jammed state affinely to the midpoint and minimises it; the
+   trial is *jammed* if FIRE reaches force balance (residual <= ``decision_tol``) with
+   energy per grain above ``energy_floor``, *unjammed* if the energy per grain falls below
+   ``energy_floor`` (or no force-balanced state is found within the budget). A jammed trial
+   becomes the new upper state; the bisection stops when ``phi_hi - phi_lo <= tol``.
+3. :func:`generate_trajectory` compresses the jammed state at ``phi_hi`` step by step
+   to ``phi_J + dphi`` for the dphis in increasing order, every state warm-started from the
+   previous one (affinely rescaled) and minimised to ``tol`` (``protocol="compress"``).
+   ``protocol="decompress"`` instead jumps to ``phi_J + max(dphis)`` and decompresses in
+   decreasing order; the large compression rearranges the packing and moves its jamming
+   point (by ~1e-3 at N = 900), so states with dphi below that unjam. That is why
+   compression is the default.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rigidpts.errors import InvalidPackingError
+from rigidpts.network import ContactNetwork
+from rigidpts.packing.fire import MinimizeResult, minimize
+from rigidpts.packing.model import Packing
+
+__all__ = [
+    "JammingResult",
+    "Trajectory",
+    "find_jamming",
+    "generate_packing",
+    "generate_trajectory",
+    "random_packing",
+]
+
+SMALL_RADIUS = 0.5
+DPHI_MAX = 0.3
+
+ProgressCallback = Callable[[int, int, dict[str, Any]], None]
+
+
+def _check_common(n: int, large_fraction: float, size_ratio: float, aspect: float) -> None:
+    if isinstance(n, bool) or not isinstance(n, int | np.integer):
+        raise InvalidPackingError(f"n must be an integer, got {n!r}")
+    if n < 2:
+        raise InvalidPackingError(f"a packing needs at least 2 grains, got n={n}")
+    if not (math.isfinite(large_fraction) and 0.0 <= large_fraction <= 1.0):
+        raise InvalidPackingError(f"large_fraction must lie in [0, 1], got {large_fraction!r}")
+    if not (math.isfinite(size_ratio) and size_ratio >= 1.0):
+        raise InvalidPackingError(f"size_ratio must be >= 1, got {size_ratio!r}")
+    if not (math.isfinite(aspect) and aspect > 0.0):
+        raise InvalidPackingError(f"aspect ratio Lx/Ly must be positive, got {aspect!r}")
+
+
+def _check_dphi(dphi: float) -> float:
+    d = float(dphi)
+    if not (math.isfinite(d) and 0.0 < d <= DPHI_MAX):
+        raise InvalidPackingError(f"dphi must lie in (0, {DPHI_MAX}], got {dphi!r}")
+    return d
+
+
+def random_packing(
+    n: int,
+    phi: float,
+    seed: int,
+    large_fraction: float = 1 / 3,
+    size_ratio: float = 1.4,
+    aspect: float = 1.0,
+) -> Packing:
+    """N bidisperse disks at uniformly random positions (overlapping, not minimised).
+
+    ``round(n * large_fraction)`` grains (Python rounding) have radius ``0.5 * size_ratio``
+    and are the last indices; the rest have radius 0.5. The box has area
+    ``pi sum R^2 / phi`` and ``Lx / Ly = aspect``. Positions come from
+    ``numpy.random.default_rng(seed)``, so a seed gives the same packing bit for bit.
+
+    Raises
+    ------
+    InvalidPackingError
+        ``n < 2``, ``phi`` not in (0, 2), ``large_fraction`` outside [0, 1],
+        ``size_ratio < 1``, ``aspect <= 0``, or a box too small for the grains.
+
+    Examples
+    --------
+    >>> p = random_packing(16, 0.84, seed=1)
+    >>> p.n, int((p.radii > 0.5).sum()), round(p.phi, 12)
+    (16, 5, 0.84)
+    """
+    _check_common(n, large_fraction, size_ratio, aspect)
+    if not (math.isfinite(phi) and 0.0 < phi < 2.0):
+        raise InvalidPackingError(f"phi must lie in (0, 2), got {phi!r}")
+    n = int(n)
+    n_large = round(n * large_fraction)
+    radii = np.full(n, SMALL_RADIUS)
+    radii[n - n_large:] = SMALL_RADIUS * size_ratio
+    area = math.pi * float(np.sum(radii**2)) / phi
+    ly = math.sqrt(area / aspect)
+    box = np.array([aspect * ly, ly])
+    rng = np.random.default_rng(seed)
+    pos = rng.random((n, 2)) * box
+    meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
+            "size_ratio": float(size_ratio), "aspect": float(aspect)}
+    return Packing(pos, radii, box, 1.0, meta)
+
+
+@dataclass(frozen=True, eq=False)
+class JammingResult:
+    """Outcome of :func:`find_jamming`.
+
+    Attributes
+    ----------
+    phi_J : float
+        ``(phi_lo + phi_hi) / 2``.
+    phi_lo, phi_hi : float
+        Closest unjammed and jammed packing fractions found.
+    packing : Packing
+        The jammed state at ``phi_hi``, minimised to ``final_tol``.
+    steps : int
+        Total FIRE steps.
+    seconds : float
+        Wall time.
+    bisections : int
+        Number of trial minimisations after the initial quench.
+    """
+
+    phi_J: float
+    phi_lo: float
+    phi_hi: float
+    packing: Packing
+    steps: int
+    seconds: float
+    bisections: int
+
+
+def _is_jammed(result: MinimizeResult, decision_tol: float) -> bool:
+    """Force-balanced (to ``decision_tol`` or to the round-off floor) with energy left."""
+    return result.status == "floor" or (not result.zero_energy
+                                        and result.residual <= decision_tol)
+
+
+def find_jamming(
+    n: int,
+    seed: int,
+    large_fraction: float = 1 / 3,
+    *,
+    tol: float = 1e-7,
+    size_ratio: float = 1.4,
+    aspect: float = 1.0,
+    phi_start: float = 0.9,
+    phi_low: float = 0.8,
+    decision_tol: float = 1e-6,
+    energy_floor: float = 1e-20,
+    final_tol: float = 1e-12,
+    max_steps: int = 1_000_000,
+) -> JammingResult:
+    """Jamming density of one random quench, by bisection on phi with warm starts.
+
+    Parameters
+    ----------
+    n, seed, large_fraction, size_ratio, aspect
+        As in :func:`random_packing`.
+    tol : float
+        Stop when ``phi_hi - phi_lo <= tol``.
+    phi_start : float
+        Density of the initial random quench; must be jammed (raised by 0.05 if not).
+    phi_low : float
+        First lower trial; lowered by 0.05 until a trial unjams.
+    decision_tol : float
+        A trial is jammed if its force-balance residual reaches this with energy per grain
+        above ``energy_floor``.
+    energy_floor : float
+        Energy per grain below which a trial counts as unjammed. ``U/N ~ 0.2 dphi^2`` for a
+        jammed state, so 1e-20 separates dphi ~ 2e-10 from zero, far below ``tol``.
+    final_tol : float
+        Residual to which the returned packing at ``phi_hi`` is polished.
+    max_steps : int
+        FIRE budget per trial.
+
+    Raises
+    ------
+    InvalidPackingError
+        Bad ``n``, ``large_fraction``, ``size_ratio``, ``aspect`` or ``tol``.
+    ConvergenceError
+        If no jammed state exists below phi = 1.2 or no unjammed one above 0.3.
+
+    Examples
+    --------
+    >>> res = find_jamming(16, seed=3, tol=1e-4)
+    >>> 0.7 < res.phi_J < 0.9, res.phi_hi - res.phi_lo <= 1e-4
+    (True, True)
+    """
+    from rigidpts.errors import ConvergenceError
+
+    _check_common(n, large_fraction, size_ratio, aspect)
+    if not (math.isfinite(tol) and 0.0 < tol < 0.1):
+        raise InvalidPackingError(f"tol must lie in (0, 0.1), got {tol!r}")
+    start = time.perf_counter()
+    opts = {"max_steps": max_steps, "energy_floor": energy_floor}
+    steps = 0
+    trials = 0
+    phi_hi = phi_start
+    while True:  # initial quench: must be jammed
+        quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio, aspect),
+                          tol=decision_tol, **opts)
+        steps += quench.steps
+        if _is_jammed(quench, decision_tol):
+            break
+        phi_hi += 0.05
+        if phi_hi > 1.2:
+            raise ConvergenceError(f"no jammed state found up to phi = 1.2 (n={n}, seed={seed})")
+    state = quench.packing
+    phi_lo = phi_low
+    verified_lo = False
+    while not verified_lo or phi_hi - phi_lo > tol:
+        phi = phi_lo if not verified_lo else 0.5 * (phi_lo + phi_hi)
+        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        steps += trial.steps
+        trials += 1
+        if _is_jammed(trial, decision_tol):
+            state, phi_hi = trial.packing, phi
+            if not verified_lo:
+                phi_lo -= 0.05
+                if phi_lo < 0.3:
+                    raise ConvergenceError(f"still jammed at phi = {phi:.3f} (n={n})")
+        else:
+            phi_lo = phi
+            verified_lo = True
+    final = minimize(state, tol=final_tol, **opts)
+    steps += final.steps
+    phi_j = 0.5 * (phi_lo + phi_hi)
+    packing = final.packing.with_positions(
+        final.packing.positions, phi_J=phi_j, dphi=phi_hi - phi_j, residual=final.residual,
+        fire_steps=final.steps)
+    return JammingResult(phi_j, phi_lo, phi_hi, packing, steps, time.perf_counter() - start,
+                         trials)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Packings of one quench at several distances to jamming.
+
+    Attributes
+    ----------
+    packings : list of Packing
+        In the order of the requested ``dphis``.
+    phi_J : float
+        The jamming density the dphis refer to.
+    jamming : JammingResult
+        The bisection that produced ``phi_J`` and the initial state.
+    results : list of MinimizeResult
+        One per packing, same order.
+    dphis : list of float
+        The requested distances, same order.
+    """
+
+    packings: list[Packing]
+    phi_J: float
+    jamming: JammingResult
+    results: list[MinimizeResult]
+    dphis: list[float] = field(default_factory=list)
+
+
+def generate_trajectory(
+    n: int,
+    dphis: Sequence[float],
+    seed: int,
+    large_fraction: float = 1 / 3,
+    *,
+    tol: float = 1e-12,
+    progress: ProgressCallback | None = None,
+    size_ratio: float = 1.4,
+    aspect: float = 1.0,
+    jamming_tol: float = 1e-7,
+    max_steps: int = 1_000_000,
+    protocol: str = "compress",
+) -> Trajectory:
+    """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
+
+    With ``protocol="compress"`` the jammed state of :func:`find_jamming` is rescaled
+    affinely to ``phi_J + min(dphis)`` and minimised; each larger dphi (in increasing
+    order) then starts from the previous minimum, rescaled affinely. With
+    ``"decompress"`` the order is reversed, starting from the jammed state compressed to
+    ``phi_J + max(dphis)``; this can unjam the smallest dphis (see the module docstring).
+
+    Parameters
+    ----------
+    n, seed, large_fraction, size_ratio, aspect
+        As in :func:`random_packing`.
+    dphis : sequence of float
+        Distances to jamming, each in (0, 0.3]; any order, duplicates allowed.
+    tol : float
+        Residual target per state. Below dphi ~ 1e-4 the float64 floor (about
+        ``2e-16 L / dphi`` for box side L) may exceed it; the state is then returned with
+        ``converged=False`` and its honest residual.
+    progress : callable, optional
+        Called as ``progress(i, total, info)`` after the phi_J search (``i = 1``) and after
+        each state (``i = 2 .. total``), ``total = len(set(dphis)) + 1``. ``info`` has
+        ``stage`` ("jamming" or "state"), ``phi``, ``dphi``, ``phi_J``, ``residual``,
+        ``pressure``, ``steps`` and ``seconds``.
+    jamming_tol : float
+        Bisection tolerance passed to :func:`find_jamming`.
+    max_steps : int
+        FIRE budget per state.
+    protocol : {"compress", "decompress"}
+        Order in which the states are visited.
+
+    Returns
+    -------
+    Trajectory
+        Every packing's metadata holds ``phi_J``, ``dphi``, ``seed``, ``k``,
+        ``large_fraction``, ``size_ratio``, ``aspect``, ``residual``, ``fire_steps``,
+        ``converged``, ``pressure`` and ``jammed`` (False if the state unjammed, i.e. lost
+        all load-bearing contacts; a warning is issued too).
+
+    Raises
+    ------
+    InvalidPackingError
+        Empty ``dphis``, a dphi outside (0, 0.3] or below ``jamming_tol``, an unknown
+        ``protocol``, or bad ``n`` etc.
+
+    Examples
+    --------
+    >>> t = generate_trajectory(16, [0.01, 0.1], seed=2, jamming_tol=1e-4)
+    >>> [round(p.metadata["dphi"], 3) for p in t.packings]
+    [0.01, 0.1]
+    >>> t.results[0].converged and t.results[1].converged
+    True
+    """
+    import warnings
+
+    _check_common(n, large_fraction, size_ratio, aspect)
+    if isinstance(dphis, int | float):
+        raise InvalidPackingError("dphis must be a sequence of floats, not a single number")
+    dlist = [_check_dphi(d) for d in dphis]
+    if not dlist:
+        raise InvalidPackingError("dphis is empty")
+    if not (math.isfinite(tol) and tol > 0):
+        raise InvalidPackingError(f"tol must be positive, got {tol!r}")
+    if min(dlist) < jamming_tol:
+        raise InvalidPackingError(
+            f"dphi={min(dlist):g} is below the phi_J uncertainty jamming_tol={jamming_tol:g}")
+    if protocol not in ("compress", "decompress"):
+        raise InvalidPackingError(
+            f"protocol must be 'compress' or 'decompress', got {protocol!r}")
+    unique = sorted(set(dlist), reverse=protocol == "decompress")
+    total = len(unique) + 1
+    jam = find_jamming(n, seed, large_fraction, tol=jamming_tol, size_ratio=size_ratio,
+                       aspect=aspect, max_steps=max_steps)
+    phi_j = jam.phi_J
+    if progress is not None:
+        progress(1, total, {"stage": "jamming", "phi": jam.phi_hi, "dphi": None,
+                            "phi_J": phi_j, "residual": jam.packing.metadata["residual"],
+                            "pressure": None, "steps": jam.steps, "seconds": jam.seconds})
+    state = jam.packing
+    by_dphi: dict[float, tuple[Packing, MinimizeResult]] = {}
+    for idx, d in enumerate(unique):
+        res = minimize(state.scaled_to_phi(phi_j + d), tol=tol, max_steps=max_steps)
+        net = ContactNetwork.from_packing(res.packing)
+        pressure = net.pressure
+        jammed = (not res.zero_energy) and net.n_contacts >= net.n_contacts_isostatic \
+            and pressure > 0
+        if not jammed:
+            warnings.warn(f"state at dphi={d:g} (n={n}, seed={seed}, {protocol}) is not "
+                          f"jammed: P={pressure:.3g}, {net.n_contacts} contacts",
+                          RuntimeWarning, stacklevel=2)
+        meta = {"phi_J": phi_j, "dphi": d, "seed": seed, "k": res.packing.k,
+                "large_fraction": float(large_fraction), "size_ratio": float(size_ratio),
+                "aspect": float(aspect), "residual": res.residual, "fire_steps": res.steps,
+                "converged": res.converged, "pressure": pressure, "jammed": bool(jammed),
+                "protocol": protocol}
+        packing = res.packing.with_positions(res.packing.positions, **meta)
+        by_dphi[d] = (packing, res)
+        state = res.packing
+        if progress is not None:
+            progress(idx + 2, total, {"stage": "state", "phi": packing.phi, "dphi": d,
+                                      "phi_J": phi_j, "residual": res.residual,
+                                      "pressure": pressure, "steps": res.steps,
+                                      "seconds": res.seconds})
+    return Trajectory([by_dphi[d][0] for d in dlist], phi_j, jam,
+                      [by_dphi[d][1] for d in dlist], dlist)
+
+
+def generate_packing(
+    n: int,
+    dphi: float,
+    seed: int,
+    large_fraction: float = 1 / 3,
+    *,
+    tol: float = 1e-12,
+    **kwargs: Any,
+) -> Packing:
+    """One jammed packing at ``phi_J + dphi``: ``generate_trajectory(n, [dphi], ...)``.
+
+    Examples
+    --------
+    >>> p = generate_packing(16, 0.05, seed=4, jamming_tol=1e-4)
+    >>> p.metadata["residual"] <= 1e-12, p.metadata["pressure"] > 0
+    (True, True)
+    """
+    _check_dphi(dphi)
+    return generate_trajectory(n, [dphi], seed, large_fraction, tol=tol, **kwargs).packings[0]

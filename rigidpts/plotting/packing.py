@@ -1,0 +1,260 @@
+"""Pictures of a packing and of the classification inside a boundary (the paper's figures).
+
+:func:`draw_packing` draws chosen *layers* on a matplotlib ``Axes``:
+
+====================  ==============================================  =====================
+layer                 what is drawn                                   computation it runs
+====================  ==============================================  =====================
+``grains``            every disk (rattlers white), periodic images    none
+``forces``            every contact, line width proportional to f0    none
+``boundary``          the red square of side R                        none
+``classes``           grains/contacts of the region coloured red      local determination,
+                      (local), yellow (isostatic), green (undet.)     exact determined set
+``clusters``          one shade per green (and isostatic) cluster     + clusters
+``wheels``            wheel-move blocks in blue                       + matroid blocks
+====================  ==============================================  =====================
+
+Colour layers colour the grains, and the contacts when ``forces`` is drawn too. Boundary
+grains of the region have a dashed outline. Periodic images are drawn correctly: a disk
+near the box edge appears at each image that meets the view, and a contact across the
+edge is drawn from each image of its first end along its minimum-image vector.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.patches import Circle, Patch, Rectangle
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.network import ContactNetwork
+
+__all__ = [
+    "LAYERS",
+    "DEFAULT_LAYERS",
+    "FILL",
+    "LINE",
+    "GREEN_SHADES",
+    "YELLOW_SHADES",
+    "draw_packing",
+    "required_analysis",
+]
+
+LAYERS = ("grains", "forces", "boundary", "classes", "clusters", "wheels")
+DEFAULT_LAYERS = ("grains", "forces", "boundary", "classes", "clusters", "wheels")
+
+FILL = {"local": "#f08080", "isostatic": "#ffd92f", "undetermined": "#66c2a5",
+        "wheel": "#6baed6", "outside": "#e6e6e6", "rattler": "#ffffff"}
+"""Grain fill colours per class."""
+LINE = {"local": "#b2182b", "isostatic": "#b8860b", "undetermined": "#1b7837",
+        "wheel": "#08519c", "outside": "#404040", "boundary": "#e31a1c"}
+"""Contact (and boundary square) colours per class."""
+GREEN_SHADES = ("#66c2a5", "#a6d96a", "#1a9850", "#d9ef8b", "#b8e186", "#4dac26")
+"""One shade per green cluster (cycled)."""
+YELLOW_SHADES = ("#ffd92f", "#fdae61", "#fee08b", "#e6ab02")
+"""One shade per isostatic cluster (cycled)."""
+
+_CLASS = ("local", "isostatic", "undetermined")
+
+
+def required_analysis(layers: Sequence[str]) -> bool:
+    """Whether any layer needs a :class:`~rigidpts.analysis.RegionAnalysis`."""
+    _check_layers(layers)
+    return any(layer in ("classes", "clusters", "wheels") for layer in layers)
+
+
+def _check_layers(layers: Sequence[str]) -> None:
+    bad = [layer for layer in layers if layer not in LAYERS]
+    if bad:
+        raise ValueError(f"unknown layer(s) {', '.join(bad)}; choose from {', '.join(LAYERS)}")
+
+
+def _window(network: ContactNetwork, size: float | None, center, view: str,
+            margin: float) -> tuple[float, float, float, float]:
+    box = network.packing.box
+    if view == "box" or size is None or size >= box.max():
+        return 0.0, float(box[0]), 0.0, float(box[1])
+    if view != "region":
+        raise ValueError(f"view must be 'region' or 'box', got {view!r}")
+    half = size / 2 + margin
+    cx, cy = float(center[0]), float(center[1])
+    return cx - half, cx + half, cy - half, cy + half
+
+
+def _images(points: NDArray, box: NDArray, win: tuple, pad: float) -> tuple[NDArray, NDArray]:
+    """Indices and positions of every periodic image of ``points`` within ``pad`` of the
+    window."""
+    x0, x1, y0, y1 = win
+    idx, pos = [], []
+    kx = range(int(np.floor((x0 - pad) / box[0])) - 1, int(np.ceil((x1 + pad) / box[0])) + 1)
+    ky = range(int(np.floor((y0 - pad) / box[1])) - 1, int(np.ceil((y1 + pad) / box[1])) + 1)
+    for sx in kx:
+        for sy in ky:
+            p = points + np.array([sx, sy]) * box
+            on = (p[:, 0] > x0 - pad) & (p[:, 0] < x1 + pad) & (p[:, 1] > y0 - pad) \
+                & (p[:, 1] < y1 + pad)
+            idx.append(np.flatnonzero(on))
+            pos.append(p[on])
+    return np.concatenate(idx), np.concatenate(pos)
+
+
+def _colours(network: ContactNetwork, analysis: Any, layers: Sequence[str]):
+    """Grain fills, grain edge styles and contact colours from the chosen colour layers."""
+    N = network.packing.n
+    fill = np.full(N, FILL["outside"], dtype=object)
+    fill[network.rattler] = FILL["rattler"]
+    line = np.full(network.n_contacts, LINE["outside"], dtype=object)
+    dashed = np.zeros(N, dtype=bool)
+    legend: dict[str, str] = {}
+    if analysis is None:
+        return fill, dashed, line, legend
+    region = analysis.region
+    grains, contacts = region.grains, region.contacts
+    dashed[region.boundary_grains] = True
+    gcol, ccls = analysis.grain_color, analysis.contact_class
+    for k, name in enumerate(_CLASS):
+        fill[grains[gcol == k]] = FILL[name]
+        line[contacts[ccls == k]] = LINE[name]
+        if np.any(gcol == k) or np.any(ccls == k):
+            legend[name] = FILL[name]
+    if "clusters" in layers:
+        for shades, clusters in ((YELLOW_SHADES, analysis.isostatic),
+                                 (GREEN_SHADES, analysis.green)):
+            for k, cl in enumerate(clusters):
+                if cl.n_grains:
+                    fill[cl.grains[_only_class(analysis, cl.grains, shades is GREEN_SHADES)]] \
+                        = shades[k % len(shades)]
+    if "wheels" in layers:
+        for b in analysis.wheel_blocks:
+            line[b.contacts] = LINE["wheel"]
+            own = _exclusive_grains(analysis, b)
+            fill[own] = FILL["wheel"]
+            legend["wheel move"] = FILL["wheel"]
+    return fill, dashed, line, legend
+
+
+def _only_class(analysis: Any, grains: NDArray, green: bool) -> NDArray[np.bool_]:
+    pos = np.searchsorted(analysis.region.grains, grains)
+    return analysis.grain_color[pos] == (2 if green else 1)
+
+
+def _exclusive_grains(analysis: Any, block: Any) -> NDArray[np.int64]:
+    """Grains of a block none of whose undetermined contacts lie outside it (not hinges)."""
+    net = analysis.network
+    others = np.setdiff1d(analysis.green[block.cluster].contacts, block.contacts)
+    hinge = np.union1d(net.i[others], net.j[others])
+    return np.setdiff1d(block.grains, hinge)
+
+
+def draw_packing(
+    network: ContactNetwork,
+    *,
+    size: float | None = None,
+    center: ArrayLike | None = None,
+    layers: Sequence[str] = DEFAULT_LAYERS,
+    analysis: Any | None = None,
+    ax: Axes | None = None,
+    view: str = "region",
+    margin: float = 1.0,
+    force_width: float = 1.0,
+    legend: bool = True,
+    title: str | None = None,
+) -> Axes:
+    """Draw the packing with the chosen layers; only what a layer needs is computed.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    size, center : float, (float, float)
+        The boundary square (needed by ``boundary`` and the colour layers). ``center``
+        defaults to the box centre.
+    layers : sequence of str
+        Any of :data:`LAYERS`.
+    analysis : RegionAnalysis, optional
+        Reuse an analysis of the same region (else one is made if a layer needs it).
+    ax : matplotlib Axes, optional
+        Draw into it (default: a new figure).
+    view : {"region", "box"}
+        Frame the square plus ``margin``, or the whole periodic box.
+    force_width : float
+        Line width of a contact carrying the mean force ``f0``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> import numpy as np
+    >>> from rigidpts.packing import Packing
+    >>> rng = np.random.default_rng(0)
+    >>> net = ContactNetwork.from_packing(
+    ...     Packing(rng.uniform(0, 6, (50, 2)), np.full(50, 0.6), [6.0, 6.0]))
+    >>> ax = draw_packing(net, size=3.0, center=(3, 3), layers=("grains", "boundary"))
+    >>> len(ax.patches) > 0 or len(ax.collections) > 0
+    True
+    """
+    import matplotlib.pyplot as plt
+
+    _check_layers(layers)
+    box = network.packing.box
+    center = box / 2 if center is None else np.asarray(center, dtype=float)
+    needs = required_analysis(layers)
+    if (needs or "boundary" in layers) and size is None:
+        raise ValueError("the boundary and colour layers need a size R")
+    if needs and analysis is None:
+        from rigidpts.analysis import RegionAnalysis
+
+        analysis = RegionAnalysis(network, size, center)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 6))
+    win = _window(network, size, center, view, margin)
+    fill, dashed, line, legend_items = _colours(network, analysis if needs else None, layers)
+    radii = network.packing.radii
+    if "grains" in layers or needs:
+        idx, pos = _images(network.packing.positions, box, win, 2 * radii.max())
+        for style, sel in (("solid", ~dashed[idx]), ("dashed", dashed[idx])):
+            if not sel.any():
+                continue
+            patches = [Circle(p, r) for p, r in zip(pos[sel], radii[idx[sel]], strict=True)]
+            ax.add_collection(PatchCollection(
+                patches, facecolors=list(fill[idx[sel]]), edgecolors="#555555",
+                linewidths=0.5, linestyles=style, zorder=1))
+    if "forces" in layers and network.n_contacts:
+        reach = float(np.max(network.distance))
+        idx, start = _images(network.packing.positions[network.i], box, win, reach)
+        # contact c starts at an image of grain i[c]; idx runs over contacts here
+        end = start + network.vector[idx]
+        widths = force_width * network.force[idx] / max(float(network.force.mean()), 1e-300)
+        ax.add_collection(LineCollection(np.stack([start, end], axis=1), colors=list(line[idx]),
+                                         linewidths=np.clip(widths, 0.15, 5.0), zorder=2,
+                                         capstyle="round"))
+    if "boundary" in layers and size is not None and size < box.max():
+        corner = center - size / 2
+        # draw at every image meeting the view: a square across the box edge shows wrapped
+        for sx in (-1, 0, 1):
+            for sy in (-1, 0, 1):
+                c = corner + np.array([sx, sy]) * box
+                if c[0] < win[1] and c[0] + size > win[0] and c[1] < win[3] \
+                        and c[1] + size > win[2]:
+                    ax.add_patch(Rectangle(tuple(c), size, size, fill=False,
+                                           edgecolor=LINE["boundary"], linewidth=2.0,
+                                           zorder=3))
+    ax.set_xlim(win[0], win[1])
+    ax.set_ylim(win[2], win[3])
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if legend and legend_items:
+        ax.legend(handles=[Patch(facecolor=c, edgecolor="#555555", label=k)
+                           for k, c in legend_items.items()], loc="upper right",
+                  fontsize="small", framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return ax
