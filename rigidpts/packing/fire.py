@@ -3,7 +3,8 @@
 The numba kernels (:mod:`rigidpts.packing._fire_kernels`) are the fast path;
 :mod:`rigidpts.packing.reference` holds the plain O(N^2) formulas the tests compare them
 against. Units: small-grain diameter, ``k`` and the grain mass are 1, so one time unit is
-``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/8 of the fastest vibration period.
+``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/5 of the fastest vibration period
+(stability limit of the integrator ``2/omega_max ~ 0.6``).
 
 FIRE (Bitzek et al. 2006) with the FIRE 2.0 modifications of Guenole et al. (2020): a
 semi-implicit Euler step, an initial delay before ``dt`` can shrink, and half a step back
@@ -43,9 +44,7 @@ from rigidpts.packing.model import Packing
 
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
 
-# ---------------------------------------------------------------------------------------
-# Python wrappers
-# ---------------------------------------------------------------------------------------
+
 def _safe_skin(packing: Packing, skin: float) -> float:
     """Shrink the skin in tiny boxes so every listed pair is closer than L/2 (one image)."""
     room = 0.5 * float(packing.box.min()) - 2.0 * float(packing.radii.max())
@@ -81,7 +80,7 @@ class MinimizeResult:
     packing : Packing
         The minimised state (best residual seen), metadata updated with ``residual``.
     steps : int
-        FIRE steps taken.
+        FIRE steps taken, the rattler relaxation included.
     residual : float
         ``ContactNetwork.from_packing(packing).residual``.
     energy : float
@@ -92,8 +91,10 @@ class MinimizeResult:
         ``residual <= tol``, or the energy fell to ``energy_floor`` (nothing overlaps: an
         unjammed state is trivially in equilibrium).
     status : str
-        ``"converged"``, ``"zero_energy"``, ``"stagnated"`` (no halving of the residual in
-        ``patience`` steps and Newton could not improve it) or ``"max_steps"``.
+        ``"converged"`` (``residual <= tol``), ``"zero_energy"``, ``"floor"`` (above
+        ``tol`` but within 3x of the float64 round-off floor, the best representable
+        state), ``"stagnated"`` (FIRE stalled elsewhere and Newton could not finish) or
+        ``"max_steps"``.
     newton_steps : int
         Accepted Newton steps.
     """

@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from rigidpts.errors import InvalidPackingError
+from rigidpts.errors import ConvergenceError, InvalidPackingError
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.fire import MinimizeResult, minimize
 from rigidpts.packing.model import Packing
@@ -199,8 +200,6 @@ def find_jamming(
     >>> 0.7 < res.phi_J < 0.9, res.phi_hi - res.phi_lo <= 1e-4
     (True, True)
     """
-    from rigidpts.errors import ConvergenceError
-
     _check_common(n, large_fraction, size_ratio, aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
         raise InvalidPackingError(f"tol must lie in (0, 0.1), got {tol!r}")
@@ -237,10 +236,13 @@ def find_jamming(
             verified_lo = True
     final = minimize(state, tol=final_tol, **opts)
     steps += final.steps
+    # A pending rearrangement could still unjam the state while it is polished; then the
+    # force-balanced state of the last jammed trial is returned unpolished.
+    best = state if final.zero_energy else final.packing
+    residual = ContactNetwork.from_packing(best).residual
     phi_j = 0.5 * (phi_lo + phi_hi)
-    packing = final.packing.with_positions(
-        final.packing.positions, phi_J=phi_j, dphi=phi_hi - phi_j, residual=final.residual,
-        fire_steps=final.steps)
+    packing = best.with_positions(best.positions, phi_J=phi_j, dphi=phi_hi - phi_j,
+                                  residual=residual, fire_steps=final.steps)
     return JammingResult(phi_j, phi_lo, phi_hi, packing, steps, time.perf_counter() - start,
                          trials)
 
@@ -336,8 +338,6 @@ def generate_trajectory(
     >>> t.results[0].converged and t.results[1].converged
     True
     """
-    import warnings
-
     _check_common(n, large_fraction, size_ratio, aspect)
     if isinstance(dphis, int | float):
         raise InvalidPackingError("dphis must be a sequence of floats, not a single number")

@@ -181,3 +181,23 @@ def test_strict_raises_and_budget_is_respected():
 def test_bad_parameters_raise(kwargs):
     with pytest.raises(ValueError):
         minimize(random_packing(10, 0.8, seed=0), **kwargs)
+
+
+def test_hessian_is_jacobian_of_minus_forces():
+    """The Newton polish's Hessian equals -dF/dx by finite differences (non-rattlers)."""
+    from rigidpts.packing.fire import _hessian
+
+    p = minimize(random_packing(40, 0.9, seed=6)).packing
+    net = ContactNetwork.from_packing(p)
+    h, idx = _hessian(net)
+    h = h.toarray()
+    np.testing.assert_allclose(h, h.T, atol=1e-14)
+    step = 1e-7
+    for col in (0, 3, 2 * len(idx) - 1):
+        g, a = idx[col // 2], col % 2
+        up, down = np.array(p.positions), np.array(p.positions)
+        up[g, a] += step
+        down[g, a] -= step
+        f_up = ContactNetwork.from_packing(p.with_positions(up)).net_force[idx].ravel()
+        f_down = ContactNetwork.from_packing(p.with_positions(down)).net_force[idx].ravel()
+        np.testing.assert_allclose(-(f_up - f_down) / (2 * step), h[:, col], atol=1e-6)
