@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.region import Boundary, contact_entry_sizes, entry_sizes, wrap_flags
+from rigidpts.region import Boundary, contact_entry_sizes, entry_sizes, wrap_index
 from rigidpts.system import ForceBalanceSystem, build_system
 
 __all__ = [
@@ -62,10 +62,14 @@ class NullityRecord:
     seconds: float
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON record of the ``nullity`` CLI contract."""
+        """The JSON record of the ``nullity`` CLI contract.
+
+        ``gap`` is a number, or null where there is none: exact and generic methods, or a
+        numeric rank with no ``sigma_(r+1)`` (full column rank).
+        """
         d = asdict(self)
         if d["gap"] is not None and not np.isfinite(d["gap"]):
-            d["gap"] = None if np.isnan(d["gap"]) else float("inf")
+            d["gap"] = None
         return d
 
 
@@ -211,8 +215,9 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike) 
     touch = np.full(network.packing.n, np.inf)
     np.minimum.at(touch, network.i, c_entry)
     np.minimum.at(touch, network.j, c_entry)
-    flags = wrap_flags(network, center)
-    first_wrap = c_entry[flags].min() if flags.any() else np.inf
+    order = np.argsort(c_entry, kind="stable")
+    k = wrap_index(network, order)  # wrapping is monotone in R: find where it starts
+    first_wrap = c_entry[order[k]] if k is not None else np.inf
     srt = {k: np.sort(v[np.isfinite(v)]) for k, v in
            (("g", g_entry), ("c", c_entry), ("t", touch))}
     whole = sizes >= box.max()

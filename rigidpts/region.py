@@ -34,7 +34,8 @@ __all__ = [
     "Region",
     "entry_sizes",
     "contact_entry_sizes",
-    "wrap_flags",
+    "contacts_wrap",
+    "wrap_index",
     "minimum_image_offsets",
 ]
 
@@ -70,9 +71,13 @@ class Boundary:
 
 
 def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
-    """Minimum-image offsets of every grain centre from ``center``, in ``[-L/2, L/2)``."""
+    """Minimum-image offsets of every grain centre from ``center``, in ``[-L/2, L/2)``.
+
+    The centre is first reduced into the box (exactly, by ``np.mod``), so that a centre
+    far outside it does not cost precision.
+    """
     box = network.packing.box
-    d = network.packing.positions - np.asarray(center, dtype=float)
+    d = network.packing.positions - np.mod(np.asarray(center, dtype=float), box)
     return d - box * np.floor(d / box + 0.5)
 
 
@@ -93,17 +98,59 @@ def contact_entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[n
     return np.minimum(g[network.i], g[network.j])
 
 
-def wrap_flags(network: ContactNetwork, center: ArrayLike) -> NDArray[np.bool_]:
-    """Per contact: does its minimum-image vector differ from the unwrapped difference?
+def _find(parent: list[int], pot: list[tuple[int, int]], a: int) -> tuple[int, int, int]:
+    """Root of ``a`` and the image shift of ``a`` relative to it (path-halving)."""
+    sx = sy = 0
+    while parent[a] != a:
+        px, py = pot[a]
+        sx, sy = sx + px, sy + py
+        a = parent[a]
+    return a, sx, sy
 
-    Grains are unwrapped around ``center`` (``u = c + minimum-image offset``). A region that
-    contains a flagged contact cannot be drawn in the plane without cutting it: it is a
-    periodic framework with two trivial motions instead of three.
+
+def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | None:
+    """Position in ``contacts`` of the first contact that closes a cycle with a non-zero net
+    image shift, or None: the graph of ``contacts[:k]`` wraps around the torus exactly for
+    ``k > wrap_index``. A weighted union-find keeps every grain's image relative to its root.
+
+    Examples
+    --------
+    A strip of two offset rows closes around a box of side 5:
+
+    >>> from rigidpts.packing import Packing
+    >>> pts = [[k + 0.5, 0.5] for k in range(5)] + [[k + 1.0, 0.5 + 3**0.5 / 2]
+    ...                                            for k in range(5)]
+    >>> net = ContactNetwork.from_packing(Packing(pts, [0.55] * 10, [5.0, 5.0]))
+    >>> wrap_index(net, np.arange(net.n_contacts)) is not None
+    True
+    >>> wrap_index(net, np.flatnonzero((net.i < 3) & (net.j < 3))) is None
+    True
     """
-    u = minimum_image_offsets(network, center)
-    diff = u[network.j] - u[network.i] - network.vector
-    # a consistent contact gives 0; an inconsistent one a whole multiple of L on some axis
-    return np.any(np.abs(diff) > 0.5 * network.packing.box, axis=1)
+    parent = list(range(network.packing.n))
+    pot = [(0, 0)] * network.packing.n  # image of a grain minus the image of its parent
+    ci, cj = network.i[contacts].tolist(), network.j[contacts].tolist()
+    for k, (a, b, (sx, sy)) in enumerate(zip(ci, cj, network.shift[contacts].tolist(),
+                                             strict=True)):
+        ra, ax, ay = _find(parent, pot, a)
+        rb, bx, by = _find(parent, pot, b)
+        # the contact wants image(b) = image(a) + shift
+        if ra == rb:
+            if (bx - ax, by - ay) != (sx, sy):
+                return k
+        else:
+            parent[rb] = ra
+            pot[rb] = (ax + sx - bx, ay + sy - by)
+    return None
+
+
+def contacts_wrap(network: ContactNetwork, contacts: ArrayLike) -> bool:
+    """Does the graph of these contacts wrap around the torus (a periodic framework)?
+
+    Exact and independent of any centre: it wraps iff some cycle of contacts has a non-zero
+    net image shift, i.e. iff no choice of periodic images of its grains makes every
+    contact's minimum-image vector the difference of the chosen positions.
+    """
+    return wrap_index(network, np.asarray(contacts, dtype=np.int64)) is not None
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,12 +217,11 @@ class Region:
 
     @cached_property
     def wraps(self) -> bool:
-        """True for a periodic framework: the whole system, or a region whose constraint grains
-        cannot be unwrapped consistently around the centre."""
-        if self.is_whole:
-            return True
-        flags = wrap_flags(self.network, self.boundary.center)
-        return bool(np.any(flags[self.contacts]))
+        """True for a periodic framework: the whole system, or a region whose contacts close
+        a cycle around the torus (no periodic images of its grains are consistent with every
+        variable contact). Unwrapping around the centre is a sufficient test only: a grain
+        just past ``c +- L/2`` reached from one side alone does not make a region periodic."""
+        return self.is_whole or contacts_wrap(self.network, self.contacts)
 
     @property
     def n_contacts(self) -> int:

@@ -46,7 +46,7 @@ def test_nullity_json_contract(traj_file, capsys):
         assert main(["nullity", str(traj_file), "--frame", "0", "--center", "2", "2",
                      "--sizes", "1", "2", "3", "4", "--method", method, "--json"]) == 0
         out = _json(capsys)
-        assert list(out) == NULLITY_KEYS
+        assert list(out)[: len(NULLITY_KEYS)] == NULLITY_KEYS  # contract first, extras after
         assert out["method"] == method and out["center"] == [2.0, 2.0]
         assert [list(r) for r in out["records"]] == [RECORD_KEYS] * 4
         assert [r["size"] for r in out["records"]] == [1.0, 2.0, 3.0, 4.0]
@@ -54,7 +54,13 @@ def test_nullity_json_contract(traj_file, capsys):
             auto = [r["nullity"] for r in out["records"]]
         assert [r["nullity"] for r in out["records"]] == auto
         hits = [r["size"] for r in out["records"] if r["nullity"] > 0]
-        assert out["R0"] == (min(hits) if hits else out["R0"])
+        if hits:
+            assert out["R0"] == min(hits) and out["saturated"] is False
+        else:
+            L = load_packings(traj_file)[0].box.max()
+            assert out["R0"] == L and out["saturated"] is True
+        assert all(isinstance(r["gap"], float | type(None)) for r in out["records"])
+        assert isinstance(out["seconds"], float) and 0 < out["seconds"] < 60
 
 
 def test_nullity_default_sizes_end_with_whole_system(traj_file, capsys):
@@ -65,12 +71,18 @@ def test_nullity_default_sizes_end_with_whole_system(traj_file, capsys):
     assert out["records"][-1]["n_interior"] == max(r["n_interior"] for r in out["records"])
 
 
+def test_centers_random_needs_a_positive_count(traj_file, capsys):
+    assert main(["nullity", str(traj_file), "--frame", "0", "--centers-random", "0"]) == 2
+    assert "K >= 1" in capsys.readouterr().err
+
+
 def test_nullity_random_centers(traj_file, capsys):
     assert main(["nullity", str(traj_file), "--frame", "0", "--centers-random", "3", "--seed",
                  "5", "--sizes", "2", "3", "--json"]) == 0
     out = _json(capsys)
     assert len(out["center"]) == 3 and len(out["per_center"]) == 3
     assert out["R0"] == pytest.approx(np.mean([s["R0"] for s in out["per_center"]]))
+    assert out["n_saturated"] == sum(s["saturated"] for s in out["per_center"])
 
 
 def test_nullity_table_output(traj_file, capsys):

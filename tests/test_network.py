@@ -28,7 +28,7 @@ def test_contacts_equal_bruteforce_across_images(seed, n, lx, ly):
     assert np.array_equal(shift, bshift[order])
     assert np.allclose(vec, bvec[order], atol=1e-12)
     # the image shift reproduces the vector from the stored positions
-    assert np.allclose(p.positions[j] + shift * p.box - p.positions[i], vec, atol=0)
+    assert np.array_equal(p.positions[j] + shift * p.box - p.positions[i], vec)
 
 
 def test_net_force_matches_reference_forces_without_rattlers():
@@ -76,22 +76,22 @@ def test_translation_rotation_relabelling_invariance():
 
 
 def test_pressure_is_minus_energy_derivative_under_affine_scaling():
-    p = dense_random_packing(60, 7.0, seed=2)
+    """P = tr(sigma)/2 of the network equals -dU/dV under affine scaling (central finite
+    difference of the reference energy). On a jammed packing the rattlers carry no force, so
+    the network's pressure is the whole system's."""
+    from rigidpts.packing.generate import generate_packing
     from rigidpts.packing.reference import energy
 
-    def U(scale):
-        return energy(p.positions * scale, p.radii, p.box * scale)
+    for p in (generate_packing(64, 0.05, seed=3), generate_packing(64, 0.002, seed=4)):
+        net = ContactNetwork.from_packing(p)
 
-    h = 1e-6
-    V = p.volume
-    dUdV = (U(1 + h) - U(1 - h)) / (V * ((1 + h) ** 2 - (1 - h) ** 2))
-    # all pairs, rattlers included, enter U: compare with the full stress
-    i, j, _, vec = bruteforce_contacts(p.positions, p.radii, p.box)
-    r = np.hypot(vec[:, 0], vec[:, 1])
-    s = p.radii[i] + p.radii[j]
-    f = (1 / s) * (1 - r / s)
-    P = np.sum(f * r) / (2 * V)
-    assert np.isclose(-dUdV, P, rtol=1e-6)
+        def U(scale, p=p):
+            return energy(p.positions * scale, p.radii, p.box * scale)
+
+        h = 1e-7  # well below the overlaps (~1e-3): the central difference error is O(h^2)
+        dUdV = (U(1 + h) - U(1 - h)) / (p.volume * ((1 + h) ** 2 - (1 - h) ** 2))
+        assert np.isclose(-dUdV, net.pressure, rtol=1e-6), (-dUdV, net.pressure)
+        assert np.isclose(net.pressure, np.trace(net.stress) / 2)
 
 
 def test_networkx_export_carries_forces_and_geometry():
@@ -102,7 +102,9 @@ def test_networkx_export_carries_forces_and_geometry():
     c = 5
     e = g.edges[int(net.i[c]), int(net.j[c])]
     assert e["force"] == net.force[c] and e["index"] == c
-    assert nx.is_connected(g) or nx.number_connected_components(g) >= 1
+    assert set(g.nodes) == set(np.flatnonzero(~net.rattler).tolist())
+    assert nx.number_connected_components(g) == nx.number_connected_components(
+        nx.Graph(list(zip(net.i.tolist(), net.j.tolist(), strict=True))))
 
 
 def test_isostatic_count_and_z_iso():

@@ -65,13 +65,12 @@ def test_whole_system_nullity_matches_the_periodic_count(jammed):
     translations), leaving self-stresses of dimension s = n - 2N' + 2. The three stress rows
     restricted to them have rank min(3, s) (a jammed packing has s >= 1: f0 itself). So
     dn = max(0, n - (2N' + 1)): nominal + 2 above isostaticity, 0 at n = 2N' - 1."""
-    saw_isostatic = saw_hyperstatic = False
+    saw_hyperstatic = False
     for net in jammed:
         system = build_system(net, net.packing.box.max(), (0.0, 0.0))
         excess = net.n_contacts - (2 * net.n_nonrattlers + 1)
         assert net.n_contacts >= net.n_contacts_isostatic
         assert _all_methods(system) == {m: max(0, excess) for m in METHODS}
-        saw_isostatic |= excess < 0
         saw_hyperstatic |= excess > 0
     assert saw_hyperstatic
 
@@ -125,16 +124,24 @@ def test_region_counts_match_regions():
 
 
 def test_saturated_sweep_reports_system_size():
+    """One interior grain with k contacts to k distinct boundary grains: each column has rows
+    of its own, so rank = k and dn = 0 exactly; a sweep of such sizes saturates at L."""
+    from rigidpts.region import entry_sizes
+
     net = ContactNetwork.from_packing(dense_random_packing(90, 8.0, seed=3))
-    sw = sweep_nullity(net, [0.5, 0.8], (4.0, 4.0))
-    if not np.any(sw.nullities > 0):
-        assert sw.saturated and sw.R0 == 8.0
+    c = (4.0, 4.0)
+    g = np.sort(entry_sizes(net, c))
+    sizes = [g[0] + 0.25 * (g[1] - g[0]), g[0] + 0.75 * (g[1] - g[0])]  # one grain inside
+    sw = sweep_nullity(net, sizes, c)
+    assert [r.n_interior for r in sw.records] == [1, 1]
+    assert sw.nullities.tolist() == [0, 0]
+    assert sw.saturated and sw.R0 == 8.0 and sw.saturated_nominal and sw.R0_nominal == 8.0
     with pytest.raises(RegionError, match="no size"):
-        sweep_nullity(net, [1e-3], (4.0, 4.0))
+        sweep_nullity(net, [g[0] * 0.5], c)
     with pytest.raises(RegionError):
-        sweep_nullity(net, [-1.0, 2.0], (4.0, 4.0))
+        sweep_nullity(net, [-1.0, 2.0], c)
     with pytest.raises(ValueError, match="unknown method"):
-        sweep_nullity(net, [2.0], (4.0, 4.0), "magic")
+        sweep_nullity(net, [2.0], c, "magic")
 
 
 def _triangular_crystal(nx: int = 8, ny: int = 8, a: float = 0.96875) -> Packing:

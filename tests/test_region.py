@@ -58,10 +58,46 @@ def test_whole_system_has_stress_rows(random_network):
     assert s.nominal_nullity == net.n_contacts - 2 * net.n_nonrattlers - 3
 
 
-def test_wrapping_is_detected():
+def test_wrapping_is_a_cycle_around_the_torus():
+    """A region wraps iff its contacts close a cycle with a non-zero net image shift. Then no
+    unwrapping around the centre can be consistent (the old centre test is necessary, not
+    sufficient); a small region never wraps; the whole system always does."""
+    from rigidpts.region import minimum_image_offsets
+
     net = ContactNetwork.from_packing(dense_random_packing(80, 7.5, seed=1))
     assert not build_system(net, 2.5, (3.7, 3.7), check=False).wraps
-    assert build_system(net, 7.0, (3.7, 3.7), check=False).wraps
+    assert build_system(net, 7.5, (3.7, 3.7), check=False).wraps
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(60):
+        c = rng.uniform(0, 7.5, 2)
+        reg = Region(net, Boundary(float(rng.uniform(5.0, 7.49)), tuple(c)))
+        u = minimum_image_offsets(net, c)
+        cc = reg.contacts
+        centre_inconsistent = bool(np.any(np.abs(u[net.j[cc]] - u[net.i[cc]] - net.vector[cc])
+                                          > 1e-9))
+        if reg.wraps:
+            assert centre_inconsistent
+        seen.add((reg.wraps, centre_inconsistent))
+    assert (True, True) in seen and (False, False) in seen
+    # a row of disks around a box of side 5 wraps; three of them do not
+    pts = [[k + 0.5, 0.5] for k in range(5)] + [[k + 1.0, 0.5 + 3**0.5 / 2] for k in range(5)]
+    strip = ContactNetwork.from_packing(Packing(pts, [0.55] * 10, [5.0, 5.0]))
+    assert build_system(strip, 4.99, (2.5, 1.0), check=False).wraps
+
+
+def test_far_away_centre_is_reduced_exactly(random_network):
+    """A centre given many periods away (exactly representable) must give bit-identical
+    offsets: subtracting it from the positions first would round them to ~0.06."""
+    from rigidpts.region import minimum_image_offsets
+
+    net = random_network
+    L = net.packing.box
+    near = (2.25, 6.5)
+    far = (2.25 + 2.0**45 * L[0], 6.5 - 2.0**47 * L[1])
+    assert np.array_equal(minimum_image_offsets(net, near), minimum_image_offsets(net, far))
+    assert np.array_equal(Region(net, Boundary(3.0, near)).interior,
+                          Region(net, Boundary(3.0, far)).interior)
 
 
 @pytest.mark.parametrize("size, center, message", [

@@ -26,8 +26,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 
-from rigidpts.network import ContactNetwork
-from rigidpts.region import Region
+from rigidpts.region import Region, contacts_wrap
 
 __all__ = [
     "Cluster",
@@ -184,56 +183,6 @@ def green_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluste
         c = und[clab == lab]
         groups.append((np.union1d(net.i[c], net.j[c]), c))
     return _ordered(groups)
-
-
-def contacts_wrap(network: ContactNetwork, contacts: NDArray[np.int64]) -> bool:
-    """Does the contact graph on ``contacts`` wrap around the torus?
-
-    Exact and independent of any centre: give every grain an integer image (BFS over a
-    spanning forest, ``s_j = s_i + shift``); the graph wraps iff some contact closes a cycle
-    with a non-zero net shift.
-
-    Examples
-    --------
-    A strip of two offset rows closes around a box of side 5:
-
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> pts = [[k + 0.5, 0.5] for k in range(5)] + [[k + 1.0, 0.5 + 3**0.5 / 2]
-    ...                                            for k in range(5)]
-    >>> net = ContactNetwork.from_packing(Packing(pts, [0.55] * 10, [5.0, 5.0]))
-    >>> contacts_wrap(net, np.arange(net.n_contacts))
-    True
-    >>> contacts_wrap(net, np.flatnonzero((net.i < 3) & (net.j < 3)))
-    False
-    """
-    contacts = np.asarray(contacts, dtype=np.int64)
-    if len(contacts) == 0:
-        return False
-    ci = network.i[contacts].tolist()
-    cj = network.j[contacts].tolist()
-    sh = network.shift[contacts].tolist()
-    adj: dict[int, list[tuple[int, int, int, int]]] = {}
-    for a, b, (sx, sy) in zip(ci, cj, sh, strict=True):
-        adj.setdefault(a, []).append((b, sx, sy, 1))
-        adj.setdefault(b, []).append((a, sx, sy, -1))
-    image: dict[int, tuple[int, int]] = {}
-    for start in adj:
-        if start in image:
-            continue
-        image[start] = (0, 0)
-        stack = [start]
-        while stack:
-            a = stack.pop()
-            ax, ay = image[a]
-            for b, sx, sy, sign in adj[a]:
-                want = (ax + sign * sx, ay + sign * sy)
-                if b not in image:
-                    image[b] = want
-                    stack.append(b)
-                elif image[b] != want:
-                    return True
-    return False
 
 
 @dataclass(frozen=True, eq=False)

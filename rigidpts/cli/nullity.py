@@ -19,13 +19,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Build A(R) for squares of side R at a centre and report"
                        " n(R), m(R), n - 2m, the true nullity and R0.")
     p.add_argument("file", help="a .npz or .gsd packing file")
-    p.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
-                   help="centre of the squares (default: the box centre)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
+                       help="centre of the squares (default: the box centre)")
     p.add_argument("--sizes", type=float, nargs="+",
                    help="sizes R (default: every integer from 1 below min(L), then max(L))")
     p.add_argument("--method", choices=METHODS, default="auto")
-    p.add_argument("--centers-random", type=int, metavar="K",
-                   help="average over K uniformly random centres instead of --center")
+    where.add_argument("--centers-random", type=int, metavar="K",
+                       help="average over K >= 1 uniformly random centres instead of --center")
     p.add_argument("--seed", type=int, default=0, help="seed for --centers-random")
     p.add_argument("--frame", type=int, help="frame of a multi-packing file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -39,8 +40,28 @@ def default_sizes(box: np.ndarray) -> list[float]:
 
 def _sweep_json(sweep: NullitySweep) -> dict:
     return {"center": list(sweep.center), "R0": sweep.R0, "R0_nominal": sweep.R0_nominal,
-            "saturated": sweep.saturated,
+            "saturated": sweep.saturated, "saturated_nominal": sweep.saturated_nominal,
             "records": [r.to_dict() for r in sweep.records]}
+
+
+def _warm_up(method: str) -> None:
+    """Import the back-end and load its compiled kernels before the clock starts: the
+    contract's "seconds" excludes interpreter start-up and imports."""
+    import rigidpts.rank.incremental  # noqa: F401  (auto, generic)
+
+    if method in ("numeric",):
+        import rigidpts.rank.numeric  # noqa: F401
+    if method == "exact":
+        import rigidpts.rank.exact  # noqa: F401
+    if method == "generic":
+        from rigidpts.rank.pebble import pebble_game
+
+        pebble_game(3, np.array([0, 1, 0]), np.array([1, 2, 2]))
+    from rigidpts.rank.frontal import DEFAULT_PRIME, run_frontal
+
+    one = np.array([0, 1], np.int64)
+    run_frontal(one, np.zeros(1, np.int64), np.ones(1, np.int64), 1, np.ones(1, np.int64),
+                np.zeros(1, np.int64), np.int64(DEFAULT_PRIME), 2)
 
 
 def _average(sweeps: list[NullitySweep]) -> list[dict]:
@@ -60,13 +81,14 @@ def _average(sweeps: list[NullitySweep]) -> list[dict]:
 def run(args: argparse.Namespace) -> int:
     from rigidpts.network import ContactNetwork
 
+    if args.centers_random is not None and args.centers_random < 1:
+        raise ValueError(f"--centers-random needs K >= 1, got {args.centers_random}")
+    _warm_up(args.method)
     t0 = time.perf_counter()
     packing = load_frame(args.file, args.frame)
     network = ContactNetwork.from_packing(packing)
     sizes = args.sizes if args.sizes else default_sizes(packing.box)
     if args.centers_random:
-        if args.centers_random < 1:
-            raise ValueError("--centers-random needs K >= 1")
         rng = np.random.default_rng(args.seed)
         centers = rng.uniform(0, 1, (args.centers_random, 2)) * packing.box
     else:
@@ -83,11 +105,14 @@ def run(args: argparse.Namespace) -> int:
                "center": [list(s.center) for s in sweeps],
                "R0": float(r0.mean()), "R0_nominal": float(r0n.mean()),
                "saturated": all(s.saturated for s in sweeps), "seconds": seconds,
+               "n_saturated": sum(s.saturated for s in sweeps),
+               "saturated_nominal": all(s.saturated_nominal for s in sweeps),
                "R0_se": float(r0.std(ddof=1) / np.sqrt(len(r0))),
                "R0_nominal_se": float(r0n.std(ddof=1) / np.sqrt(len(r0n))),
                "records": _average(sweeps),
                "per_center": [_sweep_json(s) for s in sweeps]}
-    key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds"]
+    key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds",
+                 "records"]
     out = {k: out[k] for k in key_order} | {k: v for k, v in out.items() if k not in key_order}
     if args.json:
         print_json(out)

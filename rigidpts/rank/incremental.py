@@ -13,11 +13,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import flint
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.network import ContactNetwork
-from rigidpts.rank.exact import exact_integer_state, random_primes
+from rigidpts.rank.exact import DEFAULT_SEED, exact_integer_state, random_primes
 from rigidpts.rank.frontal import (
     DEFAULT_PRIME,
     EVENT_CLOSE,
@@ -145,7 +146,7 @@ def incremental_ranks(
     t0 = time.perf_counter()
     if prime is None:
         prime = random_primes(1, seed, bits=50)[0]
-    if not 2 < prime < DEFAULT_PRIME + 1:
+    if not (2 < prime <= DEFAULT_PRIME and flint.fmpz(prime).is_prime()):
         raise ValueError(f"the frontal pass needs a prime below 2^50, got {prime}")
     sizes = np.asarray(sizes, dtype=float)
     if sizes.ndim != 1:
@@ -153,6 +154,9 @@ def incremental_ranks(
     order_sizes = np.argsort(sizes, kind="stable")
     # a size >= max(L) is the whole system: its record comes after every contact is in
     whole = sizes >= network.packing.box.max()
+    if stress_rows and not whole.all():
+        raise ValueError("stress rows belong to the whole system only: every size must be"
+                         " >= max(L) when stress_rows=True")
     limit = np.inf if whole.any() else (sizes.max() if len(sizes) else 0.0)
     g_entry = entry_sizes(network, center)
     c_entry = contact_entry_sizes(network, center)
@@ -170,7 +174,8 @@ def incremental_ranks(
     order = np.lexsort((kind, thr))
     ev_type, ev_index = kind[order], index[order]
     n_rows = 2 * network.packing.n + (3 if stress_rows else 0)
-    D = random_separations(network, prime, seed) if generic else None
+    D = random_separations(network, prime, DEFAULT_SEED if seed is None else seed) \
+        if generic else None
     col_ptr, col_rows, col_vals = _columns_mod_p(network, stress_rows, prime, D)
     capacity = _front_capacity(network, ev_type, ev_index) + (3 if stress_rows else 0) + 2
     rec_n, rec_rank, independent, peak = run_frontal(
