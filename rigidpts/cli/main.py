@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from rigidpts import __version__
-from rigidpts.cli import clusters, draw, generate, info, nullity, run
+from rigidpts.cli import clusters, correlate, draw, generate, info, nullity, run, sample, study
 from rigidpts.cli.common import fail
 from rigidpts.errors import RigidptsError
 
@@ -23,6 +23,9 @@ COMMANDS = (
     nullity,
     clusters,
     draw,
+    sample,
+    correlate,
+    study,
 )
 
 

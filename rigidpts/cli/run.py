@@ -105,11 +105,14 @@ def _clusters(network, sizes, center, sweep, figure: str) -> None:
 
 
 def _correlation(network, sizes, center, sweep, seconds: float, seed: int) -> None:
-    try:
-        from rigidpts.sampling import correlate
-    except ImportError:  # the sampler is an optional stage until it lands
-        print("(sampler not available)")
-        return
-    chosen = [s for s in sizes if s <= sweep.R0 + 8][::2] + [sizes[-1]]
-    res = correlate(network, sorted(set(chosen)), centers=[center], seconds=seconds, seed=seed)
-    print_table(res.table(), res.TABLE_COLUMNS)
+    from rigidpts.sampling import correlate
+
+    # planar regions around R0 (a wrapped region's force polytope can be unbounded; the
+    # whole system is bounded by its stress rows), every other size, and the whole system
+    planar = [r.size for r in sweep.records[:-1] if not r.wraps]
+    chosen = [s for s in planar if sweep.R0 - 3 <= s <= sweep.R0 + 8][::2] + [sizes[-1]]
+    res = correlate(network, chosen, centers=[center], seconds=seconds, seed=seed)
+    cols = ("size", "nullity", "C", "C_se_sampling", "connected", "eta_bar2",
+            "eta_bar2_se_sampling", "C_model", "samples", "seconds", "all_reliable")
+    print_table(res.summary, cols)
+    print(f"C = 1 exactly where dn = 0; q0 = C(whole system); {res.seconds:.1f} s sampling")

@@ -1,0 +1,122 @@
+"""``rigidpts study``: run an ensemble study, show a store's status, report its analysis.
+
+    rigidpts study run STUDY.toml --out DIR [--workers K | --dask ADDRESS|local]
+    rigidpts study status DIR [--json]
+    rigidpts study report DIR [--json] [--figures OUTDIR]
+
+``run`` skips finished tasks, so rerunning it resumes; it exits 1 when some task failed
+(rerun to retry), 130 when interrupted. See docs/studies.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rigidpts.cli.common import print_json, print_table
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("study", help="ensemble studies: run, status, report",
+                       description="Run a study file into a store of Parquet tables, show "
+                       "its status, and report the scaling analysis beside the paper.")
+    ss = p.add_subparsers(dest="study_command", required=True)
+
+    r = ss.add_parser("run", help="run (or resume) a study")
+    r.add_argument("study", help="a study file (TOML), e.g. examples/quick.toml")
+    r.add_argument("--out", required=True, help="the store directory (created if missing)")
+    r.add_argument("--workers", type=int,
+                   help="local worker processes (default: all CPUs; 1: in-process); with "
+                   "--dask local, the LocalCluster's workers")
+    r.add_argument("--dask", metavar="ADDRESS",
+                   help="run on Dask: a scheduler address (tcp://host:8786) or 'local' "
+                   "for a LocalCluster")
+    r.add_argument("--max-tasks", type=int, help="start at most this many tasks, then stop")
+    r.add_argument("--max-seconds", type=float,
+                   help="stop starting tasks after this many seconds (the rest resumes)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    r.set_defaults(func=run_cmd)
+
+    s = ss.add_parser("status", help="tasks done / total per table of a store")
+    s.add_argument("dir", help="the store directory")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=status_cmd)
+
+    rep = ss.add_parser("report", help="exponents and fits beside the paper's; figures")
+    rep.add_argument("dir", help="the store directory")
+    rep.add_argument("--json", action="store_true", help="print one JSON object")
+    rep.add_argument("--figures", metavar="OUTDIR",
+                     help="write report.md, report.json, r0_per_packing.csv and the "
+                     "figures (PNG and PDF) here")
+    rep.add_argument("--boot", type=int, default=1000,
+                     help="bootstrap resamples of the power-law fits (default 1000)")
+    rep.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    rep.set_defaults(func=report_cmd)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Dispatch (``rigidpts study`` always has a sub-command)."""
+    return int(args.func(args) or 0)
+
+
+def run_cmd(args: argparse.Namespace) -> int:
+    from rigidpts.study.runner import run_study
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError("--workers must be >= 1")
+    try:
+        summary = run_study(args.study, args.out, workers=args.workers, dask=args.dask,
+                            progress=not args.no_progress, max_tasks=args.max_tasks,
+                            max_seconds=args.max_seconds)
+    except KeyboardInterrupt:
+        print("rigidpts: interrupted; finished tasks are stored, rerun to resume",
+              file=sys.stderr)
+        return 130
+    if args.json:
+        print_json(summary.to_dict())
+    else:
+        print(f"# {summary.study}: {summary.tasks_done}/{summary.tasks_total} tasks done "
+              f"({summary.tasks_run} now, {summary.tasks_done_before} before), "
+              f"{summary.tasks_failed} failed, {summary.seconds:.1f} s on {summary.backend}"
+              + (f"; stopped: {summary.stopped}" if summary.stopped else ""))
+    return 1 if summary.tasks_failed else 0
+
+
+def status_cmd(args: argparse.Namespace) -> int:
+    from rigidpts.study.runner import study_status
+
+    st = study_status(args.dir)
+    if args.json:
+        print_json(st)
+        return 0
+    print(f"# {st['study']} in {st['dir']}: {st['tasks_done']}/{st['tasks_total']} tasks, "
+          f"{st['tasks_failed']} failed, {st['rows']} measurement rows")
+    rows = [{"table": k, **v} for k, v in st["tables"].items()]
+    print_table(rows, ("table", "total", "done", "failed", "rows"))
+    if st["runs"]:
+        last = st["runs"][-1]
+        print(f"# last run {last.get('time')}: {last.get('tasks_run')} tasks in "
+              f"{last.get('seconds', 0):.1f} s on {last.get('backend')}"
+              + (f" (stopped: {last['stopped']})" if last.get("stopped") else ""))
+    return 0
+
+
+def report_cmd(args: argparse.Namespace) -> int:
+    from rigidpts.scaling.report import analyze, report_json, report_markdown, write_report
+
+    if args.boot < 10:
+        raise ValueError("--boot must be >= 10")
+    an = analyze(args.dir, n_boot=args.boot, seed=args.seed)
+    if args.figures:
+        paths = write_report(an, args.figures)
+        if not args.json:
+            print(f"# wrote {len(paths)} files to {args.figures}", file=sys.stderr)
+    if args.json:
+        print_json(report_json(an))
+    else:
+        sys.stdout.write(report_markdown(an))
+    return 0

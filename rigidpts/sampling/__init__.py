@@ -1,0 +1,30 @@
+"""Force network ensemble sampling: ``C(R)`` and ``eta(R)`` with honest error bars.
+
+The ensemble of a region is the polytope ``{f >= 0 : A(R) f = b(R)}`` with the flat
+measure. :class:`Sampler` runs one of three samplers on it (``"chr"``: coordinate
+hit-and-run after rounding, exactly uniform; ``"hit-and-run"``; ``"random-walk"``: the
+paper's method) and reports every estimate with its standard error, ESS, split R-hat, run
+time and a trace of error against time. :func:`correlate` sweeps sizes, centres and packings
+for ``<<C(R)>>``, the connected function, ``eta_bar^2`` and the counting model. See
+docs/sampling.md.
+
+Numba kernels compile on first use (cached on disk afterwards).
+"""
+
+from rigidpts.sampling.correlation import CorrelationSweep, RegionSample, correlate
+from rigidpts.sampling.diagnostics import Estimate
+from rigidpts.sampling.polytope import Polytope, Rounding, prepare_polytope
+from rigidpts.sampling.sampler import METHODS, Sampler, SampleResult
+
+__all__ = [
+    "METHODS",
+    "CorrelationSweep",
+    "Estimate",
+    "Polytope",
+    "RegionSample",
+    "Rounding",
+    "SampleResult",
+    "Sampler",
+    "correlate",
+    "prepare_polytope",
+]

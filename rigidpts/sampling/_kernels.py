@@ -1,0 +1,226 @@
+"""Shared pieces of the three samplers: per-state observables, block records, re-projection,
+and the :class:`Engine` that drives ``K`` chains through a numba kernel.
+
+State of one chain: face forces ``f`` (n_free), rounded coordinates ``y`` (dn) with
+``f = x + W y``, and the running sums ``acc = (f0.f, f.f, |f - f0|^2, sum f)`` from which the
+observables follow in O(1):
+
+- ``C = f0.f / (|f0| |f|)``
+- ``eta^2 = |f - f0|^2`` (plus the constant ``|f0|^2`` on implicit zeros)
+- ``eta = sqrt(eta^2)``
+- ``[f] = sum f / n`` (the mean force per contact of this network)
+
+Records are block means of ``block_len`` consecutive states of each observable and of its
+square (the latter gives the per-state variance, hence an ESS in states whatever the block
+length). Random numbers are drawn in Python from one ``numpy.random.Generator`` per chain
+and handed to the kernels, so a chain's path depends only on its seed, not on threads or
+on how a run is cut into calls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from rigidpts.errors import ConsistencyError
+from rigidpts.sampling.polytope import Polytope, Rounding
+
+__all__ = ["OBSERVABLES", "Blocks", "Engine"]
+
+OBSERVABLES = ("C", "eta", "eta2", "mean_force")
+N_OBS = len(OBSERVABLES)
+MAX_BUFFER = 1 << 21  # random doubles per chain per kernel call (16 MB)
+
+ERR_UNBOUNDED = 1
+ACTIVE_ROW = 1e-12  # rows of W below this (relative) are round-off of a zero row
+
+
+@njit(cache=True)
+def _observe(acc, consts, obs):
+    """Observables from the running sums of the moving forces plus the constant parts.
+
+    consts = (|f0|, |f - f0|^2 const, n, f0.f const, f.f const, sum f const)."""
+    ff = acc[1] + consts[4]
+    if ff < 0.0:
+        ff = 0.0
+    denom = consts[0] * np.sqrt(ff)
+    obs[0] = (acc[0] + consts[3]) / denom if denom > 0.0 else 1.0
+    e2 = acc[2] + consts[1]
+    if e2 < 0.0:
+        e2 = 0.0
+    obs[2] = e2
+    obs[1] = np.sqrt(e2)
+    obs[3] = (acc[3] + consts[5]) / consts[2]
+
+
+@njit(cache=True)
+def _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, y, f):
+    """Add one state to the current block; close the block when it is full."""
+    for j in range(obs.shape[0]):
+        bacc[j] += obs[j]
+        bacc[obs.shape[0] + j] += obs[j] * obs[j]
+    bpos[0] += 1
+    if bpos[0] == block_len:
+        b = nout[0]
+        for j in range(obs.shape[0]):
+            out_mean[b, j] = bacc[j] / block_len
+            out_sq[b, j] = bacc[obs.shape[0] + j] / block_len
+            bacc[j] = 0.0
+            bacc[obs.shape[0] + j] = 0.0
+        if snap_y.shape[0] > 0:
+            snap_y[b, :] = y
+        if snap_f.shape[0] > 0:
+            snap_f[b, :] = f
+        bpos[0] = 0
+        nout[0] = b + 1
+
+
+@njit(cache=True)
+def _refresh(f, y, W, x, f0, acc):
+    """Re-project: ``f = x + W y`` exactly (stops round-off drift off ``A f = b``), clip at 0,
+    and recompute the running sums from scratch."""
+    n, dn = W.shape
+    d0 = 0.0
+    ff = 0.0
+    e2 = 0.0
+    s = 0.0
+    for i in range(n):
+        v = x[i]
+        for k in range(dn):
+            v += W[i, k] * y[k]
+        if v < 0.0:
+            v = 0.0
+        f[i] = v
+        d0 += f0[i] * v
+        ff += v * v
+        d = v - f0[i]
+        e2 += d * d
+        s += v
+    acc[0] = d0
+    acc[1] = ff
+    acc[2] = e2
+    acc[3] = s
+
+
+def sums_reference(f: NDArray, f0: NDArray) -> NDArray:
+    """Plain NumPy running sums (reference for tests)."""
+    return np.array([f0 @ f, f @ f, np.sum((f - f0) ** 2), f.sum()])
+
+
+def observe_reference(f: NDArray, poly: Polytope) -> NDArray:
+    """Plain NumPy observables of a face network ``f`` (reference for tests)."""
+    full = poly.full(f)
+    f0 = poly.reference
+    c = f0 @ full / (np.linalg.norm(f0) * np.linalg.norm(full))
+    e2 = np.sum((full - f0) ** 2)
+    return np.array([c, np.sqrt(e2), e2, full.sum() / poly.n])
+
+
+@dataclass
+class Blocks:
+    """Records of one advance: block means (K, nb, N_OBS) of observables and squares, and
+    optional snapshots of ``y`` and ``f`` at block ends."""
+
+    mean: NDArray[np.float64]
+    sq: NDArray[np.float64]
+    y: NDArray[np.float64] | None
+    f: NDArray[np.float64] | None
+
+
+class Engine:
+    """``K`` chains of one sampler on a prepared polytope with a fixed rounding.
+
+    Subclasses set ``name``, ``randoms_per_step`` and implement :meth:`_kernel`, which runs
+    every chain ``n_steps`` steps with the given random numbers ``u`` (K, n_steps, r).
+    """
+
+    name = "engine"
+
+    def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list,
+                 *, refresh: int | None = None, parallel: bool = False):
+        if poly.dn == 0:
+            raise ValueError("nothing to sample: the polytope is a single point (dn = 0)")
+        self.poly = poly
+        self.rounding = rounding
+        self.rngs = rngs
+        self.K = len(rngs)
+        self.parallel = parallel
+        n_free, dn = poly.G.shape
+        self.refresh = int(refresh) if refresh else max(1000, 10 * dn)
+        # contacts whose force is the same in every network (zero row of G, to round-off)
+        # never bound a chord: they leave the loops and enter the observables as constants
+        rows = np.linalg.norm(rounding.W, axis=1)
+        self.act = np.flatnonzero(rows > ACTIVE_ROW * max(float(rows.max(initial=0.0)), 1e-300))
+        fixed = np.setdiff1d(np.arange(n_free), self.act)
+        self.W = np.ascontiguousarray(rounding.W[self.act])
+        self.x = np.ascontiguousarray(poly.x[self.act])
+        f0_free = poly.reference[poly.free]
+        self.f0 = np.ascontiguousarray(f0_free[self.act])
+        xf, f0f = poly.x[fixed], f0_free[fixed]
+        self.consts = np.array([
+            np.linalg.norm(poly.reference),
+            float(np.sum(poly.reference[poly.zero] ** 2) + np.sum((xf - f0f) ** 2)),
+            float(poly.n), float(f0f @ xf), float(xf @ xf), float(xf.sum())])
+        self.Y = np.array(np.broadcast_to(y0, (self.K, dn)), dtype=float)
+        self.F = np.zeros((self.K, len(self.act)))
+        self.acc = np.zeros((self.K, 4))
+        for k in range(self.K):
+            _refresh(self.F[k], self.Y[k], self.W, self.x, self.f0, self.acc[k])
+        self.since = np.zeros(self.K, dtype=np.int64)
+        self.bacc = np.zeros((self.K, 2 * N_OBS))
+        self.bpos = np.zeros(self.K, dtype=np.int64)
+        self.steps = 0
+        self.accepted = np.zeros(self.K, dtype=np.int64)
+        self.seconds = 0.0
+
+    randoms_per_step = 1
+
+    def _draw(self, n_steps: int) -> NDArray[np.float64]:
+        r = self.randoms_per_step
+        return np.stack([g.random((n_steps, r)) for g in self.rngs])
+
+    def advance(self, n_steps: int, block_len: int, keep_y: bool = False,
+                keep_f: bool = False) -> Blocks:
+        """Run every chain ``n_steps`` (a multiple of ``block_len``) steps; return the records."""
+        if n_steps % block_len or np.any(self.bpos):
+            raise ValueError("advance whole blocks only")
+        nb = n_steps // block_len
+        K, dn, n_act = self.K, self.poly.dn, len(self.act)
+        out_mean = np.zeros((K, nb, N_OBS))
+        out_sq = np.zeros((K, nb, N_OBS))
+        snap_y = np.zeros((K, nb if keep_y else 0, dn))
+        snap_f = np.zeros((K, nb if keep_f else 0, n_act))
+        nout = np.zeros(K, dtype=np.int64)
+        per_call = max(block_len, MAX_BUFFER // max(self.randoms_per_step, 1))
+        done = 0
+        while done < n_steps:
+            m = min(per_call, n_steps - done)
+            u = self._draw(m)
+            err = self._kernel(m, block_len, u, nout, out_mean, out_sq, snap_y, snap_f)
+            if err == ERR_UNBOUNDED:
+                raise ConsistencyError("a chord of the polytope is unbounded: the force network"
+                                       " ensemble {f >= 0 : A f = b} is not bounded")
+            done += m
+        self.steps += n_steps
+        return Blocks(out_mean, out_sq, snap_y if keep_y else None, snap_f if keep_f else None)
+
+    def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
+        raise NotImplementedError
+
+    @property
+    def coefficients(self) -> NDArray[np.float64]:
+        """Null-space coefficients ``c = T y`` of the current states, shape (K, dn)."""
+        return self.Y @ self.rounding.T.T
+
+    def embed(self, f_active: NDArray) -> NDArray[np.float64]:
+        """Networks on all ``n`` coordinates from moving forces (last axis ``n_active``)."""
+        face = np.broadcast_to(self.poly.x, f_active.shape[:-1] + (self.poly.n_free,)).copy()
+        face[..., self.act] = f_active
+        return self.poly.full(face)
+
+    def forces(self) -> NDArray[np.float64]:
+        """Current networks on all ``n`` coordinates, shape (K, n)."""
+        return self.embed(self.F)

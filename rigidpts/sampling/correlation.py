@@ -1,0 +1,292 @@
+"""The PTS correlation function over a sweep of sizes: ``<<C(R)>>_g``, ``C - q0``, ``eta_bar^2``
+and the counting model, with propagated errors.
+
+For every packing ``g`` and centre ``c`` and every size ``R`` of the sweep, the region's
+ensemble is sampled (:class:`~rigidpts.sampling.sampler.Sampler`) and gives
+
+- ``C(R) = <f0^ . f^>`` and ``eta^2(R) = <|f - f0|^2>`` with their standard errors;
+- ``eta_bar^2 = eta^2 / [f]^2``, with ``[f]`` the mean spring force of the packing's network
+  (the paper's force scale of the MS);
+- the model ``C_model = (1 + m/n) / 2`` with **m = rank A(R)** (the number of independent
+  equations, from the exact rank of :mod:`rigidpts.nullity`) and **n = n(R)** (the number of
+  variable contacts, the unknowns). Since ``rank = n - dn`` this is ``1 - dn / (2 n)``:
+  the paper's ``eta^2 ~ dn [f]^2`` and ``|f|^2 ~ n [f]^2`` inserted into
+  ``C ~ 1 - eta^2 / (2 |f|^2)``. ``C_model_nominal`` uses the mean-field counts instead,
+  ``m -> min(2 m(R), n)`` (twice the constraint grains, capped at ``n``).
+
+Sizes with ``dn = 0`` have ``C = 1`` and ``eta = 0`` exactly, without sampling.
+``q0 = C(whole system)`` is sampled once per packing; the connected function is
+``C(R) - q0`` per packing, its error ``sqrt(se_C^2 + se_q0^2)`` (independent runs).
+
+Averages over the ``G`` (packing, centre) pairs carry two errors: ``se_sampling =
+sqrt(sum se_i^2) / G`` (the MCMC error of this average, propagated) and ``se_total =
+std_i / sqrt(G)`` (the error as an estimate of the ensemble average over centres and
+packings, which contains the geometric spread; ``nan`` for ``G = 1``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.network import ContactNetwork
+from rigidpts.nullity import sweep_nullity
+from rigidpts.sampling.sampler import Sampler, SampleResult
+from rigidpts.system import build_system
+
+__all__ = ["RegionSample", "CorrelationSweep", "correlate", "model_C"]
+
+
+def model_C(n_contacts: ArrayLike, nullity: ArrayLike) -> NDArray[np.float64]:
+    """``(1 + rank / n) / 2 = 1 - dn / (2 n)`` (1 where ``n = 0``).
+
+    Examples
+    --------
+    >>> model_C([10, 40], [0, 8]).tolist()
+    [1.0, 0.9]
+    """
+    n = np.asarray(n_contacts, dtype=float)
+    dn = np.asarray(nullity, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, 1.0 - dn / (2.0 * n), 1.0)
+
+
+@dataclass(frozen=True)
+class RegionSample:
+    """One (packing, centre, size): counts, estimates with errors, costs."""
+
+    packing: int
+    center: tuple[float, float]
+    size: float
+    n_contacts: int
+    n_grains: int
+    nullity: int
+    nullity_sampled: int
+    C: float
+    C_se: float
+    eta: float
+    eta_se: float
+    eta2: float
+    eta2_se: float
+    eta_bar2: float
+    eta_bar2_se: float
+    C_model: float
+    C_model_nominal: float
+    ess: float
+    rhat: float
+    reliable: bool
+    samples: int
+    seconds: float
+    exact: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record."""
+        d = asdict(self)
+        d["center"] = list(self.center)
+        return d
+
+
+@dataclass
+class CorrelationSweep:
+    """Per-region records, per-packing ``q0`` and the averages per size."""
+
+    sizes: NDArray[np.float64]
+    records: list[RegionSample]
+    q0: list[dict]
+    method: str
+    seconds: float
+    summary: list[dict] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``summary`` (one row per size), ``q0``, ``records``."""
+        return {"method": self.method, "sizes": self.sizes.tolist(), "seconds": self.seconds,
+                "q0": self.q0, "summary": self.summary,
+                "records": [r.to_dict() for r in self.records]}
+
+
+def _mean_se(values: NDArray, ses: NDArray) -> tuple[float, float, float]:
+    g = len(values)
+    mean = float(np.mean(values))
+    se_s = float(np.sqrt(np.sum(ses**2)) / g)
+    se_t = float(np.std(values, ddof=1) / np.sqrt(g)) if g > 1 else float("nan")
+    return mean, se_s, se_t
+
+
+def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> list[dict]:
+    q0_of = {q["packing"]: q for q in q0}
+    rows = []
+    for R in sizes:
+        recs = [r for r in records if r.size == R]
+        if not recs:
+            continue
+        C = np.array([r.C for r in recs])
+        C_se = np.array([r.C_se for r in recs])
+        conn = np.array([r.C - q0_of[r.packing]["C"] for r in recs])
+        conn_se = np.sqrt(C_se**2 + np.array([q0_of[r.packing]["C_se"] for r in recs]) ** 2)
+        eb = np.array([r.eta_bar2 for r in recs])
+        eb_se = np.array([r.eta_bar2_se for r in recs])
+        c_mean, c_ses, c_set = _mean_se(C, C_se)
+        k_mean, k_ses, k_set = _mean_se(conn, conn_se)
+        e_mean, e_ses, e_set = _mean_se(eb, eb_se)
+        model = np.array([r.C_model for r in recs])
+        rows.append({
+            "size": float(R), "regions": len(recs),
+            "n_contacts": float(np.mean([r.n_contacts for r in recs])),
+            "nullity": float(np.mean([r.nullity for r in recs])),
+            "C": c_mean, "C_se_sampling": c_ses, "C_se_total": c_set,
+            "connected": k_mean, "connected_se_sampling": k_ses, "connected_se_total": k_set,
+            "eta_bar2": e_mean, "eta_bar2_se_sampling": e_ses, "eta_bar2_se_total": e_set,
+            "C_model": float(model.mean()),
+            "C_model_se_total": (float(model.std(ddof=1) / np.sqrt(len(model)))
+                                 if len(model) > 1 else float("nan")),
+            "C_model_nominal": float(np.mean([r.C_model_nominal for r in recs])),
+            "samples": int(sum(r.samples for r in recs)),
+            "seconds": float(sum(r.seconds for r in recs)),
+            "all_reliable": bool(all(r.reliable for r in recs)),
+        })
+    return rows
+
+
+def _sample_region(network: ContactNetwork, size: float, center: ArrayLike, kw: dict,
+                   run_kw: dict) -> tuple[SampleResult, Any]:
+    system = build_system(network, size, center)
+    sampler = Sampler.from_system(system, **kw)
+    return sampler.run(**run_kw), system
+
+
+def _record(g: int, center, size: float, counts, result: SampleResult, fscale: float,
+            seconds: float) -> RegionSample:
+    n, m, dn = int(counts.n_contacts), int(counts.n_grains), int(counts.nullity)
+    eta2, eta2_se = result.estimates["eta2"].mean, result.estimates["eta2"].se
+    return RegionSample(
+        packing=g, center=(float(center[0]), float(center[1])), size=float(size),
+        n_contacts=n, n_grains=m, nullity=dn, nullity_sampled=result.nullity,
+        C=result.C.mean, C_se=result.C.se, eta=result.eta.mean, eta_se=result.eta.se,
+        eta2=eta2, eta2_se=eta2_se, eta_bar2=eta2 / fscale**2, eta_bar2_se=eta2_se / fscale**2,
+        C_model=float(model_C(n, dn)),
+        C_model_nominal=float(model_C(n, max(n - min(2 * m, n), 0))),
+        ess=result.C.ess, rhat=result.C.rhat, reliable=result.reliable,
+        samples=result.samples, seconds=seconds, exact=result.exact)
+
+
+def correlate(
+    networks: ContactNetwork | Sequence[ContactNetwork],
+    sizes: ArrayLike,
+    centers: ArrayLike | None = None,
+    *,
+    centers_random: int | None = None,
+    method: str = "chr",
+    chains: int = 4,
+    seconds: float | None = None,
+    target_se: float | None = None,
+    steps: int | None = None,
+    seed: int = 0,
+    progress: bool = False,
+    q0: bool = True,
+) -> CorrelationSweep:
+    """Sample ``C(R)`` and ``eta(R)`` for every size, centre and packing, and average.
+
+    Parameters
+    ----------
+    networks : ContactNetwork or sequence of them
+        The packings (MS) to average over.
+    sizes : array_like
+        Sizes ``R``; a size ``>= max(L)`` is the whole system.
+    centers : array_like (K, 2), optional
+        Centres used on every packing (default: the box centre).
+    centers_random : int, optional
+        Instead: this many uniformly random centres per packing (seeded by ``seed``).
+    method, chains : sampler settings.
+    seconds, target_se, steps : budget of *each* region's run (see :meth:`Sampler.run`).
+    seed : int
+        Seeds the centres and every region's chains.
+    progress : bool
+        A tqdm bar on stderr.
+    q0 : bool
+        Sample the whole system of each packing for ``q0`` and the connected function.
+
+    Examples
+    --------
+    >>> from rigidpts.packing import Packing
+    >>> p = Packing([[0.5, 0.5], [1.4, 0.5], [0.9, 1.3]], [0.5, 0.5, 0.5], [6.0, 6.0])
+    >>> net = ContactNetwork.from_packing(p)   # three rattlers: nothing to sample
+    >>> correlate(net, [2.0], q0=False, steps=100).records
+    []
+    """
+    nets = [networks] if isinstance(networks, ContactNetwork) else list(networks)
+    sizes = np.asarray(sizes, dtype=float).ravel()
+    if seconds is None and target_se is None and steps is None:
+        raise ValueError("give seconds, target_se or steps per region")
+    rng = np.random.default_rng(seed)
+    run_kw = {"seconds": seconds, "target_se": target_se, "steps": steps}
+    jobs = []
+    for g, net in enumerate(nets):
+        if net.n_contacts == 0:
+            continue
+        box = net.packing.box
+        if centers_random:
+            cs = rng.uniform(0.0, 1.0, (int(centers_random), 2)) * box
+        elif centers is not None:
+            cs = np.atleast_2d(np.asarray(centers, dtype=float))
+        else:
+            cs = (box / 2)[None, :]
+        jobs.append((g, net, cs))
+    n_tasks = sum(len(cs) * len(sizes) for _, _, cs in jobs) + (len(jobs) if q0 else 0)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_tasks, desc="correlate", unit="region", leave=False)
+    t_start = time.perf_counter()
+    records: list[RegionSample] = []
+    q0_rows: list[dict] = []
+    task = 0
+    try:
+        for g, net, cs in jobs:
+            fscale = float(net.force.mean())
+            if q0:
+                task += 1
+                t0 = time.perf_counter()
+                kw = {"method": method, "chains": chains, "seed": seed + 1000003 * task}
+                res, _ = _sample_region(net, float(net.packing.box.max()), net.packing.box / 2,
+                                        kw, run_kw)
+                q0_rows.append({"packing": g, "C": res.C.mean, "C_se": res.C.se,
+                                "nullity": res.nullity, "samples": res.samples,
+                                "seconds": time.perf_counter() - t0,
+                                "reliable": res.reliable})
+                if bar is not None:
+                    bar.update()
+            for center in cs:
+                sweep = sweep_nullity(net, sizes, center)
+                for counts in sweep.records:
+                    task += 1
+                    if counts.n_interior == 0:
+                        if bar is not None:
+                            bar.update()
+                        continue
+                    t0 = time.perf_counter()
+                    kw = {"method": method, "chains": chains, "seed": seed + 1000003 * task}
+                    res, _ = _sample_region(net, counts.size, center, kw, run_kw)
+                    if res.nullity != counts.nullity:
+                        warnings.warn(f"R = {counts.size:g}: the numeric null space has"
+                                      f" dimension {res.nullity}, the exact rank says"
+                                      f" {counts.nullity}", RuntimeWarning, stacklevel=2)
+                    records.append(_record(g, center, counts.size, counts, res, fscale,
+                                           time.perf_counter() - t0))
+                    if bar is not None:
+                        bar.update()
+                        bar.set_postfix(R=f"{counts.size:g}", C=f"{res.C.mean:.4f}")
+    finally:
+        if bar is not None:
+            bar.close()
+    if not q0:
+        q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan")} for g, _, _ in jobs]
+    out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start)
+    out.summary = _summarize(sizes, records, q0_rows)
+    return out

@@ -1,0 +1,452 @@
+"""Preparation of the polytope ``P = {f >= 0 : A f = b}``: face, null space, start, rounding.
+
+The force network ensemble of a region is the uniform (flat) measure on ``P``. Sampling it
+needs, in order:
+
+1. **The face.** Some coordinates may be zero in *every* point of ``P`` (an implicit
+   equality): then ``P`` lies in a face of the positive orthant, has no interior in the
+   affine set ``{A f = b}``, and a sampler must be restricted to the face. When a
+   reference ``f0 > 0`` with ``A f0 = b`` is known (every spring network of a packing, since
+   every contact overlaps), no coordinate can be an implicit zero and no test is needed.
+   Otherwise one linear program on the homogenised cone ``{(f, l) : A f = l b, f >= 0}``
+   (HiGHS, through :func:`scipy.optimize.linprog`)
+
+       maximise ``sum_i t_i``  subject to  ``A f - l b = 0``, ``t <= f``, ``0 <= t <= 1``,
+       ``l >= 0``
+
+   finds them all at once: the cone is closed under sums and positive scaling, so its
+   optimum has ``t_i = 1`` exactly for the coordinates that are positive somewhere in ``P``
+   and ``t_i = 0`` for the implicit zeros. A second LP checks that ``P`` is bounded.
+2. **The null space** ``G`` (orthonormal, ``n_free x dn``) of ``A`` restricted to the face,
+   from :func:`rigidpts.rank.numeric.null_space` (SVD, block by block): ``f = x + G c``.
+3. **A strictly interior start** ``x``: the reference ``f0`` when it is strictly positive on
+   the face, otherwise the point that maximises the smallest force (one more LP). A start
+   whose relative residual ``max |A x - b| / [f]`` exceeds ``1e-12`` (an LP solution, not a
+   packing's ``f0``) is projected onto ``A f = b`` by least squares. Every sampled network
+   ``x + G c`` has exactly the start's residual: ``A G = 0`` to round-off.
+4. **Rounding** (used by ``chr`` and ``hit-and-run``): a fixed linear map ``c = T y`` with
+   ``T`` the Cholesky factor of the covariance of ``c`` measured in a pilot run, so that
+   ``P`` looks roughly isotropic in ``y``. :func:`rounding_from_samples` computes it; the
+   pilot itself is run by :mod:`rigidpts.sampling.sampler`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import linprog
+
+from rigidpts.rank.numeric import null_space
+from rigidpts.rank.result import RankResult
+
+__all__ = ["Polytope", "Rounding", "analytic_center", "fast_null_space", "prepare_polytope",
+           "relative_residual", "rounding_from_hessian", "rounding_from_samples"]
+
+FACES = ("auto", "lp", "none")
+PROJECT_ABOVE = 1e-12  # relative residual of the start above which it is projected
+
+
+def relative_residual(A: sp.csr_matrix, b: NDArray, f: NDArray, scale: float) -> float:
+    """``max |A f - b| / scale`` (``scale``: the force unit, e.g. the mean contact force)."""
+    if A.shape[0] == 0:
+        return 0.0
+    r = A @ f - b
+    return float(np.max(np.abs(r)) / scale)
+
+
+@dataclass(frozen=True, eq=False)
+class Polytope:
+    """A prepared polytope ``{f >= 0 : A f = b}`` with its face, null space and start.
+
+    Attributes
+    ----------
+    A, b : the system (``A`` csr, shape (m, n)).
+    reference : ndarray (n,)
+        The reference network ``f0`` of the observables ``C = f0^ . f^`` and
+        ``eta = |f - f0|`` (the start ``x``, embedded, when no ``f0`` was given).
+    free, zero : ndarray of int
+        Coordinates on the face, and the implicit zeros (``f_i = 0`` in every network).
+    G : ndarray (n_free, dn)
+        Orthonormal null-space basis of ``A[:, free]``.
+    x : ndarray (n_free,)
+        Strictly interior start with ``A[:, free] x = b`` to round-off.
+    scale : float
+        The force unit: the mean of ``f0`` (or of ``x``).
+    rank : RankResult
+        The numeric rank behind ``G`` (its ``ambiguous`` flag is worth reading).
+    face_method : str
+        ``"f0 > 0"`` (certificate, no LP), ``"lp"`` or ``"none"`` (skipped).
+    seconds : dict
+        Time of each preparation step.
+
+    Examples
+    --------
+    The simplex ``{f >= 0 : f1 + f2 + f3 = 1}``:
+
+    >>> p = prepare_polytope(np.ones((1, 3)), [1.0])
+    >>> p.dn, p.zero.tolist(), p.face_method, bool(np.all(p.x > 0))
+    (2, [], 'lp', True)
+    """
+
+    A: sp.csr_matrix
+    b: NDArray[np.float64]
+    reference: NDArray[np.float64]
+    free: NDArray[np.int64]
+    zero: NDArray[np.int64]
+    G: NDArray[np.float64]
+    x: NDArray[np.float64]
+    scale: float
+    rank: RankResult | None
+    face_method: str
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of coordinates (contacts)."""
+        return int(self.A.shape[1])
+
+    @property
+    def n_free(self) -> int:
+        """Coordinates on the face."""
+        return int(len(self.free))
+
+    @property
+    def dn(self) -> int:
+        """Dimension of the polytope (the nullity on the face)."""
+        return int(self.G.shape[1])
+
+    @property
+    def setup_seconds(self) -> float:
+        """Total preparation time."""
+        return float(sum(self.seconds.values()))
+
+    def full(self, f_free: ArrayLike) -> NDArray[np.float64]:
+        """Embed face coordinates (last axis ``n_free``) into all ``n`` coordinates."""
+        f_free = np.asarray(f_free, dtype=float)
+        out = np.zeros(f_free.shape[:-1] + (self.n,))
+        out[..., self.free] = f_free
+        return out
+
+    def residual(self, f: ArrayLike) -> float:
+        """``max |A f - b| / scale`` for a full network ``f`` (shape (n,))."""
+        return relative_residual(self.A, self.b, np.asarray(f, dtype=float), self.scale)
+
+    def info(self) -> dict:
+        """JSON-ready summary of the preparation."""
+        return {"n": self.n, "n_free": self.n_free, "n_zero": int(len(self.zero)),
+                "dn": self.dn, "face_method": self.face_method, "scale": self.scale,
+                "min_start_force": float(self.x.min() / self.scale) if self.n_free else None,
+                "rank_ambiguous": bool(self.rank.ambiguous) if self.rank else False,
+                "seconds": dict(self.seconds)}
+
+
+def _lp_face(A: sp.csr_matrix, b: NDArray) -> NDArray[np.bool_]:
+    """Coordinates positive somewhere in P (one LP on the homogenised cone)."""
+    m, n = A.shape
+    eye = sp.identity(n, format="csr")
+    zcol = sp.csr_matrix((n, 1))
+    # variables: f (n), t (n), l (1)
+    a_eq = sp.hstack([A, sp.csr_matrix((m, n)), sp.csr_matrix(-b.reshape(-1, 1))], format="csr")
+    a_ub = sp.hstack([-eye, eye, zcol], format="csr")
+    cost = np.concatenate([np.zeros(n), -np.ones(n), [0.0]])
+    bounds = [(0, None)] * n + [(0, 1)] * n + [(0, None)]
+    res = linprog(cost, A_ub=a_ub, b_ub=np.zeros(n), A_eq=a_eq, b_eq=np.zeros(m),
+                  bounds=bounds, method="highs")
+    if res.status != 0:
+        raise ValueError(f"face detection LP failed: {res.message}")
+    return res.x[n:2 * n] > 0.5
+
+
+def _lp_bounded(A: sp.csr_matrix) -> bool:
+    """True when ``{f >= 0 : A f = 0} = {0}``, i.e. the polytope is bounded."""
+    m, n = A.shape
+    if m == 0:
+        return n == 0
+    res = linprog(-np.ones(n), A_eq=A, b_eq=np.zeros(m), bounds=[(0, 1)] * n, method="highs")
+    return bool(res.status == 0 and -res.fun < 1e-7)
+
+
+def _lp_interior(A: sp.csr_matrix, b: NDArray) -> NDArray[np.float64]:
+    """A point of P maximising its smallest coordinate (all coordinates must be free)."""
+    m, n = A.shape
+    a_eq = sp.hstack([A, sp.csr_matrix((m, 1))], format="csr")
+    a_ub = sp.hstack([-sp.identity(n, format="csr"), sp.csr_matrix(np.ones((n, 1)))],
+                     format="csr")
+    cost = np.concatenate([np.zeros(n), [-1.0]])
+    res = linprog(cost, A_ub=a_ub, b_ub=np.zeros(n), A_eq=a_eq, b_eq=b,
+                  bounds=[(0, None)] * (n + 1), method="highs")
+    if res.status != 0:
+        raise ValueError(f"interior-point LP failed: {res.message}")
+    return np.asarray(res.x[:n], dtype=float)
+
+
+def _project(A: sp.csr_matrix, b: NDArray, x: NDArray, scale: float) -> NDArray[np.float64]:
+    """``x`` moved onto ``A x = b`` by a least-squares correction (kept only if it helps)."""
+    before = relative_residual(A, b, x, scale)
+    if before <= PROJECT_ABOVE or A.shape[0] == 0:
+        return x  # e.g. a packing's f0: its force-balance residual is already this small
+    r = A @ x - b
+    dx = spla.lsqr(A, r, atol=1e-14, btol=1e-14, iter_lim=min(20 * max(A.shape), 2000))[0]
+    y = x - dx
+    after = relative_residual(A, b, y, scale)
+    return y if after < before and np.all(y > 0) else x
+
+
+def prepare_polytope(
+    A: ArrayLike | sp.spmatrix,
+    b: ArrayLike,
+    f0: ArrayLike | None = None,
+    *,
+    face: str = "auto",
+    null: str = "auto",
+) -> Polytope:
+    """Face, null space and strictly interior start of ``{f >= 0 : A f = b}``.
+
+    Parameters
+    ----------
+    A : array_like or sparse, shape (m, n)
+    b : array_like, shape (m,)
+    f0 : array_like, shape (n,), optional
+        Reference network (the spring forces of a packing). When it is strictly positive
+        and solves ``A f0 = b`` to ``1e-8`` relative, it certifies that no force is an
+        implicit zero and is used as the start.
+    face : {"auto", "lp", "none"}
+        ``"auto"``: LP face detection unless ``f0`` certifies the interior; ``"lp"``:
+        always; ``"none"``: never (every coordinate is taken to be free).
+    null : {"auto", "svd"}
+        ``"svd"``: :func:`rigidpts.rank.numeric.null_space`; ``"auto"``:
+        :func:`fast_null_space` (the same answer, faster, or that function when the
+        spectrum is not clean).
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not match, an empty or unbounded polytope, an LP failure.
+
+    Examples
+    --------
+    ``f1 + f2 + f3 = 1`` and ``f1 + f2 - f4 = 1`` force ``f3 + f4 = 0``: a face.
+
+    >>> p = prepare_polytope([[1, 1, 1, 0], [1, 1, 0, -1]], [1.0, 1.0])
+    >>> p.zero.tolist(), p.free.tolist(), p.dn
+    ([2, 3], [0, 1], 1)
+    """
+    if face not in FACES:
+        raise ValueError(f"face must be one of {FACES}, got {face!r}")
+    if null not in ("auto", "svd"):
+        raise ValueError(f"null must be 'auto' or 'svd', got {null!r}")
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    A = sp.csr_matrix(A, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    m, n = A.shape
+    if b.shape != (m,):
+        raise ValueError(f"b has {b.shape[0]} entries but A has {m} rows")
+    if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
+        raise ValueError("A and b must be finite")
+    ref = None
+    if f0 is not None:
+        ref = np.asarray(f0, dtype=float).ravel()
+        if ref.shape != (n,):
+            raise ValueError(f"f0 has {ref.shape[0]} entries but A has {n} columns")
+    scale = float(ref.mean()) if ref is not None and ref.mean() > 0 else 1.0
+    certified = (ref is not None and face != "lp" and np.all(ref > 0)
+                 and relative_residual(A, b, ref, scale) <= 1e-8)
+    if face == "none" or certified:
+        free_mask = np.ones(n, dtype=bool)
+        method = "f0 > 0" if certified else "none"
+    else:
+        free_mask = _lp_face(A, b) if n else np.zeros(0, dtype=bool)
+        method = "lp"
+    free, zero = np.flatnonzero(free_mask), np.flatnonzero(~free_mask)
+    if method == "lp":
+        if len(free) == 0 and np.max(np.abs(b), initial=0.0) > 0:
+            raise ValueError("the polytope {f >= 0 : A f = b} is empty")
+        if not _lp_bounded(A[:, free]):
+            raise ValueError("the set {f >= 0 : A f = b} is unbounded")
+    seconds["face"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    a_free = A[:, free]
+    if len(free):
+        G, rank = fast_null_space(a_free) if null == "auto" else null_space(a_free)
+    else:
+        G, rank = np.zeros((0, 0)), None
+    seconds["null_space"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if ref is not None and np.all(ref[free] > 0) and np.all(ref[zero] == 0):
+        x = ref[free].copy()
+    elif len(free):
+        x = _lp_interior(a_free, b)
+        if not np.all(x > 0):
+            raise ValueError("no strictly interior point found on the face")
+    else:
+        x = np.zeros(0)
+    if ref is None:
+        scale = float(x.mean()) if len(x) and x.mean() > 0 else 1.0
+    if len(free):
+        x = _project(a_free, b, x, scale)
+    reference = ref if ref is not None else _embed(x, free, n)
+    seconds["interior"] = time.perf_counter() - t0
+    return Polytope(A, b, reference, free, zero, np.ascontiguousarray(G), x, scale, rank,
+                    method, seconds)
+
+
+def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6) -> tuple[NDArray, RankResult]:
+    """Null space from the eigenvectors of the Gram matrix ``A^T A``, when that is safe.
+
+    ``A^T A`` squares the singular values, so it resolves ``sigma`` only down to about
+    ``sqrt(eps) sigma_1``. With ``L >= lambda_max`` the Gershgorin bound, the result is
+    accepted when the spectrum is *clean*: every eigenvalue below ``clean * L`` (only those
+    are computed) is also below ``n eps L`` (a zero singular value, to round-off), so that
+    every other singular value exceeds ``sqrt(clean L) >= 1e-3 sigma_1``, and ``|A G|`` is
+    at round-off. Otherwise the SVD of :func:`rigidpts.rank.numeric.null_space` decides.
+    On packings the smallest non-zero ``sigma`` is typically ``1e-3`` to ``1e-2 sigma_1``;
+    this is several times faster than the SVD.
+
+    Examples
+    --------
+    >>> g, r = fast_null_space(sp.csr_matrix([[1.0, 1.0, 0.0]]))
+    >>> g.shape, r.nullity, r.method
+    ((3, 2), 2, 'gram-eigh')
+    """
+    import scipy.linalg as sla
+
+    t0 = time.perf_counter()
+    m, n = a.shape
+    gram_sp = (a.T @ a).tocsr()
+    # Gershgorin: lambda_max <= largest absolute row sum; only eigenpairs below
+    # clean * bound are computed (the expensive back-transformation is skipped for the rest)
+    bound = float(np.max(np.abs(gram_sp).sum(axis=1))) if gram_sp.nnz else 0.0
+    if bound == 0.0:
+        return null_space(a)
+    lam, vec = sla.eigh(gram_sp.toarray(), subset_by_value=(-np.inf, clean * bound),
+                        driver="evr", check_finite=False)
+    floor = n * np.finfo(float).eps * bound
+    zero = lam <= floor
+    if not np.all(zero):  # a small but non-zero singular value: let the SVD decide
+        return null_space(a)
+    dn = int(len(lam))
+    G = np.ascontiguousarray(vec)
+    sigma_bound = np.sqrt(bound)
+    if dn and np.max(np.abs(a @ G)) > 1e3 * max(m, n) * np.finfo(float).eps * sigma_bound:
+        return null_space(a)
+    res = RankResult(n - dn, n, dn, "gram-eigh", time.perf_counter() - t0, None, None, False,
+                     {"sigma_1_bound": sigma_bound, "clean": clean, "floor": floor,
+                      "sigma_r_at_least": float(np.sqrt(clean * bound))})
+    return G, res
+
+
+def _embed(x: NDArray, free: NDArray, n: int) -> NDArray[np.float64]:
+    out = np.zeros(n)
+    out[free] = x
+    return out
+
+
+@dataclass(frozen=True)
+class Rounding:
+    """A fixed rounding map ``c = T y`` (``T`` lower triangular) and its directions ``W = G T``.
+
+    ``spread`` is ``sqrt(lambda_max / lambda_min)`` of the pilot covariance: the aspect ratio
+    of the polytope that the rounding removed.
+    """
+
+    T: NDArray[np.float64]
+    W: NDArray[np.float64]
+    samples: int
+    spread: float
+
+    @classmethod
+    def identity(cls, G: NDArray[np.float64]) -> Rounding:
+        """No rounding: the orthonormal null-space basis itself."""
+        dn = G.shape[1]
+        return cls(np.eye(dn), np.ascontiguousarray(G), 0, 1.0)
+
+
+def rounding_from_samples(c: ArrayLike, G: NDArray[np.float64], jitter: float = 1e-9) -> Rounding:
+    """Rounding from samples ``c`` (shape (S, dn)) of the null-space coefficients.
+
+    ``T = chol(Cov(c) + jitter * mean_eig * I)``: in ``y = T^-1 c`` the samples have unit
+    covariance. The jitter keeps ``T`` invertible when a direction was barely explored.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> c = rng.normal(size=(4000, 2)) * [10.0, 0.1]
+    >>> r = rounding_from_samples(c, np.eye(2))
+    >>> round(r.spread, -1)
+    100.0
+    """
+    c = np.asarray(c, dtype=float)
+    dn = G.shape[1]
+    if c.ndim != 2 or c.shape[1] != dn or c.shape[0] < 2:
+        raise ValueError(f"need samples of shape (S >= 2, {dn}), got {c.shape}")
+    cov = np.atleast_2d(np.cov(c, rowvar=False))
+    eig = np.linalg.eigvalsh(cov)
+    mean_eig = max(float(eig.mean()), np.finfo(float).tiny)
+    cov = cov + jitter * mean_eig * np.eye(dn)
+    T = np.linalg.cholesky(cov)
+    eig = np.maximum(eig, jitter * mean_eig)
+    return Rounding(T, np.ascontiguousarray(G @ T), int(c.shape[0]),
+                    float(np.sqrt(eig.max() / eig.min())))
+
+
+def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
+                    tol: float = 1e-14) -> tuple[NDArray, NDArray, int]:
+    """Analytic centre of ``{c : x + G c >= 0}`` by damped Newton on ``sum log(x + G c)``.
+
+    Returns the coefficients ``c*``, the barrier Hessian ``H = G^T diag(1/s^2) G`` there
+    (its inverse is the Dikin ellipsoid, a rounding: ``E subset P subset n E``) and the
+    number of Newton steps. Stops when the Newton decrement squared is below ``tol``.
+
+    Examples
+    --------
+    The segment ``{f1 + f2 = 1, f >= 0}`` from ``f = (0.9, 0.1)``: centre ``(0.5, 0.5)``.
+
+    >>> G = np.array([[1.0], [-1.0]]) / np.sqrt(2)
+    >>> c, H, it = analytic_center(np.array([0.9, 0.1]), G)
+    >>> np.round(np.array([0.9, 0.1]) + G @ c, 6).tolist()
+    [0.5, 0.5]
+    """
+    dn = G.shape[1]
+    c = np.zeros(dn)
+    s = x.copy()
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+        inv = 1.0 / s
+        g = G.T @ inv
+        H = (G * inv[:, None] ** 2).T @ G
+        step = np.linalg.solve(H, g)
+        dec = float(g @ step)
+        if dec < tol:
+            break
+        ds = G @ step
+        t = 1.0 / (1.0 + np.sqrt(dec)) if dec > 0.25 else 1.0  # damped phase, then full
+        neg = ds < 0
+        if neg.any():
+            t = min(t, 0.99 * float(np.min(-s[neg] / ds[neg])))
+        c += t * step
+        s = x + G @ c
+    inv = 1.0 / s
+    H = (G * inv[:, None] ** 2).T @ G
+    return c, H, it
+
+
+def rounding_from_hessian(H: NDArray, G: NDArray) -> Rounding:
+    """Rounding from a barrier Hessian: ``T = chol(H^-1)`` (the Dikin ellipsoid's axes).
+
+    ``H^-1`` is scaled so that its mean eigenvalue matches a uniform distribution on the
+    ellipsoid ``{c : c^T H c <= n}`` only roughly; a pilot refines it.
+    """
+    dn = G.shape[1]
+    cov = np.linalg.inv(H)
+    cov = 0.5 * (cov + cov.T)
+    eig = np.linalg.eigvalsh(cov)
+    T = np.linalg.cholesky(cov + 1e-12 * float(eig.mean()) * np.eye(dn))
+    return Rounding(T, np.ascontiguousarray(G @ T), 0, float(np.sqrt(eig.max() / eig.min())))

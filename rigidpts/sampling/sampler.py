@@ -1,0 +1,432 @@
+"""The sampler object: preparation, pilot rounding, run to a target SE or a time budget.
+
+A :class:`Sampler` owns ``K`` chains of one method on one prepared polytope. :meth:`run`
+advances them in chunks that grow geometrically; after each chunk it discards the burn-in,
+estimates every observable with its error (:func:`rigidpts.sampling.diagnostics.summarize`)
+and appends ``(seconds, C, se)`` to the trace. It stops at the first of: the time budget,
+the target standard error of the chosen observable (only once that error is *reliable*:
+``N >= 50 tau`` per chain and split R-hat below ``max_rhat``), or a number of steps.
+
+Clock: ``seconds`` counts everything from the start of the preparation (face LP, null space,
+interior point), the pilot and rounding, and all sampling including burn-in.
+
+Burn-in rule: the first ``burn_fraction`` (default 10 %) of every chain's records is
+discarded at every evaluation, so the discarded part grows with the run.
+
+Records: block means of ``block_len`` states. When a chain has more than ``max_records``
+records, neighbouring pairs are merged and ``block_len`` doubles (memory stays bounded; the
+estimators work on block means, and the per-state variance is kept from the sums of
+squares, so the ESS is in states whatever the block length).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import solve_triangular
+
+from rigidpts.sampling._kernels import OBSERVABLES, Engine
+from rigidpts.sampling.chr import CoordinateHitAndRun
+from rigidpts.sampling.diagnostics import Estimate, summarize
+from rigidpts.sampling.hit_and_run import HitAndRun
+from rigidpts.sampling.polytope import (
+    Polytope,
+    Rounding,
+    analytic_center,
+    prepare_polytope,
+    rounding_from_hessian,
+    rounding_from_samples,
+)
+from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
+
+__all__ = ["METHODS", "SampleResult", "Sampler"]
+
+METHODS = ("chr", "hit-and-run", "random-walk")
+ENGINES: dict[str, type[Engine]] = {
+    "chr": CoordinateHitAndRun, "hit-and-run": HitAndRun, "random-walk": RandomWalk,
+}
+DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
+ROUNDINGS = ("dikin", "pilot", "none")
+SNAPSHOTS_PER_SWEEP = 8
+TARGET_ONLY_CAP = 3600.0  # seconds: safety cap for a run given only a target SE
+
+
+@dataclass
+class SampleResult:
+    """Estimates of one run with their errors and costs (see :meth:`to_dict`)."""
+
+    method: str
+    nullity: int
+    n_contacts: int
+    estimates: dict[str, Estimate]
+    samples: int
+    pilot_samples: int
+    seconds: float
+    setup_seconds: float
+    trace: list[tuple[float, float, float]]
+    converged: bool
+    reliable: bool
+    burn_in: int
+    block_len: int
+    chains: int
+    acceptance: float | None = None
+    rounding_spread: float | None = None
+    exact: bool = False
+    polytope: dict = field(default_factory=dict)
+    forces_mean: NDArray[np.float64] | None = None
+    forces_se: NDArray[np.float64] | None = None
+
+    @property
+    def C(self) -> Estimate:
+        """The correlation function ``C = f0^ . f^``."""
+        return self.estimates["C"]
+
+    @property
+    def eta(self) -> Estimate:
+        """``eta = |f - f0|``."""
+        return self.estimates["eta"]
+
+    @property
+    def ess_per_second(self) -> float:
+        """ESS of ``C`` over the total seconds (set-up included)."""
+        if self.exact:
+            return float("inf")
+        return self.C.ess / self.seconds if self.seconds > 0 else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of the ``rigidpts sample`` contract (plus extra keys)."""
+        def short(e: Estimate) -> dict:
+            return {"mean": e.mean, "se": e.se, "ess": e.ess, "se_batch": e.se_batch,
+                    "tau": e.tau, "rhat": e.rhat, "sd": e.sd}
+        out = {
+            "nullity": self.nullity,
+            "method": self.method,
+            "C": short(self.C),
+            "eta": short(self.eta),
+            "rhat": self.C.rhat,
+            "samples": self.samples,
+            "seconds": self.seconds,
+            "ess_per_second": self.ess_per_second,
+            "trace": [list(t) for t in self.trace],
+            "eta2": short(self.estimates["eta2"]),
+            "mean_force": short(self.estimates["mean_force"]),
+            "setup_seconds": self.setup_seconds,
+            "pilot_samples": self.pilot_samples,
+            "chains": self.chains,
+            "converged": self.converged,
+            "reliable": self.reliable,
+            "burn_in": self.burn_in,
+            "block_len": self.block_len,
+            "acceptance": self.acceptance,
+            "rounding_spread": self.rounding_spread,
+            "exact": self.exact,
+            "n_contacts": self.n_contacts,
+            "polytope": self.polytope,
+        }
+        if self.forces_mean is not None:
+            out["forces"] = {"mean": self.forces_mean.tolist(), "se": self.forces_se.tolist()}
+        return out
+
+
+class Sampler:
+    """``K`` chains of ``method`` on ``{f >= 0 : A f = b}`` with the flat measure.
+
+    Parameters
+    ----------
+    polytope : Polytope
+        From :func:`~rigidpts.sampling.polytope.prepare_polytope` (or use
+        :meth:`from_arrays` / :meth:`from_system`).
+    method : {"chr", "hit-and-run", "random-walk"}
+    chains : int
+    seed : int, optional
+        Seeds every chain (``numpy.random.SeedSequence(seed).spawn(chains)``).
+    step : float
+        ``random-walk`` only: half-width of the coefficient increments, in units of the mean
+        contact force (the paper's ``c = 0.05``).
+    rounding : {"dikin", "pilot", "none"}
+        ``chr`` and ``hit-and-run``: ``"dikin"`` (default) rounds with the Dikin ellipsoid
+        at the analytic centre and starts the chains there; ``"pilot"`` then refines it with
+        the covariance of pilot runs; ``"none"`` uses the orthonormal basis from ``f0``.
+        ``random-walk`` always uses the orthonormal basis and starts at ``f0``.
+    pilot : tuple of int
+        Sweeps (``dn`` steps) per chain of each covariance pilot stage (``"pilot"``
+        rounding); the pilot's states are discarded.
+    burn_fraction : float
+        Fraction of each chain's records discarded at every evaluation.
+    parallel : bool
+        Run the chains in numba threads (``prange``); results are identical.
+    keep_forces : bool
+        Keep snapshots of every force, for per-contact means and errors.
+
+    Examples
+    --------
+    The simplex ``{f >= 0 : f1 + f2 + f3 = 1}``: ``E f_i = 1/3``.
+
+    >>> s = Sampler.from_arrays(np.ones((1, 3)), [1.0], method="chr", seed=1, keep_forces=True)
+    >>> r = s.run(steps=20000)
+    >>> bool(np.all(np.abs(r.forces_mean - 1 / 3) < 5 * r.forces_se))
+    True
+    """
+
+    def __init__(self, polytope: Polytope, method: str = "chr", *, chains: int = 4,
+                 seed: int | None = None, step: float = DEFAULT_STEP, rounding: str = "dikin",
+                 pilot: tuple[int, ...] = DEFAULT_PILOT, burn_fraction: float = 0.1,
+                 refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
+                 window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
+                 observable: str = "C"):
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+        if int(chains) < 1:
+            raise ValueError(f"need at least one chain, got {chains}")
+        if not 0.0 <= burn_fraction < 1.0:
+            raise ValueError(f"burn_fraction must lie in [0, 1), got {burn_fraction}")
+        if rounding not in ROUNDINGS:
+            raise ValueError(f"rounding must be one of {ROUNDINGS}, got {rounding!r}")
+        if observable not in OBSERVABLES:
+            raise ValueError(f"observable must be one of {OBSERVABLES}")
+        self.poly = polytope
+        self.method = method
+        self.K = int(chains)
+        self.seed = seed
+        self.rngs = [np.random.default_rng(s) for s in
+                     np.random.SeedSequence(seed).spawn(self.K)]
+        self.step = float(step)
+        self.rounding_mode = rounding
+        self.pilot = tuple(int(p) for p in pilot)
+        self.burn_fraction = float(burn_fraction)
+        self.refresh = refresh
+        self.parallel = parallel
+        self.keep_forces = keep_forces
+        self.window = window
+        self.max_records = max(int(max_records), 64) // 2 * 2
+        self.max_rhat = float(max_rhat)
+        self.observable = observable
+        self.setup_seconds = polytope.setup_seconds
+        self.sampling_seconds = 0.0
+        self.pilot_samples = 0
+        self.engine: Engine | None = None
+        self.rounding: Rounding | None = None
+        self._mean = self._sq = self._fsnap = None
+        self.block_len = 1
+        self.trace: list[tuple[float, float, float]] = []
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "chr",
+                    *, face: str = "auto", **kw) -> Sampler:
+        """Prepare ``{f >= 0 : A f = b}`` (timed) and build a sampler on it."""
+        return cls(prepare_polytope(A, b, f0, face=face), method, **kw)
+
+    @classmethod
+    def from_system(cls, system: Any, method: str = "chr", **kw) -> Sampler:
+        """A sampler for a :class:`~rigidpts.system.ForceBalanceSystem`: reference ``f0(R)``."""
+        return cls.from_arrays(system.A, system.b, system.f0, method, **kw)
+
+    @property
+    def seconds(self) -> float:
+        """Total time so far: preparation, pilot and sampling."""
+        return self.setup_seconds + self.sampling_seconds
+
+    def networks(self) -> NDArray[np.float64]:
+        """The kept force-network snapshots on all ``n`` contacts, shape (K, S, n).
+
+        Needs ``keep_forces=True``; one snapshot per record (block end), burn-in included.
+        """
+        if self._fsnap is None:
+            raise ValueError("no snapshots: build the sampler with keep_forces=True and run it")
+        return self.engine.embed(self._fsnap)
+
+    def estimate(self, observable: str = "C", burn_fraction: float | None = None) -> Estimate:
+        """All chains pooled, with another burn-in fraction if given (e.g. 0: no burn-in)."""
+        return self._summaries(observable, burn_fraction, pooled=True)[0]
+
+    def chain_estimates(self, observable: str = "C",
+                        burn_fraction: float | None = None) -> list[Estimate]:
+        """Each chain analysed on its own, as a single walk would be."""
+        return self._summaries(observable, burn_fraction, pooled=False)
+
+    def _summaries(self, observable: str, burn_fraction: float | None,
+                   pooled: bool) -> list[Estimate]:
+        if self._mean is None:
+            raise ValueError("run the sampler first")
+        j = OBSERVABLES.index(observable)
+        frac = self.burn_fraction if burn_fraction is None else float(burn_fraction)
+        burn = int(frac * self._mean.shape[1])
+        mean, sq = self._mean[:, burn:, j], self._sq[:, burn:, j]
+        groups = [(mean, sq)] if pooled else [(mean[k], sq[k]) for k in range(self.K)]
+        return [summarize(m, self.block_len, max(float(q.mean() - m.mean() ** 2), 0.0),
+                          self.window) for m, q in groups]
+
+    @property
+    def steps(self) -> int:
+        """Main-run steps per chain so far."""
+        return 0 if self.engine is None else int(self.engine.steps)
+
+    # -- pilot and rounding ---------------------------------------------------------------
+    def _make_engine(self, rounding: Rounding, y0: NDArray) -> Engine:
+        kw: dict[str, Any] = {"refresh": self.refresh, "parallel": self.parallel}
+        if self.method == "random-walk":
+            kw["step"] = self.step
+        return ENGINES[self.method](self.poly, rounding, y0, self.rngs, **kw)
+
+    def _start(self) -> None:
+        t0 = time.perf_counter()
+        G, dn = self.poly.G, self.poly.dn
+        rounding = Rounding.identity(G)
+        y = np.zeros((self.K, dn))
+        if self.method != "random-walk" and self.rounding_mode != "none":
+            c, H, _ = analytic_center(self.poly.x, G)
+            rounding = rounding_from_hessian(H, G)
+            y = np.tile(solve_triangular(rounding.T, c, lower=True), (self.K, 1))
+            every = max(1, dn // SNAPSHOTS_PER_SWEEP)
+            for sweeps in self.pilot if self.rounding_mode == "pilot" else ():
+                eng = self._make_engine(rounding, y)
+                n_snap = max(2, sweeps * dn // every)
+                blocks = eng.advance(n_snap * every, every, keep_y=True)
+                self.pilot_samples += eng.steps * self.K
+                cs = blocks.y[:, n_snap // 2:, :] @ rounding.T.T
+                new = rounding_from_samples(cs.reshape(-1, dn), G)
+                # carry the chains over: same points, new coordinates
+                y = solve_triangular(new.T, eng.coefficients.T, lower=True).T
+                rounding = new
+        self.rounding = rounding
+        self.engine = self._make_engine(rounding, y)
+        self.setup_seconds += time.perf_counter() - t0
+
+    # -- records --------------------------------------------------------------------------
+    def _append(self, blocks) -> None:
+        if self._mean is None:
+            self._mean, self._sq = blocks.mean, blocks.sq
+            self._fsnap = blocks.f
+        else:
+            self._mean = np.concatenate([self._mean, blocks.mean], axis=1)
+            self._sq = np.concatenate([self._sq, blocks.sq], axis=1)
+            if blocks.f is not None:
+                self._fsnap = np.concatenate([self._fsnap, blocks.f], axis=1)
+        while self._mean.shape[1] > self.max_records and self._mean.shape[1] % 2 == 0:
+            k, r, o = self._mean.shape
+            self._mean = self._mean.reshape(k, r // 2, 2, o).mean(axis=2)
+            self._sq = self._sq.reshape(k, r // 2, 2, o).mean(axis=2)
+            if self._fsnap is not None:
+                self._fsnap = self._fsnap[:, 1::2]  # thinning keeps a valid series
+            self.block_len *= 2
+
+    def _estimates(self) -> tuple[dict[str, Estimate], int]:
+        r = self._mean.shape[1]
+        burn = int(self.burn_fraction * r)
+        mean, sq = self._mean[:, burn:], self._sq[:, burn:]
+        out = {}
+        for j, name in enumerate(OBSERVABLES):
+            m = float(mean[..., j].mean())
+            state_var = max(float(sq[..., j].mean()) - m * m, 0.0)
+            out[name] = summarize(mean[..., j], self.block_len, state_var, self.window)
+        return out, burn * self.block_len
+
+    # -- running --------------------------------------------------------------------------
+    def run(self, seconds: float | None = None, target_se: float | None = None,
+            steps: int | None = None) -> SampleResult:
+        """Sample until the time budget, the target SE or the step count is reached.
+
+        Parameters
+        ----------
+        seconds : float, optional
+            Total budget including the set-up already spent.
+        target_se : float, optional
+            Stop once the SE of the sampler's ``observable`` (default ``C``) is at most this
+            and reliable. Without ``seconds`` a safety cap of one hour applies.
+        steps : int, optional
+            Maximum steps per chain of the main run (rounded up to whole record pairs).
+
+        A second call continues the same chains.
+        """
+        if seconds is None and target_se is None and steps is None:
+            raise ValueError("give seconds, target_se or steps")
+        if self.poly.dn == 0:
+            return self._exact()
+        if target_se is not None and seconds is None and steps is None:
+            seconds = TARGET_ONLY_CAP
+        if self.engine is None:
+            self._start()
+            self.block_len = self._initial_block()
+        eng = self.engine
+        start_steps = eng.steps
+        chunk = 32 * self.block_len
+        converged = False
+        while True:
+            if steps is not None:
+                chunk = min(chunk, steps - (eng.steps - start_steps))
+            if seconds is not None and eng.steps > start_steps:
+                rate = eng.steps / max(self.sampling_seconds, 1e-9)
+                chunk = min(chunk, int((seconds - self.seconds) * rate))
+            # whole blocks, and an even record count afterwards so that pairs can merge
+            have = 0 if self._mean is None else self._mean.shape[1]
+            nb = max(1, -(-chunk // self.block_len))
+            nb += (have + nb) % 2
+            chunk = nb * self.block_len
+            t0 = time.perf_counter()
+            blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces)
+            self._append(blocks)
+            est, burn = self._estimates()
+            self.sampling_seconds += time.perf_counter() - t0
+            obs = est[self.observable]
+            self.trace.append((self.seconds, est["C"].mean, est["C"].se))
+            if target_se is not None and obs.se <= target_se and obs.reliable \
+                    and obs.rhat <= self.max_rhat:
+                converged = True
+                break
+            if steps is not None and eng.steps - start_steps >= steps:
+                break
+            if seconds is not None and self.seconds >= seconds:
+                break
+            chunk = max(eng.steps // 2, 2 * self.block_len)
+            if target_se is not None and obs.se > 0 and obs.reliable:
+                need = eng.steps * ((obs.se / target_se) ** 2 - 1.0)
+                chunk = int(min(max(need, eng.steps / 4), eng.steps))
+        return self._result(est, burn, converged)
+
+    def _initial_block(self) -> int:
+        if self.method == "chr":
+            return max(1, self.poly.dn)  # one sweep
+        if self.method == "random-walk":
+            return 16
+        return 1
+
+    def _result(self, est: dict[str, Estimate], burn: int, converged: bool) -> SampleResult:
+        eng = self.engine
+        acceptance = (float(eng.accepted.sum() / (eng.steps * self.K))
+                      if self.method == "random-walk" and eng.steps else None)
+        fmean = fse = None
+        if self._fsnap is not None:
+            kept = self._fsnap[:, int(self.burn_fraction * self._fsnap.shape[1]):]
+            full = self.engine.embed(kept)
+            fmean = full.mean(axis=(0, 1))
+            fse = np.zeros(self.poly.n)
+            for i in self.poly.free:  # snapshots are single states: block length 1
+                fse[i] = summarize(full[..., i], 1, None, self.window).se
+        return SampleResult(
+            method=self.method, nullity=self.poly.dn, n_contacts=self.poly.n, estimates=est,
+            samples=int(eng.steps * self.K), pilot_samples=int(self.pilot_samples),
+            seconds=self.seconds, setup_seconds=self.setup_seconds, trace=list(self.trace),
+            converged=converged, reliable=bool(est["C"].reliable), burn_in=burn,
+            block_len=self.block_len, chains=self.K, acceptance=acceptance,
+            rounding_spread=self.rounding.spread if self.rounding else None,
+            polytope=self.poly.info(), forces_mean=fmean, forces_se=fse)
+
+    def _exact(self) -> SampleResult:
+        """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""
+        f = self.poly.reference
+        mf = float(f.sum() / max(self.poly.n, 1))
+        exact = {"C": 1.0, "eta": 0.0, "eta2": 0.0, "mean_force": mf}
+        est = {k: Estimate(v, 0.0, 0.0, float("inf"), 0.0, 1.0, 0.0, True)
+               for k, v in exact.items()}
+        return SampleResult(
+            method=self.method, nullity=0, n_contacts=self.poly.n, estimates=est, samples=0,
+            pilot_samples=0, seconds=self.seconds, setup_seconds=self.setup_seconds,
+            trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,
+            block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
+            forces_mean=f.copy() if self.keep_forces else None,
+            forces_se=np.zeros(self.poly.n) if self.keep_forces else None)

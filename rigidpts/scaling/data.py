@@ -1,0 +1,214 @@
+"""From store tables to ensemble arrays: R0 per sweep and per packing, gamma, dz, C(R).
+
+Everything here works on pandas DataFrames with the columns of
+:mod:`rigidpts.study.store` and returns DataFrames or ``(packings, points)`` arrays for
+:mod:`rigidpts.scaling.fits`. A *packing* is one trajectory (one N, one seed); its states
+at the study's dphis are the *points*. Averages over centres are taken first (they belong
+to one geometry), then geometry averages over packings.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["load_tables", "sweep_lengths", "per_packing", "pivot", "gamma_slopes",
+           "packing_observable", "correlation_points", "counting_model", "KEYS"]
+
+KEYS = ["n", "seed", "dphi"]
+"""A packing state: system size, trajectory seed, distance to jamming."""
+
+
+def load_tables(out: str | Path) -> tuple[Any, dict[str, Any]]:
+    """The study spec of a store and its tables as DataFrames (this study's tasks only).
+
+    Tables with no rows are left out of the dict.
+    """
+    from rigidpts.study.runner import load_study, table_of
+    from rigidpts.study.store import read_frame
+    from rigidpts.study.tasks import expand
+
+    spec = load_study(out)
+    packs, meas = expand(spec)
+    ids: dict[str, set[str]] = {}
+    for t in packs + meas:
+        ids.setdefault(table_of(t), set()).add(t.id)
+    tables = {}
+    for kind, want in ids.items():
+        df = read_frame(out, kind, want)
+        if len(df):
+            tables[kind] = df
+    return spec, tables
+
+
+def sweep_lengths(nullity: Any) -> Any:
+    """``R0`` and ``R0_nominal`` of every sweep (one packing state, one centre).
+
+    ``R0`` is the smallest size with ``dn > 0``; a sweep where it never turns positive gets
+    the system size ``max(L)`` and ``saturated``. ``at_system`` says that ``R0`` is set by
+    the system size: saturated, or the region at ``R0`` already wraps around the periodic
+    box (the paper's ``R0 = L``, left out of the fit); likewise ``*_nominal``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> df = pd.DataFrame({"n": 30, "seed": 1, "dphi": 0.01, "center_index": 0,
+    ...     "pressure": 1e-3, "box_max": 5.5, "size": [1.0, 2.0, 3.0, 5.5],
+    ...     "whole": [False, False, False, True], "wraps": [False, False, True, True],
+    ...     "nullity": [0, 1, 2, 9],
+    ...     "nominal_nullity": [-5, -2, -1, 6]})
+    >>> r = sweep_lengths(df).iloc[0]
+    >>> float(r.R0), float(r.R0_nominal), bool(r.at_system), bool(r.at_system_nominal)
+    (2.0, 5.5, False, True)
+    """
+    keys = [*KEYS, "center_index"]
+    out = nullity.groupby(keys, sort=True).agg(pressure=("pressure", "first"),
+                                               box_max=("box_max", "first"))
+    for col, suffix in (("nullity", ""), ("nominal_nullity", "_nominal")):
+        hits = nullity[nullity[col] > 0].sort_values("size")
+        first = hits.groupby(keys)[["size", "wraps"]].first().reindex(out.index)
+        out["saturated" + suffix] = first["size"].isna()
+        out["R0" + suffix] = first["size"].fillna(out["box_max"])
+        # the first region with dn > 0 already reaches round the box: R0 is set by L
+        out["at_system" + suffix] = out["saturated" + suffix] | \
+            first["wraps"].fillna(True).astype(bool)
+    return out.reset_index()
+
+
+def per_packing(lengths: Any) -> Any:
+    """Centre averages per packing state: ``R0``, ``R0_nominal``, the fractions of sweeps at
+    the system size, and the pressure."""
+    agg = {"R0": "mean", "R0_nominal": "mean", "at_system": "mean",
+           "at_system_nominal": "mean", "saturated": "mean", "pressure": "first",
+           "box_max": "first", "center_index": "count"}
+    out = lengths.groupby(KEYS, sort=True).agg(agg).reset_index()
+    return out.rename(columns={"center_index": "centers"})
+
+
+def pivot(df: Any, n: int, column: str, dphis: list[float] | None = None
+          ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(seeds, dphis, values[seed, dphi])`` of one column at system size ``n``.
+
+    Missing states are NaN.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> df = pd.DataFrame({"n": 30, "seed": [1, 1, 2], "dphi": [0.01, 0.1, 0.1],
+    ...                    "R0": [4.0, 2.0, 3.0]})
+    >>> seeds, d, v = pivot(df, 30, "R0")
+    >>> seeds.tolist(), d.tolist(), v.tolist()
+    ([1, 2], [0.01, 0.1], [[4.0, 2.0], [nan, 3.0]])
+    """
+    sub = df[df["n"] == n]
+    table = sub.pivot_table(index="seed", columns="dphi", values=column, aggfunc="mean")
+    if dphis is not None:
+        table = table.reindex(columns=dphis)
+    return (table.index.to_numpy(np.int64), table.columns.to_numpy(float),
+            table.to_numpy(float))
+
+
+def packing_observable(packing: Any, n: int, column: str) -> tuple[NDArray, NDArray, NDArray]:
+    """``(dphis, P[seed, dphi], column[seed, dphi])`` from the packing table; states that
+    unjammed (``jammed = False``) are NaN."""
+    jammed = packing[packing["jammed"]]
+    _, d, P = pivot(jammed, n, "pressure")
+    _, _, Y = pivot(jammed, n, column, list(d))
+    return d, P, Y
+
+
+def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0) -> dict[str, Any]:
+    """Net correction ``gamma(R) = dn - dn_nom`` and its linear slope in ``R`` per packing.
+
+    Per packing state, ``gamma`` is averaged over centres at each size below the box; the
+    slope is the least-squares slope over the sizes ``R >= r_min`` common to every packing
+    of this ``n`` at which no region wraps around the periodic box (near ``R = L`` the
+    counts change form and ``gamma`` drops). On a common grid the slope of the average is
+    the average of the slopes, so the geometry average of the slopes is the slope of
+    ``<gamma>_g``.
+
+    Returns a dict with ``dphis``, ``sizes``, ``gamma[seed, dphi, size]``,
+    ``slope[seed, dphi]`` and ``P[seed, dphi]``.
+    """
+    sub = nullity[(nullity["n"] == n) & ~nullity["whole"]].copy()
+    sub["gamma"] = sub["nullity"] - sub["nominal_nullity"]
+    g = sub.groupby([*KEYS, "size"], sort=True).agg(gamma=("gamma", "mean"),
+                                                   pressure=("pressure", "first"),
+                                                   wraps=("wraps", "max"))
+    g = g.reset_index()
+    per_size = g.groupby("size").agg(seeds=("seed", "nunique"), wraps=("wraps", "max"))
+    n_seeds = g["seed"].nunique()
+    sizes = np.array(sorted(s for s, r in per_size.iterrows()
+                            if r["seeds"] == n_seeds and not r["wraps"] and s >= r_min))
+    seeds = np.array(sorted(g["seed"].unique()))
+    dphis = np.array(sorted(g["dphi"].unique()))
+    gamma = np.full((len(seeds), len(dphis), len(sizes)), np.nan)
+    P = np.full((len(seeds), len(dphis)), np.nan)
+    si = {s: k for k, s in enumerate(seeds)}
+    di = {d: k for k, d in enumerate(dphis)}
+    ri = {r: k for k, r in enumerate(sizes)}
+    for rec in g.itertuples(index=False):
+        P[si[rec.seed], di[rec.dphi]] = rec.pressure
+        if rec.size in ri:
+            gamma[si[rec.seed], di[rec.dphi], ri[rec.size]] = rec.gamma
+    slope = np.full(P.shape, np.nan)
+    if len(sizes) >= 2:
+        x = sizes - sizes.mean()
+        w = x / np.sum(x * x)
+        full = np.all(np.isfinite(gamma), axis=2)
+        slope[full] = np.einsum("sdk,k->sd", np.nan_to_num(gamma), w)[full]
+    return {"seeds": seeds, "dphis": dphis, "sizes": sizes, "gamma": gamma, "slope": slope,
+            "P": P}
+
+
+def correlation_points(corr: Any, n: int) -> dict[str, Any]:
+    """Centre-averaged ``C``, ``eta_bar2`` per (seed, dphi, size) of one system size.
+
+    Returns ``dphis``, ``sizes``, ``P[seed, dphi]``, ``C`` and ``eta_bar2`` of shape
+    ``(seed, dphi, size)``, and ``whole``: the last size is the whole system (the q0
+    point; its size is the mean box side).
+    """
+    sub = corr[corr["n"] == n].copy()
+    # the whole system's size differs from packing to packing: one point, at the mean L
+    whole = sub["size"] >= sub["box_max"]
+    sub["key"] = np.where(whole, np.inf, sub["size"])
+    g = sub.groupby([*KEYS, "key"], sort=True).agg(
+        C=("C", "mean"), eta_bar2=("eta_bar2", "mean"), pressure=("pressure", "first"),
+        size=("size", "mean")).reset_index()
+    seeds = np.array(sorted(g["seed"].unique()))
+    dphis = np.array(sorted(g["dphi"].unique()))
+    keys = np.array(sorted(g["key"].unique()))
+    sizes = keys.copy()
+    if len(keys) and np.isinf(keys[-1]):
+        sizes[-1] = float(g.loc[np.isinf(g["key"]), "size"].mean())
+    shape = (len(seeds), len(dphis), len(sizes))
+    C, E = np.full(shape, np.nan), np.full(shape, np.nan)
+    P = np.full(shape[:2], np.nan)
+    si = {s: k for k, s in enumerate(seeds)}
+    di = {d: k for k, d in enumerate(dphis)}
+    ri = {r: k for k, r in enumerate(keys)}
+    for rec in g.itertuples(index=False):
+        k = (si[rec.seed], di[rec.dphi], ri[rec.key])
+        C[k], E[k] = rec.C, rec.eta_bar2
+        P[k[:2]] = rec.pressure
+    whole = bool(len(keys) and np.isinf(keys[-1]))
+    return {"seeds": seeds, "dphis": dphis, "sizes": sizes, "keys": keys, "P": P, "C": C,
+            "eta_bar2": E, "whole": whole}
+
+
+def counting_model(nullity: Any, n: int) -> Any:
+    """The counting model ``C = (1 + rank/n)/2 = 1 - dn/(2n)`` (true rank) and its nominal
+    form ``(1 + 2m/n)/2`` capped at 1, geometry averaged per (dphi, size); the whole
+    system is one point (``key = inf``, ``size`` the mean box side)."""
+    sub = nullity[(nullity["n"] == n) & (nullity["n_contacts"] > 0)].copy()
+    sub["C_model"] = 1.0 - sub["nullity"] / (2.0 * sub["n_contacts"])
+    sub["C_model_nominal"] = np.minimum(1.0, 0.5 * (1 + 2.0 * sub["n_grains"]
+                                                    / sub["n_contacts"]))
+    sub["key"] = np.where(sub["whole"], np.inf, sub["size"])  # as in correlation_points
+    per = sub.groupby([*KEYS, "key"]).agg(C_model=("C_model", "mean"),
+                                          C_model_nominal=("C_model_nominal", "mean"),
+                                          size=("size", "mean"))
+    return per.groupby(["dphi", "key"]).mean().reset_index()

@@ -1,0 +1,340 @@
+"""The scaling analysis of a study store and its report (table, JSON, figures).
+
+:func:`analyze` reduces the store to geometry averages and runs every fit; quantities whose
+measurements are not in the store are reported as absent with the reason. The headline
+exponents are those of the largest system size (the paper quotes N = 900); per-size values
+are reported as ``name[N=...]``.
+
+Rules (the paper's, made explicit):
+
+- ``nu``: slope of ``ln <R0>_g`` against ``ln <P>_g`` at one N, leaving out the dphis at
+  which more than half of the sweeps have ``R0`` at the system size (no sub-region with
+  ``dn > 0``); ``nu_with_saturated`` keeps them. Likewise ``nu_nominal`` from ``R0_nom``.
+- ``nu_fss`` / ``nu_nominal_fss``: the minimum of the collapse quality (all points, all N).
+- ``dz_exponent``: ``<dz>_g ~ <P>_g^e`` at one N.
+- ``mu``: the slope in R of ``<gamma>_g = <dn - dn_nom>_g`` (sizes ``R >= 2`` at which no
+  region wraps around the box) scales as ``<P>_g^-mu``.
+- ``G0``, ``b``, ``alpha``: fit of ``P^(1/2) eta_bar^2`` against ``y = R P^(1/2)`` over the
+  sampled sub-regions (the whole system, with its stress rows, is left out).
+- ``dn_nominal_a``, ``dn_nominal_b``: ``P^(1/2) dn_nom = a y^2 - b y`` (least squares over
+  the regions that do not wrap around the box).
+
+Every interval is a 95 % bootstrap over packings (trajectories).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rigidpts.scaling import data as D
+from rigidpts.scaling.collapse import fss_exponent
+from rigidpts.scaling.fits import bootstrap_indices, exponent_fit, geometry_average, stretched_fit
+
+__all__ = ["PAPER", "Analysis", "analyze", "report_json", "report_markdown", "write_report",
+           "MAX_SATURATED"]
+
+MAX_SATURATED = 0.5
+"""A dphi enters ``nu`` only if at most this fraction of its sweeps has R0 = L."""
+
+PAPER: dict[str, tuple[float | None, float | None, str]] = {
+    "nu": (0.461, 0.012, "N = 900, dphi = 0.001 left out"),
+    "nu_with_saturated": (0.45, 0.015, "N = 900, dphi = 0.001 included"),
+    "nu_nominal": (0.50, 0.04, "from finite-size scaling only (no fit in the paper)"),
+    "nu_fss": (0.46, 0.04, "best of nu = 0.42, 0.46, 0.50 by eye"),
+    "nu_nominal_fss": (0.50, 0.04, "best of nu = 0.46, 0.50, 0.54 by eye"),
+    "dz_exponent": (0.5, None, "mean field (dz ~ P^1/2, harmonic disks); implied, not fitted"),
+    "mu": (0.25, None, "slope of gamma vs R ~ P^-1/4"),
+    "G0": (3e4, None, "units of the paper's pressure (not stated)"),
+    "b": (161.0, None, "units of the paper's pressure (not stated)"),
+    "alpha": (0.86, None, "dimensionless"),
+    "dn_nominal_a": (None, None, "dn_nom = a R^2 P^1/2 - b R; no value quoted"),
+    "dn_nominal_b": (None, None, "no value quoted"),
+    "counting_model_rmsd": (None, None, "'rough agreement' (figure only)"),
+}
+"""Paper value, its quoted +- and a note, by quantity name."""
+
+
+@dataclass
+class Analysis:
+    """Everything :func:`analyze` computed (inputs of the report and the figures)."""
+
+    study: str
+    out: str
+    rows: int
+    tasks_done: int
+    tasks_total: int
+    quantities: list[dict[str, Any]] = field(default_factory=list)
+    tables: dict[str, Any] = field(default_factory=dict, repr=False)
+    lengths: Any = None
+    packing_avg: Any = None
+    fits: dict[str, Any] = field(default_factory=dict, repr=False)
+    collapse: dict[str, Any] = field(default_factory=dict, repr=False)
+    gamma: dict[int, dict[str, Any]] = field(default_factory=dict, repr=False)
+    correlation: dict[int, dict[str, Any]] = field(default_factory=dict, repr=False)
+    model: dict[int, Any] = field(default_factory=dict, repr=False)
+    headline_n: int | None = None
+
+
+def _quantity(name: str, value: float | None = None, lo: float | None = None,
+              hi: float | None = None, n_points: int = 0, reason: str = "",
+              **extra: Any) -> dict[str, Any]:
+    base = name.split("[")[0]
+    paper, paper_pm, note = PAPER.get(base, (None, None, ""))
+    if "[" in name:  # per-N values have no paper counterpart except the quoted N
+        paper = paper if name.endswith("[N=900]") else None
+        paper_pm = paper_pm if paper is not None else None
+
+    def clean(v: float | None) -> float | None:
+        return None if v is None or not math.isfinite(v) else float(v)
+
+    q = {"name": name, "value": clean(value), "ci_low": clean(lo), "ci_high": clean(hi),
+         "paper": paper, "n_points": int(n_points), "paper_pm": paper_pm,
+         "note": note if paper is not None or "[" not in name else ""}
+    if q["value"] is None:
+        q["reason"] = reason or "no estimate"
+    return q | extra
+
+
+def _absent(names: list[str], reason: str) -> list[dict[str, Any]]:
+    return [_quantity(n, reason=reason) for n in names]
+
+
+def analyze(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
+            max_saturated: float = MAX_SATURATED) -> Analysis:
+    """Run every analysis the store's measurements allow (see the module docstring)."""
+    from rigidpts.study.runner import study_status
+
+    status = study_status(out)
+    spec, tables = D.load_tables(out)
+    an = Analysis(spec.name, str(out), status["rows"], status["tasks_done"],
+                  status["tasks_total"], tables=tables)
+    qs = an.quantities
+    pk = tables.get("packing")
+    null = tables.get("nullity")
+    ns = sorted(null["n"].unique()) if null is not None else []
+    an.headline_n = int(ns[-1]) if ns else (int(pk["n"].max()) if pk is not None else None)
+    if null is None:
+        qs += _absent(["nu", "nu_with_saturated", "nu_nominal", "nu_fss", "nu_nominal_fss",
+                       "mu", "dn_nominal_a", "dn_nominal_b"],
+                      "no nullity rows in the store ([measure.nullity] not run)")
+    else:
+        _lengths(an, null, ns, n_boot, seed, max_saturated)
+        _gamma(an, null, ns, n_boot, seed)
+        _dn_quadratic(an, null, n_boot, seed)
+        an.model[an.headline_n] = D.counting_model(null, an.headline_n)
+    if pk is None:
+        qs += _absent(["dz_exponent"], "no packings in the store yet")
+    else:
+        for n in sorted(pk["n"].unique()):
+            _, P, Y = D.packing_observable(pk, n, "dz")
+            fit = exponent_fit(P, Y, sign=1.0, n_boot=n_boot, seed=seed)
+            an.fits[("dz", int(n))] = fit
+        head = an.fits[("dz", int(pk["n"].max()))]
+        qs.append(_quantity("dz_exponent", head.value, *head.ci, head.n_points,
+                            N=int(pk["n"].max())))
+        qs += [_quantity(f"dz_exponent[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
+               for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "dz"]
+    _correlation(an, tables.get("correlation"), null, n_boot, seed)
+    return an
+
+
+def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int,
+             max_saturated: float) -> None:
+    an.lengths = D.sweep_lengths(null)
+    an.packing_avg = D.per_packing(an.lengths)
+    avg = an.packing_avg
+    qs = an.quantities
+    per_n: list[dict[str, Any]] = []
+    fss_data: dict[str, list] = {"R0": [], "R0_nominal": []}
+    for n in ns:
+        _, dphis, P = D.pivot(avg, n, "pressure")
+        an.fits[("dphis", int(n))] = dphis
+        for col, name in (("R0", "nu"), ("R0_nominal", "nu_nominal")):
+            _, _, Y = D.pivot(avg, n, col, list(dphis))
+            sat_col = "at_system" if col == "R0" else "at_system_nominal"
+            _, _, S = D.pivot(avg, n, sat_col, list(dphis))
+            frac = geometry_average(S)
+            keep = frac <= max_saturated
+            fit = exponent_fit(P, Y, keep, n_boot=n_boot, seed=seed)
+            an.fits[(name, int(n))] = fit
+            per_n.append(_quantity(f"{name}[N={n}]", fit.value, *fit.ci, fit.n_points,
+                                   N=int(n), left_out=[float(d) for d in dphis[~keep]]))
+            if name == "nu":
+                all_fit = exponent_fit(P, Y, n_boot=n_boot, seed=seed)
+                an.fits[("nu_with_saturated", int(n))] = all_fit
+            fss_data[col].append((math.sqrt(n), P, Y))
+    head = an.headline_n
+    for name in ("nu", "nu_with_saturated", "nu_nominal"):
+        f = an.fits[(name, head)]
+        d = an.fits[("dphis", head)]
+        qs.append(_quantity(name, f.value, *f.ci, f.n_points, N=head,
+                            n_packings=f.n_packings,
+                            left_out=[float(x) for x in d[~f.points]]))
+    for col, name in (("R0", "nu_fss"), ("R0_nominal", "nu_nominal_fss")):
+        if len(fss_data[col]) < 2:
+            qs.append(_quantity(name, reason="finite-size scaling needs at least 2 system "
+                                "sizes with nullity sweeps"))
+            continue
+        res = fss_exponent(fss_data[col], n_boot=max(n_boot // 5, 20), seed=seed)
+        an.collapse[col] = (res, fss_data[col])
+        qs.append(_quantity(name, res.nu, *res.ci, res.n_points, N=list(map(int, ns)),
+                            quality_min=float(np.nanmin(res.quality))))
+    qs += per_n
+
+
+def _gamma(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> None:
+    qs = an.quantities
+    for n in ns:
+        g = D.gamma_slopes(null, n)
+        an.gamma[int(n)] = g
+        if g["sizes"].size < 2:
+            continue
+        fit = exponent_fit(g["P"], g["slope"], n_boot=n_boot, seed=seed)
+        an.fits[("mu", int(n))] = fit
+    head = an.headline_n
+    if ("mu", head) not in an.fits:
+        qs.append(_quantity("mu", reason="too few sizes below the box for a slope in R"))
+        return
+    f = an.fits[("mu", head)]
+    qs.append(_quantity("mu", f.value, *f.ci, f.n_points, N=head))
+    qs += [_quantity(f"mu[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
+           for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "mu"]
+
+
+def _dn_quadratic(an: Analysis, null: Any, n_boot: int, seed: int) -> None:
+    """``P^(1/2) dn_nom = a y^2 - b y`` at the headline N, bootstrap over packings."""
+    n = an.headline_n
+    # regions that wrap round the box have another count (n - 2m + 2): not the bulk-surface form
+    sub = null[(null["n"] == n) & ~null["whole"] & ~null["wraps"]]
+    per = sub.groupby([*D.KEYS, "size"]).agg(dn=("nominal_nullity", "mean"),
+                                            P=("pressure", "first")).reset_index()
+    seeds = np.array(sorted(per["seed"].unique()))
+
+    def fit(chosen: np.ndarray) -> tuple[float, float]:
+        rows = per[per["seed"].isin(seeds[chosen])]
+        # duplicates from resampling must count twice: merge by multiplicity
+        mult = np.bincount(chosen, minlength=len(seeds))
+        w = rows["seed"].map(dict(zip(seeds, mult, strict=True))).to_numpy(float)
+        m = rows.assign(w=w, wdn=rows["dn"] * w, wP=rows["P"] * w).groupby(
+            ["dphi", "size"]).agg(w=("w", "sum"), wdn=("wdn", "sum"), wP=("wP", "sum"))
+        P = (m["wP"] / m["w"]).to_numpy()
+        dn = (m["wdn"] / m["w"]).to_numpy()
+        R = m.index.get_level_values("size").to_numpy(float)
+        y, Y = R * np.sqrt(P), np.sqrt(P) * dn
+        A = np.column_stack([y * y, -y])
+        coef, *_ = np.linalg.lstsq(A, Y, rcond=None)
+        return float(coef[0]), float(coef[1])
+
+    if len(per) < 3:
+        an.quantities += _absent(["dn_nominal_a", "dn_nominal_b"], "too few points")
+        return
+    a, b = fit(np.arange(len(seeds)))
+    boots = np.array([fit(idx) for idx in bootstrap_indices(len(seeds), max(n_boot // 5, 20),
+                                                             seed)])
+    an.fits["dn_nominal"] = (a, b)
+    for k, (name, v) in enumerate((("dn_nominal_a", a), ("dn_nominal_b", b))):
+        lo, hi = np.percentile(boots[:, k], [2.5, 97.5])
+        an.quantities.append(_quantity(name, v, float(lo), float(hi), len(per), N=n))
+
+
+def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> None:
+    names = ["G0", "b", "alpha", "counting_model_rmsd"]
+    if corr is None:
+        an.quantities += _absent(names, "no correlation rows in the store "
+                                 "([measure.correlation] not in the study or not run)")
+        return
+    n = int(corr["n"].max())
+    c = D.correlation_points(corr, n)
+    an.correlation[n] = c
+    # sub-regions only: the whole system carries the stress rows, another ensemble
+    sub = np.isfinite(c["keys"])
+    sqP = np.sqrt(c["P"])[:, :, None]
+    Y = (c["sizes"][None, None, sub] * sqP).reshape(len(c["seeds"]), -1)
+    G = (sqP * c["eta_bar2"][:, :, sub]).reshape(len(c["seeds"]), -1)
+    fit = stretched_fit(Y, G, n_boot=max(n_boot // 5, 20), seed=seed)
+    an.fits["G"] = fit
+    for name in ("G0", "b", "alpha"):
+        lo, hi = fit.ci.get(name, (None, None))
+        an.quantities.append(_quantity(name, getattr(fit, name), lo, hi, fit.n_points, N=n,
+                                       reason=fit.reason))
+    if null is None or n not in set(null["n"]):
+        an.quantities.append(_quantity("counting_model_rmsd",
+                                       reason="needs nullity rows at the same N"))
+        return
+    if n not in an.model:
+        an.model[n] = D.counting_model(null, n)
+    model = an.model[n]
+    Cg = geometry_average(c["C"])  # (dphi, size)
+    diffs = []
+    for rec in model.itertuples(index=False):
+        di = np.flatnonzero(np.isclose(c["dphis"], rec.dphi))
+        ri = np.flatnonzero(c["keys"] == rec.key)
+        if len(di) and len(ri) and np.isfinite(Cg[di[0], ri[0]]):
+            diffs.append(rec.C_model - Cg[di[0], ri[0]])
+    rmsd = float(np.sqrt(np.mean(np.square(diffs)))) if diffs else None
+    an.quantities.append(_quantity("counting_model_rmsd", rmsd, None, None, len(diffs), N=n,
+                                   reason="no (dphi, size) in common"))
+
+
+def report_json(an: Analysis) -> dict[str, Any]:
+    """The ``rigidpts study report --json`` object (fixed keys; see docs/studies.md)."""
+    return {"study": an.study, "rows": an.rows, "tasks_done": an.tasks_done,
+            "tasks_total": an.tasks_total, "headline_n": an.headline_n,
+            "quantities": an.quantities}
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}" if abs(v) < 1e4 else f"{v:.2e}"
+    return str(v)
+
+
+def report_markdown(an: Analysis) -> str:
+    """The table of every quantity beside the paper's value, as Markdown."""
+    lines = [f"# Study `{an.study}`: {an.tasks_done}/{an.tasks_total} tasks, {an.rows} rows",
+             "", "| quantity | value | 95% CI | paper | points | this fit | paper's |",
+             "|---|---|---|---|---|---|---|"]
+    for q in an.quantities:
+        ci = ("-" if q["ci_low"] is None else f"[{_fmt(q['ci_low'])}, {_fmt(q['ci_high'])}]")
+        paper = _fmt(q["paper"]) + (f" +- {_fmt(q['paper_pm'])}" if q.get("paper_pm") else "")
+        ours = []
+        if q.get("N") is not None and not isinstance(q["N"], list) and "[" not in q["name"]:
+            ours.append(f"N = {q['N']}")
+        if "left_out" in q:
+            ours.append("left out dphi " + (", ".join(f"{d:g}" for d in q["left_out"])
+                                            if q["left_out"] else "none"))
+        if q.get("reason"):
+            ours.append(q["reason"])
+        lines.append(f"| {q['name']} | {_fmt(q['value'])} | {ci} | {paper} | "
+                     f"{q['n_points']} | {'; '.join(ours)} | {q.get('note', '')} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list[Path]:
+    """Write ``report.json``, ``report.md``, per-packing R0 as CSV and (optionally) the
+    figures into ``outdir``; returns the paths written."""
+    import json
+
+    from rigidpts.cli.common import _clean
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [outdir / "report.json", outdir / "report.md"]
+    paths[0].write_text(json.dumps(_clean(report_json(an)), indent=1) + "\n")
+    paths[1].write_text(report_markdown(an))
+    if an.packing_avg is not None:
+        p = outdir / "r0_per_packing.csv"
+        an.packing_avg.to_csv(p, index=False)
+        paths.append(p)
+    if figures:
+        from rigidpts.scaling.figures import write_figures
+
+        paths += write_figures(an, outdir)
+    return paths

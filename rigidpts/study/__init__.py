@@ -1,0 +1,32 @@
+"""Ensemble studies: a TOML study file, tasks with stable ids, a Parquet store, back-ends.
+
+A study (:mod:`rigidpts.study.spec`) declares system sizes, packings per size, the dphi
+list, boundary sizes and centres, and the measurements to take. :func:`run_study` splits it
+into tasks (:mod:`rigidpts.study.tasks`: one trajectory, one sweep at one centre), skips
+those already in the store (:mod:`rigidpts.study.store`), and runs the rest on a back-end
+(:mod:`rigidpts.study.backends`: in-process, a process pool, or Dask). The analysis of a
+store is :mod:`rigidpts.scaling`. See ``docs/studies.md``.
+"""
+
+from rigidpts.study.runner import RunSummary, load_study, run_study, study_status
+from rigidpts.study.spec import MeasureSpec, StudySpec, load_spec, parse_spec
+from rigidpts.study.store import read_frame, read_table
+from rigidpts.study.tasks import Task, TaskResult, execute, expand, task_id
+
+__all__ = [
+    "MeasureSpec",
+    "RunSummary",
+    "StudySpec",
+    "Task",
+    "TaskResult",
+    "execute",
+    "expand",
+    "load_spec",
+    "load_study",
+    "parse_spec",
+    "read_frame",
+    "read_table",
+    "run_study",
+    "study_status",
+    "task_id",
+]

@@ -1,0 +1,253 @@
+"""The measurement registry: one plain function per measurement, imported on first use.
+
+Each entry names the function that takes one sweep (one packing, one centre, a list of
+sizes) and returns one row per size, the parameters it accepts with their defaults, the
+columns of its rows, and a ``schema`` number that enters the task ids (bump it when the
+rows of a measurement change meaning). The functions import their back-end
+(:mod:`rigidpts.nullity`, :mod:`rigidpts.analysis`, :mod:`rigidpts.sampling`) only when they
+run, so a study that does not ask for a measurement never needs its module.
+
+Measurement functions have the signature ``fn(network, sizes, center, params, seed) ->
+list[dict]``; every row holds ``size``, ``method``, ``seconds`` (this row's share of the
+work), ``error`` (the standard error of the row's primary value: 0 for exact counts) and the
+registry's columns.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from importlib import import_module
+from typing import Any
+
+__all__ = ["MEASUREMENTS", "Measurement", "available", "measurement_params", "resolve",
+           "measure_nullity", "measure_terms", "measure_correlation"]
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A registry entry (see the module docstring)."""
+
+    name: str
+    target: str
+    requires: str
+    defaults: dict[str, Any]
+    choices: dict[str, tuple[str, ...]]
+    columns: tuple[tuple[str, str], ...]
+    schema: int
+    description: str
+
+
+_NULLITY_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("n_interior", "int"),
+                 ("nominal_nullity", "int"), ("nullity", "int"), ("wraps", "bool"),
+                 ("whole", "bool"), ("gap", "float"), ("ambiguous", "bool"))
+_TERM_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("nominal_nullity", "int"),
+              ("nullity", "int"), ("local", "int"), ("isostatic", "int"), ("clusters", "int"),
+              ("glue", "int"), ("special", "int"), ("k", "int"), ("n_isostatic", "int"),
+              ("n_wheel_blocks", "int"), ("wraps", "bool"))
+_CORR_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("nullity", "int"),
+              ("f0_mean", "float"), ("C", "float"), ("C_se", "float"), ("C_se_batch", "float"),
+              ("C_ess", "float"), ("C_rhat", "float"), ("eta", "float"), ("eta_se", "float"),
+              ("eta2", "float"), ("eta2_se", "float"), ("mean_force", "float"),
+              ("mean_force_se", "float"), ("eta_bar2", "float"), ("eta_bar2_se", "float"),
+              ("samples", "int"), ("converged", "bool"), ("reliable", "bool"),
+              ("exact", "bool"), ("setup_seconds", "float"))
+
+MEASUREMENTS: dict[str, Measurement] = {
+    "nullity": Measurement(
+        "nullity", "rigidpts.study.measurements:measure_nullity",
+        "rigidpts.nullity:sweep_nullity", {"method": "auto"},
+        {"method": ("auto", "numeric", "exact", "generic")}, _NULLITY_COLS, 1,
+        "true nullity dn(R), nominal n - 2m, counts (one exact pass per sweep)"),
+    "terms": Measurement(
+        "terms", "rigidpts.study.measurements:measure_terms",
+        "rigidpts.analysis.sweep:sweep_terms", {"check": True}, {}, _TERM_COLS, 1,
+        "correction terms dn_local, dn_iso, 3k, glue, special (rigidpts.analysis)"),
+    "correlation": Measurement(
+        "correlation", "rigidpts.study.measurements:measure_correlation",
+        "rigidpts.sampling.sampler:Sampler",
+        {"method": "chr", "seconds": 5.0, "target_se": None, "steps": None, "chains": 4,
+         "step": 0.05},
+        {"method": ("chr", "hit-and-run", "random-walk")}, _CORR_COLS, 1,
+        "C(R), eta(R), eta_bar^2 by force network ensemble sampling (rigidpts.sampling)"),
+}
+"""Every measurement a study can take, by name."""
+
+
+def _lookup(name: str) -> Measurement:
+    try:
+        return MEASUREMENTS[name]
+    except KeyError:
+        raise ValueError(f"study: unknown measurement {name!r}; known: "
+                         f"{', '.join(MEASUREMENTS)}") from None
+
+
+def resolve(target: str) -> Any:
+    """The object ``module:attr`` names (imported now)."""
+    module, attr = target.split(":")
+    return getattr(import_module(module), attr)
+
+
+def available(name: str) -> tuple[bool, str]:
+    """Whether the back-end of measurement ``name`` can be imported, and why not.
+
+    Examples
+    --------
+    >>> available("nullity")
+    (True, '')
+    """
+    entry = _lookup(name)
+    try:
+        obj = resolve(entry.requires)
+    except (ImportError, AttributeError) as exc:
+        return False, f"{entry.requires} is not importable ({exc})"
+    if obj is None:
+        return False, f"{entry.requires} is a placeholder (not implemented yet)"
+    return True, ""
+
+
+def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
+    """The full parameter dict of ``name``: defaults updated by ``given``, validated.
+
+    Examples
+    --------
+    >>> measurement_params("correlation", {"target_se": 0.002})["target_se"]
+    0.002
+    >>> measurement_params("nullity", {"method": "svd"})
+    Traceback (most recent call last):
+    ...
+    ValueError: study: measure.nullity.method: expected one of auto, numeric, exact, generic
+    """
+    entry = _lookup(name)
+    out = dict(entry.defaults)
+    for key, value in given.items():
+        where = f"study: measure.{name}.{key}"
+        if key not in entry.defaults:
+            allowed = ", ".join([*entry.defaults, "sizes", "centers", "n", "dphi"])
+            raise ValueError(f"{where}: unknown key; allowed: {allowed}")
+        if key in entry.choices:
+            if value not in entry.choices[key]:
+                raise ValueError(f"{where}: expected one of {', '.join(entry.choices[key])}")
+        elif isinstance(entry.defaults[key], bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{where}: expected true or false, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+            raise ValueError(f"{where}: expected a positive number, got {value!r}")
+        out[key] = value
+    if name == "correlation":
+        if out["seconds"] is None and out["target_se"] is None and out["steps"] is None:
+            raise ValueError(f"study: measure.{name}: give seconds, target_se or steps")
+        out["chains"] = int(out["chains"])
+        if out["steps"] is not None:
+            out["steps"] = int(out["steps"])
+    return out
+
+
+# -- the measurement functions ---------------------------------------------------------------
+
+def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any],
+                    seed: int) -> list[dict[str, Any]]:
+    """One nullity sweep: a row per size (exact methods have ``error = 0``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rigidpts.network import ContactNetwork
+    >>> from rigidpts.packing import Packing
+    >>> rng = np.random.default_rng(5)
+    >>> net = ContactNetwork.from_packing(
+    ...     Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0]))
+    >>> rows = measure_nullity(net, [2.0, 4.0, 6.0], (3.0, 3.0), {"method": "auto"}, 0)
+    >>> [r["size"] for r in rows], rows[-1]["whole"], rows[0]["error"]
+    ([2.0, 4.0, 6.0], True, 0.0)
+    """
+    from rigidpts.nullity import sweep_nullity
+
+    method = params["method"]
+    sweep = sweep_nullity(network, sizes, center, method)
+    box_max = float(network.packing.box.max())
+    rows = []
+    for r in sweep.records:
+        # exact arithmetic: no error; an ambiguous numeric rank has no honest point error
+        error = float("nan") if r.ambiguous else 0.0
+        rows.append({"size": r.size, "method": method, "seconds": r.seconds, "error": error,
+                     "n_contacts": r.n_contacts, "n_grains": r.n_grains,
+                     "n_interior": r.n_interior, "nominal_nullity": r.nominal_nullity,
+                     "nullity": r.nullity, "wraps": r.wraps, "whole": r.size >= box_max,
+                     "gap": r.gap, "ambiguous": r.ambiguous})
+    return rows
+
+
+def measure_terms(network: Any, sizes: Any, center: Any, params: dict[str, Any],
+                  seed: int) -> list[dict[str, Any]]:
+    """Every correction term per size (:func:`rigidpts.analysis.sweep.sweep_terms`); the
+    sweep's time is shared out evenly over its rows."""
+    from rigidpts.analysis.sweep import TERM_COLUMNS, sweep_terms
+
+    sweep = sweep_terms(network, sizes, center, check=bool(params["check"]))
+    share = sweep.seconds / max(len(sweep.records), 1)
+    cols = [c for c, _ in _TERM_COLS]
+    rows = []
+    for rec in sweep.records:
+        row = {c: rec[c] for c in cols if c in TERM_COLUMNS}
+        rows.append({"size": float(rec["size"]), "method": "exact", "seconds": share,
+                     "error": 0.0, **row})
+    return rows
+
+
+def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str, Any],
+                        seed: int) -> list[dict[str, Any]]:
+    """One sampler run per size: ``C``, ``eta``, ``eta^2`` with their standard errors.
+
+    ``eta_bar2 = eta^2 / [f0]^2`` uses the mean reference force ``[f0]`` of the region's
+    contacts. A size with no grain, and a region that wraps around the periodic box
+    without being the whole system (its polytope is unbounded), give rows of NaN. The
+    whole system has the three stress rows, so it is sampled. With a time budget (``seconds``) the
+    number of samples depends on the machine, so rows are reproducible only with ``steps``.
+    """
+    import numpy as np
+
+    from rigidpts.nullity import region_counts
+    from rigidpts.sampling.sampler import Sampler
+    from rigidpts.system import build_system
+
+    sizes = np.asarray(sizes, dtype=float)
+    counts = region_counts(network, center, sizes)
+    rows = []
+    nan = float("nan")
+    for k, R in enumerate(sizes):
+        t0 = time.perf_counter()
+        row: dict[str, Any] = {"size": float(R), "method": params["method"]}
+        if counts["n_interior"][k] == 0:
+            rows.append(row | {c: (0 if t == "int" else False if t == "bool" else nan)
+                               for c, t in _CORR_COLS} | {"seconds": 0.0, "error": nan})
+            continue
+        system = build_system(network, float(R), center)
+        if system.wraps and not system.is_whole:
+            # a region wrapped around the torus admits positive self-stresses (loops round
+            # the box): its force polytope is unbounded and C(R) is not defined
+            rows.append(row | {c: (0 if t == "int" else False if t == "bool" else nan)
+                               for c, t in _CORR_COLS}
+                        | {"n_contacts": system.n_contacts, "n_grains": system.n_grains,
+                           "seconds": time.perf_counter() - t0, "error": nan})
+            continue
+        sampler = Sampler.from_system(system, params["method"], chains=params["chains"],
+                                      seed=seed + k, step=params["step"])
+        res = sampler.run(seconds=params["seconds"], target_se=params["target_se"],
+                          steps=params["steps"])
+        f0 = float(np.mean(system.f0)) if system.n_contacts else nan
+        est = res.estimates
+        row.update({
+            "n_contacts": system.n_contacts, "n_grains": system.n_grains,
+            "nullity": res.nullity, "f0_mean": f0,
+            "C": est["C"].mean, "C_se": est["C"].se, "C_se_batch": est["C"].se_batch,
+            "C_ess": est["C"].ess, "C_rhat": est["C"].rhat,
+            "eta": est["eta"].mean, "eta_se": est["eta"].se,
+            "eta2": est["eta2"].mean, "eta2_se": est["eta2"].se,
+            "mean_force": est["mean_force"].mean, "mean_force_se": est["mean_force"].se,
+            "eta_bar2": est["eta2"].mean / f0**2, "eta_bar2_se": est["eta2"].se / f0**2,
+            "samples": res.samples, "converged": res.converged, "reliable": res.reliable,
+            "exact": res.exact, "setup_seconds": res.setup_seconds,
+            "seconds": time.perf_counter() - t0, "error": est["C"].se})
+        rows.append(row)
+    return rows

@@ -1,0 +1,266 @@
+"""Study files: a small TOML declaration of an ensemble, parsed into a plain dataclass.
+
+A study names the system sizes, the packings per size (seeds), the dphi list, the boundary
+sizes and centres, and the measurements to take. Every table but ``[packings]`` is
+optional; a measurement runs only when its ``[measure.NAME]`` table is present.
+
+.. code-block:: toml
+
+    name = "quick"
+
+    [packings]
+    n = [30, 60, 120]            # system sizes N
+    seeds = 4                    # packings per N: seeds seed_start .. seed_start + 3
+    seed_start = 1               # (or seeds = [1, 5, 9], an explicit list)
+    large_fraction = "1/3"       # a float or a fraction string
+    dphi = [0.001, 0.01, 0.1]
+    # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
+
+    [boundaries]
+    sizes = "all"                # every integer below min(L), then max(L); or a list
+    centers = 1                  # per packing: the box centre, then seeded random ones
+    center_seed = 0
+
+    [measure.nullity]            # dn(R), n - 2m, R0 (exact frontal pass)
+    method = "auto"
+
+    [measure.terms]              # correction terms dn_local, dn_iso, 3k, glue, special
+
+    [measure.correlation]        # C(R), eta(R) by force network ensemble sampling
+    seconds = 5.0                # budget per region (and/or target_se = 0.002)
+    sizes = [4, 8, 12]           # any measurement may override sizes, centers, n, dphi
+
+Validation errors are ``ValueError`` with the offending key in the message.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+__all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS"]
+
+SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
+"""Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
+
+_PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
+                 "jamming_tol", "format", "protocol"}
+_BOUNDARY_KEYS = {"sizes", "centers", "center_seed"}
+_TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
+
+
+@dataclass(frozen=True)
+class MeasureSpec:
+    """One measurement of a study: its name, parameters and the part of the study it covers.
+
+    ``sizes`` is ``"all"`` or a tuple of floats; ``n`` and ``dphi`` are the subsets it runs on.
+    """
+
+    name: str
+    params: dict[str, Any]
+    sizes: str | tuple[float, ...]
+    centers: int
+    n: tuple[int, ...]
+    dphi: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A parsed study file (see the module docstring for the TOML layout)."""
+
+    name: str
+    n: tuple[int, ...]
+    seeds: tuple[int, ...]
+    large_fraction: float
+    dphi: tuple[float, ...]
+    sizes: str | tuple[float, ...] = "all"
+    centers: int = 1
+    center_seed: int = 0
+    size_ratio: float = 1.4
+    tol: float = 1e-12
+    jamming_tol: float = 1e-7
+    protocol: str = "compress"
+    format: str = "npz"
+    measurements: tuple[MeasureSpec, ...] = ()
+    description: str = ""
+    source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def measurement(self, name: str) -> MeasureSpec | None:
+        """The :class:`MeasureSpec` called ``name``, or None when the study does not take it."""
+        return next((m for m in self.measurements if m.name == name), None)
+
+
+def _fail(key: str, msg: str) -> None:
+    raise ValueError(f"study: {key}: {msg}")
+
+
+def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        _fail(key, "must not be empty")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            _fail(key, f"expected integers >= {minimum}, got {v!r}")
+        out.append(int(v))
+    if len(set(out)) != len(out):
+        _fail(key, f"duplicates in {out}")
+    return tuple(out)
+
+
+def _positive(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        _fail(key, f"expected a number, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        _fail(key, f"expected a positive finite number, got {value!r}")
+    return v
+
+
+def _dphis(key: str, value: Any) -> tuple[float, ...]:
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        _fail(key, "must not be empty")
+    out = sorted({_positive(key, v) for v in values})
+    if out[-1] > 0.3:
+        _fail(key, f"dphi must lie in (0, 0.3], got {out[-1]}")
+    return tuple(out)
+
+
+def _sizes(key: str, value: Any) -> str | tuple[float, ...]:
+    if value == "all":
+        return "all"
+    if not isinstance(value, list) or not value:
+        _fail(key, f'expected "all" or a non-empty list of sizes, got {value!r}')
+    return tuple(sorted({_positive(key, v) for v in value}))
+
+
+def _fraction(key: str, value: Any) -> float:
+    try:
+        v = float(Fraction(value)) if isinstance(value, str) else float(value)
+    except (ValueError, ZeroDivisionError, TypeError):
+        _fail(key, f"expected a number or a fraction string, got {value!r}")
+    if isinstance(value, bool) or not (0.0 <= v <= 1.0):
+        _fail(key, f"must lie in [0, 1], got {value!r}")
+    return v
+
+
+def _unknown(where: str, table: dict, allowed: set[str]) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        _fail(where, f"unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
+    from rigidpts.study.measurements import measurement_params
+
+    where = f"measure.{name}"
+    if not isinstance(table, dict):
+        _fail(where, "must be a table")
+    sel = {k: table[k] for k in SELECTION_KEYS if k in table}
+    params = measurement_params(name, {k: v for k, v in table.items() if k not in sel})
+    n = _int_list(f"{where}.n", sel["n"], 2) if "n" in sel else base["n"]
+    dphi = _dphis(f"{where}.dphi", sel["dphi"]) if "dphi" in sel else base["dphi"]
+    if not set(n) <= set(base["n"]):
+        _fail(f"{where}.n", f"{sorted(set(n) - set(base['n']))} not in packings.n")
+    if not set(dphi) <= set(base["dphi"]):
+        _fail(f"{where}.dphi", f"{sorted(set(dphi) - set(base['dphi']))} not in packings.dphi")
+    centers = (_int_list(f"{where}.centers", sel["centers"], 1)[0] if "centers" in sel
+               else base["centers"])
+    sizes = _sizes(f"{where}.sizes", sel["sizes"]) if "sizes" in sel else base["sizes"]
+    return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi)
+
+
+def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
+    """A :class:`StudySpec` from the parsed TOML tables.
+
+    Examples
+    --------
+    >>> spec = parse_spec({"packings": {"n": [30, 60], "seeds": 2, "dphi": [0.1, 0.01]},
+    ...                    "measure": {"nullity": {}}})
+    >>> spec.n, spec.seeds, spec.dphi, [m.name for m in spec.measurements]
+    ((30, 60), (1, 2), (0.01, 0.1), ['nullity'])
+    >>> parse_spec({"packings": {"n": [30], "seeds": 1, "dphi": [0.5]}})
+    Traceback (most recent call last):
+    ...
+    ValueError: study: packings.dphi: dphi must lie in (0, 0.3], got 0.5
+    """
+    _unknown("top level", data, _TOP_KEYS)
+    pk = data.get("packings")
+    if not isinstance(pk, dict):
+        _fail("packings", "the [packings] table is required")
+    _unknown("packings", pk, _PACKING_KEYS)
+    for key in ("n", "seeds", "dphi"):
+        if key not in pk:
+            _fail(f"packings.{key}", "is required")
+    n = tuple(sorted(_int_list("packings.n", pk["n"], 2)))
+    start = pk.get("seed_start", 1)
+    if isinstance(pk["seeds"], list):
+        seeds = _int_list("packings.seeds", pk["seeds"], 0)
+    else:
+        count = _int_list("packings.seeds", pk["seeds"], 1)[0]
+        start = _int_list("packings.seed_start", start, 0)[0]
+        seeds = tuple(range(start, start + count))
+    fmt = pk.get("format", "npz")
+    if fmt not in ("npz", "gsd"):
+        _fail("packings.format", f'must be "npz" or "gsd", got {fmt!r}')
+    protocol = pk.get("protocol", "compress")
+    if protocol not in ("compress", "decompress"):
+        _fail("packings.protocol", f'must be "compress" or "decompress", got {protocol!r}')
+    bd = data.get("boundaries", {})
+    if not isinstance(bd, dict):
+        _fail("boundaries", "must be a table")
+    _unknown("boundaries", bd, _BOUNDARY_KEYS)
+    base = {
+        "n": n,
+        "dphi": _dphis("packings.dphi", pk["dphi"]),
+        "sizes": _sizes("boundaries.sizes", bd.get("sizes", "all")),
+        "centers": _int_list("boundaries.centers", bd.get("centers", 1), 1)[0],
+    }
+    measure = data.get("measure", {})
+    if not isinstance(measure, dict):
+        _fail("measure", "must be a table of [measure.NAME] tables")
+    measurements = tuple(_measure(k, v, base) for k, v in measure.items())
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        _fail("name", f"must be a non-empty string, got {name!r}")
+    return StudySpec(
+        name=name,
+        n=n,
+        seeds=seeds,
+        large_fraction=_fraction("packings.large_fraction", pk.get("large_fraction", "1/3")),
+        dphi=base["dphi"],
+        sizes=base["sizes"],
+        centers=base["centers"],
+        center_seed=_int_list("boundaries.center_seed", bd.get("center_seed", 0), 0)[0],
+        size_ratio=_positive("packings.size_ratio", pk.get("size_ratio", 1.4)),
+        tol=_positive("packings.tol", pk.get("tol", 1e-12)),
+        jamming_tol=_positive("packings.jamming_tol", pk.get("jamming_tol", 1e-7)),
+        protocol=protocol,
+        format=fmt,
+        measurements=measurements,
+        description=str(data.get("description", "")),
+        source=data,
+    )
+
+
+def load_spec(path: str | Path) -> StudySpec:
+    """Parse a study file; the study's name defaults to the file's stem.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ValueError
+        Not valid TOML, or a key with a bad value (the message names it).
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"study: {path}: not valid TOML: {exc}") from exc
+    return parse_spec(data, default_name=path.stem)

@@ -1,0 +1,292 @@
+"""The study store: one Parquet file per finished task, packings beside them.
+
+Layout of a study directory::
+
+    DIR/
+      study.toml                 the study file of the last run (verbatim)
+      study.json                 name, rigidpts version, times of the last run
+      runs.jsonl                 one line per run: backend, workers, tasks done, seconds
+      packings/<task>.npz        one trajectory per packing task (.gsd if asked)
+      tables/packing/<task>.parquet      one row per (packing, dphi)
+      tables/<measurement>/<task>.parquet   one row per (packing, dphi, centre, size)
+      failed/<task>.json         the traceback of a task that raised (cleared on success)
+      cache/<table>.parquet      all rows of a table in one file (rebuilt on read; optional)
+
+A task is finished exactly when its Parquet file exists. Files are written to a temporary
+name in the same directory, flushed to disk and renamed over the target (``os.replace``
+is atomic on POSIX and Windows), so a killed run leaves either the whole file or none.
+The Parquet schema of each table is fixed here (columns and types), so every file of a
+table has the same schema and ``pandas.read_parquet("DIR/tables/nullity")``,
+``polars.read_parquet("DIR/tables/nullity/*.parquet")`` and :func:`read_table` all read a
+table in one call. Each file's schema metadata carries the task id and inputs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "write_rows",
+           "write_packings", "load_trajectory", "read_table", "read_frame", "done_ids",
+           "write_failure", "clear_failure", "failures", "append_run", "runs", "StoreLock"]
+
+COMMON_COLUMNS = (
+    ("task_id", "str"), ("packing_id", "str"), ("measurement", "str"), ("n", "int"),
+    ("seed", "int"), ("large_fraction", "float"), ("dphi", "float"), ("frame", "int"),
+    ("phi", "float"), ("pressure", "float"), ("z", "float"), ("dz", "float"),
+    ("box_max", "float"), ("center_index", "int"), ("center_x", "float"),
+    ("center_y", "float"), ("size", "float"), ("method", "str"), ("seconds", "float"),
+    ("task_seconds", "float"), ("error", "float"), ("rigidpts_version", "str"))
+"""Columns of every measurement row, before the measurement's own."""
+
+PACKING_COLUMNS = (
+    ("task_id", "str"), ("packing_id", "str"), ("n", "int"), ("seed", "int"),
+    ("large_fraction", "float"), ("dphi", "float"), ("frame", "int"), ("phi_J", "float"),
+    ("phi_J_error", "float"), ("phi", "float"), ("pressure", "float"), ("z", "float"),
+    ("z_iso", "float"), ("dz", "float"), ("n_contacts", "int"), ("rattlers", "int"),
+    ("residual", "float"), ("converged", "bool"), ("jammed", "bool"), ("fire_steps", "int"),
+    ("box_x", "float"), ("box_y", "float"), ("file", "str"), ("method", "str"),
+    ("seconds", "float"), ("jamming_seconds", "float"), ("error", "float"),
+    ("rigidpts_version", "str"))
+"""Columns of the ``packing`` table; ``error`` is the force-balance residual."""
+
+
+def table_columns(kind: str) -> tuple[tuple[str, str], ...]:
+    """(name, type) of every column of table ``kind`` (``"packing"`` or a measurement).
+
+    Examples
+    --------
+    >>> [c for c, _ in table_columns("nullity")][-3:]
+    ['whole', 'gap', 'ambiguous']
+    """
+    if kind == "packing":
+        return PACKING_COLUMNS
+    from rigidpts.study.measurements import MEASUREMENTS
+
+    if kind not in MEASUREMENTS:
+        raise ValueError(f"unknown table {kind!r}")
+    return COMMON_COLUMNS + MEASUREMENTS[kind].columns
+
+
+def schema(kind: str, metadata: dict[str, str] | None = None) -> Any:
+    """The pyarrow schema of table ``kind``."""
+    import pyarrow as pa
+
+    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "str": pa.string()}
+    return pa.schema([(c, types[t]) for c, t in table_columns(kind)], metadata=metadata)
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())  # the rename must not land before the data
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, Any]],
+               inputs: dict[str, Any]) -> Path:
+    """Write one finished task's rows as ``tables/<kind>/<task_id>.parquet`` (atomic).
+
+    Rows must have exactly the table's columns (a mismatch is a ``ValueError``: a bug).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from rigidpts import __version__
+    from rigidpts.study.tasks import canonical_json
+
+    names = [c for c, _ in table_columns(kind)]
+    for r in rows:
+        if set(r) != set(names):
+            raise ValueError(f"{kind} row of task {task_id}: missing "
+                             f"{sorted(set(names) - set(r))}, extra {sorted(set(r) - set(names))}")
+    meta = {"task_id": task_id, "kind": kind, "inputs": canonical_json(inputs),
+            "rigidpts_version": __version__}
+    table = pa.Table.from_pylist(rows, schema=schema(kind, meta))
+    path = Path(root) / "tables" / kind / f"{task_id}.parquet"
+    _atomic_write(path, lambda f: pq.write_table(table, f))
+    return path
+
+
+def write_packings(root: str | Path, task_id: str, packings: list[Any], fmt: str) -> Path:
+    """Write a trajectory to ``packings/<task_id>.<fmt>`` (atomic, lossless float64)."""
+    from rigidpts.packing.io import save_packings
+
+    path = Path(root) / "packings" / f"{task_id}.{fmt}"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_packings(path, packings)
+    return path
+
+
+def load_trajectory(root: str | Path, task_id: str, fmt: str = "npz") -> list[Any]:
+    """Every packing of a packing task, in the study's dphi order."""
+    from rigidpts.packing.io import load_packings
+
+    return load_packings(Path(root) / "packings" / f"{task_id}.{fmt}")
+
+
+def done_ids(root: str | Path) -> dict[str, set[str]]:
+    """Finished task ids per table, from the Parquet files present."""
+    out: dict[str, set[str]] = {}
+    tables = Path(root) / "tables"
+    if tables.is_dir():
+        for d in tables.iterdir():
+            if d.is_dir():
+                out[d.name] = {p.stem for p in d.glob("*.parquet")}
+    return out
+
+
+def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
+               cache: bool = True) -> Any:
+    """One table as a ``pyarrow.Table`` (only tasks in ``ids`` when given), rows ordered by
+    task id then as written.
+
+    With ``cache``, the rows of all task files are kept in ``cache/<kind>.parquet`` with
+    the name, size and mtime of every file they came from; a later read opens only the
+    files that are new or changed (opening thousands of small files is the slow part) and
+    drops rows of files that are gone. The cache is only an accelerator: it is rewritten
+    atomically, never trusted for a file whose size or mtime changed, and a store that
+    cannot be written to is simply read without it.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    folder = Path(root) / "tables" / kind
+    sch = schema(kind)
+    stamps: dict[str, str] = {}
+    if folder.is_dir():
+        for f in folder.glob("*.parquet"):
+            st = f.stat()
+            stamps[f.stem] = f"{st.st_size}:{st.st_mtime_ns}"
+    cached, old = None, {}
+    cache_path = Path(root) / "cache" / f"{kind}.parquet"
+    if cache and cache_path.exists():
+        try:
+            cached = pq.read_table(cache_path, schema=sch)
+            old = json.loads(pq.read_schema(cache_path).metadata[b"stamps"])
+        except (OSError, KeyError, ValueError, TypeError, pa.ArrowException):
+            cached, old = None, {}  # unreadable or from another schema: rebuild
+    fresh = sorted(k for k, v in stamps.items() if old.get(k) != v)
+    keep = sorted(k for k, v in stamps.items() if old.get(k) == v)
+    parts = []
+    if cached is not None and keep:
+        parts.append(cached.filter(pc.is_in(cached["task_id"], pa.array(keep))))
+    parts += [pq.read_table(folder / f"{k}.parquet", schema=sch) for k in fresh]
+    table = pa.concat_tables(parts).replace_schema_metadata(None) if parts else \
+        sch.empty_table()
+    if table.num_rows:
+        table = table.take(pc.sort_indices(table, [("task_id", "ascending")]))
+    if cache and (fresh or set(old) - set(stamps)):
+        meta = {"stamps": json.dumps({k: stamps[k] for k in keep + fresh})}
+        try:
+            _atomic_write(cache_path, lambda f: pq.write_table(
+                table.replace_schema_metadata(meta), f))
+        except OSError:
+            pass  # a read-only store: no cache
+    if ids is not None:
+        table = table.filter(pc.is_in(table["task_id"], pa.array(sorted(ids), pa.string())))
+    return table
+
+
+def read_frame(root: str | Path, kind: str, ids: set[str] | None = None) -> Any:
+    """:func:`read_table` as a ``pandas.DataFrame``."""
+    return read_table(root, kind, ids).to_pandas()
+
+
+def write_failure(root: str | Path, task_id: str, kind: str, label: str, error: str) -> None:
+    """Record a task that raised (``failed/<task_id>.json``); a rerun retries it."""
+    data = {"task_id": task_id, "kind": kind, "label": label, "error": error,
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    _atomic_write(Path(root) / "failed" / f"{task_id}.json",
+                  lambda f: f.write(json.dumps(data, indent=1).encode()))
+
+
+def clear_failure(root: str | Path, task_id: str) -> None:
+    """Forget a recorded failure (the task has now finished)."""
+    (Path(root) / "failed" / f"{task_id}.json").unlink(missing_ok=True)
+
+
+def failures(root: str | Path) -> list[dict[str, Any]]:
+    """Recorded failures, by task id."""
+    folder = Path(root) / "failed"
+    if not folder.is_dir():
+        return []
+    return [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+
+
+def append_run(root: str | Path, record: dict[str, Any]) -> None:
+    """Append one line to ``runs.jsonl``."""
+    with open(Path(root) / "runs.jsonl", "a") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+def runs(root: str | Path) -> list[dict[str, Any]]:
+    """Every run recorded in ``runs.jsonl`` (a line cut short by a kill is skipped)."""
+    path = Path(root) / "runs.jsonl"
+    out = []
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return out
+
+
+class StoreLock:
+    """``DIR/.lock`` held by one ``run`` at a time (two writers would duplicate work).
+
+    A lock left by a process that no longer exists on this host is taken over.
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.path = Path(root) / ".lock"
+
+    def __enter__(self) -> StoreLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        me = {"pid": os.getpid(), "host": socket.gethostname()}
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    owner = json.loads(self.path.read_text())
+                except (OSError, json.JSONDecodeError):
+                    owner = {}
+                if owner.get("host") == me["host"] and not _alive(owner.get("pid", -1)):
+                    self.path.unlink(missing_ok=True)  # stale: its run was killed
+                    continue
+                raise ValueError(f"{self.path.parent}: another run holds the store "
+                                 f"({owner}); remove {self.path} if it is stale") from None
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+            return self
+        raise ValueError(f"{self.path}: could not take the store lock")
+
+    def __exit__(self, *exc: Any) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

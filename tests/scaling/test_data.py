@@ -1,0 +1,70 @@
+"""Store tables to ensemble arrays: R0 per sweep, gamma slopes, mu on synthetic tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rigidpts.scaling import data as D
+from rigidpts.scaling.fits import exponent_fit
+
+
+def sweep_rows(n, seed, dphi, P, nullity, nominal, center=0, L=10.5):
+    sizes = [float(s) for s in range(1, len(nullity))] + [L]
+    return pd.DataFrame({"n": n, "seed": seed, "dphi": dphi, "center_index": center,
+                         "pressure": P, "box_max": L, "size": sizes,
+                         "whole": [False] * (len(sizes) - 1) + [True], "wraps": False,
+                         "nullity": nullity, "nominal_nullity": nominal})
+
+
+def test_sweep_lengths_and_saturation():
+    df = pd.concat([
+        sweep_rows(30, 1, 0.01, 1e-3, [0, 0, 2, 5, 8], [-9, -4, -1, 3, 6]),
+        sweep_rows(30, 1, 0.001, 1e-4, [0, 0, 0, 0], [-9, -4, -1, -2]),
+        sweep_rows(30, 1, 0.001, 1e-4, [0, 0, 1, 3], [-9, -4, -1, 3], center=1)])
+    df.loc[(df["center_index"] == 1) & (df["size"] >= 3), "wraps"] = True
+    df.loc[(df["dphi"] == 0.01) & (df["size"] >= 4), "wraps"] = True
+    lengths = D.sweep_lengths(df).set_index(["dphi", "center_index"])
+    assert lengths.loc[(0.01, 0), "R0"] == 3.0 and lengths.loc[(0.01, 0), "R0_nominal"] == 4.0
+    assert lengths.loc[(0.001, 0), "saturated"] and lengths.loc[(0.001, 0), "R0"] == 10.5
+    assert lengths.loc[(0.001, 1), "at_system"] and not lengths.loc[(0.001, 1), "saturated"]
+    assert not lengths.loc[(0.01, 0), "at_system"] and lengths.loc[(0.01, 0), "at_system_nominal"]
+    per = D.per_packing(D.sweep_lengths(df)).set_index("dphi")
+    assert per.loc[0.001, "R0"] == pytest.approx((10.5 + 3) / 2)
+    assert per.loc[0.001, "centers"] == 2 and per.loc[0.001, "at_system"] == 1.0
+
+
+def test_gamma_slopes_recover_mu():
+    rows = []
+    rng = np.random.default_rng(0)
+    for seed in range(1, 9):
+        for dphi in (0.002, 0.005, 0.01, 0.02, 0.05, 0.1):
+            P = 0.4 * dphi * np.exp(rng.normal(0, 0.05))
+            slope = 0.2 * P**-0.25
+            R = np.arange(1, 13, dtype=float)
+            nominal = np.round(0.8 * R**2 * np.sqrt(P) - 2 * R).astype(int)
+            gamma = slope * R + 3 + rng.normal(0, 0.2, R.size)
+            nullity = nominal + gamma      # gamma need not be an integer here
+            rows.append(sweep_rows(300, seed, dphi, P, np.append(nullity, 99),
+                                   np.append(nominal, 0), L=17.3))
+    df = pd.concat(rows)
+    g = D.gamma_slopes(df, 300)
+    assert g["sizes"].tolist() == [float(r) for r in range(2, 13)]
+    assert g["slope"].shape == (8, 6) and np.isfinite(g["slope"]).all()
+    fit = exponent_fit(g["P"], g["slope"], n_boot=300)
+    assert fit.ci[0] < 0.25 < fit.ci[1]
+
+
+def test_gamma_slopes_skip_wrapped_sizes():
+    df = sweep_rows(30, 1, 0.01, 1e-3, [0, 0, 2, 5, 9], [-9, -4, -1, 3, 7])
+    df.loc[df["size"] == 4.0, "wraps"] = True
+    assert D.gamma_slopes(df, 30)["sizes"].tolist() == [2.0, 3.0]
+
+
+def test_pivot_shapes():
+    df = pd.DataFrame({"n": [30, 30, 30, 60], "seed": [1, 2, 2, 1],
+                       "dphi": [0.1, 0.1, 0.01, 0.1], "R0": [1.0, 2.0, 3.0, 4.0]})
+    seeds, d, v = D.pivot(df, 30, "R0", [0.01, 0.1, 0.5])
+    assert seeds.tolist() == [1, 2] and d.tolist() == [0.01, 0.1, 0.5]
+    assert np.isnan(v[0, 0]) and v[1, 0] == 3.0 and np.isnan(v[:, 2]).all()
