@@ -16,7 +16,7 @@ def benchmark_packings(n: int, seed: int = 1) -> dict[float, Packing]:
     if path.exists():
         packings = load_packings(path)
     else:
-        from rigidpts.packing.generate import generate_trajectory
+        from rigidpts.generate.jamming import generate_trajectory
 
         packings = generate_trajectory(n, list(DPHIS), seed).packings
         CACHE.mkdir(parents=True, exist_ok=True)

@@ -86,9 +86,9 @@ np.savez(sys.argv[2], positions=np.asarray(state.position), steps=int(steps), se
 
 def run_size(n: int, seed: int) -> dict:
     """Generate one trajectory at size n (in this process) and measure it."""
+    from rigidpts.generate.fire import _floor_force
+    from rigidpts.generate.jamming import generate_trajectory
     from rigidpts.network import ContactNetwork
-    from rigidpts.packing.fire import _floor_force
-    from rigidpts.packing.generate import generate_trajectory
 
     wall, cpu = time.perf_counter(), time.process_time()
     traj = generate_trajectory(n, DPHIS, seed)
@@ -122,8 +122,8 @@ def run_size(n: int, seed: int) -> dict:
 
 def _jax_case(jax_python: str, start, tol: float) -> dict:
     """One start packing: rigidpts FIRE alone, rigidpts default, jax-md FIRE, all to tol."""
+    from rigidpts.generate.fire import minimize
     from rigidpts.network import ContactNetwork
-    from rigidpts.packing.fire import minimize
 
     ours_fire = minimize(start, tol=tol, newton=False)
     ours = minimize(start, tol=tol)
@@ -166,8 +166,8 @@ def jax_compare(jax_python: str, seed: int) -> dict:
     if not Path(jax_python).exists():
         return {"available": False, "why": f"{jax_python} not found (pip install jax-md into"
                                            " a separate venv to enable)"}
-    from rigidpts.packing.fire import minimize
-    from rigidpts.packing.generate import find_jamming, random_packing
+    from rigidpts.generate.fire import minimize
+    from rigidpts.generate.jamming import find_jamming, random_packing
 
     minimize(random_packing(16, 0.9, 0))  # load the numba cache before timing
     jam = find_jamming(JAX_N, seed)

@@ -50,7 +50,7 @@ def dense_packing(n: int, dphi: float = 0.1, seed: int = 1) -> Packing:
     path = CACHE / f"n{n}_dphi{dphi}_seed{seed}.npz"
     if path.exists():
         return load_packings(path)[0]
-    from rigidpts.packing.generate import generate_trajectory
+    from rigidpts.generate.jamming import generate_trajectory
 
     p = generate_trajectory(n, [dphi], seed).packings[0]
     CACHE.mkdir(parents=True, exist_ok=True)

@@ -38,7 +38,7 @@ def trajectory(n: int, dphis: list[float], seed: int, cache: Path | None):
         packings = load_packings(cache)
         if sorted(p.metadata["dphi"] for p in packings) == sorted(dphis):
             return sorted(packings, key=lambda p: p.metadata["dphi"])
-    from rigidpts.packing.generate import generate_trajectory
+    from rigidpts.generate.jamming import generate_trajectory
 
     packings = generate_trajectory(n, sorted(dphis), seed).packings
     if cache is not None:

@@ -79,7 +79,7 @@ def test_pressure_is_minus_energy_derivative_under_affine_scaling():
     """P = tr(sigma)/2 of the network equals -dU/dV under affine scaling (central finite
     difference of the reference energy). On a jammed packing the rattlers carry no force, so
     the network's pressure is the whole system's."""
-    from rigidpts.packing.generate import generate_packing
+    from rigidpts.generate.jamming import generate_packing
     from rigidpts.packing.reference import energy
 
     for p in (generate_packing(64, 0.05, seed=3), generate_packing(64, 0.002, seed=4)):

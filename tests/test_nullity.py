@@ -18,7 +18,7 @@ from .conftest import dense_random_packing
 @pytest.fixture(scope="module")
 def jammed():
     """Small generated packings: (N, dphi, large fraction) spanning the tested range."""
-    from rigidpts.packing.generate import generate_trajectory
+    from rigidpts.generate.jamming import generate_trajectory
 
     out = []
     for n, dphis, frac, seed in ((40, [0.1, 0.001], 1 / 3, 1), (64, [0.01], 0.5, 2)):
@@ -245,7 +245,7 @@ def test_stiff_extremes_agree_across_methods(dphi):
     """At dphi = 1e-6 (N^2 dphi ~ 1e-3) a 32-grain packing is exactly isostatic: n = 2N' - 1,
     so the whole system has dn = 0. At 0.3 it is far above (z ~ 5.8). All methods agree
     on every size and the numeric rank is never ambiguous."""
-    from rigidpts.packing.generate import generate_packing
+    from rigidpts.generate.jamming import generate_packing
 
     p = generate_packing(32, dphi, seed=5)
     net = ContactNetwork.from_packing(p)

@@ -40,9 +40,9 @@ def _stage(title: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from rigidpts.generate.jamming import generate_trajectory
     from rigidpts.network import ContactNetwork
     from rigidpts.nullity import sweep_nullity
-    from rigidpts.packing.generate import generate_trajectory
 
     t0 = time.perf_counter()
     _stage(f"1. generate: N={args.n}, dphi={args.dphi}, seed={args.seed},"

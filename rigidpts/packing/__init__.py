@@ -1,12 +1,7 @@
-"""Packings: the model, file formats, and the generator.
+"""Packings: the model and its files.
 
-The generator and FIRE names (``generate_trajectory``, ``minimize``, ...) are loaded on first
-use, so ``import rigidpts`` neither compiles numba code nor imports the network module
-through this package (the FIRE polish uses :mod:`rigidpts.network`, which imports the model).
+The generator lives one stage up, in :mod:`rigidpts.generate`.
 """
-
-from importlib import import_module
-from typing import Any
 
 from rigidpts.packing.io import (
     PrecisionWarning,
@@ -18,18 +13,6 @@ from rigidpts.packing.io import (
 )
 from rigidpts.packing.model import Packing, wrap_positions
 
-_LAZY = {
-    "MinimizeResult": "rigidpts.packing.fire",
-    "energy_and_forces": "rigidpts.packing.fire",
-    "minimize": "rigidpts.packing.fire",
-    "JammingResult": "rigidpts.packing.generate",
-    "Trajectory": "rigidpts.packing.generate",
-    "find_jamming": "rigidpts.packing.generate",
-    "generate_packing": "rigidpts.packing.generate",
-    "generate_trajectory": "rigidpts.packing.generate",
-    "random_packing": "rigidpts.packing.generate",
-}
-
 __all__ = [
     "Packing",
     "wrap_positions",
@@ -39,11 +22,4 @@ __all__ = [
     "save_packings",
     "file_format",
     "PrecisionWarning",
-    *_LAZY,
 ]
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'rigidpts.packing' has no attribute {name!r}")

@@ -213,7 +213,7 @@ def _packing_rows(task: Task, traj: Any) -> list[dict[str, Any]]:
 
 
 def _run_packing(task: Task) -> TaskResult:
-    from rigidpts.packing.generate import generate_trajectory
+    from rigidpts.generate.jamming import generate_trajectory
 
     t0 = time.perf_counter()
     inp = task.inputs

@@ -10,7 +10,7 @@ from rigidpts.network import ContactNetwork
 @pytest.fixture(scope="session")
 def jammed() -> list[ContactNetwork]:
     """Three small generated packings spanning dphi = 0.01 .. 0.001."""
-    from rigidpts.packing.generate import generate_trajectory
+    from rigidpts.generate.jamming import generate_trajectory
 
     out = []
     for n, dphis, seed, frac in ((48, [0.01, 0.001], 3, 1 / 3), (64, [0.005], 2, 0.5)):

@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rigidpts.errors import ConvergenceError
+from rigidpts.generate.fire import _floor_force, energy_and_forces, minimize
+from rigidpts.generate.jamming import random_packing
 from rigidpts.network import ContactNetwork, find_contacts
 from rigidpts.packing import reference
-from rigidpts.packing.fire import _floor_force, energy_and_forces, minimize
-from rigidpts.packing.generate import random_packing
 from rigidpts.packing.model import Packing
 
 
@@ -185,7 +185,7 @@ def test_bad_parameters_raise(kwargs):
 
 def test_hessian_is_jacobian_of_minus_forces():
     """The Newton polish's Hessian equals -dF/dx by finite differences (non-rattlers)."""
-    from rigidpts.packing.fire import _hessian
+    from rigidpts.generate.fire import _hessian
 
     p = minimize(random_packing(40, 0.9, seed=6)).packing
     net = ContactNetwork.from_packing(p)

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from rigidpts.errors import InvalidPackingError, RigidptsError
-from rigidpts.network import ContactNetwork
-from rigidpts.packing import (
+from rigidpts.generate import (
     find_jamming,
     generate_packing,
     generate_trajectory,
     random_packing,
 )
-from rigidpts.packing.fire import _floor_force
+from rigidpts.generate.fire import _floor_force
+from rigidpts.network import ContactNetwork
 
 META_KEYS = {"phi_J", "dphi", "seed", "k", "large_fraction", "residual", "fire_steps"}
 

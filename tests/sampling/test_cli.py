@@ -16,7 +16,7 @@ SAMPLE_KEYS = {"size", "nullity", "method", "C", "eta", "rhat", "samples", "seco
 
 @pytest.fixture(scope="module")
 def packing_file(tmp_path_factory):
-    from rigidpts.packing.generate import generate_packing
+    from rigidpts.generate.jamming import generate_packing
 
     path = tmp_path_factory.mktemp("cli") / "p.npz"
     p = generate_packing(100, 0.05, seed=3)

@@ -15,7 +15,7 @@ METHODS = ["chr", "hit-and-run", "random-walk"]
 
 @pytest.fixture(scope="module")
 def network():
-    from rigidpts.packing.generate import generate_packing
+    from rigidpts.generate.jamming import generate_packing
 
     return ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
 

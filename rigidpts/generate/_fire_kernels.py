@@ -1,4 +1,4 @@
-"""numba kernels of :mod:`rigidpts.packing.fire`: Verlet lists, forces, the FIRE 2.0 loop.
+"""numba kernels of :mod:`rigidpts.generate.fire`: Verlet lists, forces, the FIRE 2.0 loop.
 
 Plain-formula counterparts for the tests: :mod:`rigidpts.packing.reference`
 (``energy``, ``grain_forces``, ``bruteforce_contacts``). Positions are wrapped into

@@ -1,6 +1,6 @@
 """Energy minimisation of a disk packing: FIRE 2.0 in numba, then a sparse Newton polish.
 
-The numba kernels (:mod:`rigidpts.packing._fire_kernels`) are the fast path;
+The numba kernels (:mod:`rigidpts.generate._fire_kernels`) are the fast path;
 :mod:`rigidpts.packing.reference` holds the plain O(N^2) formulas the tests compare them
 against. Units: small-grain diameter, ``k`` and the grain mass are 1, so one time unit is
 ``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/5 of the fastest vibration period
@@ -31,8 +31,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from rigidpts.errors import ConvergenceError
-from rigidpts.network import ContactNetwork
-from rigidpts.packing._fire_kernels import (
+from rigidpts.generate._fire_kernels import (
     _CONVERGED,
     _MAX_STEPS,
     _ZERO_ENERGY,
@@ -40,6 +39,7 @@ from rigidpts.packing._fire_kernels import (
     _forces,
     _neighbor_list,
 )
+from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize"]

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 from rigidpts.errors import ConvergenceError, InvalidPackingError
+from rigidpts.generate.fire import MinimizeResult, minimize
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.fire import MinimizeResult, minimize
 from rigidpts.packing.model import Packing
 
 __all__ = [

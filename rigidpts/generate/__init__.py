@@ -1,0 +1,30 @@
+"""The generator: FIRE energy minimisation (numba) and jammed packings at a chosen dphi.
+
+It sits above :mod:`rigidpts.network` (the Newton polish of :mod:`~rigidpts.generate.fire`
+uses the contact network), so :mod:`rigidpts.packing` stays the model and its files.
+
+- :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish;
+- :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection, dphi trajectories.
+"""
+
+from rigidpts.generate.fire import MinimizeResult, energy_and_forces, minimize
+from rigidpts.generate.jamming import (
+    JammingResult,
+    Trajectory,
+    find_jamming,
+    generate_packing,
+    generate_trajectory,
+    random_packing,
+)
+
+__all__ = [
+    "MinimizeResult",
+    "energy_and_forces",
+    "minimize",
+    "JammingResult",
+    "Trajectory",
+    "find_jamming",
+    "generate_packing",
+    "generate_trajectory",
+    "random_packing",
+]
