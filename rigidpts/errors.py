@@ -12,6 +12,11 @@ so a script can catch them all at once; the subclasses say what went wrong.
   was asked for without ``frame=``).
 - :class:`RegionError` (also a ``ValueError``): a boundary that cannot be built (size <= 0,
   non-finite centre, an empty region, ``min(L) <= R < max(L)``).
+- :class:`ParameterError` (also a ``ValueError``): an argument outside its documented domain
+  (a negative or zero budget, a count below one, an unknown method name, an output path that
+  cannot be written), refused before any work starts.
+- :class:`StudyError` (also a ``ValueError``): a study file or store that cannot be used (an
+  invalid study specification, or a store that holds a different study).
 - :class:`ConvergenceError` (also a ``RuntimeError``): a minimiser or bisection that did not
   reach its tolerance within its budget.
 - :class:`ConsistencyError` (also a ``RuntimeError``): an internal check of the physics failed,
@@ -28,6 +33,8 @@ __all__ = [
     "InvalidPackingError",
     "PackingFormatError",
     "RegionError",
+    "ParameterError",
+    "StudyError",
     "ConvergenceError",
     "ConsistencyError",
 ]
@@ -47,6 +54,14 @@ class PackingFormatError(RigidptsError, ValueError):
 
 class RegionError(RigidptsError, ValueError):
     """A boundary (size, centre) cannot be built on this packing."""
+
+
+class ParameterError(RigidptsError, ValueError):
+    """An argument is outside its documented domain (checked before any work starts)."""
+
+
+class StudyError(RigidptsError, ValueError):
+    """A study specification or store cannot be used as asked."""
 
 
 class ConvergenceError(RigidptsError, RuntimeError):
