@@ -73,7 +73,7 @@ def main() -> None:
         draw_packing(net, size=args.size, center=center, analysis=a, ax=ax, legend=False)
         dphi = packing.metadata["dphi"]
         ax.set_title(f"dphi = {dphi:g}, P = {net.pressure:.2e}\n"
-                     f"dn = {a.nullity}, {len(a.isostatic)} isostatic, {a.k} green"
+                     f"dn = {a.nullity}, {len(a.isostatic_clusters)} isostatic, {a.k} green"
                      f", {len(a.wheel_blocks)} wheel", fontsize=10)
         rows.append((dphi, a.nullity - a.nominal_nullity, a.terms))
         print(f"dphi={dphi:g}: dn={a.nullity} dn_nom={a.nominal_nullity} terms={a.terms}")

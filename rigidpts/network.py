@@ -3,11 +3,12 @@
 A contact is a pair ``i < j`` (the file's grain indices) with an integer image ``shift`` such
 that ``vector = x_j + shift * L - x_i`` is the minimum-image separation and
 ``|vector| < R_i + R_j``. Its unit normal points from ``i`` to ``j``; its spring force is
-``f0 = (k/s)(1 - r/s)``.
+``f0 = (k/s)(1 - r/s)``. Every array has one column per space dimension ``d = packing.dim``.
 
-Rattlers are grains with fewer than three contacts, removed recursively (removing one can
-turn a neighbour into a rattler). They keep their indices; only their contacts leave the
-network, so every network array speaks of the same grains as the file.
+Rattlers are grains with fewer than ``d + 1`` contacts (three in 2D, four in 3D), removed
+recursively (removing one can turn a neighbour into a rattler). They keep their indices;
+only their contacts leave the network, so every network array speaks of the same grains as
+the file.
 """
 
 from __future__ import annotations
@@ -23,8 +24,27 @@ from scipy.spatial import cKDTree
 
 from rigidpts.packing.model import Packing
 
-__all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "summarize"]
+__all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "stress_components", "summarize"]
 
+
+def stress_components(dim: int) -> list[tuple[int, int]]:
+    """The independent components ``(a, b)``, ``a <= b``, of a symmetric stress tensor, in
+    the order of the stress rows of ``A``: ``xx, xy, yy`` in 2D, ``xx, xy, xz, yy, yz, zz``
+    in 3D.
+
+    Examples
+    --------
+    >>> stress_components(2)
+    [(0, 0), (0, 1), (1, 1)]
+    >>> len(stress_components(3))
+    6
+    """
+    return [(a, b) for a in range(dim) for b in range(a, dim)]
+
+
+def _norms(vectors: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row norms; ``np.hypot`` pairwise, so 2D values are exactly ``hypot(x, y)``."""
+    return np.hypot.reduce(vectors, axis=1) if len(vectors) else np.zeros(0)
 
 def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """All touching pairs, O(N) via a periodic k-d tree.
@@ -33,9 +53,9 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     -------
     i, j : ndarray of int64
         Grain indices with ``i < j``, sorted lexicographically.
-    shift : ndarray of int64, shape (n, 2)
+    shift : ndarray of int64, shape (n, d)
         Image offsets: ``vector = x_j + shift * L - x_i``.
-    vector : ndarray of float64, shape (n, 2)
+    vector : ndarray of float64, shape (n, d)
         Minimum-image separations from ``i`` to ``j``.
 
     Examples
@@ -50,13 +70,14 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     pairs = tree.query_pairs(2.0 * radii.max(), output_type="ndarray")
     if len(pairs) == 0:
         empty = np.zeros(0, np.int64)
-        return empty, empty.copy(), np.zeros((0, 2), np.int64), np.zeros((0, 2))
+        d = packing.dim
+        return empty, empty.copy(), np.zeros((0, d), np.int64), np.zeros((0, d))
     pairs = np.sort(pairs, axis=1)
     i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
     raw = pos[j] - pos[i]
     shift = -np.round(raw / box).astype(np.int64)
     vector = pos[j] + shift * box - pos[i]
-    touching = np.hypot(vector[:, 0], vector[:, 1]) < radii[i] + radii[j]
+    touching = _norms(vector) < radii[i] + radii[j]
     i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
     order = np.lexsort((j, i))
     return i[order], j[order], shift[order], vector[order]
@@ -86,34 +107,55 @@ def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDAr
 class ContactNetwork:
     """Contacts between non-rattlers of a packing, as parallel arrays.
 
-    Build it with :meth:`from_packing`. Arrays are indexed by contact ``c``; grain indices
-    are those of the packing. ``n_all_contacts`` counts every touching pair, rattlers
-    included.
+    ``ContactNetwork(packing)`` (or :meth:`from_packing`) detects the contacts and removes
+    the rattlers; the other fields are that result and are given together or not at all.
+    Arrays are indexed by contact ``c``; grain indices are those of the packing.
+    ``n_all_contacts`` counts every touching pair, rattlers included.
 
     Examples
     --------
     >>> from rigidpts.packing.model import Packing
     >>> p = Packing([[0.5, 0.5], [1.4, 0.5]], [0.5, 0.5], [3.0, 3.0])
-    >>> net = ContactNetwork.from_packing(p)
+    >>> net = ContactNetwork(p)
     >>> net.n_all_contacts, net.n_contacts, net.rattler.tolist()
     (1, 0, [True, True])
+    >>> net
+    ContactNetwork(N=2, dim=2, contacts=0, rattlers=2, z=0, P=0)
     """
 
     packing: Packing
-    i: NDArray[np.int64]
-    j: NDArray[np.int64]
-    shift: NDArray[np.int64]
-    vector: NDArray[np.float64]
-    rattler: NDArray[np.bool_]
-    n_all_contacts: int
+    i: NDArray[np.int64] | None = None
+    j: NDArray[np.int64] | None = None
+    shift: NDArray[np.int64] | None = None
+    vector: NDArray[np.float64] | None = None
+    rattler: NDArray[np.bool_] | None = None
+    n_all_contacts: int | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.packing, Packing):
+            raise TypeError(f"ContactNetwork needs a Packing, got {type(self.packing).__name__}")
+        given = [getattr(self, f) is not None for f in _DERIVED]
+        if any(given) and not all(given):
+            raise TypeError("give ContactNetwork the packing alone (contacts are detected), or"
+                            " every field as from_packing returns them")
+        if not any(given):
+            for name, value in zip(_DERIVED, _detect(self.packing), strict=True):
+                object.__setattr__(self, name, value)
 
     @classmethod
     def from_packing(cls, packing: Packing) -> ContactNetwork:
         """Detect contacts, remove rattlers recursively, keep the rest."""
-        i, j, shift, vector = find_contacts(packing)
-        rattler = find_rattlers(packing.n, i, j)
-        keep = ~rattler[i] & ~rattler[j]
-        return cls(packing, i[keep], j[keep], shift[keep], vector[keep], rattler, len(i))
+        return cls(packing)
+
+    def __repr__(self) -> str:
+        return (f"ContactNetwork(N={self.packing.n}, dim={self.dim}, contacts={self.n_contacts},"
+                f" rattlers={int(np.count_nonzero(self.rattler))}, z={self.z:.4g},"
+                f" P={self.pressure:.4g})")
+
+    @property
+    def dim(self) -> int:
+        """Space dimension d of the packing."""
+        return self.packing.dim
 
     # -- per-contact geometry -------------------------------------------------------------
     @property
@@ -124,11 +166,11 @@ class ContactNetwork:
     @cached_property
     def distance(self) -> NDArray[np.float64]:
         """Centre-to-centre distance ``r`` of each contact."""
-        return np.hypot(self.vector[:, 0], self.vector[:, 1])
+        return _norms(self.vector)
 
     @cached_property
     def normal(self) -> NDArray[np.float64]:
-        """Unit normal from ``i`` to ``j``, shape (n, 2)."""
+        """Unit normal from ``i`` to ``j``, shape (n, d)."""
         return self.vector / self.distance[:, None]
 
     @cached_property
@@ -170,9 +212,9 @@ class ContactNetwork:
 
     @cached_property
     def net_force(self) -> NDArray[np.float64]:
-        """Sum of network contact forces on each grain, shape (N, 2)."""
+        """Sum of network contact forces on each grain, shape (N, d)."""
         push = self.force[:, None] * self.normal
-        out = np.zeros((self.packing.n, 2))
+        out = np.zeros((self.packing.n, self.dim))
         np.add.at(out, self.j, push)
         np.add.at(out, self.i, -push)
         return out
@@ -180,15 +222,15 @@ class ContactNetwork:
     # -- observables ----------------------------------------------------------------------
     @cached_property
     def stress(self) -> NDArray[np.float64]:
-        """``sigma_ab = (1/V) sum_c f_c r^a r^b / r``, shape (2, 2)."""
+        """``sigma_ab = (1/V) sum_c f_c r^a r^b / r``, shape (d, d)."""
         w = (self.force / self.distance)[:, None, None]
         outer = self.vector[:, :, None] * self.vector[:, None, :]
         return np.sum(w * outer, axis=0) / self.packing.volume
 
     @property
     def pressure(self) -> float:
-        """``P = tr(sigma) / 2``."""
-        return float(np.trace(self.stress) / 2.0)
+        """``P = tr(sigma) / d``."""
+        return float(np.trace(self.stress) / self.dim)
 
     @property
     def z(self) -> float:
@@ -202,16 +244,16 @@ class ContactNetwork:
 
     @property
     def n_contacts_isostatic(self) -> int:
-        """Minimal contact count of a stable periodic packing in a fixed box, ``2(N'-1)+1``.
+        """Minimal contact count of a stable periodic packing in a fixed box, ``d(N'-1)+1``.
 
-        ``2N'`` force-balance equations lose two to global translations; a positive pressure
-        needs one contact more (Goodrich, Liu & Nagel 2012).
+        ``d N'`` force-balance equations lose ``d`` to global translations; a positive
+        pressure needs one contact more (Goodrich, Liu & Nagel 2012).
         """
-        return 2 * (self.n_nonrattlers - 1) + 1
+        return self.dim * (self.n_nonrattlers - 1) + 1
 
     @property
     def z_iso(self) -> float:
-        """``2 (2(N'-1)+1) / N' = 4 - 2/N'``."""
+        """``2 (d(N'-1)+1) / N'``: ``4 - 2/N'`` in 2D."""
         return 2.0 * self.n_contacts_isostatic / self.n_nonrattlers if self.n_nonrattlers else 0.0
 
     @property
@@ -220,7 +262,7 @@ class ContactNetwork:
         if self.n_contacts == 0:
             return 0.0
         net = self.net_force[~self.rattler]
-        return float(np.max(np.hypot(net[:, 0], net[:, 1])) / np.mean(self.force))
+        return float(np.max(_norms(net)) / np.mean(self.force))
 
     def to_networkx(self) -> nx.Graph:
         """A ``networkx.Graph`` for users' own graph analysis.
@@ -237,6 +279,17 @@ class ContactNetwork:
                        normal=tuple(self.normal[c]), shift=tuple(int(s) for s in self.shift[c]),
                        overlap=float(self.overlap[c]), index=c)
         return g
+
+
+_DERIVED = ("i", "j", "shift", "vector", "rattler", "n_all_contacts")
+
+
+def _detect(packing: Packing) -> tuple:
+    """Contacts and rattlers (fewer than ``d + 1`` contacts, recursively) of a packing."""
+    i, j, shift, vector = find_contacts(packing)
+    rattler = find_rattlers(packing.n, i, j, min_contacts=packing.dim + 1)
+    keep = ~rattler[i] & ~rattler[j]
+    return i[keep], j[keep], shift[keep], vector[keep], rattler, len(i)
 
 
 def summarize(network: ContactNetwork) -> dict[str, float | int | None]:

@@ -1,54 +1,69 @@
 """True nullity ``dn(R) = n(R) - rank A(R)`` by four methods, sweeps over sizes, and R0.
 
-Methods (``method=``):
+Methods (``method=``, a registry: :data:`METHODS`):
 
 - ``"numeric"``: SVD of ``A(R)`` (block by block) with a documented tolerance; reports the
   singular-value gap and flags ambiguous ranks.
 - ``"exact"``: rank of the exact integer matrix of the stored configuration, over two random
-  ~62-bit primes with python-flint.
-- ``"generic"``: the (2,3) pebble game on the framework (joints = constraint grains, bars =
-  variable contacts) when the region does not wrap; a randomised generic rank (random integer
-  positions, rank mod p) for wrapped regions and the whole periodic system.
+  63-bit primes with python-flint.
+- ``"generic"``: the nullity of *generic* positions with the same contacts
+  (:func:`rigidpts.rank.generic.generic_rank`: the (2,3) pebble game when the region does
+  not wrap, random integer positions mod p for wrapped regions and the whole periodic
+  system). A lower bound on the true nullity: special geometry (a crystal) can have more.
 - ``"auto"`` (default): the exact frontal pass of :mod:`rigidpts.rank.incremental`, which
   gives every size of a nested sweep in one elimination over F_p (p ~ 2^50). Exact like
   ``"exact"`` and much faster on sweeps.
 
+Sizes. ``sizes="all"`` (the default) is every integer below ``min(L)`` and then the whole
+system ``max(L)``; ``sizes="events"`` is every *entry size* (the sizes at which a grain
+centre enters the square: ``A(R)`` is constant between them, so this sweep is exact and has
+no grid), then the whole system; or give any sizes. A size at or above ``max(L)`` is the
+whole periodic system (its record says ``whole``).
+
 ``R0`` is the smallest size in a sweep with ``dn > 0``, ``R0_nominal`` likewise from the
 nominal count ``n - 2m``; a sweep in which ``dn`` never turns positive reports the system
-size ``max(L)`` and ``saturated = True``.
+size ``max(L)`` and ``saturated = True``. On an events sweep ``R0`` is exact: ``dn(R) > 0``
+exactly for ``R > R0``.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import RegionError
+from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
 from rigidpts.region import Boundary, contact_entry_sizes, entry_sizes, wrap_index
 from rigidpts.system import ForceBalanceSystem, build_system
 
 __all__ = [
     "METHODS",
+    "RECORD_KEYS",
     "NullityRecord",
     "NullitySweep",
+    "NullitySweeps",
+    "RegionCounts",
     "nullity",
     "sweep_nullity",
-    "sweep_nullity_centers",
+    "resolve_sizes",
     "region_counts",
     "validate_sizes",
 ]
 
-METHODS = ("auto", "numeric", "exact", "generic")
+#: the contract keys of one record of the ``nullity`` CLI JSON, in order
+RECORD_KEYS = ("size", "n_contacts", "n_grains", "n_interior", "nominal_nullity", "nullity",
+               "gap", "ambiguous", "wraps", "seconds")
 
 
 @dataclass(frozen=True)
 class NullityRecord:
-    """One size of a sweep. ``gap`` is ``sigma_r / sigma_(r+1)`` (numeric only)."""
+    """One size of a sweep. ``gap`` is ``sigma_r / sigma_(r+1)`` (numeric only); ``whole``
+    says the size was at or above ``max(L)``: the record is the whole periodic system."""
 
     size: float
     n_contacts: int
@@ -60,9 +75,10 @@ class NullityRecord:
     ambiguous: bool
     wraps: bool
     seconds: float
+    whole: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON record of the ``nullity`` CLI contract.
+        """The JSON record of the ``nullity`` CLI contract (its keys exactly, in order).
 
         ``gap`` is a number, or null where there is none: exact and generic methods, or a
         numeric rank with no ``sigma_(r+1)`` (full column rank).
@@ -70,19 +86,25 @@ class NullityRecord:
         d = asdict(self)
         if d["gap"] is not None and not np.isfinite(d["gap"]):
             d["gap"] = None
-        return d
+        return {k: d[k] for k in RECORD_KEYS}
 
 
 @dataclass(frozen=True)
 class NullitySweep:
     """Nullities of nested squares at one centre, with ``R0`` and ``R0_nominal``."""
 
-    center: tuple[float, float]
+    center: tuple[float, ...]
     method: str
     records: list[NullityRecord]
     system_size: float
     seconds: float
     details: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        sat = " (saturated)" if self.saturated else ""
+        return (f"NullitySweep(method={self.method!r}, center={list(self.center)},"
+                f" sizes={len(self.records)}, R0={self.R0:.6g}{sat},"
+                f" R0_nominal={self.R0_nominal:.6g}, seconds={self.seconds:.3g})")
 
     @property
     def sizes(self) -> NDArray[np.float64]:
@@ -126,6 +148,126 @@ class NullitySweep:
         hit = self._first_positive(self.nominal_nullities)
         return self.system_size if hit is None else hit
 
+    def to_frame(self):
+        """The records as a ``pandas.DataFrame`` (one row per size, the record fields as
+        columns, plus ``center_x``, ``center_y`` (``center_z``) and ``method``)."""
+        import pandas as pd
+
+        frame = pd.DataFrame([asdict(r) for r in self.records],
+                             columns=[*RECORD_KEYS, "whole"])
+        for axis, x in zip("xyz", self.center, strict=False):
+            frame[f"center_{axis}"] = x
+        frame["method"] = self.method
+        return frame
+
+
+@dataclass(frozen=True)
+class NullitySweeps:
+    """Sweeps of the same sizes at several centres (``sweep_nullity(..., centers=...)``),
+    with the centre averages of ``R0`` and ``R0_nominal`` and their standard errors."""
+
+    sweeps: list[NullitySweep]
+
+    def __len__(self) -> int:
+        return len(self.sweeps)
+
+    def __iter__(self) -> Iterator[NullitySweep]:
+        return iter(self.sweeps)
+
+    def __getitem__(self, k: int) -> NullitySweep:
+        return self.sweeps[k]
+
+    def __repr__(self) -> str:
+        return (f"NullitySweeps({len(self)} centres, R0={self.R0:.6g} +- {self.R0_se:.2g},"
+                f" R0_nominal={self.R0_nominal:.6g} +- {self.R0_nominal_se:.2g},"
+                f" saturated {self.n_saturated}/{len(self)})")
+
+    @staticmethod
+    def _se(x: NDArray) -> float:
+        return float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan")
+
+    @property
+    def R0(self) -> float:
+        """Mean ``R0`` over the centres (saturated sweeps count as the system size)."""
+        return float(np.mean([s.R0 for s in self.sweeps]))
+
+    @property
+    def R0_se(self) -> float:
+        """Standard error of the mean ``R0`` (NaN for one centre)."""
+        return self._se(np.array([s.R0 for s in self.sweeps]))
+
+    @property
+    def R0_nominal(self) -> float:
+        """Mean ``R0_nominal`` over the centres."""
+        return float(np.mean([s.R0_nominal for s in self.sweeps]))
+
+    @property
+    def R0_nominal_se(self) -> float:
+        """Standard error of the mean ``R0_nominal``."""
+        return self._se(np.array([s.R0_nominal for s in self.sweeps]))
+
+    @property
+    def n_saturated(self) -> int:
+        """Centres whose sweep never has ``dn > 0``."""
+        return sum(s.saturated for s in self.sweeps)
+
+    def to_frame(self):
+        """Every record of every centre as one ``pandas.DataFrame``."""
+        import pandas as pd
+
+        return pd.concat([s.to_frame() for s in self.sweeps], ignore_index=True)
+
+
+def _rank_numeric(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
+    from rigidpts.rank.numeric import numeric_rank
+
+    res = numeric_rank(system.A)
+    return res.rank, res.gap, res.ambiguous
+
+
+def _rank_exact(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
+    from rigidpts.rank.exact import exact_rank
+
+    res = exact_rank(system.network, system.contacts, system.grains, stress_rows=system.is_whole)
+    return res.rank, None, False
+
+
+def _rank_generic(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
+    from rigidpts.rank.generic import generic_rank
+
+    rank = generic_rank(system.network, system.contacts, system.grains,
+                        stress_rows=system.is_whole, wraps=system.wraps,
+                        center=system.region.boundary.center)
+    return rank, None, False
+
+
+def _rank_auto(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
+    from rigidpts.rank.incremental import incremental_ranks
+
+    boundary = system.region.boundary
+    res = incremental_ranks(system.network, boundary.center, [boundary.size],
+                            stress_rows=system.is_whole)
+    if int(res.n_contacts[0]) != system.n_contacts:  # both derive from the same thresholds
+        raise AssertionError("incremental pass and region disagree on the variable contacts")
+    return int(res.rank[0]), None, False
+
+
+_RANKERS: dict[str, Callable[[ForceBalanceSystem], tuple[int, float | None, bool]]] = {
+    "auto": _rank_auto,
+    "numeric": _rank_numeric,
+    "exact": _rank_exact,
+    "generic": _rank_generic,
+}
+"""Rank back-end per method: ``system -> (rank, gap, ambiguous)``."""
+
+METHODS = tuple(_RANKERS)
+"""The nullity methods, the default first."""
+
+
+def _check_method(method: str) -> None:
+    if method not in _RANKERS:
+        raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+
 
 def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
     """True nullity of one system by ``method`` (see the module docstring).
@@ -143,7 +285,7 @@ def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
     """
     _check_method(method)
     t0 = time.perf_counter()
-    rank, gap, ambiguous = _rank(system, method)
+    rank, gap, ambiguous = _RANKERS[method](system)
     return NullityRecord(
         size=system.region.boundary.size,
         n_contacts=system.n_contacts,
@@ -155,61 +297,46 @@ def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
         ambiguous=ambiguous,
         wraps=system.wraps,
         seconds=time.perf_counter() - t0,
+        whole=system.is_whole,
     )
 
 
-def _check_method(method: str) -> None:
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+@dataclass(frozen=True)
+class RegionCounts:
+    """Counts of the squares of a sweep, one entry per size (arrays)."""
+
+    n_contacts: NDArray[np.int64]
+    """n(R): variable contacts."""
+    n_grains: NDArray[np.int64]
+    """m(R): constraint grains."""
+    n_interior: NDArray[np.int64]
+    """Interior grains."""
+    nominal_nullity: NDArray[np.int64]
+    """``n - d m`` (whole system ``n - d m - d(d+1)/2``)."""
+    wraps: NDArray[np.bool_]
+    """The region is a periodic framework (wraps around the torus, or the whole system)."""
+    whole: NDArray[np.bool_]
+    """The size is at or above ``max(L)``: the whole periodic system."""
 
 
-def _rank(system: ForceBalanceSystem, method: str) -> tuple[int, float | None, bool]:
-    net, whole = system.network, system.is_whole
-    if method == "numeric":
-        from rigidpts.rank.numeric import numeric_rank
-
-        res = numeric_rank(system.A)
-        return res.rank, res.gap, res.ambiguous
-    if method == "exact":
-        from rigidpts.rank.exact import exact_rank
-
-        res = exact_rank(net, system.contacts, system.grains, stress_rows=whole)
-        return res.rank, None, False
-    if method == "generic":
-        return _generic_rank(system), None, False
-    from rigidpts.rank.incremental import incremental_ranks
-
-    res = incremental_ranks(net, system.region.boundary.center, [system.region.boundary.size],
-                            stress_rows=whole)
-    if int(res.n_contacts[0]) != system.n_contacts:  # both derive from the same thresholds
-        raise AssertionError("incremental pass and region disagree on the variable contacts")
-    return int(res.rank[0]), None, False
-
-
-def _generic_rank(system: ForceBalanceSystem) -> int:
-    """Pebble game for a planar region; the frontal pass on random integer positions (same
-    contacts and periodic shifts) for a wrapped region or the whole periodic system."""
-    net = system.network
-    if not system.wraps:
-        from rigidpts.rank.pebble import pebble_game
-
-        row_of = np.full(net.packing.n, -1, dtype=np.int64)
-        row_of[system.grains] = np.arange(system.n_grains)
-        u, v = row_of[net.i[system.contacts]], row_of[net.j[system.contacts]]
-        return int(pebble_game(system.n_grains, u, v).generic_rank)
-    from rigidpts.rank.incremental import incremental_ranks
-
-    boundary = system.region.boundary
-    res = incremental_ranks(net, boundary.center, [boundary.size], stress_rows=system.is_whole,
-                            generic=True)
-    return int(res.rank[0])
-
-
-def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike) -> dict:
+def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
+                  ) -> RegionCounts:
     """n(R), m(R), interior count and wraps for many sizes from entry thresholds, O(N + n)
-    per call plus O(log) per size."""
+    per call plus O(log) per size.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rigidpts.packing import Packing
+    >>> rng = np.random.default_rng(5)
+    >>> net = ContactNetwork(Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0] * 2))
+    >>> counts = region_counts(net, (3.0, 3.0), [2.0, 6.0])
+    >>> counts.whole.tolist(), int(counts.n_interior[1]) == net.n_nonrattlers
+    ([False, True], True)
+    """
     sizes = np.asarray(sizes, dtype=float)
     box = network.packing.box
+    d = network.dim
     g_entry = entry_sizes(network, center)
     c_entry = contact_entry_sizes(network, center)
     touch = np.full(network.packing.n, np.inf)
@@ -226,30 +353,84 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike) 
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
                    np.searchsorted(srt["t"], sizes, side="left"))
-    nominal = n_c - 2 * n_g - np.where(whole, 3, 0)
+    nominal = n_c - d * n_g - np.where(whole, d * (d + 1) // 2, 0)
     wraps = whole | (sizes > first_wrap)
-    return {"n_contacts": n_c, "n_grains": n_g, "n_interior": n_int,
-            "nominal_nullity": nominal, "wraps": wraps, "whole": whole}
+    return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
 
 
 def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
     """Raise RegionError for sizes <= 0, non-finite, or in ``[min(L), max(L))``."""
     box = network.packing.box
     for R in sizes:
-        Boundary(float(R), (0.0, 0.0))  # raises RegionError for R <= 0 or non-finite
+        Boundary(float(R), (0.0,) * network.dim)  # RegionError for R <= 0 or non-finite
         if box.min() <= R < box.max():
             raise RegionError(
                 f"size {R:g} covers the short side of the box {box.tolist()} but not the long one"
             )
 
 
+def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """The sizes of a sweep, and for ``"events"`` the sizes at which each is evaluated.
+
+    ``"all"``: every integer ``1 .. ceil(min(L)) - 1``, then ``max(L)``. ``"events"``: the
+    distinct entry sizes below ``min(L)`` (each record is the region just above its size,
+    evaluated at the next float up), then ``max(L)``. An array is used as given.
+
+    Examples
+    --------
+    >>> from rigidpts.packing import Packing
+    >>> net = ContactNetwork(Packing([[1.0, 1.0], [2.5, 3.0]], [0.5] * 2, [5.0, 5.0]))
+    >>> resolve_sizes(net, "all", (1.0, 1.0))[0].tolist()
+    [1.0, 2.0, 3.0, 4.0, 5.0]
+    """
+    box = network.packing.box
+    if isinstance(sizes, str):
+        if sizes == "all":
+            grid = np.arange(1.0, np.ceil(box.min()))
+            return np.append(grid, box.max()), None
+        if sizes == "events":
+            g = entry_sizes(network, center)
+            ev = np.unique(g[np.isfinite(g) & (g < box.min())])
+            ev = ev[np.nextafter(ev, np.inf) < box.min()]
+            return (np.append(ev, box.max()),
+                    np.append(np.nextafter(ev, np.inf), box.max()))
+        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}")
+    try:
+        arr = np.asarray(sizes, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}"
+                             ) from None
+    return arr, None
+
+
 def sweep_nullity(
     network: ContactNetwork,
-    sizes: ArrayLike,
-    center: ArrayLike,
+    sizes: str | ArrayLike = "all",
+    center: ArrayLike | None = None,
     method: str = "auto",
-) -> NullitySweep:
-    """Nullity for every size at one centre.
+    *,
+    centers: int | ArrayLike | None = None,
+    seed: int = 0,
+) -> NullitySweep | NullitySweeps:
+    """Nullity for every size at one centre (or at several).
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    sizes : "all", "events" or array_like of float
+        ``"all"`` (default): every integer below ``min(L)``, then the whole system;
+        ``"events"``: every entry size (exact ``R0``, no grid), then the whole system; or
+        the sizes to use (a size ``>= max(L)`` is the whole system).
+    center : array_like, optional
+        Centre of the squares (default: the box centre).
+    method : str
+        One of :data:`METHODS`.
+    centers : int or array_like, optional
+        Instead of ``center``: ``k`` uniformly random centres (seeded by ``seed``), or an
+        array of centres (one per row). Then a :class:`NullitySweeps` is returned.
+    seed : int
+        Seed of the random centres.
 
     ``auto`` does one exact frontal pass for all sizes below ``max(L)`` plus one with stress
     rows for the whole system; per-record ``seconds`` is then that pass's time shared out
@@ -267,45 +448,73 @@ def sweep_nullity(
     >>> sw = sweep_nullity(net, [1, 2, 3, 4, 5, 6], (3.0, 3.0))
     >>> sw.R0 <= sw.R0_nominal
     True
+    >>> ev = sweep_nullity(net, "events", (3.0, 3.0))   # exact: dn > 0 for R > ev.R0
+    >>> ev.R0 <= sw.R0 and len(sweep_nullity(net, centers=3)) == 3
+    True
     """
     _check_method(method)
+    if centers is not None:
+        if center is not None:
+            raise ParameterError("give center or centers, not both")
+        return NullitySweeps([sweep_nullity(network, sizes, c, method)
+                              for c in _centers(network, centers, seed)])
     t0 = time.perf_counter()
-    sizes = np.asarray(sizes, dtype=float).ravel()
+    center = network.packing.box / 2 if center is None else np.asarray(center, dtype=float)
+    Boundary(1.0, tuple(np.ravel(center)))  # validates the centre
+    sizes, at = resolve_sizes(network, sizes, center)
     if len(sizes) == 0:
         raise RegionError("no sizes given")
-    center = np.asarray(center, dtype=float)
-    Boundary(1.0, tuple(center))  # validates the centre
     validate_sizes(network, sizes)
-    counts = region_counts(network, center, sizes)
-    if not np.any(counts["n_interior"] > 0):
-        raise RegionError(f"no size in the sweep contains a grain centre around {center.tolist()}")
+    at = sizes if at is None else at
+    counts = region_counts(network, center, at)
+    if not np.any(counts.n_interior > 0):
+        raise RegionError("no size in the sweep contains a grain centre around"
+                          f" {[float(x) for x in center]}")
     if method == "auto":
-        records = _sweep_auto(network, sizes, center, counts)
+        records = _sweep_auto(network, sizes, at, center, counts)
     else:
         records = []
         for k, R in enumerate(sizes):
-            if counts["n_interior"][k] == 0:
+            if counts.n_interior[k] == 0:
                 records.append(_empty_record(R))
                 continue
-            system = build_system(network, float(R), center)
-            records.append(nullity(system, method))
-    return NullitySweep((float(center[0]), float(center[1])), method, records,
+            rec = nullity(build_system(network, float(at[k]), center), method)
+            records.append(_replace_size(rec, float(R)))
+    return NullitySweep(tuple(float(x) for x in center), method, records,
                         float(network.packing.box.max()), time.perf_counter() - t0)
+
+
+def _centers(network: ContactNetwork, centers: int | ArrayLike, seed: int) -> NDArray:
+    box = network.packing.box
+    if np.ndim(centers) == 0:
+        k = int(centers)
+        if k < 1 or k != centers:
+            raise ParameterError(f"centers must be a count >= 1 or an array, got {centers!r}")
+        return np.random.default_rng(seed).uniform(0, 1, (k, network.dim)) * box
+    out = np.atleast_2d(np.asarray(centers, dtype=float))
+    if out.shape[1] != network.dim or len(out) == 0:
+        raise ParameterError(f"centers must have shape (k, {network.dim}), got {out.shape}")
+    return out
+
+
+def _replace_size(rec: NullityRecord, size: float) -> NullityRecord:
+    return rec if rec.size == size else NullityRecord(**{**asdict(rec), "size": size})
 
 
 def _empty_record(R: float) -> NullityRecord:
     return NullityRecord(float(R), 0, 0, 0, 0, 0, None, False, False, 0.0)
 
 
-def _sweep_auto(network: ContactNetwork, sizes: NDArray, center: NDArray, counts: dict):
+def _sweep_auto(network: ContactNetwork, sizes: NDArray, at: NDArray, center: NDArray,
+                counts: RegionCounts) -> list[NullityRecord]:
     from rigidpts.rank.incremental import incremental_ranks
 
-    whole = counts["whole"]
+    whole = counts.whole
     rank = np.zeros(len(sizes), np.int64)
     secs = np.zeros(len(sizes))
     if (~whole).any():
-        part = incremental_ranks(network, center, sizes[~whole])
-        if not np.array_equal(part.n_contacts, counts["n_contacts"][~whole]):
+        part = incremental_ranks(network, center, at[~whole])
+        if not np.array_equal(part.n_contacts, counts.n_contacts[~whole]):
             raise AssertionError("frontal pass and threshold counts disagree")
         rank[~whole] = part.rank
         added = np.diff(np.concatenate([[0], np.sort(part.n_contacts)]))
@@ -316,28 +525,16 @@ def _sweep_auto(network: ContactNetwork, sizes: NDArray, center: NDArray, counts
         full = incremental_ranks(network, center, [network.packing.box.max()], stress_rows=True)
         rank[whole] = full.rank[0]
         secs[whole] = full.seconds / whole.sum()
-    records = []
-    for k, R in enumerate(sizes):
-        records.append(NullityRecord(
-            size=float(R),
-            n_contacts=int(counts["n_contacts"][k]),
-            n_grains=int(counts["n_grains"][k]),
-            n_interior=int(counts["n_interior"][k]),
-            nominal_nullity=int(counts["nominal_nullity"][k]),
-            nullity=int(counts["n_contacts"][k] - rank[k]),
-            gap=None,
-            ambiguous=False,
-            wraps=bool(counts["wraps"][k]),
-            seconds=float(secs[k]),
-        ))
-    return records
-
-
-def sweep_nullity_centers(
-    network: ContactNetwork,
-    sizes: ArrayLike,
-    centers: ArrayLike,
-    method: str = "auto",
-) -> list[NullitySweep]:
-    """:func:`sweep_nullity` at each centre (rows of ``centers``)."""
-    return [sweep_nullity(network, sizes, c, method) for c in np.atleast_2d(centers)]
+    return [NullityRecord(
+        size=float(R),
+        n_contacts=int(counts.n_contacts[k]),
+        n_grains=int(counts.n_grains[k]),
+        n_interior=int(counts.n_interior[k]),
+        nominal_nullity=int(counts.nominal_nullity[k]),
+        nullity=int(counts.n_contacts[k] - rank[k]),
+        gap=None,
+        ambiguous=False,
+        wraps=bool(counts.wraps[k]),
+        seconds=float(secs[k]),
+        whole=bool(whole[k]),
+    ) for k, R in enumerate(sizes)]

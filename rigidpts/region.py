@@ -1,19 +1,20 @@
-"""Square boundaries in a periodic box: interior grains, variable contacts, constraint grains.
+"""Square (cubic) boundaries in a periodic box: interior grains, variable contacts, constraint
+grains.
 
-A boundary is a square of side ``R`` centred at ``c``, compared with grain centres by minimum
-image. The paper's rule, made exact:
+A boundary is a square of side ``R`` centred at ``c`` (a cube in 3D), compared with grain
+centres by minimum image. The paper's rule, made exact:
 
-- interior grains: non-rattlers with ``|dx| < R/2`` and ``|dy| < R/2`` (``dx`` the minimum-image
+- interior grains: non-rattlers with ``|dx| < R/2`` along every axis (``dx`` the minimum-image
   offset of the centre from ``c``);
 - variable contacts: every network contact with at least one interior end;
 - constraint grains: the interior grains plus the other ends of variable contacts (the
   boundary grains).
 
-Equivalently a grain is interior for every ``R > 2 max(|dx|, |dy|)`` (its *entry size*), and a
+Equivalently a grain is interior for every ``R > 2 max_a |dx_a|`` (its *entry size*), and a
 contact is variable for ``R`` above the smaller entry size of its ends. Sweeps use these
 thresholds directly.
 
-When ``R >= max(Lx, Ly)`` the region is the whole periodic system; ``min(L) <= R < max(L)``
+When ``R >= max(L)`` the region is the whole periodic system; ``min(L) <= R < max(L)``
 (only possible in a rectangular box) is an error, because the square would cover the short
 axis fully but not the long one.
 """
@@ -27,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import RegionError
+from rigidpts.indexing import inverse_index
 from rigidpts.network import ContactNetwork
 
 __all__ = [
@@ -42,7 +44,8 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Boundary:
-    """A square of side ``size`` centred at ``center`` (box coordinates).
+    """A square of side ``size`` centred at ``center`` (box coordinates; a cube when
+    ``center`` has three coordinates).
 
     Examples
     --------
@@ -55,19 +58,33 @@ class Boundary:
     """
 
     size: float
-    center: tuple[float, float]
+    center: tuple[float, ...]
 
     def __post_init__(self) -> None:
         size = float(self.size)
         if not (np.isfinite(size) and size > 0):
             raise RegionError(f"boundary size must be a positive finite number, got {self.size!r}")
         center = np.asarray(self.center, dtype=float)
-        if center.shape != (2,):
-            raise RegionError(f"centre must be two numbers (x, y), got {self.center!r}")
+        if center.shape not in ((2,), (3,)):
+            raise RegionError(f"centre must be two numbers (x, y) or three (x, y, z), got"
+                              f" {_plain(self.center)}")
         if not np.all(np.isfinite(center)):
-            raise RegionError(f"centre must be finite, got {self.center!r}")
+            raise RegionError(f"centre must be finite, got {_plain(self.center)}")
         object.__setattr__(self, "size", size)
-        object.__setattr__(self, "center", (float(center[0]), float(center[1])))
+        object.__setattr__(self, "center", tuple(float(x) for x in center))
+
+    @property
+    def dim(self) -> int:
+        """Space dimension of the centre."""
+        return len(self.center)
+
+
+def _plain(value) -> str:
+    """A user's value as plain numbers (no ``np.float64(...)`` reprs)."""
+    try:
+        return str([float(x) for x in np.ravel(np.asarray(value, dtype=float))])
+    except (TypeError, ValueError):
+        return repr(value)
 
 
 def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
@@ -82,7 +99,7 @@ def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray
 
 
 def entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
-    """Per grain: ``2 max(|dx|, |dy|)``; the grain is interior for ``R`` above it.
+    """Per grain: ``2 max_a |dx_a|``; the grain is interior for ``R`` above it.
 
     Rattlers get ``inf``: they are never interior.
     """
@@ -98,14 +115,13 @@ def contact_entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[n
     return np.minimum(g[network.i], g[network.j])
 
 
-def _find(parent: list[int], pot: list[tuple[int, int]], a: int) -> tuple[int, int, int]:
-    """Root of ``a`` and the image shift of ``a`` relative to it (path-halving)."""
-    sx = sy = 0
+def _find(parent: list[int], pot: list[tuple[int, ...]], a: int) -> tuple[int, tuple[int, ...]]:
+    """Root of ``a`` and the image shift of ``a`` relative to it."""
+    total = pot[a]
     while parent[a] != a:
-        px, py = pot[a]
-        sx, sy = sx + px, sy + py
         a = parent[a]
-    return a, sx, sy
+        total = tuple(x + y for x, y in zip(total, pot[a], strict=True))
+    return a, total
 
 
 def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | None:
@@ -127,19 +143,19 @@ def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | No
     True
     """
     parent = list(range(network.packing.n))
-    pot = [(0, 0)] * network.packing.n  # image of a grain minus the image of its parent
+    zero = (0,) * network.dim
+    pot = [zero] * network.packing.n  # image of a grain minus the image of its parent
     ci, cj = network.i[contacts].tolist(), network.j[contacts].tolist()
-    for k, (a, b, (sx, sy)) in enumerate(zip(ci, cj, network.shift[contacts].tolist(),
-                                             strict=True)):
-        ra, ax, ay = _find(parent, pot, a)
-        rb, bx, by = _find(parent, pot, b)
+    for k, (a, b, s) in enumerate(zip(ci, cj, network.shift[contacts].tolist(), strict=True)):
+        ra, sa = _find(parent, pot, a)
+        rb, sb = _find(parent, pot, b)
         # the contact wants image(b) = image(a) + shift
         if ra == rb:
-            if (bx - ax, by - ay) != (sx, sy):
+            if any(y - x != z for x, y, z in zip(sa, sb, s, strict=True)):
                 return k
         else:
             parent[rb] = ra
-            pot[rb] = (ax + sx - bx, ay + sy - by)
+            pot[rb] = tuple(x + z - y for x, y, z in zip(sa, sb, s, strict=True))
     return None
 
 
@@ -178,16 +194,46 @@ class Region:
     def __post_init__(self) -> None:
         box = self.network.packing.box
         size = self.boundary.size
+        if self.boundary.dim != self.network.dim:
+            raise RegionError(f"centre {_plain(self.boundary.center)} has"
+                              f" {self.boundary.dim} coordinates; the packing is"
+                              f" {self.network.dim}D")
         if box.min() <= size < box.max():
             raise RegionError(
                 f"size {size:g} covers the short side of the box {box.tolist()} but not the"
                 " long one; use R < min(L) for a region or R >= max(L) for the whole system"
             )
 
+    def __repr__(self) -> str:
+        kind = " whole" if self.is_whole else ""
+        return (f"Region(R={self.boundary.size:g}, center={list(self.boundary.center)}{kind},"
+                f" n={self.n_contacts}, m={self.n_grains}, interior={self.n_interior})")
+
+    @property
+    def dim(self) -> int:
+        """Space dimension d: ``d`` force rows per constraint grain."""
+        return self.network.dim
+
     @property
     def is_whole(self) -> bool:
-        """True when ``R >= max(Lx, Ly)``: every non-rattler interior, plus stress rows."""
+        """True when ``R >= max(L)``: every non-rattler interior, plus stress rows."""
         return bool(self.boundary.size >= self.network.packing.box.max())
+
+    @property
+    def n_stress_rows(self) -> int:
+        """Stress rows of ``A``: ``d (d + 1) / 2`` for the whole system (3 in 2D), else 0."""
+        return self.dim * (self.dim + 1) // 2 if self.is_whole else 0
+
+    @cached_property
+    def row_of(self) -> NDArray[np.int64]:
+        """Per grain of the packing: its position among :attr:`grains` (the row block
+        ``d k .. d k + d - 1`` of ``A``), or -1."""
+        return inverse_index(self.grains, self.network.packing.n)
+
+    @cached_property
+    def col_of(self) -> NDArray[np.int64]:
+        """Per network contact: its column among :attr:`contacts`, or -1."""
+        return inverse_index(self.contacts, self.network.n_contacts)
 
     @cached_property
     def interior(self) -> NDArray[np.int64]:
@@ -240,6 +286,6 @@ class Region:
 
     @property
     def nominal_nullity(self) -> int:
-        """``n - 2m`` (whole system: ``n - (2M + 3)``)."""
-        extra = 3 if self.is_whole else 0
-        return self.n_contacts - (2 * self.n_grains + extra)
+        """``n - d m`` (whole system: ``n - (d m + d(d+1)/2)``; ``n - 2m`` and ``n - 2m - 3``
+        in 2D)."""
+        return self.n_contacts - (self.dim * self.n_grains + self.n_stress_rows)

@@ -1,7 +1,8 @@
 """The force-balance system ``A(R) f(R) = b(R)`` inside a boundary.
 
-Rows: two (x, y) per constraint grain, in ascending grain index; for the whole system three
-more rows fix the stress, ``sum_c f_c r^a r^b / r = V sigma_ab`` for ``ab = xx, xy, yy``.
+Rows: ``d`` (x, y[, z]) per constraint grain, in ascending grain index; for the whole system
+``d(d+1)/2`` more rows fix the stress, ``sum_c f_c r^a r^b / r = V sigma_ab`` for
+``ab = xx, xy, yy`` in 2D (:func:`rigidpts.network.stress_components`).
 Columns: one per variable contact, in ascending network order. Contact ``(i, j)`` with unit
 normal ``n`` from ``i`` to ``j`` pushes ``i`` along ``-n`` and ``j`` along ``+n``, so grain
 ``i``'s rows get ``-n`` and grain ``j``'s rows get ``+n``.
@@ -21,7 +22,8 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ConsistencyError, RegionError
-from rigidpts.network import ContactNetwork
+from rigidpts.indexing import inverse_index
+from rigidpts.network import ContactNetwork, stress_components
 from rigidpts.region import Boundary, Region
 
 __all__ = ["ForceBalanceSystem", "build_system", "force_matrix"]
@@ -35,25 +37,25 @@ def force_matrix(
 ) -> sp.csr_matrix:
     """Sparse ``A`` for the given columns (contacts) and constraint grains (rows).
 
-    Both ends of every contact must be among ``grains``. With ``stress_rows`` the three
-    rows ``r^a r^b / r`` (xx, xy, yy) are appended.
+    Both ends of every contact must be among ``grains``. With ``stress_rows`` the
+    ``d(d+1)/2`` rows ``r^a r^b / r`` (xx, xy, yy in 2D) are appended.
     """
-    row_of = np.full(network.packing.n, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
+    d = network.dim
+    row_of = inverse_index(grains, network.packing.n)
     ri, rj = row_of[network.i[contacts]], row_of[network.j[contacts]]
     if np.any(ri < 0) or np.any(rj < 0):
         raise ValueError("every end of a variable contact must be a constraint grain")
     nrm = network.normal[contacts]
     cols = np.arange(len(contacts))
-    rows = [2 * ri, 2 * ri + 1, 2 * rj, 2 * rj + 1]
-    vals = [-nrm[:, 0], -nrm[:, 1], nrm[:, 0], nrm[:, 1]]
-    n_rows = 2 * len(grains)
+    rows = [d * ri + a for a in range(d)] + [d * rj + a for a in range(d)]
+    vals = [-nrm[:, a] for a in range(d)] + [nrm[:, a] for a in range(d)]
+    n_rows = d * len(grains)
     if stress_rows:
         vec, r = network.vector[contacts], network.distance[contacts]
-        base = n_rows
-        rows += [np.full_like(cols, base + k) for k in range(3)]
-        vals += [vec[:, 0] ** 2 / r, vec[:, 0] * vec[:, 1] / r, vec[:, 1] ** 2 / r]
-        n_rows += 3
+        for a, b in stress_components(d):
+            rows.append(np.full_like(cols, n_rows))
+            vals.append(vec[:, a] ** 2 / r if a == b else vec[:, a] * vec[:, b] / r)
+            n_rows += 1
     return sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.tile(cols, len(rows)))),
         shape=(n_rows, len(contacts)),
@@ -131,8 +133,13 @@ class ForceBalanceSystem:
 
     @property
     def nominal_nullity(self) -> int:
-        """``n - 2m`` (whole system ``n - (2M + 3)``)."""
+        """``n - d m`` (whole system ``n - (d m + d(d+1)/2)``)."""
         return self.region.nominal_nullity
+
+    @property
+    def dim(self) -> int:
+        """Space dimension d."""
+        return self.region.dim
 
     @cached_property
     def interior_mask(self) -> NDArray[np.bool_]:
@@ -142,13 +149,10 @@ class ForceBalanceSystem:
 
 def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
     """b(R): minus the fixed contact forces on each boundary grain (plus V sigma if whole)."""
-    grains = region.grains
-    row_of = np.full(network.packing.n, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
-    fixed = np.ones(network.n_contacts, dtype=bool)
-    fixed[region.contacts] = False
+    row_of = region.row_of
+    fixed = region.col_of < 0
     push = network.force[fixed, None] * network.normal[fixed]
-    ext = np.zeros((len(grains), 2))
+    ext = np.zeros((region.n_grains, network.dim))
     for ends, sign in ((network.i[fixed], -1.0), (network.j[fixed], 1.0)):
         rows = row_of[ends]
         on = rows >= 0
@@ -156,7 +160,7 @@ def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
     b = -ext.reshape(-1)
     if region.is_whole:
         sig = network.stress * network.packing.volume
-        b = np.concatenate([b, [sig[0, 0], sig[0, 1], sig[1, 1]]])
+        b = np.concatenate([b, [sig[a, c] for a, c in stress_components(network.dim)]])
     return b
 
 
@@ -197,12 +201,12 @@ def build_system(
     b = _rhs(network, region)
     mismatch = A @ f0 - b
     scale = float(np.mean(network.force)) if network.n_contacts else 1.0
-    m2 = 2 * region.n_grains
-    per_grain = np.hypot(mismatch[0:m2:2], mismatch[1:m2:2])
+    d, n_s = network.dim, region.n_stress_rows
+    per_grain = np.hypot.reduce(mismatch[:d * region.n_grains].reshape(-1, d), axis=1)
     err = float(per_grain.max() / scale) if len(per_grain) else 0.0
     if region.is_whole:
-        stress_scale = max(float(np.abs(b[-3:]).max()), np.finfo(float).tiny)
-        err = max(err, float(np.abs(mismatch[-3:]).max() / stress_scale))
+        stress_scale = max(float(np.abs(b[-n_s:]).max()), np.finfo(float).tiny)
+        err = max(err, float(np.abs(mismatch[-n_s:]).max() / stress_scale))
     if check:
         limit = network.residual * (1.0 + 1e-6) + 1e-11
         if not err <= limit:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import networkx as nx
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -112,3 +113,31 @@ def test_isostatic_count_and_z_iso():
     Np = net.n_nonrattlers
     assert net.n_contacts_isostatic == 2 * Np - 1
     assert np.isclose(net.z_iso, 4 - 2 / Np)
+
+
+def test_network_from_the_packing_alone_equals_from_packing():
+    p = dense_random_packing(50, 6.0, seed=4)
+    a, b = ContactNetwork(p), ContactNetwork.from_packing(p)
+    for name in ("i", "j", "shift", "vector", "rattler"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert a.n_all_contacts == b.n_all_contacts
+    with pytest.raises(TypeError, match="packing alone"):
+        ContactNetwork(p, a.i)
+    with pytest.raises(TypeError, match="needs a Packing"):
+        ContactNetwork(p.positions)
+
+
+def test_reprs_are_short_summaries(random_network):
+    from rigidpts.analysis import RegionAnalysis
+    from rigidpts.nullity import sweep_nullity
+
+    net = random_network
+    text = repr(net)
+    assert text.startswith("ContactNetwork(N=80, dim=2,") and len(text) < 120
+    assert f"contacts={net.n_contacts}" in text
+    sweep = sweep_nullity(net, [2.0, 4.0, 7.5])
+    assert f"R0={sweep.R0:.6g}" in repr(sweep) and "array" not in repr(sweep)
+    a = RegionAnalysis(net, 4.0, (3.0, 3.0))
+    assert "not computed yet" in repr(a)
+    a.nullity  # noqa: B018
+    assert f"dn={a.nullity}" in repr(a) and len(repr(a)) < 200

@@ -116,11 +116,11 @@ def test_region_counts_match_regions():
     counts = region_counts(net, c, sizes)
     for k, R in enumerate(sizes):
         reg = Region(net, build_system.__globals__["Boundary"](float(R), c))
-        assert counts["n_contacts"][k] == reg.n_contacts
-        assert counts["n_grains"][k] == reg.n_grains
-        assert counts["n_interior"][k] == reg.n_interior
-        assert counts["nominal_nullity"][k] == reg.nominal_nullity
-        assert counts["wraps"][k] == reg.wraps
+        assert counts.n_contacts[k] == reg.n_contacts
+        assert counts.n_grains[k] == reg.n_grains
+        assert counts.n_interior[k] == reg.n_interior
+        assert counts.nominal_nullity[k] == reg.nominal_nullity
+        assert counts.wraps[k] == reg.wraps
 
 
 def test_saturated_sweep_reports_system_size():
@@ -260,3 +260,91 @@ def test_stiff_extremes_agree_across_methods(dphi):
         assert net.n_contacts == net.n_contacts_isostatic and ref[-1] == 0
     else:
         assert net.z > 5.0 and ref[-1] == net.n_contacts - 2 * net.n_nonrattlers - 1
+
+
+# -- the script-facing sweep API: sizes "all" / "events", several centres ---------------------
+
+
+def test_events_sweep_gives_the_exact_threshold(jammed):
+    """On random centres, the events R0 is the exact threshold: the region just above it
+    has dn > 0 and the region at it (the entering grain still outside) has dn = 0, both by
+    the exact method on freshly built systems."""
+    from rigidpts.nullity import NullitySweep
+
+    rng = np.random.default_rng(7)
+    for net in jammed:
+        box = net.packing.box
+        for center in rng.uniform(0, 1, (3, 2)) * box:
+            ev = sweep_nullity(net, "events", center)
+            assert isinstance(ev, NullitySweep) and ev.records[-1].whole
+            if ev.saturated:
+                continue
+            R0 = ev.R0
+            above = build_system(net, float(np.nextafter(R0, np.inf)), center)
+            assert nullity(above, "exact").nullity > 0
+            try:
+                below = build_system(net, R0, center)
+            except RegionError:
+                continue  # the entering grain is the first one: nothing below
+            assert nullity(below, "exact").nullity == 0
+
+
+def test_events_sweep_is_monotone_and_reproduces_integer_sizes(jammed):
+    for net in jammed:
+        center = net.packing.box * [0.45, 0.55]
+        ev = sweep_nullity(net, "events", center)
+        sizes, dn = ev.sizes[:-1], ev.nullities[:-1]
+        assert np.all(np.diff(sizes) > 0) and np.all(np.diff(dn) >= 0)
+        grid = sweep_nullity(net, "all", center)
+        for rec in grid.records[:-1]:
+            before = np.flatnonzero(sizes < rec.size)  # the region at R: entries below R
+            want = dn[before[-1]] if len(before) else 0
+            assert rec.nullity == want
+        assert grid.records[-1].nullity == ev.records[-1].nullity
+        assert ev.R0 <= grid.R0 and ev.R0_nominal <= grid.R0_nominal
+
+
+def test_sizes_all_is_every_integer_then_the_whole_system(random_network):
+    box = random_network.packing.box
+    sw = sweep_nullity(random_network)  # defaults: sizes "all", the box centre
+    assert sw.sizes.tolist() == [*range(1, int(np.ceil(box.min()))), box.max()]
+    assert sw.center == tuple(box / 2)
+    assert [r.whole for r in sw.records] == [False] * (len(sw.records) - 1) + [True]
+
+
+def test_a_size_past_the_box_is_the_whole_system_and_says_so(random_network):
+    box = random_network.packing.box
+    sw = sweep_nullity(random_network, [3.0, 100.0])
+    whole = sweep_nullity(random_network, [box.max()])
+    assert sw.records[1].whole and not sw.records[0].whole
+    assert sw.records[1].nullity == whole.records[0].nullity
+    assert "whole" not in sw.records[1].to_dict()  # the JSON record keeps its contract keys
+
+
+def test_several_centres(random_network):
+    box = random_network.packing.box
+    many = sweep_nullity(random_network, [2.0, 4.0, 6.0], centers=4, seed=3)
+    assert len(many) == 4
+    again = [sweep_nullity(random_network, [2.0, 4.0, 6.0], s.center) for s in many]
+    assert many.R0 == pytest.approx(np.mean([s.R0 for s in again]))
+    se = np.std([s.R0 for s in again], ddof=1) / 2
+    assert many.R0_se == pytest.approx(se)
+    given = sweep_nullity(random_network, [2.0], centers=[box / 2, box / 3])
+    assert [s.center for s in given] == [tuple(box / 2), tuple(box / 3)]
+    frame = many.to_frame()
+    assert len(frame) == 12 and {"center_x", "center_y", "nullity", "whole"} <= set(frame)
+    from rigidpts.errors import ParameterError
+
+    with pytest.raises(ParameterError):
+        sweep_nullity(random_network, [2.0], box / 2, centers=2)
+    with pytest.raises(ParameterError):
+        sweep_nullity(random_network, [2.0], centers=0)
+    with pytest.raises(ParameterError):
+        sweep_nullity(random_network, "some", box / 2)
+
+
+def test_unknown_method_is_a_parameter_error(random_network):
+    from rigidpts.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="choose one of auto, numeric, exact, generic"):
+        sweep_nullity(random_network, [2.0], method="svd")

@@ -1,10 +1,11 @@
 """Why the true nullity departs from counting: local determination (red), isostatic
 clusters (yellow), underdetermined clusters (green), stressed blocks and wheel moves.
 
-The algorithms are plain functions in the submodules; :class:`RegionAnalysis` is the thin
-object that runs them lazily for one region and checks the accounting identity
+The algorithms are plain functions in the submodules; their ranks come from
+:mod:`rigidpts.rank`. :class:`RegionAnalysis` is the thin object that runs them lazily for
+one region and checks the accounting identity
 
-    dn - dn_nom = dn_local + dn_iso + 3 k + dn_glue + dn_special.
+    dn - dn_nom = dn_local + dn_isostatic + 3 k + dn_glue + dn_special.
 
 See ``docs/clusters.md``.
 """
@@ -14,17 +15,17 @@ from rigidpts.analysis.clusters import (
     Cluster,
     StressedBlock,
     contacts_wrap,
-    green_clusters,
     isostatic_clusters,
     stressed_blocks,
+    underdetermined_clusters,
 )
 from rigidpts.analysis.determination import (
     DeterminedSet,
     LocalDetermination,
     determined_set,
     local_determination,
+    solve_local,
 )
-from rigidpts.analysis.matroid import actual_rank, generic_rank
 from rigidpts.analysis.sweep import TermsSweep, sweep_terms
 
 __all__ = [
@@ -36,13 +37,12 @@ __all__ = [
     "LocalDetermination",
     "DeterminedSet",
     "local_determination",
+    "solve_local",
     "determined_set",
     "isostatic_clusters",
-    "green_clusters",
+    "underdetermined_clusters",
     "stressed_blocks",
     "contacts_wrap",
-    "generic_rank",
-    "actual_rank",
     "TermsSweep",
     "sweep_terms",
 ]

@@ -1,30 +1,32 @@
 """Why the true nullity departs from counting: the analysis object and the identity.
 
 For one region ``A(R)`` (``n`` variable contacts, ``m`` constraint grains) the correction to
-the nominal count splits into five terms, each computed by its own algorithm:
+the nominal count splits into five terms, each computed by its own algorithm (written for
+2D; in ``d`` dimensions every ``2`` below is ``d`` and every ``3`` is ``d(d+1)/2``):
 
-    dn - dn_nom = dn_local + dn_iso + 3 k + dn_glue + dn_special
+    dn - dn_nom = dn_local + dn_isostatic + 3 k + dn_glue + dn_special
 
 - ``dn_local = 2 |G_red| - |D_red|`` (recursive local determination, no linear algebra);
-- ``dn_iso = 2 |G_yel| - |D_yel|`` (exact determined set, isostatic clusters);
-- ``3 k`` (``k`` green clusters, each with its own three stress-tensor dependencies);
+- ``dn_isostatic = 2 |G_yel| - |D_yel|`` (exact determined set, isostatic clusters);
+- ``3 k`` (``k`` underdetermined clusters, each with its own three stress-tensor
+  dependencies);
 - ``dn_glue = sum_k (2 |G_k| - 3 - grank_k)`` (generic rank: pebble game, or randomized for a
   wrapped cluster, where it can be ``-1``): floppy hinges between stressed blocks;
 - ``dn_special = sum_k (grank_k - rank_k)`` (exact rank of each cluster): dependencies
   that exist only because of special positions (zero for generic geometry).
 
 Why it holds: every null vector vanishes on the determined set ``D``, so
-``rank A = |D| + rank A_U``; ``A_U`` is block diagonal over the green clusters (they share no
-grain), and the grains split into consumed, yellow and green ones:
+``rank A = |D| + rank A_U``; ``A_U`` is block diagonal over the underdetermined clusters
+(they share no grain), and the grains split into consumed, isostatic and undetermined ones:
 ``2m - rank A = (2|G_red| - |D_red|) + (2|G_yel| - |D_yel|) + sum_k (2|G_k| - rank_k)``.
 The true nullity ``dn`` comes from yet another computation (the exact frontal pass of
 :mod:`rigidpts.rank.incremental`), so the identity is a test of all of them.
 
-Whole system (``R >= max(L)``). The three stress rows couple every green cluster, so ``A_U``
-is no longer block diagonal. There the stress rows are counted with the green clusters as a
-whole: ``dn_glue = 2 sum_k |G_k| + 3 - 3k - grank_U`` and ``dn_special = grank_U - rank_U``,
+Whole system (``R >= max(L)``). The three stress rows couple every underdetermined cluster,
+so ``A_U`` is no longer block diagonal. There the stress rows are counted with the clusters
+as a whole: ``dn_glue = 2 sum_k |G_k| + 3 - 3k - grank_U`` and ``dn_special = grank_U - rank_U``,
 with ``grank_U`` / ``rank_U`` the generic / actual rank of all undetermined columns on the
-green grains' rows plus the three stress rows (and ``nominal = n - 2m - 3``). The identity
+undetermined grains' rows plus the three stress rows (and ``nominal = n - 2m - 3``). The identity
 then holds in the same form; with no undetermined contact ``dn_glue = 3`` (the stress rows
 are implied by the determined forces).
 """
@@ -43,10 +45,10 @@ from rigidpts.analysis.clusters import (
     Cluster,
     StressedBlock,
     contacts_wrap,
-    grain_colors,
-    green_clusters,
+    grain_classes,
     isostatic_clusters,
     stressed_blocks,
+    underdetermined_clusters,
 )
 from rigidpts.analysis.determination import (
     DeterminedSet,
@@ -54,16 +56,20 @@ from rigidpts.analysis.determination import (
     determined_set,
     local_determination,
 )
-from rigidpts.analysis.matroid import actual_rank, default_primes, generic_rank
 from rigidpts.errors import ConsistencyError, RegionError
 from rigidpts.network import ContactNetwork
+from rigidpts.rank.echelon import sweep_order
+from rigidpts.rank.exact import exact_rank
+from rigidpts.rank.generic import generic_rank
+from rigidpts.rank.incremental import incremental_ranks
+from rigidpts.rank.primes import kernel_primes
 from rigidpts.region import Boundary, Region
 
-__all__ = ["RegionAnalysis", "CONTACT_CLASSES", "COLORS", "STEPS"]
+__all__ = ["RegionAnalysis", "CONTACT_CLASSES", "STEPS"]
 
 CONTACT_CLASSES = ("local", "isostatic", "undetermined")
-"""Contact classes; also the colour names of grains (index = :attr:`grain_color` value)."""
-COLORS = CONTACT_CLASSES
+"""Contact and grain classes (index = the value of :attr:`RegionAnalysis.contact_class`
+and :attr:`RegionAnalysis.grain_class`)."""
 STEPS = ("local determination", "exact determined set", "clusters", "matroid blocks",
          "generic ranks", "actual ranks", "nullity")
 """Keys of :attr:`RegionAnalysis.timings`."""
@@ -85,7 +91,8 @@ class RegionAnalysis:
         Side ``R`` of the square (``R >= max(L)``: the whole system).
     center : (float, float)
     prime : int, optional
-        Prime (< 2^50) for the echelon forms; the independent ranks use a second one.
+        Prime (< 2^50) for the echelon forms; the independent ranks use a second one
+        (:func:`~rigidpts.rank.primes.kernel_primes`).
     seed : int
         Seed of the random embeddings for generic ranks of wrapped clusters.
 
@@ -109,7 +116,7 @@ class RegionAnalysis:
                  prime: int | None = None, seed: int = 0) -> None:
         self.network = network
         self.boundary = Boundary(size, tuple(np.asarray(center, dtype=float)))
-        p, q = default_primes()
+        p, q = kernel_primes()
         self.prime = p if prime is None else int(prime)
         self.check_prime = q if self.prime != q else p
         self.seed = int(seed)
@@ -120,6 +127,19 @@ class RegionAnalysis:
         out = fn()
         self.timings[step] = self.timings.get(step, 0.0) + time.perf_counter() - t0
         return out
+
+    def __repr__(self) -> str:
+        c = self.boundary.center
+        head = f"RegionAnalysis(R={self.size:g}, center=({', '.join(f'{x:g}' for x in c)})"
+        if "region" not in self.__dict__:
+            return head + ", not computed yet)"
+        region = self.region
+        out = f"{head}, n={region.n_contacts}, m={region.n_grains}"
+        if "nullity" in self.__dict__:
+            out += f", dn={self.nullity}, dn_nom={self.nominal_nullity}"
+        done = [k for k in ("local determination", "exact determined set", "clusters")
+                if k in self.timings]
+        return out + f", computed: {', '.join(done) or 'region only'})"
 
     # -- the region -----------------------------------------------------------------------
     @cached_property
@@ -148,10 +168,21 @@ class RegionAnalysis:
 
     @property
     def nominal_nullity(self) -> int:
-        """``n - 2m`` (whole system ``n - 2m - 3``)."""
+        """``n - 2m`` (whole system ``n - 2m - 3``; ``n - d m`` and ``- d(d+1)/2`` in d)."""
         return self.region.nominal_nullity
 
-    # -- red: local determination ---------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        """Space dimension d."""
+        return self.network.dim
+
+    @property
+    def n_trivial(self) -> int:
+        """Rigid motions of a cluster (``d(d+1)/2``: 3 in 2D), which are also its number of
+        stress-tensor dependencies."""
+        return self.dim * (self.dim + 1) // 2
+
+    # -- local determination (red) ---------------------------------------------------------
     @cached_property
     def local(self) -> LocalDetermination:
         """Recursive local determination (no linear algebra)."""
@@ -160,7 +191,7 @@ class RegionAnalysis:
 
     @property
     def dn_local(self) -> int:
-        """``2 |G_red| - |D_red|``."""
+        """``2 |G_red| - |D_red|`` (``d |G_red| - |D_red|``)."""
         return self.local.dn_local
 
     # -- the exact determined set -----------------------------------------------------------
@@ -184,48 +215,50 @@ class RegionAnalysis:
         return out
 
     @cached_property
-    def grain_color(self) -> NDArray[np.int64]:
+    def grain_class(self) -> NDArray[np.int64]:
         """Per constraint grain (region order): 0 local, 1 isostatic, 2 undetermined."""
-        return grain_colors(self.region, self.local.consumed, self.determined)
+        return grain_classes(self.region, self.local.consumed, self.determined)
 
-    # -- yellow and green clusters ----------------------------------------------------------
+    # -- isostatic (yellow) and underdetermined (green) clusters -----------------------------
     @cached_property
-    def isostatic(self) -> list[Cluster]:
-        """Isostatic (yellow) clusters, largest first."""
+    def isostatic_clusters(self) -> list[Cluster]:
+        """Isostatic clusters (yellow in pictures), largest first."""
         det = self.determined
         return self._timed("clusters", lambda: isostatic_clusters(
             self.region, self.local.consumed, self.local.determined, det))
 
     @property
-    def dn_iso(self) -> int:
+    def dn_isostatic(self) -> int:
         """``2 |G_yel| - |D_yel|`` (the sum of the isostatic clusters' counts)."""
-        return int(sum(c.count for c in self.isostatic))
+        return int(sum(c.count for c in self.isostatic_clusters))
 
     @cached_property
-    def green(self) -> list[Cluster]:
-        """Underdetermined (green) clusters, largest first."""
+    def underdetermined_clusters(self) -> list[Cluster]:
+        """Underdetermined clusters (green in pictures), largest first."""
         det = self.determined
-        return self._timed("clusters", lambda: green_clusters(self.region, det))
+        return self._timed("clusters", lambda: underdetermined_clusters(self.region, det))
 
     @property
     def k(self) -> int:
-        """Number of green clusters."""
-        return len(self.green)
+        """Number of underdetermined clusters."""
+        return len(self.underdetermined_clusters)
 
     @cached_property
     def contact_cluster(self) -> NDArray[np.int64]:
-        """Per variable contact: index of its isostatic or green cluster (-1 for local)."""
+        """Per variable contact: index of its isostatic or underdetermined cluster (-1 for
+        local)."""
         return self._labels(self.region.contacts, "contacts")
 
     @cached_property
     def grain_cluster(self) -> NDArray[np.int64]:
-        """Per constraint grain: index of its isostatic or green cluster (-1 for local)."""
+        """Per constraint grain: index of its isostatic or underdetermined cluster (-1 for
+        local)."""
         return self._labels(self.region.grains, "grains")
 
     def _labels(self, items: NDArray, attr: str) -> NDArray[np.int64]:
         pos = {int(x): k for k, x in enumerate(items.tolist())}
         out = np.full(len(items), -1, dtype=np.int64)
-        for clusters in (self.isostatic, self.green):
+        for clusters in (self.isostatic_clusters, self.underdetermined_clusters):
             for lab, cl in enumerate(clusters):
                 out[[pos[int(x)] for x in getattr(cl, attr).tolist()]] = lab
         return out
@@ -234,45 +267,52 @@ class RegionAnalysis:
     @cached_property
     def blocks(self) -> list[StressedBlock]:
         """Matroid components of the undetermined contacts (cluster by cluster)."""
-        ds, green = self.determination, self.green
+        ds, green = self.determination, self.underdetermined_clusters
         return self._timed("matroid blocks", lambda: stressed_blocks(
             self.region, green, ds.circuit_free, ds.circuit_member))
 
     @property
     def wheel_blocks(self) -> list[StressedBlock]:
-        """Blocks hinged to a bigger block of their green cluster (the wheel moves)."""
+        """Blocks hinged to a bigger block of their cluster (the wheel moves)."""
         return [b for b in self.blocks if b.wheel]
 
     # -- ranks ------------------------------------------------------------------------------
     @cached_property
     def cluster_wraps(self) -> list[bool]:
-        """Per green cluster: does its contact graph wrap around the torus?"""
-        green = self.green
+        """Per underdetermined cluster: does its contact graph wrap around the torus?"""
+        green = self.underdetermined_clusters
         return self._timed("generic ranks",
                            lambda: [contacts_wrap(self.network, c.contacts) for c in green])
 
     @cached_property
     def generic_ranks(self) -> list[int]:
-        """Per green cluster: generic rank (pebble game, or randomized if it wraps)."""
-        green, wraps = self.green, self.cluster_wraps
+        """Per underdetermined cluster: generic rank (pebble game, or randomized if it
+        wraps)."""
+        green, wraps = self.underdetermined_clusters, self.cluster_wraps
         return self._timed("generic ranks", lambda: [
             generic_rank(self.network, c.contacts, c.grains, wraps=w, center=self.center,
                          seed=self.seed, prime=self.check_prime)
             for c, w in zip(green, wraps, strict=True)])
 
+    def _actual_rank(self, contacts: NDArray, grains: NDArray, stress_rows: bool) -> int:
+        """Exact rank (the frontal kernel, the check prime) of ``A`` on these columns/rows."""
+        return exact_rank(self.network, contacts, grains, stress_rows, method="frontal",
+                          primes=[self.check_prime],
+                          order=sweep_order(self.network, contacts, self.center)).rank
+
     @cached_property
     def actual_ranks(self) -> list[int]:
-        """Per green cluster: exact rank of its block of ``A`` (force rows only)."""
-        green = self.green
+        """Per underdetermined cluster: exact rank of its block of ``A`` (force rows only)."""
+        green = self.underdetermined_clusters
         return self._timed("actual ranks", lambda: [
-            actual_rank(self.network, c.contacts, c.grains, self.center,
-                        prime=self.check_prime) for c in green])
+            self._actual_rank(c.contacts, c.grains, False) for c in green])
 
     def _union(self) -> tuple[NDArray, NDArray]:
-        if not self.green:
+        green = self.underdetermined_clusters
+        if not green:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        return (np.concatenate([c.contacts for c in self.green]),
-                np.concatenate([c.grains for c in self.green]))
+        return (np.concatenate([c.contacts for c in green]),
+                np.concatenate([c.grains for c in green]))
 
     @cached_property
     def stress_generic_rank(self) -> int:
@@ -286,23 +326,22 @@ class RegionAnalysis:
     def stress_rank(self) -> int:
         """Whole system: exact rank of all undetermined columns with the stress rows."""
         contacts, grains = self._union()
-        return self._timed("actual ranks", lambda: actual_rank(
-            self.network, contacts, grains, self.center, stress_rows=True,
-            prime=self.check_prime))
+        return self._timed("actual ranks", lambda: self._actual_rank(contacts, grains, True))
 
     @property
     def dn_clusters(self) -> int:
-        """``3 k``."""
-        return 3 * self.k
+        """``3 k`` (``d(d+1)/2 k``)."""
+        return self.n_trivial * self.k
 
     @property
     def dn_glue(self) -> int:
         """``sum_k (2 |G_k| - 3 - grank_k)`` (whole system: see the module docstring)."""
+        d, s, green = self.dim, self.n_trivial, self.underdetermined_clusters
         if self.is_whole:
-            n_g = sum(c.n_grains for c in self.green)
-            return 2 * n_g + 3 - 3 * self.k - self.stress_generic_rank
-        return int(sum(2 * c.n_grains - 3 - g
-                       for c, g in zip(self.green, self.generic_ranks, strict=True)))
+            n_g = sum(c.n_grains for c in green)
+            return d * n_g + s - s * self.k - self.stress_generic_rank
+        return int(sum(d * c.n_grains - s - g
+                       for c, g in zip(green, self.generic_ranks, strict=True)))
 
     @property
     def dn_special(self) -> int:
@@ -315,7 +354,7 @@ class RegionAnalysis:
     @property
     def terms(self) -> dict[str, int]:
         """The five terms: local, isostatic, clusters (``3k``), glue, special."""
-        return {"local": self.dn_local, "isostatic": self.dn_iso,
+        return {"local": self.dn_local, "isostatic": self.dn_isostatic,
                 "clusters": self.dn_clusters, "glue": self.dn_glue,
                 "special": self.dn_special}
 
@@ -323,8 +362,6 @@ class RegionAnalysis:
     @cached_property
     def nullity(self) -> int:
         """True nullity ``n - rank A(R)`` from the exact frontal pass (independent)."""
-        from rigidpts.rank.incremental import incremental_ranks
-
         region = self.region
 
         def run() -> int:
@@ -364,12 +401,12 @@ class RegionAnalysis:
                                         strict=True)]
         glab = self.grain_cluster
         grains = [{"index": int(g), "class": ("interior " if inside else "boundary ")
-                   + COLORS[col], "cluster": None if col == 0 else int(lb)}
+                   + CONTACT_CLASSES[col], "cluster": None if col == 0 else int(lb)}
                   for g, inside, col, lb in zip(region.grains.tolist(), interior.tolist(),
-                                                self.grain_color.tolist(), glab.tolist(),
+                                                self.grain_class.tolist(), glab.tolist(),
                                                 strict=True)]
         green = []
-        for k, c in enumerate(self.green):
+        for k, c in enumerate(self.underdetermined_clusters):
             row = {"grains": c.n_grains, "contacts": c.n_contacts,
                    "blocks": sum(1 for b in self.blocks if b.cluster == k)}
             if not self.is_whole:
@@ -383,7 +420,7 @@ class RegionAnalysis:
             "terms": self.terms, "contacts": contacts, "grains": grains,
             "whole": self.is_whole, "wraps": region.wraps,
             "isostatic_clusters": [{"grains": c.n_grains, "contacts": c.n_contacts,
-                                    "count": c.count} for c in self.isostatic],
+                                    "count": c.count} for c in self.isostatic_clusters],
             "green_clusters": green,
             "wheel_blocks": [{"cluster": b.cluster, "contacts": b.n_contacts,
                               "grains": int(len(b.grains))} for b in self.wheel_blocks],

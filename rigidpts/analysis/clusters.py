@@ -1,4 +1,4 @@
-"""Isostatic (yellow) and underdetermined (green) clusters of a region.
+"""Isostatic (yellow in pictures) and underdetermined (green) clusters of a region.
 
 Given the locally determined contacts ``D_red`` and consumed grains ``G_red`` and the exact
 determined set ``D``:
@@ -8,11 +8,11 @@ determined set ``D``:
   a connected component of the graph on yellow grains and ``D_yel`` contacts in which a
   contact is joined to its yellow ends. A ``D_yel`` contact between two green grains (the
   paper's "isolated yellow bonds") is a cluster of its own with no grain. Each cluster
-  counts ``2 |G_c| - |D_c|``; their sum is ``dn_iso``.
-- *green clusters* are the connected components of the undetermined contacts ``U``, two
-  contacts being connected when they share a grain; ``G_k`` are the ends of ``U_k``. A green
-  grain belongs to exactly one cluster, and ``A`` restricted to ``U`` is block diagonal over
-  the clusters.
+  counts ``d |G_c| - |D_c|`` (``2 |G_c| - |D_c|`` in 2D); their sum is ``dn_isostatic``.
+- *underdetermined clusters* (green in pictures) are the connected components of the
+  undetermined contacts ``U``, two contacts being connected when they share a grain; ``G_k``
+  are the ends of ``U_k``. An undetermined grain belongs to exactly one cluster, and ``A``
+  restricted to ``U`` is block diagonal over the clusters.
 
 Clusters are numbered by decreasing number of contacts (ties: smallest contact first).
 """
@@ -26,17 +26,19 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 
+from rigidpts.indexing import inverse_index
+from rigidpts.rank.echelon import matroid_components
 from rigidpts.region import Region, contacts_wrap
 
 __all__ = [
     "Cluster",
     "StressedBlock",
     "isostatic_clusters",
-    "green_clusters",
+    "underdetermined_clusters",
     "stressed_blocks",
     "grain_groups",
     "contacts_wrap",
-    "grain_colors",
+    "grain_classes",
 ]
 
 
@@ -44,11 +46,13 @@ __all__ = [
 class Cluster:
     """One cluster: grains (packing indices) and contacts (network indices), sorted.
 
-    ``count`` is ``2 |grains| - |contacts|`` (an isostatic cluster's share of ``dn_iso``).
+    ``count`` is ``d |grains| - |contacts|`` (an isostatic cluster's share of
+    ``dn_isostatic``).
     """
 
     grains: NDArray[np.int64]
     contacts: NDArray[np.int64]
+    dim: int = 2
 
     @property
     def n_grains(self) -> int:
@@ -62,8 +66,8 @@ class Cluster:
 
     @property
     def count(self) -> int:
-        """``2 |G| - |contacts|``."""
-        return 2 * self.n_grains - self.n_contacts
+        """``d |G| - |contacts|`` (``2 |G| - |contacts|`` in 2D)."""
+        return self.dim * self.n_grains - self.n_contacts
 
 
 def _components(n_nodes: int, u: NDArray, v: NDArray) -> NDArray[np.int64]:
@@ -71,19 +75,18 @@ def _components(n_nodes: int, u: NDArray, v: NDArray) -> NDArray[np.int64]:
     return connected_components(g, directed=False)[1]
 
 
-def _ordered(groups: list[tuple[NDArray, NDArray]]) -> list[Cluster]:
+def _ordered(groups: list[tuple[NDArray, NDArray]], dim: int) -> list[Cluster]:
     groups.sort(key=lambda gc: (-len(gc[1]), int(gc[1][0]) if len(gc[1]) else -1,
                                 int(gc[0][0]) if len(gc[0]) else -1))
-    return [Cluster(np.sort(g), np.sort(c)) for g, c in groups]
+    return [Cluster(np.sort(g), np.sort(c), dim) for g, c in groups]
 
 
-def grain_colors(region: Region, consumed: NDArray[np.bool_], determined: NDArray[np.bool_]
-                 ) -> NDArray[np.int64]:
+def grain_classes(region: Region, consumed: NDArray[np.bool_], determined: NDArray[np.bool_]
+                  ) -> NDArray[np.int64]:
     """Per constraint grain (region row order): 0 local (consumed), 1 isostatic (all
     variable contacts determined, not consumed), 2 undetermined (some contact is not)."""
     net = region.network
-    row_of = np.full(net.packing.n, -1, dtype=np.int64)
-    row_of[region.grains] = np.arange(region.n_grains)
+    row_of = region.row_of
     open_count = np.zeros(region.n_grains, dtype=np.int64)
     und = region.contacts[~determined]
     np.add.at(open_count, row_of[net.i[und]], 1)
@@ -124,14 +127,12 @@ def isostatic_clusters(region: Region, consumed: NDArray[np.bool_],
     True
     """
     net = region.network
-    color = grain_colors(region, consumed, determined)
-    yellow = np.flatnonzero(color == 1)
+    yellow = np.flatnonzero(grain_classes(region, consumed, determined) == 1)
     yel_cols = np.flatnonzero(determined & ~local)
     n_y, n_c = len(yellow), len(yel_cols)
     if n_y + n_c == 0:
         return []
-    node_of = np.full(net.packing.n, -1, dtype=np.int64)
-    node_of[region.grains[yellow]] = np.arange(n_y)
+    node_of = inverse_index(region.grains[yellow], net.packing.n)
     contacts = region.contacts[yel_cols]
     u, v = [], []
     for ends in (net.i[contacts], net.j[contacts]):
@@ -146,12 +147,12 @@ def isostatic_clusters(region: Region, consumed: NDArray[np.bool_],
         g = region.grains[yellow[members[members < n_y]]]
         c = contacts[members[members >= n_y] - n_y]
         groups.append((g, c))
-    return _ordered(groups)
+    return _ordered(groups, region.dim)
 
 
-def green_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluster]:
-    """Green clusters: connected components of the undetermined contacts through shared
-    grains.
+def underdetermined_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluster]:
+    """Underdetermined (green) clusters: connected components of the undetermined contacts
+    through shared grains.
 
     Examples
     --------
@@ -165,7 +166,7 @@ def green_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluste
     ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
     >>> region = Region(net, Boundary(5.0, (3.5, 3.5)))
     >>> det = determined_set(region).determined
-    >>> sum(c.n_contacts for c in green_clusters(region, det)) == int((~det).sum())
+    >>> sum(c.n_contacts for c in underdetermined_clusters(region, det)) == int((~det).sum())
     True
     """
     net = region.network
@@ -182,7 +183,7 @@ def green_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluste
     for lab in np.unique(clab):
         c = und[clab == lab]
         groups.append((np.union1d(net.i[c], net.j[c]), c))
-    return _ordered(groups)
+    return _ordered(groups, region.dim)
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,11 +195,11 @@ class StressedBlock:
     contacts, grains : ndarray of int64
         Network contact indices and their end grains.
     cluster : int
-        The green cluster containing it.
+        The underdetermined cluster containing it.
     group : int
-        Its *grain cluster*: green grains joined by any variable contact (determined or
+        Its *grain cluster*: undetermined grains joined by any variable contact (determined or
         not). This is the paper's cluster detection, which stops only at determined grains;
-        it merges green clusters that touch through determined contacts.
+        it merges underdetermined clusters that touch through determined contacts.
     main : bool
         The largest block of its group (most contacts; ties: smallest contact index).
     """
@@ -217,36 +218,36 @@ class StressedBlock:
     @property
     def wheel(self) -> bool:
         """A wheel-move block: a smaller stressed block not separated from a bigger one by
-        determined grains, i.e. hinged to it at a shared grain (same green cluster) or
+        determined grains, i.e. hinged to it at a shared grain (same underdetermined cluster) or
         touching it only through determined contacts (same group, different cluster)."""
         return not self.main
 
 
-def grain_groups(region: Region, green: list[Cluster]) -> NDArray[np.int64]:
-    """Per green cluster: its group, the component of green grains joined by any variable
-    contact with two green ends (numbered by the first cluster in it)."""
+def grain_groups(region: Region, clusters: list[Cluster]) -> NDArray[np.int64]:
+    """Per underdetermined cluster: its group, the component of undetermined grains joined
+    by any variable contact with two such ends (numbered by the first cluster in it)."""
     net = region.network
-    if not green:
+    if not clusters:
         return np.zeros(0, dtype=np.int64)
     node = np.full(net.packing.n, -1, dtype=np.int64)
-    for k, cl in enumerate(green):
+    for k, cl in enumerate(clusters):
         node[cl.grains] = k
     a, b = node[net.i[region.contacts]], node[net.j[region.contacts]]
     both = (a >= 0) & (b >= 0)
-    labels = _components(len(green), a[both], b[both])
+    labels = _components(len(clusters), a[both], b[both])
     _, first = np.unique(labels, return_index=True)
     rank_of = {int(labels[f]): r for r, f in enumerate(np.sort(first))}
     return np.array([rank_of[int(x)] for x in labels], dtype=np.int64)
 
 
-def stressed_blocks(region: Region, green: list[Cluster], circuit_free: NDArray,
+def stressed_blocks(region: Region, clusters: list[Cluster], circuit_free: NDArray,
                     circuit_member: NDArray) -> list[StressedBlock]:
-    """Matroid components of the undetermined contacts, grouped by green cluster.
+    """Matroid components of the undetermined contacts, grouped by underdetermined cluster.
 
     ``circuit_free`` / ``circuit_member`` are region column indices of the fundamental
     circuits (:class:`~rigidpts.analysis.determination.DeterminedSet`). Every circuit is
     connected through shared grains (a grain-disconnected dependency would split into two),
-    so each block lies in one green cluster; a cluster with several blocks has them hinged
+    so each block lies in one underdetermined cluster; a cluster with several blocks has them hinged
     at shared grains. Blocks are listed cluster by cluster, largest first.
 
     Examples
@@ -261,23 +262,20 @@ def stressed_blocks(region: Region, green: list[Cluster], circuit_free: NDArray,
     ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
     >>> region = Region(net, Boundary(5.0, (3.5, 3.5)))
     >>> ds = determined_set(region)
-    >>> green = green_clusters(region, ds.determined)
-    >>> blocks = stressed_blocks(region, green, ds.circuit_free, ds.circuit_member)
+    >>> clusters = underdetermined_clusters(region, ds.determined)
+    >>> blocks = stressed_blocks(region, clusters, ds.circuit_free, ds.circuit_member)
     >>> sum(b.n_contacts for b in blocks) == int((~ds.determined).sum())
     True
     """
-    from rigidpts.analysis.matroid import matroid_components
-
     net = region.network
     n = region.n_contacts
-    col_of = np.full(net.n_contacts, -1, dtype=np.int64)
-    col_of[region.contacts] = np.arange(n)
-    und_cols = np.sort(np.concatenate([col_of[c.contacts] for c in green])) if green \
+    col_of = region.col_of
+    und_cols = np.sort(np.concatenate([col_of[c.contacts] for c in clusters])) if clusters \
         else np.zeros(0, np.int64)
     labels = matroid_components(n, circuit_free, circuit_member, und_cols)
-    groups = grain_groups(region, green)
+    groups = grain_groups(region, clusters)
     parts: list[tuple[NDArray, int]] = []
-    for k, cl in enumerate(green):
+    for k, cl in enumerate(clusters):
         labs = labels[col_of[cl.contacts]]
         if np.any(labs < 0):
             raise AssertionError("an undetermined contact lies in no fundamental circuit")

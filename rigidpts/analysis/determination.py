@@ -4,14 +4,15 @@ determined set.
 A variable contact is *determined* when its force is the same in every solution of
 ``A(R) f = b(R)``: every null vector of ``A(R)`` vanishes on it, i.e. its column is a coloop
 of the column matroid. :func:`determined_set` computes this exactly (mod a ~50-bit prime,
-see :mod:`rigidpts.analysis.matroid`), block by block.
+see :mod:`rigidpts.rank.echelon`), block by block.
 
 :func:`local_determination` is the paper's recursive algorithm (the red regions): repeatedly
-take a constraint grain with at most two still-unknown forces, determine them from its two
-equations and mark it consumed, until nothing changes. It is purely combinatorial plus one
-exact test: two unknowns along parallel directions cannot both be found (only their sum or
-difference is), which is decided from the exact cross product of the integer separations,
-never from a float threshold. It is sound: the forces it determines are determined (each is
+take a constraint grain with at most ``d`` still-unknown forces (two in 2D), determine them
+from its ``d`` equations (:func:`solve_local`) and mark it consumed, until nothing changes.
+It is purely combinatorial plus one exact test: unknowns along linearly dependent
+directions (two parallel contacts in 2D) cannot all be found (only a combination is), which
+is decided from the exact integer separations (:func:`independent_directions`), never from
+a float threshold. It is sound: the forces it determines are determined (each is
 a function of known forces), so ``D_red`` is a subset of the exact determined set.
 """
 
@@ -21,18 +22,15 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 
+import flint
 import numpy as np
 from numpy.typing import NDArray
 
-from rigidpts.analysis.matroid import (
-    default_primes,
-    echelon_mod_p,
-    fundamental_circuits,
-    integer_separations,
-    region_integer_matrix,
-    sweep_order,
-)
+from rigidpts.rank.echelon import echelon_mod_p, fundamental_circuits, sweep_order
+from rigidpts.rank.exact import integer_matrix
+from rigidpts.rank.integer import exact_separations
 from rigidpts.rank.numeric import connected_blocks
+from rigidpts.rank.primes import kernel_primes
 from rigidpts.region import Region
 
 __all__ = [
@@ -40,6 +38,8 @@ __all__ = [
     "DeterminedSet",
     "local_determination",
     "determined_set",
+    "solve_local",
+    "independent_directions",
 ]
 
 # -- recursive local determination --------------------------------------------------------
@@ -65,7 +65,8 @@ class LocalDetermination:
         Largest leftover-equation residual of a consumed grain over ``mean(f0)`` (the
         consistency check of an over-determined grain; ~ the packing residual).
     n_parallel : int
-        Grains that were left with exactly two parallel unknowns at the end.
+        Grains left at the end with 2 to ``d`` unknowns along dependent directions (two
+        parallel unknowns in 2D).
     seconds : float
     """
 
@@ -87,10 +88,13 @@ class LocalDetermination:
         """``|G_red|``."""
         return int(np.count_nonzero(self.consumed))
 
+    dim: int = 2
+
     @property
     def dn_local(self) -> int:
-        """``2 |G_red| - |D_red|``: equations of consumed grains minus forces they fixed."""
-        return 2 * self.n_consumed - self.n_determined
+        """``d |G_red| - |D_red|`` (``2 |G_red| - |D_red|`` in 2D): equations of consumed
+        grains minus forces they fixed."""
+        return self.dim * self.n_consumed - self.n_determined
 
 
 def _csr(n: int, ends: NDArray, items: NDArray) -> tuple[NDArray, NDArray]:
@@ -100,12 +104,67 @@ def _csr(n: int, ends: NDArray, items: NDArray) -> tuple[NDArray, NDArray]:
     return np.cumsum(ptr), items[order]
 
 
+def independent_directions(D: list[list[int]]) -> bool:
+    """Are these exact integer direction vectors (at most ``d`` of them, ``d`` components
+    each) linearly independent?
+
+    Examples
+    --------
+    >>> independent_directions([[2, 0], [0, 3]]), independent_directions([[2, 1], [-4, -2]])
+    (True, False)
+    >>> independent_directions([[1, 0, 0], [0, 1, 0], [1, 1, 0]])
+    False
+    """
+    k = len(D)
+    if k <= 1:
+        return True  # a contact separation is never zero
+    if k == 2 and len(D[0]) == 2:
+        (ax, ay), (bx, by) = D
+        return ax * by - ay * bx != 0
+    return int(flint.fmpz_mat([[int(x) for x in row] for row in D]).rank()) == k
+
+
+def solve_local(directions: list[tuple[float, ...]], rhs: tuple[float, ...]
+                ) -> tuple[list[float], float]:
+    """The forces of a grain's ``k <= d`` unknown contacts from its ``d`` equations.
+
+    Solves ``sum_u f_u v_u = rhs`` (``v_u`` the signed unit normals of the unknowns as they
+    push on the grain, ``rhs`` minus the known forces) for independent ``v_u``: by Cramer's
+    rule when ``k = d = 2``, by projection when ``k = 1``, by least squares otherwise. Returns
+    the forces and the residual ``|rhs - sum_u f_u v_u|`` of the equations left over (the
+    consistency of an over-determined grain; zero when ``k = d``).
+
+    Examples
+    --------
+    >>> solve_local([(1.0, 0.0), (0.0, 1.0)], (2.0, -1.0))
+    ([2.0, -1.0], 0.0)
+    >>> f, res = solve_local([(1.0, 0.0)], (2.0, 0.5))
+    >>> f, res
+    ([2.0], 0.5)
+    """
+    k, d = len(directions), len(rhs)
+    if k == 2 and d == 2:
+        (a, c_), (b, dd) = directions
+        det = a * dd - b * c_
+        return [(rhs[0] * dd - b * rhs[1]) / det, (a * rhs[1] - c_ * rhs[0]) / det], 0.0
+    if k == 1 and d == 2:
+        v = directions[0]
+        f = v[0] * rhs[0] + v[1] * rhs[1]
+        return [f], float(np.hypot(rhs[0] - f * v[0], rhs[1] - f * v[1]))
+    if k == 0:
+        return [], float(np.hypot.reduce(np.asarray(rhs, dtype=float)))
+    V = np.asarray(directions, dtype=float).T  # (d, k)
+    f = np.linalg.lstsq(V, np.asarray(rhs, dtype=float), rcond=None)[0]
+    return f.tolist(), 0.0 if k == d else float(np.hypot.reduce(np.asarray(rhs) - V @ f))
+
+
 def local_determination(region: Region) -> LocalDetermination:
     """The paper's recursive local determination (red contacts and grains).
 
-    A grain is consumed when it has at most two unknown variable contacts, except exactly
-    two along parallel lines (exact integer cross product zero). Its unknowns become known
-    and their other ends are re-examined; the closure does not depend on the order.
+    A grain is consumed when it has at most ``d`` unknown variable contacts (two in 2D)
+    along independent directions (two parallel ones in 2D are not; exact integer test).
+    Its unknowns become known and their other ends are re-examined; the closure does not
+    depend on the order.
 
     Examples
     --------
@@ -122,23 +181,19 @@ def local_determination(region: Region) -> LocalDetermination:
     """
     t0 = time.perf_counter()
     net = region.network
-    N = net.packing.n
-    cols = region.contacts
+    N, d = net.packing.n, net.dim
     grains = region.grains
-    n_cols = len(cols)
-    col_of = np.full(net.n_contacts, -1, dtype=np.int64)
-    col_of[cols] = np.arange(n_cols)
-    row_of = np.full(N, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
+    n_cols = region.n_contacts
+    row_of = region.row_of
     # every network contact of every grain (fixed ones feed the right-hand side)
     all_c = np.arange(net.n_contacts, dtype=np.int64)
     ptr, adj = _csr(N, np.concatenate([net.i, net.j]), np.concatenate([all_c, all_c]))
     ptr, adj = ptr.tolist(), adj.tolist()
-    col_list = col_of.tolist()
+    col_list = region.col_of.tolist()
     ci, cj = net.i.tolist(), net.j.tolist()
     normal = net.normal.tolist()
     f0 = net.force.tolist()
-    D = integer_separations(net) if n_cols else None
+    D = exact_separations(net)[0] if n_cols else None
 
     known = [False] * n_cols
     gen = [0] * n_cols
@@ -148,45 +203,32 @@ def local_determination(region: Region) -> LocalDetermination:
     unknown = [0] * len(grains)
     for g_row, g in enumerate(grains.tolist()):
         unknown[g_row] = sum(1 for c in adj[ptr[g]:ptr[g + 1]] if col_list[c] >= 0)
-    queue = deque(r for r in range(len(grains)) if unknown[r] <= 2)
+    queue = deque(r for r in range(len(grains)) if unknown[r] <= d)
     for r in queue:
         level[r] = 1
     scale = float(np.mean(net.force)) if net.n_contacts else 1.0
     max_res = 0.0
     while queue:
         r = queue.popleft()
-        if consumed[r] or unknown[r] > 2:
+        if consumed[r] or unknown[r] > d:
             continue
         g = int(grains[r])
         unk = [c for c in adj[ptr[g]:ptr[g + 1]] if col_list[c] >= 0 and not known[col_list[c]]]
-        if len(unk) == 2:
-            (ax, ay), (bx, by) = D[unk[0]], D[unk[1]]
-            if ax * by - ay * bx == 0:
-                continue  # parallel: only one combination is fixed; re-queued if one drops
+        if not independent_directions([D[c] for c in unk]):
+            continue  # only a combination is fixed; re-queued when one of them drops
         consumed[r] = True
-        # local solve: sum over g's contacts of sign * n * f = 0, unknowns on the left
-        rhs_x = rhs_y = 0.0
+        # g's equations: sum over its contacts of sign * n * f = 0, unknowns on the left
+        rhs = [0.0] * d
         for c in adj[ptr[g]:ptr[g + 1]]:
             k = col_list[c]
             if k >= 0 and not known[k]:
                 continue
             f = values[k] if k >= 0 else f0[c]
             s = -1.0 if ci[c] == g else 1.0
-            rhs_x -= s * f * normal[c][0]
-            rhs_y -= s * f * normal[c][1]
-        vec = [((-1.0 if ci[c] == g else 1.0) * normal[c][0],
-                (-1.0 if ci[c] == g else 1.0) * normal[c][1]) for c in unk]
-        if len(unk) == 2:
-            (a, c_), (b, d) = vec
-            det = a * d - b * c_
-            sol = [(rhs_x * d - b * rhs_y) / det, (a * rhs_y - c_ * rhs_x) / det]
-            res = 0.0
-        elif len(unk) == 1:
-            sol = [vec[0][0] * rhs_x + vec[0][1] * rhs_y]
-            res = float(np.hypot(rhs_x - sol[0] * vec[0][0], rhs_y - sol[0] * vec[0][1]))
-        else:
-            sol = []
-            res = float(np.hypot(rhs_x, rhs_y))
+            for a in range(d):
+                rhs[a] -= s * f * normal[c][a]
+        vec = [tuple((-1.0 if ci[c] == g else 1.0) * x for x in normal[c]) for c in unk]
+        sol, res = solve_local(vec, tuple(rhs))
         max_res = max(max_res, res / scale)
         for c, f in zip(unk, sol, strict=True):
             k = col_list[c]
@@ -196,10 +238,10 @@ def local_determination(region: Region) -> LocalDetermination:
             h = cj[c] if ci[c] == g else ci[c]
             hr = int(row_of[h])
             unknown[hr] -= 1
-            if not consumed[hr] and unknown[hr] <= 2:
+            if not consumed[hr] and unknown[hr] <= d:
                 level[hr] = level[r] + 1
                 queue.append(hr)
-    n_parallel = sum(1 for r in range(len(grains)) if not consumed[r] and unknown[r] == 2)
+    n_parallel = sum(1 for r in range(len(grains)) if not consumed[r] and 2 <= unknown[r] <= d)
     return LocalDetermination(
         determined=np.array(known, dtype=bool),
         consumed=np.array(consumed, dtype=bool),
@@ -208,6 +250,7 @@ def local_determination(region: Region) -> LocalDetermination:
         max_residual=max_res,
         n_parallel=int(n_parallel),
         seconds=time.perf_counter() - t0,
+        dim=d,
     )
 
 
@@ -276,7 +319,7 @@ def determined_set(region: Region, local: LocalDetermination | None = None,
     t0 = time.perf_counter()
     net = region.network
     local = local_determination(region) if local is None else local
-    prime = default_primes()[0] if prime is None else int(prime)
+    prime = kernel_primes()[0] if prime is None else int(prime)
     n_cols = region.n_contacts
     keep_cols = np.flatnonzero(~local.determined)
     keep_rows = np.flatnonzero(~local.consumed)
@@ -287,7 +330,7 @@ def determined_set(region: Region, local: LocalDetermination | None = None,
     n_blocks, largest = 0, (0, 0)
     if len(keep_cols):
         contacts = region.contacts[keep_cols]
-        rows, cols, vals, shape = region_integer_matrix(
+        rows, cols, vals, shape = integer_matrix(
             net, contacts, region.grains[keep_rows], stress_rows=region.is_whole)
         order = sweep_order(net, contacts, region.boundary.center)
         rank_pos = np.empty(len(order), dtype=np.int64)

@@ -1,9 +1,10 @@
 """Every term of the accounting identity for every size of a nested sweep.
 
-The paper plots ``dn_1`` (local), ``dn_2`` (isostatic clusters), the number of green
-clusters and ``dn - dn_nom`` against ``R`` at each pressure; :func:`sweep_terms` returns all
-of them per size, from one :class:`~rigidpts.analysis.accounting.RegionAnalysis` per size.
-The true nullities of all sizes come from one exact frontal pass.
+The paper plots ``dn_1`` (local), ``dn_2`` (isostatic clusters), the number of
+underdetermined clusters and ``dn - dn_nom`` against ``R`` at each pressure;
+:func:`sweep_terms` returns all of them per size, from one
+:class:`~rigidpts.analysis.accounting.RegionAnalysis` per size. The true nullities of all
+sizes come from one exact frontal pass (:func:`rigidpts.nullity.sweep_nullity`).
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from numpy.typing import ArrayLike, NDArray
 from rigidpts.analysis.accounting import STEPS, RegionAnalysis
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.region import Boundary
+from rigidpts.nullity import sweep_nullity
 
-__all__ = ["TermsSweep", "sweep_terms", "sweep_terms_centers", "TERM_COLUMNS"]
+__all__ = ["TermsSweep", "sweep_terms", "TERM_COLUMNS"]
 
 TERM_COLUMNS = ("size", "n_contacts", "n_grains", "nominal_nullity", "nullity", "local",
                 "isostatic", "clusters", "glue", "special", "k", "n_isostatic",
@@ -59,7 +60,7 @@ def _record(a: RegionAnalysis) -> dict[str, Any]:
     t = a.terms
     return {"size": a.size, "n_contacts": a.region.n_contacts, "n_grains": a.region.n_grains,
             "nominal_nullity": a.nominal_nullity, "nullity": a.nullity, **t, "k": a.k,
-            "n_isostatic": len(a.isostatic), "n_wheel_blocks": len(a.wheel_blocks),
+            "n_isostatic": len(a.isostatic_clusters), "n_wheel_blocks": len(a.wheel_blocks),
             "wraps": bool(a.region.wraps)}
 
 
@@ -95,32 +96,18 @@ def sweep_terms(network: ContactNetwork, sizes: ArrayLike, center: ArrayLike, *,
     ...             + sw.column("clusters") + sw.column("glue") + sw.column("special")))
     True
     """
-    from rigidpts.nullity import region_counts, validate_sizes
-    from rigidpts.rank.incremental import incremental_ranks
-
     t0 = time.perf_counter()
     sizes = np.asarray(sizes, dtype=float).ravel()
     if len(sizes) == 0:
         raise RegionError("no sizes given")
     center = np.asarray(center, dtype=float)
-    Boundary(1.0, tuple(center))
-    validate_sizes(network, sizes)
-    counts = region_counts(network, center, sizes)
-    whole = counts["whole"]
-    t_null = time.perf_counter()
-    dn = np.zeros(len(sizes), dtype=np.int64)
-    if (~whole).any():
-        part = incremental_ranks(network, center, sizes[~whole])
-        dn[~whole] = part.n_contacts - part.rank
-    if whole.any():
-        full = incremental_ranks(network, center, [network.packing.box.max()],
-                                 stress_rows=True)
-        dn[whole] = full.n_contacts[0] - full.rank[0]
+    nullities = sweep_nullity(network, sizes, center, "auto")  # one exact frontal pass
+    dn = nullities.nullities
     timings = dict.fromkeys(STEPS, 0.0)
-    timings["nullity"] = time.perf_counter() - t_null
+    timings["nullity"] = nullities.seconds
     records = []
     for k, R in enumerate(sizes):
-        if counts["n_interior"][k] == 0:
+        if nullities.records[k].n_interior == 0:
             records.append(_empty(R))
             continue
         a = RegionAnalysis(network, float(R), center, prime=prime)
@@ -130,11 +117,4 @@ def sweep_terms(network: ContactNetwork, sizes: ArrayLike, center: ArrayLike, *,
             a.check()
         for step, sec in a.timings.items():
             timings[step] += sec
-    return TermsSweep((float(center[0]), float(center[1])), records,
-                      time.perf_counter() - t0, timings)
-
-
-def sweep_terms_centers(network: ContactNetwork, sizes: ArrayLike, centers: ArrayLike,
-                        **kwargs: Any) -> list[TermsSweep]:
-    """:func:`sweep_terms` at each centre (rows of ``centers``)."""
-    return [sweep_terms(network, sizes, c, **kwargs) for c in np.atleast_2d(centers)]
+    return TermsSweep(nullities.center, records, time.perf_counter() - t0, timings)

@@ -188,6 +188,10 @@ def make_packing(
                 f"{where}: k must be a real scalar, got dtype {k_arr.dtype} shape {k_arr.shape}"
             )
         k_value = float(k_arr)
+    pos_shape = np.shape(positions)
+    if len(pos_shape) == 2 and pos_shape[1] != 2:
+        # the file formats are two-dimensional so far (dimensions = 2 in GSD)
+        raise InvalidPackingError(f"{where}: positions must have shape (N, 2), got {pos_shape}")
     try:
         return Packing(positions, radii, box, k_value, metadata)
     except InvalidPackingError as exc:

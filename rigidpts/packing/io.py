@@ -56,7 +56,7 @@ from rigidpts.packing.io_npz import (
     save_npz_packing,
     save_npz_packings,
 )
-from rigidpts.packing.model import Packing
+from rigidpts.packing.model import Packing, require_dim
 
 __all__ = [
     "PrecisionWarning",
@@ -138,7 +138,11 @@ def save_packings(path: str | os.PathLike[str], packings: Sequence[Packing]) -> 
     The ``.npz`` layout uses ``n_frames`` and ``frame{k}/`` keys, even for one packing; a
     ``.gsd`` file gets one frame per packing.
     """
-    if file_format(path) == "npz":
+    fmt = file_format(path)
+    for p in packings if isinstance(packings, list | tuple) else ():
+        if isinstance(p, Packing):
+            require_dim(p, 2, "writing .npz/.gsd files (3D files are not supported yet)")
+    if fmt == "npz":
         save_npz_packings(path, packings)
     else:
         save_gsd_packings(path, packings)
@@ -146,7 +150,10 @@ def save_packings(path: str | os.PathLike[str], packings: Sequence[Packing]) -> 
 
 def save_packing(path: str | os.PathLike[str], packing: Packing) -> None:
     """Write one packing, atomically (``.npz``: the single-packing layout)."""
-    if file_format(path) == "npz":
+    fmt = file_format(path)
+    if isinstance(packing, Packing):
+        require_dim(packing, 2, "writing .npz/.gsd files (3D files are not supported yet)")
+    if fmt == "npz":
         save_npz_packing(path, packing)
     else:
         save_gsd_packing(path, packing)

@@ -1,6 +1,9 @@
-"""The packing model: disks in a periodic rectangular box.
+"""The packing model: disks (d = 2) or spheres (d = 3) in a periodic rectangular box.
 
-Lengths are in units of the small-grain diameter ``d = 1``. The pair energy is harmonic,
+The dimension is a property of the data: ``positions`` has shape (N, d) and ``box`` shape
+(d,). Every stage reads ``packing.dim``; the generator, the pebble game, the cluster
+analysis, the pictures and the files are two-dimensional so far and say so when given
+d = 3. Lengths are in units of the small-grain diameter ``1``. The pair energy is harmonic,
 ``U_ij = (k/2) (1 - r_ij/s_ij)^2`` for ``r_ij < s_ij = R_i + R_j``, so the contact force
 magnitude is ``f_ij = (k/s_ij) (1 - r_ij/s_ij) >= 0`` along the unit normal.
 """
@@ -16,7 +19,10 @@ from scipy.spatial import cKDTree
 
 from rigidpts.errors import InvalidPackingError
 
-__all__ = ["Packing", "wrap_positions"]
+__all__ = ["Packing", "wrap_positions", "DIMENSIONS", "require_dim"]
+
+DIMENSIONS = (2, 3)
+"""The space dimensions a :class:`Packing` can have."""
 
 
 def _as_real_array(name: str, value: ArrayLike, ndim: int) -> NDArray[np.float64]:
@@ -50,18 +56,19 @@ def wrap_positions(positions: NDArray[np.float64], box: NDArray[np.float64]) -> 
 
 @dataclass(frozen=True, eq=False)
 class Packing:
-    """Disks with ``positions`` (N, 2) and ``radii`` (N,) in a periodic ``box`` (Lx, Ly).
+    """Disks with ``positions`` (N, 2) and ``radii`` (N,) in a periodic ``box`` (Lx, Ly);
+    spheres with positions (N, 3) in a box (Lx, Ly, Lz).
 
     Construction validates and wraps positions into ``[0, L)``; nothing else is changed.
 
     Parameters
     ----------
-    positions : array_like, shape (N, 2)
-        Disk centres; any real values, wrapped into the box.
+    positions : array_like, shape (N, d)
+        Grain centres (d = 2 or 3); any real values, wrapped into the box.
     radii : array_like, shape (N,)
         Disk radii (the small grain has radius 0.5).
-    box : array_like, shape (2,)
-        Box side lengths ``(Lx, Ly)``.
+    box : array_like, shape (d,)
+        Box side lengths ``(Lx, Ly)`` (or ``(Lx, Ly, Lz)``).
     k : float
         Spring constant of the harmonic repulsion.
     metadata : dict
@@ -91,10 +98,13 @@ class Packing:
         pos = _as_real_array("positions", self.positions, 2)
         radii = _as_real_array("radii", self.radii, 1)
         box = _as_real_array("box", self.box, 1)
-        if pos.shape[1] != 2:
-            raise InvalidPackingError(f"positions must have shape (N, 2), got {pos.shape}")
-        if box.shape != (2,):
-            raise InvalidPackingError(f"box must have shape (2,), got {box.shape}")
+        if pos.shape[1] not in DIMENSIONS:
+            raise InvalidPackingError(
+                f"positions must have shape (N, 2) or (N, 3), got {pos.shape}")
+        dim = pos.shape[1]
+        if box.shape != (dim,):
+            raise InvalidPackingError(
+                f"box must have shape ({dim},) for {dim}D positions, got {box.shape}")
         if radii.shape[0] != pos.shape[0]:
             raise InvalidPackingError(
                 f"radii has {radii.shape[0]} entries but positions has {pos.shape[0]} rows"
@@ -102,7 +112,7 @@ class Packing:
         if pos.shape[0] < 2:
             raise InvalidPackingError(f"a packing needs at least 2 grains, got {pos.shape[0]}")
         if np.any(radii <= 0):
-            raise InvalidPackingError(f"radii must be positive (min {radii.min()!r})")
+            raise InvalidPackingError(f"radii must be positive (min {float(radii.min()):g})")
         if np.any(box <= 0):
             raise InvalidPackingError(f"box lengths must be positive, got {box.tolist()}")
         if not (np.isfinite(self.k) and self.k > 0):
@@ -133,14 +143,21 @@ class Packing:
         return int(self.positions.shape[0])
 
     @property
+    def dim(self) -> int:
+        """Space dimension d (2: disks, 3: spheres)."""
+        return int(self.positions.shape[1])
+
+    @property
     def volume(self) -> float:
-        """Box area ``Lx * Ly``."""
-        return float(self.box[0] * self.box[1])
+        """Box volume: the area ``Lx * Ly`` in 2D, ``Lx * Ly * Lz`` in 3D."""
+        return float(np.prod(self.box))
 
     @property
     def phi(self) -> float:
-        """Packing fraction: total disk area over box area."""
-        return float(np.pi * np.sum(self.radii**2) / self.volume)
+        """Packing fraction: total grain area (volume) over box area (volume)."""
+        if self.dim == 2:
+            return float(np.pi * np.sum(self.radii**2) / self.volume)
+        return float(4.0 / 3.0 * np.pi * np.sum(self.radii**3) / self.volume)
 
     def with_positions(self, positions: ArrayLike, **metadata: Any) -> Packing:
         """A packing with the same radii and box, new positions and updated metadata."""
@@ -150,8 +167,28 @@ class Packing:
         """Affinely rescale positions and box (radii fixed) to packing fraction ``phi``."""
         if not (np.isfinite(phi) and phi > 0):
             raise InvalidPackingError(f"packing fraction must be positive, got {phi!r}")
-        factor = np.sqrt(self.phi / phi)
+        ratio = self.phi / phi
+        factor = np.sqrt(ratio) if self.dim == 2 else np.cbrt(ratio)
         return Packing(
             self.positions * factor, self.radii, self.box * factor, self.k,
             {**self.metadata, **metadata},
         )
+
+
+def require_dim(packing: Packing, dim: int, what: str) -> None:
+    """Raise :class:`InvalidPackingError` unless ``packing.dim == dim``.
+
+    For the stages that exist in one dimension only so far (``what`` names the stage).
+
+    Examples
+    --------
+    >>> p = Packing([[0.5, 0.5, 0.5], [1.4, 0.5, 0.5]], [0.5, 0.5], [3.0, 3.0, 3.0])
+    >>> p.dim, round(p.phi, 4)
+    (3, 0.0388)
+    >>> require_dim(p, 2, "the pebble game")
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.InvalidPackingError: the pebble game needs a 2D packing; this one is 3D
+    """
+    if packing.dim != dim:
+        raise InvalidPackingError(f"{what} needs a {dim}D packing; this one is {packing.dim}D")

@@ -10,20 +10,22 @@ layer                 what is drawn                                   computatio
 ``boundary``          the red square of side R                        none
 ``classes``           grains/contacts of the region coloured red      local determination,
                       (local), yellow (isostatic), green (undet.)     exact determined set
-``clusters``          one shade per green (and isostatic) cluster     + clusters
+``clusters``          one shade per (isostatic, underdetermined)      + clusters
+                      cluster
 ``wheels``            wheel-move blocks in blue                       + matroid blocks
 ====================  ==============================================  =====================
 
 Colour layers colour the grains, and the contacts when ``forces`` is drawn too. Boundary
-grains of the region have a dashed outline. Periodic images are drawn correctly: a disk
-near the box edge appears at each image that meets the view, and a contact across the
-edge is drawn from each image of its first end along its minimum-image vector.
+grains of the region have a dashed outline; rattlers are white. Both appear in the legend.
+Periodic images are drawn correctly: a disk near the box edge appears at each image that
+meets the view, and a contact across the edge is drawn from each image of its first end
+along its minimum-image vector.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -31,7 +33,12 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.patches import Circle, Patch, Rectangle
 from numpy.typing import ArrayLike, NDArray
 
+from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
+from rigidpts.packing.model import require_dim
+
+if TYPE_CHECKING:
+    from rigidpts.analysis import RegionAnalysis
 
 __all__ = [
     "LAYERS",
@@ -54,7 +61,7 @@ LINE = {"local": "#b2182b", "isostatic": "#b8860b", "undetermined": "#1b7837",
         "wheel": "#08519c", "outside": "#404040", "boundary": "#e31a1c"}
 """Contact (and boundary square) colours per class."""
 GREEN_SHADES = ("#66c2a5", "#a6d96a", "#1a9850", "#d9ef8b", "#b8e186", "#4dac26")
-"""One shade per green cluster (cycled)."""
+"""One shade per underdetermined cluster (cycled)."""
 YELLOW_SHADES = ("#ffd92f", "#fdae61", "#fee08b", "#e6ab02")
 """One shade per isostatic cluster (cycled)."""
 
@@ -102,7 +109,7 @@ def _images(points: NDArray, box: NDArray, win: tuple, pad: float) -> tuple[NDAr
     return np.concatenate(idx), np.concatenate(pos)
 
 
-def _colours(network: ContactNetwork, analysis: Any, layers: Sequence[str]):
+def _colours(network: ContactNetwork, analysis: RegionAnalysis | None, layers: Sequence[str]):
     """Grain fills, grain edge styles and contact colours from the chosen colour layers."""
     N = network.packing.n
     fill = np.full(N, FILL["outside"], dtype=object)
@@ -115,15 +122,15 @@ def _colours(network: ContactNetwork, analysis: Any, layers: Sequence[str]):
     region = analysis.region
     grains, contacts = region.grains, region.contacts
     dashed[region.boundary_grains] = True
-    gcol, ccls = analysis.grain_color, analysis.contact_class
+    gcol, ccls = analysis.grain_class, analysis.contact_class
     for k, name in enumerate(_CLASS):
         fill[grains[gcol == k]] = FILL[name]
         line[contacts[ccls == k]] = LINE[name]
         if np.any(gcol == k) or np.any(ccls == k):
             legend[name] = FILL[name]
     if "clusters" in layers:
-        for shades, clusters in ((YELLOW_SHADES, analysis.isostatic),
-                                 (GREEN_SHADES, analysis.green)):
+        for shades, clusters in ((YELLOW_SHADES, analysis.isostatic_clusters),
+                                 (GREEN_SHADES, analysis.underdetermined_clusters)):
             for k, cl in enumerate(clusters):
                 if cl.n_grains:
                     fill[cl.grains[_only_class(analysis, cl.grains, shades is GREEN_SHADES)]] \
@@ -134,20 +141,44 @@ def _colours(network: ContactNetwork, analysis: Any, layers: Sequence[str]):
             own = _exclusive_grains(analysis, b)
             fill[own] = FILL["wheel"]
             legend["wheel move"] = FILL["wheel"]
+    if network.rattler.any():
+        legend["rattler"] = FILL["rattler"]
     return fill, dashed, line, legend
 
 
-def _only_class(analysis: Any, grains: NDArray, green: bool) -> NDArray[np.bool_]:
+def _only_class(analysis: RegionAnalysis, grains: NDArray, green: bool) -> NDArray[np.bool_]:
     pos = np.searchsorted(analysis.region.grains, grains)
-    return analysis.grain_color[pos] == (2 if green else 1)
+    return analysis.grain_class[pos] == (2 if green else 1)
 
 
-def _exclusive_grains(analysis: Any, block: Any) -> NDArray[np.int64]:
+def _exclusive_grains(analysis: RegionAnalysis, block) -> NDArray[np.int64]:
     """Grains of a block none of whose undetermined contacts lie outside it (not hinges)."""
     net = analysis.network
-    others = np.setdiff1d(analysis.green[block.cluster].contacts, block.contacts)
+    others = np.setdiff1d(analysis.underdetermined_clusters[block.cluster].contacts,
+                          block.contacts)
     hinge = np.union1d(net.i[others], net.j[others])
     return np.setdiff1d(block.grains, hinge)
+
+
+def _region_of(network: ContactNetwork, size: float | None, center: ArrayLike | None,
+               analysis: RegionAnalysis | None) -> tuple[float | None, NDArray]:
+    """Size and centre of the drawing: from the arguments, else from ``analysis``; raise
+    :class:`~rigidpts.errors.RegionError` when both are given and disagree."""
+    box = network.packing.box
+    if analysis is None:
+        return size, box / 2 if center is None else np.asarray(center, dtype=float)
+    if analysis.network is not network:
+        raise RegionError("the analysis belongs to another contact network")
+    a_center = np.asarray(analysis.center, dtype=float)
+    if size is not None and float(size) != analysis.size:
+        raise RegionError(f"size {float(size):g} disagrees with the analysis (R ="
+                          f" {analysis.size:g}); pass one of them")
+    if center is not None:
+        offset = np.asarray(center, dtype=float) - a_center
+        if np.any(np.abs(offset - box * np.round(offset / box)) > 1e-12 * box):
+            raise RegionError(f"centre {[float(x) for x in np.ravel(center)]} disagrees with"
+                              f" the analysis (centre {a_center.tolist()}); pass one of them")
+    return analysis.size, a_center
 
 
 def draw_packing(
@@ -156,7 +187,7 @@ def draw_packing(
     size: float | None = None,
     center: ArrayLike | None = None,
     layers: Sequence[str] = DEFAULT_LAYERS,
-    analysis: Any | None = None,
+    analysis: RegionAnalysis | None = None,
     ax: Axes | None = None,
     view: str = "region",
     margin: float = 1.0,
@@ -170,12 +201,14 @@ def draw_packing(
     ----------
     network : ContactNetwork
     size, center : float, (float, float)
-        The boundary square (needed by ``boundary`` and the colour layers). ``center``
-        defaults to the box centre.
+        The boundary square (needed by ``boundary`` and the colour layers). Both default to
+        those of ``analysis`` when it is given (and must agree with it if given too);
+        otherwise ``center`` defaults to the box centre.
     layers : sequence of str
         Any of :data:`LAYERS`.
     analysis : RegionAnalysis, optional
-        Reuse an analysis of the same region (else one is made if a layer needs it).
+        Reuse an analysis of the region (else one is made if a layer needs it). It must be
+        an analysis of ``network``.
     ax : matplotlib Axes, optional
         Draw into it (default: a new figure).
     view : {"region", "box"}
@@ -203,11 +236,12 @@ def draw_packing(
     import matplotlib.pyplot as plt
 
     _check_layers(layers)
+    require_dim(network.packing, 2, "draw_packing")
     box = network.packing.box
-    center = box / 2 if center is None else np.asarray(center, dtype=float)
+    size, center = _region_of(network, size, center, analysis)
     needs = required_analysis(layers)
     if (needs or "boundary" in layers) and size is None:
-        raise ValueError("the boundary and colour layers need a size R")
+        raise ValueError("the boundary and colour layers need a size R (or an analysis)")
     if needs and analysis is None:
         from rigidpts.analysis import RegionAnalysis
 
@@ -252,9 +286,12 @@ def draw_packing(
     ax.set_xticks([])
     ax.set_yticks([])
     if legend and legend_items:
-        ax.legend(handles=[Patch(facecolor=c, edgecolor="#555555", label=k)
-                           for k, c in legend_items.items()], loc="upper right",
-                  fontsize="small", framealpha=0.9)
+        handles = [Patch(facecolor=c, edgecolor="#555555", label=k)
+                   for k, c in legend_items.items()]
+        if dashed.any():
+            handles.append(Patch(facecolor="none", edgecolor="#555555", linestyle="--",
+                                 label="boundary grain"))
+        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
     if title:
         ax.set_title(title)
     return ax

@@ -1,25 +1,22 @@
 """Exact rank of ``A(R)`` for the configuration exactly as stored.
 
-Every float64 is a dyadic rational ``M * 2**E``. With ``K`` the largest number of binary
-fraction digits among the coordinates and box lengths, ``X = 2**K x`` and ``B = 2**K L`` are
-integers, and so is every contact separation ``D = X_j + shift * B - X_i = 2**K d``, computed
-exactly (never from the rounded float ``vector``). Column ``c`` of ``A`` is ``1/|d_c|`` times
-the column with force entries ``-/+ d_c`` and stress entries ``d^a d^b``; scaling columns by
-``2**K |d_c|`` and the stress rows by ``2**K`` does not change the rank, and gives the
-integer matrix
+The matrix is the integer form of ``A(R)`` of :mod:`rigidpts.rank.integer` (exact
+separations ``D = 2**K d``, columns scaled by ``2**K |d_c|``: force rows ``-D``/``+D``,
+stress rows ``D^a D^b``), which has the rank of ``A(R)``. Its rank over ``Q`` is computed
 
-    force rows of ``i``: ``-D``,  force rows of ``j``: ``+D``,  stress rows: ``D^a D^b``
-
-(:func:`integer_matrix`), free of square roots. Its rank over ``Q`` is computed
-
-- ``method="modp"`` (default): modulo two random 63-bit primes with flint's ``nmod_mat``,
-  taking the larger rank. A rank mod ``p`` never exceeds the rank over ``Q`` and equals it
-  unless ``p`` divides a fixed nonzero maximal minor; see :func:`rank_of_integer_matrix` for
-  the probability bound, computed per matrix and reported in ``details``;
+- ``method="modp"`` (default): modulo two random 63-bit primes
+  (:data:`rigidpts.rank.primes.FLINT_BITS`) with flint's ``nmod_mat``, taking the larger
+  rank. A rank mod ``p`` never exceeds the rank over ``Q`` and equals it unless ``p``
+  divides a fixed nonzero maximal minor; see :func:`rank_of_integer_matrix` for the
+  probability bound, computed per matrix and reported in ``details``;
 - ``method="fmpz"``: fraction-free elimination over the integers (``fmpz_mat.rank``),
-  deterministic, practical up to a few hundred unknowns.
+  deterministic, practical up to a few hundred unknowns;
+- ``method="frontal"``: one frontal pass of the numba kernel
+  (:func:`rigidpts.rank.frontal.rank_mod_p_frontal`) modulo one 50-bit prime
+  (:data:`rigidpts.rank.primes.KERNEL_BITS`), in a given column order; memory follows the
+  front, so it suits large sparse matrices (whole systems, big clusters).
 
-Both first split the matrix into independent blocks
+The first two split the matrix into independent blocks
 (:func:`rigidpts.rank.numeric.connected_blocks`); the rank is the sum of the block ranks.
 """
 
@@ -27,7 +24,6 @@ from __future__ import annotations
 
 import math
 import operator
-import random
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
@@ -37,104 +33,48 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import Packing
+from rigidpts.rank.frontal import rank_mod_p_frontal
+from rigidpts.rank.integer import (
+    IntegerMatrix,
+    exact_integer_state,
+    exact_separations,
+    integer_matrix_from_separations,
+    separations_from_positions,
+)
 from rigidpts.rank.numeric import Block, connected_blocks
+from rigidpts.rank.primes import (
+    FLINT_BITS,
+    KERNEL_BITS,
+    KERNEL_PRIME_LIMIT,
+    check_prime,
+    random_primes,
+)
 from rigidpts.rank.result import RankResult
 
 __all__ = [
-    "DEFAULT_PRIME_BITS",
-    "DEFAULT_SEED",
-    "exact_integer_state",
     "exact_rank",
     "failure_bound",
     "integer_matrix",
     "integer_matrix_from_geometry",
-    "random_primes",
     "rank_mod_p",
     "rank_of_integer_matrix",
 ]
 
-DEFAULT_PRIME_BITS = 63
-"""Primes are drawn uniformly from ``[2**62, 2**63)`` (they fit an ``nmod_mat`` word)."""
-DEFAULT_SEED = 1_729
-"""Seed used when ``seed=None``, so that exact ranks are reproducible."""
-
-IntegerMatrix = tuple[NDArray[np.int64], NDArray[np.int64], list[int], tuple[int, int]]
-
-
-def random_primes(count: int = 2, seed: int | None = None,
-                  bits: int = DEFAULT_PRIME_BITS) -> list[int]:
-    """``count`` distinct primes drawn uniformly from ``[2**(bits-1), 2**bits)``.
-
-    Rejection sampling: random odd ``bits``-bit numbers are tested with flint's
-    ``is_prime`` (a proof for numbers below ``2**64``) until ``count`` primes are found,
-    so each accepted prime is uniform among the primes of the range.
-
-    Examples
-    --------
-    >>> ps = random_primes(2, seed=0)
-    >>> len(ps), all(2**62 <= p < 2**63 for p in ps), ps == random_primes(2, seed=0)
-    (2, True, True)
-    """
-    if not 3 <= bits <= 64:
-        raise ValueError(f"bits must be in [3, 64] (a word-size modulus), got {bits}")
-    rng = random.Random(DEFAULT_SEED if seed is None else seed)
-    out: list[int] = []
-    while len(out) < count:
-        cand = rng.getrandbits(bits - 1) | (1 << (bits - 1)) | 1
-        if cand not in out and flint.fmpz(cand).is_prime():
-            out.append(cand)
-    return out
-
-
-def _float_to_ratio(v: float) -> tuple[int, int]:
-    num, den = float(v).as_integer_ratio()
-    return num, den.bit_length() - 1  # den is a power of two
-
-
-def exact_integer_state(packing: Packing) -> tuple[NDArray[np.object_], NDArray[np.object_], int]:
-    """Positions and box as exact integers in units of ``2**-K``.
-
-    Returns
-    -------
-    pos_int : ndarray of Python int, shape (N, 2)
-        ``2**K * positions``, exactly.
-    box_int : ndarray of Python int, shape (2,)
-        ``2**K * box``, exactly.
-    K : int
-        The smallest ``K >= 0`` making all of them integers.
-
-    Examples
-    --------
-    >>> p = Packing([[0.5, 0.25], [1.5, 0.75]], [0.5, 0.5], [3.0, 3.0])
-    >>> pos, box, k = exact_integer_state(p)
-    >>> pos.tolist(), box.tolist(), k
-    ([[2, 1], [6, 3]], [12, 12], 2)
-    """
-    flat = [_float_to_ratio(v) for v in packing.positions.ravel().tolist()]
-    boxr = [_float_to_ratio(v) for v in packing.box.tolist()]
-    k = max(e for _, e in flat + boxr)
-    pos = np.empty(len(flat), dtype=object)
-    pos[:] = [num << (k - e) for num, e in flat]
-    box = np.empty(2, dtype=object)
-    box[:] = [num << (k - e) for num, e in boxr]
-    return pos.reshape(-1, 2), box, k
-
-
-def _as_int_list(name: str, value: Any, ndim: int) -> list:
-    """Exact Python ints from an int or object array: (N, 2) rows if ndim == 2, else (2,)."""
+def _as_int_array(name: str, value: Any, shape_ok: Callable[[tuple], bool], want: str
+                  ) -> NDArray[np.object_]:
+    """Exact Python ints from an int or object array of an accepted shape."""
     arr = np.asarray(value)
     if arr.dtype.kind not in "iuO":
         raise TypeError(f"{name} must hold exact integers, got dtype {arr.dtype}")
-    want = "(N, 2)" if ndim == 2 else "(2,)"
-    if (arr.ndim != 2 or arr.shape[1] != 2) if ndim == 2 else arr.shape != (2,):
+    if not shape_ok(arr.shape):
         raise ValueError(f"{name} has shape {arr.shape}, expected {want}")
     flat = arr.ravel().tolist()
     for x in flat:
         if isinstance(x, bool) or not isinstance(x, int | np.integer):
             raise TypeError(f"{name} must hold exact integers, found {x!r}")
-    flat = [int(x) for x in flat]
-    return flat if ndim == 1 else [flat[k:k + 2] for k in range(0, len(flat), 2)]
+    out = np.empty(len(flat), dtype=object)
+    out[:] = [int(x) for x in flat]
+    return out.reshape(arr.shape)
 
 
 def integer_matrix_from_geometry(
@@ -147,28 +87,24 @@ def integer_matrix_from_geometry(
     ----------
     i, j : array_like of int, shape (n,)
         Contact end grains (the network's arrays).
-    shift : array_like of int, shape (n, 2)
+    shift : array_like of int, shape (n, d)
         Image shifts: ``D = X_j + shift * B - X_i``.
-    pos_int : array_like of int, shape (N, 2)
+    pos_int : array_like of int, shape (N, d)
         Exact integer positions (int64 or Python ints; any scale, e.g. random integers
         for a generic rank).
-    box_int : array_like of int, shape (2,)
+    box_int : array_like of int, shape (d,)
         Exact integer box lengths in the same units.
     contacts : array_like of int
         Contact indices; column ``k`` is ``contacts[k]``.
     grains : array_like of int
-        Distinct constraint grains; rows ``2k``, ``2k+1`` (x, y) belong to ``grains[k]``.
+        Distinct constraint grains; rows ``d k .. d k + d - 1`` belong to ``grains[k]``.
     stress_rows : bool
-        Append three rows ``D^x D^x``, ``D^x D^y``, ``D^y D^y`` (xx, xy, yy).
+        Append the stress rows ``D^a D^b`` (xx, xy, yy in 2D).
 
     Returns
     -------
-    rows, cols : ndarray of int64
-        Coordinates of the nonzero entries (no duplicates).
-    values : list of int
-        The entries, exact Python integers.
-    shape : (int, int)
-        ``(2 * len(grains) + 3 * stress_rows, len(contacts))``.
+    rows, cols, values, shape
+        As :func:`rigidpts.rank.integer.integer_matrix_from_separations`.
 
     Examples
     --------
@@ -180,52 +116,17 @@ def integer_matrix_from_geometry(
     >>> shape, len(v), v[:4]
     ((6, 3), 10, [-2, 2, -1, -2])
     """
-    ii = np.asarray(i, dtype=np.int64).ravel().tolist()
-    jj = np.asarray(j, dtype=np.int64).ravel().tolist()
-    ss = np.asarray(shift, dtype=np.int64).reshape(-1, 2).tolist()
-    if not len(ii) == len(jj) == len(ss):
+    i = np.asarray(i, dtype=np.int64).ravel()
+    j = np.asarray(j, dtype=np.int64).ravel()
+    box = _as_int_array("box_int", box_int, lambda s: len(s) == 1 and s[0] in (2, 3),
+                        "(2,) or (3,)")
+    d = len(box)
+    pos = _as_int_array("pos_int", pos_int, lambda s: len(s) == 2 and s[1] == d, f"(N, {d})")
+    shift = np.asarray(shift, dtype=np.int64)
+    if not (len(i) == len(j) and shift.size == d * len(i)):
         raise ValueError("i, j and shift must describe the same number of contacts")
-    pos = _as_int_list("pos_int", pos_int, 2)
-    bx, by = _as_int_list("box_int", box_int, 1)
-    n_grains = len(pos)
-    contacts = np.asarray(contacts, dtype=np.int64).ravel()
-    grains = np.asarray(grains, dtype=np.int64).ravel()
-    if len(contacts) and (contacts.min() < 0 or contacts.max() >= len(ii)):
-        raise ValueError(f"contact index out of range [0, {len(ii)})")
-    if len(grains) and (grains.min() < 0 or grains.max() >= n_grains):
-        raise ValueError(f"grain index out of range [0, {n_grains})")
-    if len(np.unique(grains)) != len(grains):
-        raise ValueError("grains must be distinct")
-    row_of = np.full(n_grains, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
-    row_of = row_of.tolist()
-    s0 = 2 * len(grains)
-    rows: list[int] = []
-    cols: list[int] = []
-    vals: list[int] = []
-
-    def put(r: int, col: int, v: int) -> None:
-        if v:
-            rows.append(r)
-            cols.append(col)
-            vals.append(v)
-
-    for col, c in enumerate(contacts.tolist()):
-        a, b = ii[c], jj[c]
-        dx = pos[b][0] + ss[c][0] * bx - pos[a][0]
-        dy = pos[b][1] + ss[c][1] * by - pos[a][1]
-        if a != b:  # a self-image contact exerts no net force on its grain
-            for g, sign in ((a, -1), (b, 1)):
-                k = row_of[g]
-                if k >= 0:
-                    put(2 * k, col, sign * dx)
-                    put(2 * k + 1, col, sign * dy)
-        if stress_rows:
-            put(s0, col, dx * dx)
-            put(s0 + 1, col, dx * dy)
-            put(s0 + 2, col, dy * dy)
-    shape = (s0 + 3 * bool(stress_rows), len(contacts))
-    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64), vals, shape
+    D = separations_from_positions(i, j, shift, pos, box)
+    return integer_matrix_from_separations(D, i, j, contacts, grains, len(pos), stress_rows)
 
 
 def integer_matrix(
@@ -241,11 +142,12 @@ def integer_matrix(
     network : ContactNetwork
     contacts, grains, stress_rows
         As in :func:`integer_matrix_from_geometry`.
-    positions_override : array of int (N, 2), or callable, optional
+    positions_override : array of int (N, d), or callable, optional
         Replace the positions: an integer array (then ``box_override`` is required, in the
         same units), or ``f(pos_int, box_int) -> pos_int'`` receiving the exact integer
-        state of :func:`exact_integer_state` and returning integer positions in its units.
-    box_override : array of int (2,), optional
+        state of :func:`~rigidpts.rank.integer.exact_integer_state` and returning integer
+        positions in its units.
+    box_override : array of int (d,), optional
         Integer box to use with ``positions_override``.
 
     Returns
@@ -256,8 +158,10 @@ def integer_matrix(
     if positions_override is None:
         if box_override is not None:
             raise ValueError("box_override needs positions_override")
-        pos, box, _ = exact_integer_state(network.packing)
-    elif callable(positions_override):
+        D, _ = exact_separations(network)
+        return integer_matrix_from_separations(D, network.i, network.j, contacts, grains,
+                                               network.packing.n, stress_rows)
+    if callable(positions_override):
         pos, box, _ = exact_integer_state(network.packing)
         pos = positions_override(pos, box)
         box = box if box_override is None else box_override
@@ -297,13 +201,6 @@ def _block_rank(block: Block, values: list[int], p: int | None) -> int:
     return int(mat.rank())
 
 
-def _check_prime(p: int) -> int:
-    p = int(p)
-    if not 2 <= p < 2**64 or not flint.fmpz(p).is_prime():
-        raise ValueError(f"modulus must be a prime below 2**64, got {p}")
-    return p
-
-
 def rank_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
                shape: tuple[int, int], p: int) -> int:
     """Rank over ``F_p`` of the integer matrix given by its nonzero entries.
@@ -319,7 +216,7 @@ def rank_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
     >>> rank_mod_p([0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 3, 13], (2, 2), 7)
     1
     """
-    p = _check_prime(p)
+    p = check_prime(p)
     values, blocks = _blocks(rows, cols, values, shape)
     return sum(_block_rank(b, values, p) for b in blocks)
 
@@ -347,7 +244,7 @@ def _prime_count_lower(bits: int) -> float:
     return max(hi / math.log(hi) - 1.25506 * lo / math.log(lo), 0.0)
 
 
-def failure_bound(log2_minor: float, n_primes: int, bits: int = DEFAULT_PRIME_BITS) -> float:
+def failure_bound(log2_minor: float, n_primes: int, bits: int = FLINT_BITS) -> float:
     """Probability bound that all ``n_primes`` random primes underestimate the rank.
 
     A prime of the range is ``>= 2**(bits-1)``, so at most ``t = log2_minor / (bits-1)`` of
@@ -363,9 +260,10 @@ def failure_bound(log2_minor: float, n_primes: int, bits: int = DEFAULT_PRIME_BI
 
 def rank_of_integer_matrix(
     rows: ArrayLike, cols: ArrayLike, values: Sequence[int], shape: tuple[int, int], *,
-    method: Literal["modp", "fmpz"] = "modp",
+    method: Literal["modp", "fmpz", "frontal"] = "modp",
     primes: Sequence[int] | None = None,
     seed: int | None = None,
+    order: ArrayLike | None = None,
 ) -> RankResult:
     """Exact rank over ``Q`` of an integer matrix given by its nonzero entries.
 
@@ -373,14 +271,19 @@ def rank_of_integer_matrix(
     ----------
     rows, cols, values, shape
         As returned by :func:`integer_matrix` (values are Python ints of any size).
-    method : {"modp", "fmpz"}
+    method : {"modp", "fmpz", "frontal"}
         ``"modp"``: the largest rank over ``F_p`` for the given ``primes`` (default: two
-        primes from :func:`random_primes` with ``seed``). ``"fmpz"``: deterministic rank
-        over the integers.
+        primes from :func:`~rigidpts.rank.primes.random_primes` with ``seed``).
+        ``"fmpz"``: deterministic rank over the integers. ``"frontal"``: the rank over
+        ``F_p`` by one frontal pass, ``p`` the first of ``primes`` (below ``2^50``; default
+        one random 50-bit prime with ``seed``), columns inserted in ``order``.
     primes : sequence of int, optional
         Primes below ``2**64`` to use with ``"modp"``.
+    order : array_like of int, optional
+        ``"frontal"`` only: the column insertion order (a sweep line keeps it fast).
     seed : int, optional
-        Seed for the random primes (``None``: :data:`DEFAULT_SEED`, reproducible).
+        Seed for the random primes (``None``: :data:`rigidpts.rank.primes.DEFAULT_SEED`,
+        reproducible).
 
     Returns
     -------
@@ -424,32 +327,40 @@ def rank_of_integer_matrix(
     }
     if method == "fmpz":
         rank = sum(_block_rank(b, values, None) for b in blocks)
-    elif method == "modp":
+    elif method in ("modp", "frontal"):
         random_choice = primes is None
         if random_choice:
-            primes = random_primes(2, seed)
-        primes = [_check_prime(p) for p in primes]
+            primes = (random_primes(2, seed) if method == "modp"
+                      else random_primes(1, seed, bits=KERNEL_BITS))
+        limit = 2**64 if method == "modp" else KERNEL_PRIME_LIMIT
+        primes = [check_prime(p, limit) for p in primes]
         if not primes:
             raise ValueError("need at least one prime")
-        ranks = [sum(_block_rank(b, values, p) for b in blocks) for p in primes]
+        if method == "modp":
+            ranks = [sum(_block_rank(b, values, p) for b in blocks) for p in primes]
+        else:
+            primes = primes[:1]
+            ranks = [rank_mod_p_frontal(rows, cols, values, (m, n), primes[0], order)]
         rank = max(ranks)
         log2_h = _log2_hadamard(np.asarray(rows, np.int64).ravel(),
                                 np.asarray(cols, np.int64).ravel(), values)
         details.update(primes=primes, ranks_mod_p=ranks, log2_hadamard=log2_h,
                        ranks_disagree=len(set(ranks)) > 1)
         if random_choice:
-            details["failure_probability_bound"] = failure_bound(log2_h, len(primes))
+            bits = FLINT_BITS if method == "modp" else KERNEL_BITS
+            details["failure_probability_bound"] = failure_bound(log2_h, len(primes), bits)
     else:
-        raise ValueError(f"method must be 'modp' or 'fmpz', got {method!r}")
+        raise ValueError(f"method must be 'modp', 'fmpz' or 'frontal', got {method!r}")
     return RankResult(rank, n, n - rank, method, time.perf_counter() - t0, details=details)
 
 
 def exact_rank(
     network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike,
     stress_rows: bool = False, *,
-    method: Literal["modp", "fmpz"] = "modp",
+    method: Literal["modp", "fmpz", "frontal"] = "modp",
     primes: Sequence[int] | None = None,
     seed: int | None = None,
+    order: ArrayLike | None = None,
     positions_override: Any | Callable[[NDArray, NDArray], Any] | None = None,
     box_override: Any | None = None,
 ) -> RankResult:
@@ -457,7 +368,7 @@ def exact_rank(
 
     Builds :func:`integer_matrix` (``contacts``, ``grains``, ``stress_rows`` and the
     overrides as there) and ranks it with :func:`rank_of_integer_matrix` (``method``,
-    ``primes``, ``seed`` as there). ``seconds`` includes the build;
+    ``primes``, ``seed``, ``order`` as there). ``seconds`` includes the build;
     ``details["build_seconds"]`` is the build alone.
 
     Examples
@@ -480,7 +391,7 @@ def exact_rank(
         positions_override=positions_override, box_override=box_override)
     t_build = time.perf_counter() - t0
     res = rank_of_integer_matrix(rows, cols, values, shape, method=method, primes=primes,
-                                 seed=seed)
+                                 seed=seed, order=order)
     details = {**res.details, "build_seconds": t_build, "stress_rows": bool(stress_rows)}
     return RankResult(res.rank, res.n_columns, res.nullity, res.method,
                       time.perf_counter() - t0, details=details)

@@ -8,7 +8,8 @@ growing ``R`` only adds columns. So for nested squares at one centre,
 
 and the nullity ``dn(R)`` counts the inserted columns that were dependent on earlier ones.
 
-This module does that pass as a *frontal* Gaussian elimination over F_p (p a ~50-bit prime):
+This module does that pass as a *frontal* Gaussian elimination over F_p (p a ~50-bit prime,
+:data:`rigidpts.rank.primes.KERNEL_BITS`):
 the active basis is kept in reduced column-echelon form on the rows that are still *open*
 (grains that can still receive a new column). When a grain becomes interior all its contacts
 are in, its rows *close*, and the span is replaced by its intersection with ``{x_r = 0}``,
@@ -20,19 +21,29 @@ The arithmetic is exact over F_p; the rank over F_p is a lower bound on the rank
 equals it unless ``p`` divides every maximal non-zero minor (see ``docs/rank.md`` for the
 probability bound). ``run_frontal`` is the numba kernel; ``frontal_rank_reference`` is a
 plain Python implementation of the same pass used by the tests.
+
+The same pass ranks any sparse matrix (:func:`rank_mod_p_frontal`): insert its columns in
+a chosen order and close each row right after the last column that touches it. A sweep-line
+order (contacts sorted by position) keeps the front, and so the work, small.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.rank.primes import KERNEL_PRIME_LIMIT, check_prime
 
 __all__ = [
     "DEFAULT_PRIME",
     "mulmod",
     "invmod",
     "run_frontal",
+    "columns_mod_p",
+    "rank_mod_p_frontal",
     "frontal_rank_reference",
     "EVENT_RECORD",
     "EVENT_INSERT",
@@ -216,6 +227,72 @@ def run_frontal(
             free[n_free] = s
             n_free += 1
     return rec_inserted, rec_rank, independent, peak
+
+
+def columns_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int], n_cols: int,
+                  p: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """CSC arrays ``(col_ptr, col_rows, col_vals)`` of a matrix given by its entries,
+    values reduced into ``[0, p)`` (Python ``int % p``, exact for integers of any size).
+
+    Examples
+    --------
+    >>> [a.tolist() for a in columns_mod_p([1, 0, 0], [1, 0, 1], [3, -1, 5], 2, 7)]
+    [[0, 1, 3], [0, 1, 0], [6, 3, 5]]
+    """
+    rows = np.asarray(rows, dtype=np.int64).ravel()
+    cols = np.asarray(cols, dtype=np.int64).ravel()
+    order = np.argsort(cols, kind="stable")
+    vals = np.array([int(values[k]) % p for k in order.tolist()], dtype=np.int64)
+    ptr = np.zeros(int(n_cols) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cols, minlength=int(n_cols)), out=ptr[1:])
+    return ptr, rows[order], vals.reshape(-1)
+
+
+def rank_mod_p_frontal(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
+                       shape: tuple[int, int], p: int, order: ArrayLike | None = None) -> int:
+    """Rank over ``F_p`` (``p < 2^50``) of a sparse matrix by one frontal pass.
+
+    Columns are inserted in ``order`` (a permutation of the columns; default the natural
+    order) and every row is closed right after the last column with an entry in it, so
+    memory and time follow the front (rows touched but not finished), not the matrix.
+
+    Examples
+    --------
+    >>> rank_mod_p_frontal([0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 3, 6], (2, 2), DEFAULT_PRIME)
+    1
+    >>> rank_mod_p_frontal([0, 1, 2], [0, 1, 2], [1, 1, 1], (3, 3), DEFAULT_PRIME, [2, 0, 1])
+    3
+    """
+    p = check_prime(p, KERNEL_PRIME_LIMIT, "the frontal kernel's prime")
+    m, n = (int(x) for x in shape)
+    rows = np.asarray(rows, dtype=np.int64).ravel()
+    cols = np.asarray(cols, dtype=np.int64).ravel()
+    if n == 0 or len(rows) == 0:
+        return 0
+    order = np.arange(n) if order is None else np.asarray(order, dtype=np.int64).ravel()
+    if len(order) != n or not np.array_equal(np.sort(order), np.arange(n)):
+        raise ValueError("order must be a permutation of the columns")
+    at = np.empty(n, dtype=np.int64)
+    at[order] = np.arange(n)  # insertion position of every column
+    col_ptr, col_rows, col_vals = columns_mod_p(rows, at[cols], values, n, p)
+    first = np.full(m, n, dtype=np.int64)
+    last = np.full(m, -1, dtype=np.int64)
+    np.minimum.at(first, rows, at[cols])
+    np.maximum.at(last, rows, at[cols])
+    used = np.flatnonzero(last >= 0)
+    # insert column t, then close the rows it finishes; one record at the end
+    thr = np.concatenate([np.arange(n), last[used], [n]])
+    kind = np.concatenate([np.full(n, EVENT_INSERT), np.full(len(used), EVENT_CLOSE),
+                           [EVENT_RECORD]]).astype(np.int64)
+    index = np.concatenate([np.arange(n), used, [0]]).astype(np.int64)
+    ev = np.lexsort((kind, thr))
+    delta = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(delta, first[used], 1)
+    np.add.at(delta, last[used] + 1, -1)
+    capacity = int(np.cumsum(delta).max()) + 2
+    _, rank, _, _ = run_frontal(col_ptr, col_rows, col_vals, m, kind[ev], index[ev],
+                                np.int64(p), capacity)
+    return int(rank[0])
 
 
 def frontal_rank_reference(

@@ -1,38 +1,109 @@
-"""Generic rank of ``A(R)`` by random integer positions modulo a large prime.
+"""Generic rank of ``A(R)``: the rule in one place, and its two algorithms.
 
-The pebble game counts (2,3)-sparsity, which is the generic rank of a *finite* plane
-framework only. A region that wraps around the periodic box, or the whole periodic system,
-is a periodic framework: its rigidity matrix has entries ``d = x_j + shift * L - x_i`` that
-depend on the lattice through the shifts, and its generic rank is not a (2,3) count of the
-orbit graph (a fixed lattice leaves two trivial motions, not three).
+:func:`generic_rank` is the one entry point. A framework that does not wrap around the
+periodic box (and has no stress rows) is a plane bar framework: the (2,3) pebble game gives
+its generic rank exactly (Laman; 2D only). A wrapped region, or the whole periodic system
+with its stress rows, is a periodic framework: its rigidity matrix has entries
+``d = x_j + shift * L - x_i`` that depend on the lattice through the shifts, and its generic
+rank is not a (2,3) count of the orbit graph (a fixed lattice leaves ``d`` trivial motions,
+not ``d(d+1)/2``). There, and in 3D, the combinatorics (which contacts, which grains, which
+periodic shifts) are kept and the positions and the lattice are drawn at random from
+``F_p``; the integer matrix (:mod:`rigidpts.rank.integer`) of those separations is ranked
+by one frontal pass (:func:`rigidpts.rank.frontal.rank_mod_p_frontal`). Rank can only drop
+at special positions, so the result never exceeds the generic rank, and by Schwartz-Zippel
+it is smaller with probability at most ``(r + d + 1) / p`` (``r`` the generic rank;
+force-row entries have degree 1 and stress-row entries degree 2 in the coordinates).
 
-:func:`generic_rank_randomized` keeps the combinatorics (which contacts, which grains, which
-periodic shifts) and draws the grain positions and the lattice at random from the field
-``F_p``, ``p`` a random 62-bit prime. The matrix is then built over ``F_p`` and its rank
-computed with python-flint, block by block over the connected components of its
-row/column graph. Rank can only drop at special positions, so the result never exceeds the
-generic rank, and by Schwartz-Zippel it is smaller with probability at most
-``(r + 3) / (p - 1) < 2**-48`` for ``r < 10**4`` (``r`` the generic rank; force-row entries
-have degree 1 and stress-row entries degree 2 in the coordinates, so an ``r x r`` minor has
-degree at most ``r + 3``).
-
-The module also keeps two plain references for tests: a float rigidity matrix at random
-real positions (SVD rank) and a brute-force Laman count.
+:func:`generic_rank_randomized` is the same randomized rank on plain arrays (python-flint,
+63-bit primes); the module also keeps two plain references for tests: a float rigidity
+matrix at random real positions (SVD rank) and a brute-force Laman count.
 """
 
 from __future__ import annotations
 
 from itertools import combinations
 
-import flint
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.rank.exact import random_primes, rank_mod_p
+from rigidpts.network import ContactNetwork
+from rigidpts.rank.echelon import sweep_order
+from rigidpts.rank.exact import rank_mod_p
+from rigidpts.rank.frontal import rank_mod_p_frontal
+from rigidpts.rank.integer import (
+    integer_matrix_from_separations,
+    random_separations,
+    separations_from_positions,
+)
+from rigidpts.rank.primes import FLINT_BITS, check_prime, kernel_primes, random_primes
+from rigidpts.region import contacts_wrap
 
-__all__ = ["generic_rank_randomized", "generic_rank_float", "laman_rank_bruteforce"]
+__all__ = ["generic_rank", "generic_rank_randomized", "generic_rank_float",
+           "laman_rank_bruteforce"]
 
-_PRIME_BITS = 62  # python-flint nmod_mat takes word-size moduli; ranks at 62 bits cost ~31's
+
+def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike, *,
+                 stress_rows: bool = False, wraps: bool | None = None,
+                 center: ArrayLike | None = None, seed: int = 0,
+                 prime: int | None = None) -> int:
+    """Generic rank of the framework with joints ``grains`` and bars ``contacts``.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    contacts, grains : array_like of int
+        Variable contacts (network indices) and constraint grains (distinct).
+    stress_rows : bool
+        Add the ``d(d+1)/2`` stress rows (the whole periodic system).
+    wraps : bool, optional
+        Whether the contacts wrap around the torus; decided exactly
+        (:func:`rigidpts.region.contacts_wrap`) when not given.
+    center : array_like, optional
+        Centre of the sweep-line elimination order (default the box centre); changes the
+        cost, never the rank.
+    seed : int
+        Seed of the random positions and lattice.
+    prime : int, optional
+        A prime below ``2^50`` (default: the second of
+        :func:`~rigidpts.rank.primes.kernel_primes`).
+
+    Returns
+    -------
+    int
+        Exact for a planar 2D framework; otherwise never above the generic rank, and below
+        it with probability ``<= (rank + d + 1) / p``.
+
+    Examples
+    --------
+    The four-grain K4 has one self-stress, generically and in this embedding:
+
+    >>> from rigidpts.packing import Packing
+    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
+    ...             [4.0, 4.0])
+    >>> net = ContactNetwork(p)
+    >>> generic_rank(net, range(6), range(4), wraps=False)
+    5
+    >>> generic_rank(net, range(6), range(4), wraps=True)
+    5
+    """
+    contacts = np.asarray(contacts, dtype=np.int64).ravel()
+    grains = np.asarray(grains, dtype=np.int64).ravel()
+    if wraps is None:
+        wraps = contacts_wrap(network, contacts)
+    if network.dim == 2 and not wraps and not stress_rows:
+        from rigidpts.indexing import inverse_index
+        from rigidpts.rank.pebble import pebble_game
+
+        row_of = inverse_index(grains, network.packing.n)
+        u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
+        return int(pebble_game(len(grains), u, v, components=False).generic_rank)
+    prime = kernel_primes()[1] if prime is None else int(prime)
+    D = random_separations(network, prime, seed)
+    rows, cols, vals, shape = integer_matrix_from_separations(
+        D, network.i, network.j, contacts, grains, network.packing.n, stress_rows)
+    center = network.packing.box / 2 if center is None else center
+    return rank_mod_p_frontal(rows, cols, vals, shape, prime,
+                              sweep_order(network, contacts, center))
 
 
 def _index(sel: ArrayLike | None, size: int, name: str) -> NDArray[np.int64]:
@@ -54,45 +125,19 @@ def _index(sel: ArrayLike | None, size: int, name: str) -> NDArray[np.int64]:
 
 
 def _combinatorics(i, j, shift, n_grains, box, contacts, grains):
-    """Validate the inputs; return ``i, j, shift`` of the chosen contacts and the row map."""
+    """Validate the inputs; return ``i, j, shift``, the chosen columns and rows."""
+    box = np.asarray(box, np.float64)
+    if box.shape not in ((2,), (3,)) or not np.all(box > 0):
+        raise ValueError(f"box must be two (or three) positive lengths, got {box.tolist()}")
+    d = len(box)
     i, j = np.asarray(i, np.int64).reshape(-1), np.asarray(j, np.int64).reshape(-1)
-    shift = np.asarray(shift, np.int64).reshape(-1, 2)
+    shift = np.asarray(shift, np.int64).reshape(-1, d)
     if not (i.shape == j.shape and shift.shape[0] == i.shape[0]):
         raise ValueError("i, j and shift must describe the same number of contacts")
     if i.size and (min(i.min(), j.min()) < 0 or max(i.max(), j.max()) >= n_grains):
         raise ValueError(f"grain indices must lie in 0..{n_grains - 1}")
-    box = np.asarray(box, np.float64)
-    if box.shape != (2,) or not np.all(box > 0):
-        raise ValueError(f"box must be two positive lengths, got {box.tolist()}")
-    cols = _index(contacts, i.shape[0], "contacts")
-    rows = _index(grains, n_grains, "grains")
-    row_of = np.full(n_grains, -1, np.int64)
-    row_of[rows] = np.arange(rows.shape[0])
-    return i[cols], j[cols], shift[cols], row_of, rows.shape[0]
-
-
-def _triplets(d: NDArray, i: NDArray, j: NDArray, row_of: NDArray, n_joint: int,
-              stress_rows: bool) -> tuple[NDArray, NDArray, NDArray]:
-    """Nonzero pattern of the matrix with columns ``d`` (``-d`` at i's rows, ``+d`` at j's).
-
-    ``d`` may hold Python ints (object dtype) or floats; the values keep that dtype. Stress
-    rows ``2 n_joint + (0, 1, 2)`` hold ``d_x d_x, d_x d_y, d_y d_y``.
-    """
-    col = np.arange(i.shape[0], dtype=np.int64)
-    rows, cols, vals = [], [], []
-    force = i != j  # a grain touching its own image gets -d + d = 0 in its force rows
-    for end, sign in ((i, -1), (j, 1)):
-        has = (row_of[end] >= 0) & force
-        for axis in (0, 1):
-            rows.append(2 * row_of[end[has]] + axis)
-            cols.append(col[has])
-            vals.append(sign * d[has, axis])
-    if stress_rows:
-        for k, (a, b) in enumerate(((0, 0), (0, 1), (1, 1))):
-            rows.append(np.full(col.shape[0], 2 * n_joint + k, np.int64))
-            cols.append(col)
-            vals.append(d[:, a] * d[:, b])
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    return i, j, shift, _index(contacts, i.shape[0], "contacts"), \
+        _index(grains, n_grains, "grains")
 
 
 def generic_rank_randomized(
@@ -103,37 +148,39 @@ def generic_rank_randomized(
 ) -> int:
     """Generic rank of ``A(R)`` for the given combinatorics, periodic shifts included.
 
-    Columns are the ``contacts`` (indices into ``i, j, shift`` or a mask), rows two per grain
-    of ``grains`` (constraint grains) plus, if ``stress_rows``, three lattice rows (xx, xy,
-    yy). Positions and the (rectangular) lattice are drawn uniformly from ``F_p`` and
-    ``d = x_j + shift * L - x_i`` is used unnormalised (column scaling keeps the rank).
+    Columns are the ``contacts`` (indices into ``i, j, shift`` or a mask), rows ``d`` per
+    grain of ``grains`` (constraint grains) plus, if ``stress_rows``, the ``d(d+1)/2``
+    lattice rows (xx, xy, yy in 2D). Positions and the (rectangular) lattice are drawn
+    uniformly from ``F_p`` and ``d = x_j + shift * L - x_i`` is used unnormalised (column
+    scaling keeps the rank).
 
     Parameters
     ----------
     i, j : array_like of int
         Contact endpoints (grain indices), for all contacts of the network.
-    shift : array_like of int, shape (n, 2)
+    shift : array_like of int, shape (n, d)
         Periodic image offsets, as in :class:`~rigidpts.network.ContactNetwork`.
     n_grains : int
         Number of grains N.
-    box : array_like, shape (2,)
+    box : array_like, shape (d,)
         The box, validated only: the rank is invariant under an affine map of positions and
         lattice together, so any non-singular lattice gives the same generic rank, and a
         random one is used.
     contacts, grains : array_like of int or bool, optional
         Variable contacts and constraint grains; None means all.
     stress_rows : bool
-        Append the three stress rows (the whole system with lattice degrees of freedom).
+        Append the stress rows (the whole system with lattice degrees of freedom).
     seed : int or Generator, optional
         Seeds the positions and the prime.
     prime : int, optional
-        A prime below ``2**63`` to use instead of a random 62-bit one.
+        A prime below ``2**63`` to use instead of a random 63-bit one
+        (:data:`~rigidpts.rank.primes.FLINT_BITS`).
 
     Returns
     -------
     int
         The rank; never above the generic rank, below it with probability
-        ``<= (rank + 3) / (p - 1)``.
+        ``<= (rank + d + 1) / (p - 1)``.
 
     Examples
     --------
@@ -155,21 +202,20 @@ def generic_rank_randomized(
     19
     """
     n_grains = int(n_grains)
-    i, j, shift, row_of, n_joint = _combinatorics(i, j, shift, n_grains, box, contacts, grains)
+    i, j, shift, cols, rows = _combinatorics(i, j, shift, n_grains, box, contacts, grains)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     if prime is None:
-        p = random_primes(1, seed=int(rng.integers(2**62)), bits=_PRIME_BITS)[0]
+        p = random_primes(1, seed=int(rng.integers(2**62)), bits=FLINT_BITS)[0]
     else:
-        p = int(prime)
-        if not (2 < p < 2**63 and flint.fmpz(p).is_prime()):
-            raise ValueError(f"prime must be an odd prime below 2**63, got {prime!r}")
-    pos = rng.integers(0, p, size=(n_grains, 2)).astype(object)
-    lattice = rng.integers(1, p, size=2).astype(object)
-    # Exact Python-int arithmetic (object arrays): products of 62-bit numbers overflow int64.
-    d = (pos[j] - pos[i] + shift.astype(object) * lattice) % p
-    rows, cols, vals = _triplets(d, i, j, row_of, n_joint, stress_rows)
-    n_rows = 2 * n_joint + (3 if stress_rows else 0)
-    return rank_mod_p(rows, cols, list(vals), (n_rows, i.shape[0]), p)
+        p = check_prime(prime, 2**63, "prime")
+    d = shift.shape[1]
+    pos = rng.integers(0, p, size=(n_grains, d)).astype(object)
+    lattice = rng.integers(1, p, size=d).astype(object)
+    # exact Python-int arithmetic (object arrays): products of 63-bit numbers overflow int64
+    D = separations_from_positions(i, j, shift, pos, lattice)
+    r, c, vals, shape = integer_matrix_from_separations(D, i, j, cols, rows, n_grains,
+                                                        stress_rows)
+    return rank_mod_p(r, c, vals, shape, p)
 
 
 # -- references for tests ---------------------------------------------------------------------
@@ -191,14 +237,16 @@ def generic_rank_float(
     3
     """
     n_grains = int(n_grains)
-    i, j, shift, row_of, n_joint = _combinatorics(i, j, shift, n_grains, box, contacts, grains)
+    i, j, shift, cols, rows = _combinatorics(i, j, shift, n_grains, box, contacts, grains)
     rng = np.random.default_rng(seed)
     box = np.asarray(box, np.float64)
-    pos = rng.uniform(0.0, 1.0, size=(n_grains, 2)) * box
-    d = pos[j] - pos[i] + shift * box
-    rows, cols, vals = _triplets(d, i, j, row_of, n_joint, stress_rows)
-    dense = np.zeros((2 * n_joint + (3 if stress_rows else 0), i.shape[0]))
-    dense[rows, cols] = vals / np.hypot(d[:, 0], d[:, 1])[cols]  # d/|d| = n, d d/|d| = n n r
+    pos = rng.uniform(0.0, 1.0, size=(n_grains, len(box))) * box
+    D = pos[j] - pos[i] + shift * box
+    r, c, vals, shape = integer_matrix_from_separations(D, i, j, cols, rows, n_grains,
+                                                        stress_rows)
+    dense = np.zeros(shape)
+    norms = np.hypot.reduce(D[cols], axis=1) if len(cols) else np.zeros(0)
+    dense[r, c] = np.asarray(vals, dtype=float) / norms[c]  # d/|d| = n, d d/|d| = n n r
     return int(np.linalg.matrix_rank(dense)) if dense.size else 0
 
 

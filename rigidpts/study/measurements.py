@@ -218,7 +218,7 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
     for k, R in enumerate(sizes):
         t0 = time.perf_counter()
         row: dict[str, Any] = {"size": float(R), "method": params["method"]}
-        if counts["n_interior"][k] == 0:
+        if counts.n_interior[k] == 0:
             rows.append(row | {c: (0 if t == "int" else False if t == "bool" else nan)
                                for c, t in _CORR_COLS} | {"seconds": 0.0, "error": nan})
             continue

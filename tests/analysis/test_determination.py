@@ -7,15 +7,11 @@ import numpy as np
 import pytest
 
 from rigidpts.analysis import RegionAnalysis, determined_set, local_determination
-from rigidpts.analysis.matroid import (
-    echelon_mod_p,
-    fundamental_circuits,
-    integer_separations,
-    region_integer_matrix,
-)
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
+from rigidpts.rank.echelon import echelon_mod_p, fundamental_circuits
 from rigidpts.rank.exact import integer_matrix
+from rigidpts.rank.integer import exact_separations
 from rigidpts.rank.numeric import null_space
 from rigidpts.region import Boundary, Region
 from rigidpts.system import build_system
@@ -92,7 +88,7 @@ def test_parallel_unknowns_are_not_consumed():
     assert loc.n_parallel > 0
     det = determined_set(region, loc).determined
     assert not np.any(loc.determined & ~det)
-    D = integer_separations(net)
+    D = exact_separations(net)[0]
     found = 0
     for k, g in enumerate(region.grains.tolist()):
         if loc.consumed[k]:
@@ -108,21 +104,32 @@ def test_parallel_unknowns_are_not_consumed():
     assert found == loc.n_parallel
 
 
-def test_region_integer_matrix_equals_the_exact_module():
+def test_integer_matrix_is_the_force_matrix_with_scaled_columns():
+    """The one integer builder against the float A(R) of rigidpts.system: column c of the
+    integer matrix is 2^K |d_c| times column c of A (force rows), and the stress rows carry
+    a further 2^K (A's stress rows hold r^a r^b / r)."""
     net = ContactNetwork.from_packing(dense_random_packing(40, 6.0, 3))
-    region = Region(net, Boundary(3.5, (3.0, 3.0)))
-    for stress in (False, True):
-        ours = region_integer_matrix(net, region.contacts, region.grains, stress)
-        ref = integer_matrix(net, region.contacts, region.grains, stress)
-        key = lambda m: sorted(zip(m[0].tolist(), m[1].tolist(), m[2], strict=True))  # noqa: E731
-        assert key(ours) == key(ref) and ours[3] == ref[3]
+    for size in (3.5, 6.0):
+        system = build_system(net, size, (3.0, 3.0))
+        rows, cols, vals, shape = integer_matrix(net, system.contacts, system.grains,
+                                                 system.is_whole)
+        assert shape == system.A.shape
+        K = exact_separations(net)[1]
+        dense = np.zeros(shape)
+        dense[rows, cols] = [float(v) for v in vals]
+        scale = 2.0**K * net.distance[system.contacts]
+        expect = system.A.toarray() * scale
+        n_force = 2 * system.n_grains
+        expect[n_force:] *= 2.0**K
+        assert np.allclose(dense, expect, rtol=1e-12, atol=0)
+        assert np.count_nonzero(dense) == len(vals) == np.count_nonzero(expect)
 
 
 def test_echelon_circuits_are_null_vectors():
     """Each fundamental circuit is the support of a null vector mod p (checked exactly)."""
     net = ContactNetwork.from_packing(dense_random_packing(60, 7.0, 5))
     region = Region(net, Boundary(5.0, (3.5, 3.5)))
-    rows, cols, vals, shape = region_integer_matrix(net, region.contacts, region.grains)
+    rows, cols, vals, shape = integer_matrix(net, region.contacts, region.grains)
     p = 1125899906842597
     e = echelon_mod_p(rows, cols, vals, shape, p)
     free, member, coloop = fundamental_circuits(e)

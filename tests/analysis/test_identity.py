@@ -32,14 +32,14 @@ def _assert_identity(a: RegionAnalysis) -> None:
     assert t["clusters"] == 3 * a.k
     assert t["special"] >= 0
     # the clusters partition the grains and contacts of the region
-    n_g = a.local.n_consumed + sum(c.n_grains for c in a.isostatic) \
-        + sum(c.n_grains for c in a.green)
-    n_c = a.local.n_determined + sum(c.n_contacts for c in a.isostatic) \
-        + sum(c.n_contacts for c in a.green)
+    n_g = a.local.n_consumed + sum(c.n_grains for c in a.isostatic_clusters) \
+        + sum(c.n_grains for c in a.underdetermined_clusters)
+    n_c = a.local.n_determined + sum(c.n_contacts for c in a.isostatic_clusters) \
+        + sum(c.n_contacts for c in a.underdetermined_clusters)
     assert (n_g, n_c) == (a.region.n_grains, a.region.n_contacts)
     if not a.is_whole:
-        for c, w, g, r in zip(a.green, a.cluster_wraps, a.generic_ranks, a.actual_ranks,
-                              strict=True):
+        for c, w, g, r in zip(a.underdetermined_clusters, a.cluster_wraps, a.generic_ranks,
+                              a.actual_ranks, strict=True):
             assert r <= g <= 2 * c.n_grains - (2 if w else 3)
             assert r < c.n_contacts  # every green cluster carries a self-stress
 
@@ -108,7 +108,7 @@ def test_generic_rank_agrees_with_the_rank_module_when_present():
     generic = pytest.importorskip("rigidpts.rank.generic")
     net = ContactNetwork.from_packing(triangular_crystal())
     a = RegionAnalysis(net, 6.0, net.packing.box / 2 + [0.013, 0.021])
-    for c, w, g in zip(a.green, a.cluster_wraps, a.generic_ranks, strict=True):
+    for c, w, g in zip(a.underdetermined_clusters, a.cluster_wraps, a.generic_ranks, strict=True):
         if w:
             ref = generic.generic_rank_randomized(
                 net.i, net.j, net.shift, net.packing.n, net.packing.box, c.contacts,
@@ -126,8 +126,8 @@ def test_terms_are_computed_lazily(monkeypatch):
     assert a.dn_local == 2 * a.local.n_consumed - a.local.n_determined
     assert set(a.timings) == {"local determination"}
     monkeypatch.setattr(acc, "generic_rank", boom)
-    monkeypatch.setattr(acc, "actual_rank", boom)
-    a.contact_class, a.isostatic, a.blocks  # noqa: B018  (no cluster rank needed)
+    monkeypatch.setattr(acc, "exact_rank", boom)
+    a.contact_class, a.isostatic_clusters, a.blocks  # noqa: B018  (no cluster rank needed)
     assert "generic ranks" not in a.timings and "nullity" not in a.timings
     assert a.k > 0
     with pytest.raises(AssertionError, match="a rank was computed"):

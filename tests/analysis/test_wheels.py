@@ -33,7 +33,7 @@ def test_wheel_glued_through_determined_contacts_is_its_own_block():
     assert wheel.group == a.blocks[0].group
     assert a.nullity == 8 and a.nominal_nullity == 5
     assert a.terms == {"local": 0, "isostatic": -3, "clusters": 6, "glue": 0, "special": 0}
-    assert [c.count for c in a.isostatic] == [-1, -1, -1]  # three isolated yellow bonds
+    assert [c.count for c in a.isostatic_clusters] == [-1, -1, -1]  # three isolated yellow bonds
 
 
 def test_crystal_window_is_one_stressed_block_with_one_stress_per_wheel():
@@ -60,8 +60,8 @@ def test_hinged_blocks_give_the_glue_term():
                 a.check()
             except RegionError:  # an empty square
                 continue
-            for k, (cl, w, g) in enumerate(zip(a.green, a.cluster_wraps, a.generic_ranks,
-                                               strict=True)):
+            for k, (cl, w, g) in enumerate(zip(a.underdetermined_clusters, a.cluster_wraps,
+                                               a.generic_ranks, strict=True)):
                 blocks = [b for b in a.blocks if b.cluster == k]
                 assert sum(b.n_contacts for b in blocks) == cl.n_contacts
                 assert sum(b.main for b in blocks) <= 1

@@ -49,7 +49,7 @@ def test_classes_picture_has_red_yellow_green_and_wheel_blue(tmp_path):
 def test_random_config_shows_every_class(tmp_path):
     net = ContactNetwork.from_packing(dense_random_packing(60, 8.0, 2))
     a = RegionAnalysis(net, 6.5, (5.0, 3.0))
-    assert set(a.grain_color.tolist()) == {0, 1, 2}
+    assert set(a.grain_class.tolist()) == {0, 1, 2}
     img = _render(tmp_path, network=net, size=6.5, center=(5.0, 3.0), analysis=a,
                   layers=("grains", "forces", "boundary", "classes"))
     for name in ("local", "isostatic", "undetermined", "outside"):
@@ -97,3 +97,36 @@ def test_unknown_layer_and_missing_size():
     with pytest.raises(ValueError, match="size"):
         draw_packing(net, layers=("boundary",))
     plt.close("all")
+
+
+def test_the_analysis_gives_size_and_centre(tmp_path):
+    """draw_packing(net, analysis=a) draws a's region: the same picture as with a's size and
+    centre given explicitly; a size or centre that disagrees with a is an error."""
+    from rigidpts.errors import RegionError
+
+    net = ContactNetwork.from_packing(dense_random_packing(60, 8.0, 2))
+    a = RegionAnalysis(net, 6.5, (5.0, 3.0))
+    layers = ("grains", "forces", "boundary", "classes")
+    implicit = _render(tmp_path, "a.png", network=net, analysis=a, layers=layers)
+    explicit = _render(tmp_path, "b.png", network=net, size=6.5, center=(5.0, 3.0),
+                       analysis=a, layers=layers)
+    assert np.array_equal(implicit, explicit)
+    # the same centre given through a periodic image is the same region
+    _render(tmp_path, "c.png", network=net, center=(5.0 + 8.0, 3.0), analysis=a,
+            layers=layers)
+    with pytest.raises(RegionError, match="disagrees"):
+        draw_packing(net, size=6.0, analysis=a, layers=layers)
+    with pytest.raises(RegionError, match="disagrees"):
+        draw_packing(net, center=(4.0, 4.0), analysis=a, layers=layers)
+    other = ContactNetwork.from_packing(dense_random_packing(60, 8.0, 2))
+    with pytest.raises(RegionError, match="another contact network"):
+        draw_packing(other, analysis=a, layers=layers)
+
+
+def test_legend_names_rattlers_and_boundary_grains():
+    net = ContactNetwork.from_packing(dense_random_packing(60, 8.0, 2))
+    assert net.rattler.any()
+    ax = draw_packing(net, analysis=RegionAnalysis(net, 6.5, (5.0, 3.0)))
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "rattler" in labels and "boundary grain" in labels
+    plt.close(ax.figure)

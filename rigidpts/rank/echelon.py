@@ -1,8 +1,9 @@
-"""The linear matroid of the columns of ``A(R)``: exact echelon forms, circuits, blocks, ranks.
+"""The linear matroid of the columns of ``A(R)``: exact reduced echelon forms and circuits.
 
-Everything here is exact arithmetic over ``F_p`` for a random prime ``p < 2^50`` (so that a
-product of two residues can be reduced with the float trick of :mod:`rigidpts.rank.frontal`)
-on the integer matrix of :mod:`rigidpts.rank.exact` (column ``c`` scaled by ``2^K |d_c|``:
+Everything here is exact arithmetic over ``F_p`` for a random prime ``p < 2^50``
+(:data:`rigidpts.rank.primes.KERNEL_BITS`: a product of two residues is reduced with the
+float trick of :mod:`rigidpts.rank.frontal`) on the integer matrix of
+:mod:`rigidpts.rank.integer` (column ``c`` scaled by ``2^K |d_c|``:
 force entries ``-/+ D_c``, stress entries ``D^a D^b``). Column scaling changes neither the
 matroid nor which null-vector entries vanish.
 
@@ -39,7 +40,6 @@ whole 900-grain system).
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,81 +49,17 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
 from rigidpts.network import ContactNetwork
-from rigidpts.rank.exact import random_primes
 from rigidpts.rank.frontal import invmod, mulmod
-from rigidpts.rank.incremental import exact_separations, random_separations
+from rigidpts.rank.primes import KERNEL_PRIME_LIMIT, check_prime
 from rigidpts.region import minimum_image_offsets
 
 __all__ = [
     "Echelon",
     "echelon_mod_p",
-    "rank_mod_p_banded",
     "fundamental_circuits",
     "matroid_components",
-    "default_primes",
-    "integer_separations",
-    "region_integer_matrix",
     "sweep_order",
-    "actual_rank",
-    "generic_rank",
 ]
-
-_PRIME_BITS = 50
-_SEPARATIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def integer_separations(network: ContactNetwork) -> NDArray[np.object_]:
-    """Exact integer separations ``D = 2^K d`` of every contact (cached per network).
-
-    Examples
-    --------
-    >>> from rigidpts.packing import Packing
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
-    >>> integer_separations(ContactNetwork.from_packing(p)).tolist()
-    [[3, 0], [0, 3], [3, 3], [-3, 3], [0, 3], [3, 0]]
-    """
-    D = _SEPARATIONS.get(network)
-    if D is None:
-        D = exact_separations(network)[0]
-        _SEPARATIONS[network] = D
-    return D
-
-
-def region_integer_matrix(network: ContactNetwork, contacts: NDArray, grains: NDArray,
-                          stress_rows: bool = False) -> tuple[NDArray, NDArray, list[int],
-                                                              tuple[int, int]]:
-    """The integer ``A`` of :func:`rigidpts.rank.exact.integer_matrix` (same entries, same
-    layout) from the cached separations: ``-D`` on the rows of ``i``, ``+D`` on the rows of
-    ``j``, ``D^a D^b`` on the stress rows."""
-    D = integer_separations(network)
-    contacts = np.asarray(contacts, dtype=np.int64)
-    grains = np.asarray(grains, dtype=np.int64)
-    row_of = np.full(network.packing.n, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
-    rows: list[int] = []
-    cols: list[int] = []
-    vals: list[int] = []
-    ri = row_of[network.i[contacts]].tolist()
-    rj = row_of[network.j[contacts]].tolist()
-    s0 = 2 * len(grains)
-    for col, (c, a, b) in enumerate(zip(contacts.tolist(), ri, rj, strict=True)):
-        dx, dy = D[c]
-        for r, sign in ((a, -1), (b, 1)):
-            if r >= 0:
-                for off, v in ((0, dx), (1, dy)):
-                    if v:
-                        rows.append(2 * r + off)
-                        cols.append(col)
-                        vals.append(sign * v)
-        if stress_rows:
-            for off, v in ((0, dx * dx), (1, dx * dy), (2, dy * dy)):
-                if v:
-                    rows.append(s0 + off)
-                    cols.append(col)
-                    vals.append(v)
-    shape = (s0 + 3 * bool(stress_rows), len(contacts))
-    return np.array(rows, np.int64), np.array(cols, np.int64), vals, shape
 
 
 def sweep_order(network: ContactNetwork, contacts: NDArray, center) -> NDArray[np.int64]:
@@ -136,19 +72,6 @@ def sweep_order(network: ContactNetwork, contacts: NDArray, center) -> NDArray[n
 
 
 
-
-def default_primes(seed: int | None = None) -> tuple[int, int]:
-    """Two distinct reproducible primes in ``[2^49, 2^50)``: one for the echelon forms, one
-    for the independent rank checks.
-
-    Examples
-    --------
-    >>> p, q = default_primes()
-    >>> p != q and all(2**49 <= x < 2**50 for x in (p, q))
-    True
-    """
-    p, q = random_primes(2, seed, bits=_PRIME_BITS)
-    return p, q
 
 
 @njit(cache=True)
@@ -312,8 +235,7 @@ def echelon_mod_p(rows: ArrayLike, cols: ArrayLike, values: list[int],
     >>> e.rank, e.cols[e.pivot_cols].tolist(), e.cols[e.free_cols].tolist()
     (2, [0, 2], [1])
     """
-    if not 2 < p < 2**50:
-        raise ValueError(f"the banded kernel needs a prime below 2^50, got {p}")
+    p = check_prime(p, KERNEL_PRIME_LIMIT, "the banded kernel's prime")
     M, labels = _dense_block(np.asarray(rows), np.asarray(cols), values, shape,
                              None if order is None else np.asarray(order), p)
     if M.size == 0:
@@ -321,24 +243,6 @@ def echelon_mod_p(rows: ArrayLike, cols: ArrayLike, values: list[int],
         return Echelon(labels, M, e, e.copy(), p)
     prow, pcol = _echelon_kernel(M, np.int64(p), True)
     return Echelon(labels, M, prow, pcol, p)
-
-
-def rank_mod_p_banded(rows: ArrayLike, cols: ArrayLike, values: list[int],
-                      shape: tuple[int, int], p: int, order: ArrayLike | None = None) -> int:
-    """Rank mod ``p`` by the banded forward elimination only (no back substitution).
-
-    Examples
-    --------
-    >>> rank_mod_p_banded([0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 3, 6], (2, 2), 1125899906842597)
-    1
-    """
-    if not 2 < p < 2**50:
-        raise ValueError(f"the banded kernel needs a prime below 2^50, got {p}")
-    M, _ = _dense_block(np.asarray(rows), np.asarray(cols), values, shape,
-                        None if order is None else np.asarray(order), p)
-    if M.size == 0:
-        return 0
-    return int(len(_echelon_kernel(M, np.int64(p), False)[1]))
 
 
 def fundamental_circuits(e: Echelon) -> tuple[NDArray[np.int64], NDArray[np.int64],
@@ -409,85 +313,3 @@ def matroid_components(n: int, free: ArrayLike, member: ArrayLike,
         rank_of = {int(sub[i]): k for k, i in enumerate(np.sort(first))}
         out[elements] = [rank_of[int(s)] for s in sub]
     return out
-
-
-# -- ranks of clusters ----------------------------------------------------------------------
-
-
-def actual_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike, center,
-                stress_rows: bool = False, prime: int | None = None) -> int:
-    """Exact rank (mod ``prime``, default the second of :func:`default_primes`) of ``A``
-    restricted to ``contacts`` and the rows of ``grains`` (plus the stress rows).
-
-    Examples
-    --------
-    >>> from rigidpts.packing import Packing
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
-    >>> net = ContactNetwork.from_packing(p)
-    >>> actual_rank(net, range(6), range(4), (1.0, 1.0))   # K4: one self-stress
-    5
-    """
-    prime = default_primes()[1] if prime is None else int(prime)
-    contacts = np.asarray(contacts, dtype=np.int64)
-    rows, cols, vals, shape = region_integer_matrix(network, contacts, np.asarray(grains),
-                                                    stress_rows)
-    return rank_mod_p_banded(rows, cols, vals, shape, prime,
-                             sweep_order(network, contacts, center))
-
-
-def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike, *,
-                 wraps: bool, center=(0.0, 0.0), stress_rows: bool = False, seed: int = 0,
-                 prime: int | None = None) -> int:
-    """Generic rank of the framework (joints ``grains``, bars ``contacts``).
-
-    A framework that does not wrap is a plane bar framework: the (2,3) pebble game gives
-    its generic rank exactly (Laman). A wrapped one (or one with stress rows) is a periodic
-    framework; its generic rank is the rank of the same pattern at random integer positions
-    and a random lattice in ``F_p`` (:func:`rigidpts.rank.incremental.random_separations`),
-    which equals the generic rank unless the random point hits a proper algebraic subset
-    (Schwartz-Zippel: probability ``<= (rank + 3) / p``).
-
-    Examples
-    --------
-    >>> from rigidpts.packing import Packing
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
-    >>> net = ContactNetwork.from_packing(p)
-    >>> generic_rank(net, range(6), range(4), wraps=False)
-    5
-    >>> generic_rank(net, range(6), range(4), wraps=True)
-    5
-    """
-    contacts = np.asarray(contacts, dtype=np.int64)
-    grains = np.asarray(grains, dtype=np.int64)
-    if not wraps and not stress_rows:
-        from rigidpts.rank.pebble import pebble_game
-
-        row_of = np.full(network.packing.n, -1, dtype=np.int64)
-        row_of[grains] = np.arange(len(grains))
-        u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
-        return int(pebble_game(len(grains), u, v, components=False).generic_rank)
-    prime = default_primes()[1] if prime is None else int(prime)
-    D = random_separations(network, prime, seed)[contacts].tolist()
-    row_of = np.full(network.packing.n, -1, dtype=np.int64)
-    row_of[grains] = np.arange(len(grains))
-    rows: list[int] = []
-    cols: list[int] = []
-    vals: list[int] = []
-    s0 = 2 * len(grains)
-    for col, (c, (dx, dy)) in enumerate(zip(contacts.tolist(), D, strict=True)):
-        for r, sign in ((row_of[network.i[c]], -1), (row_of[network.j[c]], 1)):
-            if r >= 0:
-                rows += [2 * r, 2 * r + 1]
-                cols += [col, col]
-                vals += [sign * dx, sign * dy]
-        if stress_rows:
-            rows += [s0, s0 + 1, s0 + 2]
-            cols += [col, col, col]
-            vals += [dx * dx, dx * dy, dy * dy]
-    shape = (s0 + 3 * bool(stress_rows), len(contacts))
-    keep = [k for k, v in enumerate(vals) if v % prime]
-    return rank_mod_p_banded(np.array(rows, np.int64)[keep], np.array(cols, np.int64)[keep],
-                             [vals[k] for k in keep], shape, prime,
-                             sweep_order(network, contacts, center))

@@ -1,0 +1,111 @@
+"""The dimension is a property of the data: the core runs unchanged on d = 3.
+
+Spheres at random (generic) positions in a periodic cube: every count uses d = 3 (3 rows
+per constraint grain, 6 stress rows, 6 trivial motions per cluster), the four rank methods
+agree, the accounting identity closes, and the stages that are 2D-only say so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rigidpts.analysis import RegionAnalysis
+from rigidpts.errors import InvalidPackingError
+from rigidpts.network import ContactNetwork, stress_components
+from rigidpts.nullity import METHODS, sweep_nullity
+from rigidpts.packing import Packing, save_packing
+from rigidpts.rank.generic import generic_rank
+from rigidpts.system import build_system
+
+
+def _spheres(n: int = 120, side: float = 4.5, seed: int = 0) -> Packing:
+    rng = np.random.default_rng(seed)
+    return Packing(rng.uniform(0, side, (n, 3)), np.full(n, 0.6), [side] * 3)
+
+
+@pytest.fixture(scope="module")
+def net3() -> ContactNetwork:
+    return ContactNetwork(_spheres())
+
+
+def test_packing_geometry_in_3d():
+    p = _spheres(40, 4.0)
+    assert p.dim == 3 and p.volume == pytest.approx(64.0)
+    assert p.phi == pytest.approx(40 * 4 / 3 * np.pi * 0.6**3 / 64.0, rel=1e-14)
+    assert p.scaled_to_phi(0.2).phi == pytest.approx(0.2, rel=1e-12)
+    with pytest.raises(InvalidPackingError, match=r"box must have shape \(3,\)"):
+        Packing(p.positions, p.radii, [4.0, 4.0])
+
+
+def test_files_say_they_are_2d(tmp_path):
+    with pytest.raises(InvalidPackingError, match="2D"):
+        save_packing(tmp_path / "p.npz", _spheres(40, 4.0))
+
+
+def test_network_counts_use_d(net3):
+    assert net3.dim == 3 and net3.vector.shape == (net3.n_contacts, 3)
+    # rattlers: fewer than d + 1 = 4 contacts among non-rattlers, none left
+    assert net3.degree[~net3.rattler].min() >= 4
+    assert np.allclose(net3.stress, net3.stress.T)
+    assert net3.pressure == pytest.approx(np.trace(net3.stress) / 3)
+    assert net3.n_contacts_isostatic == 3 * (net3.n_nonrattlers - 1) + 1
+    assert len(stress_components(3)) == 6
+
+
+def test_system_rows_and_stress_rows(net3):
+    box = net3.packing.box
+    part = build_system(net3, 3.0, box / 2)
+    assert part.A.shape == (3 * part.n_grains, part.n_contacts)
+    assert part.nominal_nullity == part.n_contacts - 3 * part.n_grains
+    whole = build_system(net3, box.max(), box / 2)
+    assert whole.A.shape == (3 * whole.n_grains + 6, whole.n_contacts)
+    sig = net3.stress * net3.packing.volume
+    expect = [sig[a, b] for a, b in stress_components(3)]
+    assert np.allclose(whole.A[-6:] @ whole.f0, expect, rtol=1e-12)
+    assert np.allclose(whole.b[-6:], expect, rtol=0, atol=0)
+
+
+def test_four_methods_agree_in_3d(net3):
+    rng = np.random.default_rng(1)
+    box = net3.packing.box
+    sizes = [1.5, 2.5, 3.5, 4.4, box.max()]
+    for center in [box / 2, *rng.uniform(0, 1, (2, 3)) * box]:
+        sweeps = {m: sweep_nullity(net3, sizes, center, m) for m in METHODS}
+        ref = sweeps["auto"].nullities
+        assert all(np.array_equal(s.nullities, ref) for s in sweeps.values())
+        assert np.all(np.diff(ref[:-1]) >= 0) and ref[-1] > 0
+
+
+def test_generic_equals_exact_at_random_positions(net3):
+    """Random real positions are generic: the randomized generic rank equals the exact one."""
+    box = net3.packing.box
+    for size in (2.5, 3.5, box.max()):
+        s = build_system(net3, size, box / 2)
+        g = generic_rank(net3, s.contacts, s.grains, stress_rows=s.is_whole)
+        assert s.n_contacts - g == sweep_nullity(net3, [size], box / 2, "exact").nullities[0]
+
+
+@pytest.mark.parametrize("size", [2.0, 2.5, 3.0, 3.5, 4.0])
+def test_accounting_identity_in_3d(net3, size):
+    """dn - dn_nom = local + isostatic + 6 k + glue + special, every term its own algorithm."""
+    box = net3.packing.box
+    a = RegionAnalysis(net3, size, box / 2 + [0.11, -0.07, 0.05])
+    a.check()
+    assert a.identity_residual == 0
+    assert a.terms["clusters"] == 6 * a.k
+    assert a.dn_local == 3 * a.local.n_consumed - a.local.n_determined
+
+
+def test_whole_system_identity_in_3d(net3):
+    a = RegionAnalysis(net3, net3.packing.box.max(), net3.packing.box / 2)
+    a.check()
+    # a rigid periodic box: the stress rows and d translations leave dn = dn_nom + d
+    assert a.nullity - a.nominal_nullity == 3
+
+
+def test_two_dimensional_stages_refuse_3d(net3):
+    from rigidpts.plotting import draw_packing
+
+    with pytest.raises(InvalidPackingError, match="2D"):
+        draw_packing(net3, size=2.0, layers=("grains",))
