@@ -274,11 +274,7 @@ def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(4)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0]))
+    >>> net = overlapping_network(60, 6, seed=4)
     >>> s = build_system(net, 4.0, (3.0, 3.0), check=False)
     >>> len({nullity(s, m).nullity for m in METHODS})   # four methods, one answer
     1
@@ -440,11 +436,7 @@ def sweep_nullity(
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(5)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0]))
+    >>> net = overlapping_network(60, 6, seed=5)
     >>> sw = sweep_nullity(net, [1, 2, 3, 4, 5, 6], (3.0, 3.0))
     >>> sw.R0 <= sw.R0_nominal
     True

@@ -115,19 +115,26 @@ def contact_entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[n
     return np.minimum(g[network.i], g[network.j])
 
 
-def _find(parent: list[int], pot: list[tuple[int, ...]], a: int) -> tuple[int, tuple[int, ...]]:
-    """Root of ``a`` and the image shift of ``a`` relative to it."""
-    total = pot[a]
+def _find(parent: list[int], pot: list[list[int]], a: int) -> tuple[int, list[int]]:
+    """Root of ``a`` and the image shift of ``a`` relative to it; compresses the path (every
+    node on it then points at the root, with its shift relative to the root)."""
+    path = []
     while parent[a] != a:
+        path.append(a)
         a = parent[a]
-        total = tuple(x + y for x, y in zip(total, pot[a], strict=True))
-    return a, total
+    acc = None
+    for x in reversed(path):  # nearest the root first
+        acc = pot[x] if acc is None else [u + v for u, v in zip(pot[x], acc, strict=True)]
+        pot[x] = acc
+        parent[x] = a
+    return a, (pot[path[0]] if path else [0] * len(pot[a]))
 
 
 def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | None:
     """Position in ``contacts`` of the first contact that closes a cycle with a non-zero net
     image shift, or None: the graph of ``contacts[:k]`` wraps around the torus exactly for
-    ``k > wrap_index``. A weighted union-find keeps every grain's image relative to its root.
+    ``k > wrap_index``. A weighted union-find (with path compression) keeps every grain's
+    image relative to its root.
 
     Examples
     --------
@@ -143,8 +150,7 @@ def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | No
     True
     """
     parent = list(range(network.packing.n))
-    zero = (0,) * network.dim
-    pot = [zero] * network.packing.n  # image of a grain minus the image of its parent
+    pot = [[0] * network.dim for _ in parent]  # image of a grain minus that of its parent
     ci, cj = network.i[contacts].tolist(), network.j[contacts].tolist()
     for k, (a, b, s) in enumerate(zip(ci, cj, network.shift[contacts].tolist(), strict=True)):
         ra, sa = _find(parent, pot, a)
@@ -155,7 +161,7 @@ def wrap_index(network: ContactNetwork, contacts: NDArray[np.int64]) -> int | No
                 return k
         else:
             parent[rb] = ra
-            pot[rb] = tuple(x + z - y for x, y, z in zip(sa, sb, s, strict=True))
+            pot[rb] = [x + z - y for x, y, z in zip(sa, sb, s, strict=True)]
     return None
 
 
@@ -178,11 +184,7 @@ class Region:
 
     Examples
     --------
-    >>> from rigidpts.packing import Packing
-    >>> from rigidpts.network import ContactNetwork
-    >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> p = Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0])
+    >>> p = overlapping_packing(60, 6, seed=0)
     >>> region = Region(ContactNetwork.from_packing(p), Boundary(3.0, (3.0, 3.0)))
     >>> bool(np.all(np.isin(region.interior, region.grains)))
     True

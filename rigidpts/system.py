@@ -72,12 +72,7 @@ class ForceBalanceSystem:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> from rigidpts.network import ContactNetwork
-    >>> rng = np.random.default_rng(1)
-    >>> net = ContactNetwork.from_packing(Packing(rng.uniform(0, 6, (60, 2)),
-    ...                                           np.full(60, 0.6), [6.0, 6.0]))
+    >>> net = overlapping_network(60, 6, seed=1)
     >>> s = build_system(net, 6.0, (3.0, 3.0), check=False)   # whole system
     >>> s.A.shape == (2 * s.n_grains + 3, s.n_contacts)
     True

@@ -98,11 +98,7 @@ class RegionAnalysis:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> a = RegionAnalysis(net, 4.0, (3.5, 3.5))
     >>> a.dn_local == 2 * a.local.n_consumed - a.local.n_determined
     True

@@ -111,14 +111,9 @@ def isostatic_clusters(region: Region, consumed: NDArray[np.bool_],
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.network import ContactNetwork
-    >>> from rigidpts.packing import Packing
     >>> from rigidpts.region import Boundary
     >>> from rigidpts.analysis.determination import determined_set, local_determination
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> region = Region(net, Boundary(3.0, (3.5, 3.5)))
     >>> loc = local_determination(region)
     >>> det = determined_set(region, loc).determined
@@ -156,14 +151,9 @@ def underdetermined_clusters(region: Region, determined: NDArray[np.bool_]) -> l
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.network import ContactNetwork
-    >>> from rigidpts.packing import Packing
     >>> from rigidpts.region import Boundary
     >>> from rigidpts.analysis.determination import determined_set
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> region = Region(net, Boundary(5.0, (3.5, 3.5)))
     >>> det = determined_set(region).determined
     >>> sum(c.n_contacts for c in underdetermined_clusters(region, det)) == int((~det).sum())
@@ -252,14 +242,9 @@ def stressed_blocks(region: Region, clusters: list[Cluster], circuit_free: NDArr
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.network import ContactNetwork
-    >>> from rigidpts.packing import Packing
     >>> from rigidpts.region import Boundary
     >>> from rigidpts.analysis.determination import determined_set
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> region = Region(net, Boundary(5.0, (3.5, 3.5)))
     >>> ds = determined_set(region)
     >>> clusters = underdetermined_clusters(region, ds.determined)

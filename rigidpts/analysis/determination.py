@@ -168,13 +168,8 @@ def local_determination(region: Region) -> LocalDetermination:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.network import ContactNetwork
-    >>> from rigidpts.packing import Packing
     >>> from rigidpts.region import Boundary
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> loc = local_determination(Region(net, Boundary(3.0, (3.5, 3.5))))
     >>> loc.dn_local == 2 * loc.n_consumed - loc.n_determined
     True
@@ -304,13 +299,8 @@ def determined_set(region: Region, local: LocalDetermination | None = None,
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.network import ContactNetwork
-    >>> from rigidpts.packing import Packing
     >>> from rigidpts.region import Boundary
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> region = Region(net, Boundary(4.0, (3.5, 3.5)))
     >>> ds = determined_set(region)
     >>> ds.nullity == region.n_contacts - ds.rank

@@ -86,11 +86,7 @@ def sweep_terms(network: ContactNetwork, sizes: ArrayLike, center: ArrayLike, *,
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(3)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 7, (70, 2)), np.full(70, 0.6), [7.0, 7.0]))
+    >>> net = overlapping_network(70, 7, seed=3)
     >>> sw = sweep_terms(net, [2, 3, 4, 5, 6], (3.5, 3.5))
     >>> bool(np.all(sw.correction == sw.column("local") + sw.column("isostatic")
     ...             + sw.column("clusters") + sw.column("glue") + sw.column("special")))

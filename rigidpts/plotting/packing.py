@@ -224,11 +224,7 @@ def draw_packing(
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(0)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 6, (50, 2)), np.full(50, 0.6), [6.0, 6.0]))
+    >>> net = overlapping_network(50, 6, seed=0)
     >>> ax = draw_packing(net, size=3.0, center=(3, 3), layers=("grains", "boundary"))
     >>> len(ax.patches) > 0 or len(ax.collections) > 0
     True

@@ -375,9 +375,7 @@ def exact_rank(
     --------
     Thirty overlapping disks; the whole periodic system with its stress rows:
 
-    >>> rng = np.random.default_rng(0)
-    >>> net = ContactNetwork.from_packing(Packing(rng.uniform(0, 5, (30, 2)),
-    ...                                           np.full(30, 0.6), [5.0, 5.0]))
+    >>> net = overlapping_network(30, 5, seed=0)
     >>> grains, contacts = np.flatnonzero(~net.rattler), np.arange(net.n_contacts)
     >>> r = exact_rank(net, contacts, grains, stress_rows=True)
     >>> r.n_columns, r.rank, r.details["ranks_mod_p"]

@@ -77,9 +77,7 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
     --------
     The four-grain K4 has one self-stress, generically and in this embedding:
 
-    >>> from rigidpts.packing import Packing
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
+    >>> p = k4_packing()
     >>> net = ContactNetwork(p)
     >>> generic_rank(net, range(6), range(4), wraps=False)
     5

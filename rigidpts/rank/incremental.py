@@ -95,11 +95,7 @@ def incremental_ranks(
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(2)
-    >>> net = ContactNetwork.from_packing(
-    ...     Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0, 6.0]))
+    >>> net = overlapping_network(60, 6, seed=2)
     >>> res = incremental_ranks(net, (3.0, 3.0), [2.0, 4.0, 5.9])
     >>> bool(np.all(np.diff(res.nullity) >= 0))   # nullity never decreases with R
     True

@@ -102,8 +102,7 @@ def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int
 
     Examples
     --------
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
+    >>> p = k4_packing()
     >>> D, K = exact_separations(ContactNetwork(p))
     >>> D.tolist(), K
     ([[3, 0], [0, 3], [3, 3], [-3, 3], [0, 3], [3, 0]], 2)
@@ -126,8 +125,7 @@ def random_separations(network: ContactNetwork, p: int, seed: int | None = 0
 
     Examples
     --------
-    >>> p = Packing([[0.5, 0.5], [1.25, 0.5], [0.5, 1.25], [1.25, 1.25]], [0.55] * 4,
-    ...             [4.0, 4.0])
+    >>> p = k4_packing()
     >>> random_separations(ContactNetwork(p), 101, seed=1).shape
     (6, 2)
     """
