@@ -105,7 +105,11 @@ def test_whole_system_identity_in_3d(net3):
 
 
 def test_two_dimensional_stages_refuse_3d(net3):
+    from rigidpts.generate import energy_and_forces, minimize
     from rigidpts.plotting import draw_packing
 
     with pytest.raises(InvalidPackingError, match="2D"):
         draw_packing(net3, size=2.0, layers=("grains",))
+    for fire in (minimize, energy_and_forces):
+        with pytest.raises(InvalidPackingError, match="2D"):
+            fire(net3.packing)

@@ -91,8 +91,10 @@ class RegionAnalysis:
         Side ``R`` of the square (``R >= max(L)``: the whole system).
     center : (float, float)
     prime : int, optional
-        Prime (< 2^50) for the echelon forms; the independent ranks use a second one
-        (:func:`~rigidpts.rank.primes.kernel_primes`).
+        Prime (< 2^50) for the echelon forms (default: the second of
+        :func:`~rigidpts.rank.primes.kernel_primes`); the true nullity and the cluster ranks
+        use another one (the first), so that :meth:`check` compares independent
+        computations.
     seed : int
         Seed of the random embeddings for generic ranks of wrapped clusters.
 
@@ -112,9 +114,11 @@ class RegionAnalysis:
                  prime: int | None = None, seed: int = 0) -> None:
         self.network = network
         self.boundary = Boundary(size, tuple(np.asarray(center, dtype=float)))
+        # the nullity pass (rigidpts.rank.incremental) uses the first kernel prime; the echelon
+        # forms use the second, so that the check of their rank against it is independent
         p, q = kernel_primes()
-        self.prime = p if prime is None else int(prime)
-        self.check_prime = q if self.prime != q else p
+        self.prime = q if prime is None else int(prime)
+        self.check_prime = p if self.prime != p else q
         self.seed = int(seed)
         self.timings: dict[str, float] = {}
 

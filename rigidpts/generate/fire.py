@@ -40,7 +40,7 @@ from rigidpts.generate._fire_kernels import (
     _neighbor_list,
 )
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import Packing
+from rigidpts.packing.model import Packing, require_dim
 
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
 
@@ -64,6 +64,7 @@ def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArr
     >>> round(e, 6), f.round(6).tolist()
     (0.005, [[-0.1, 0.0], [0.1, 0.0]])
     """
+    require_dim(packing, 2, "the FIRE kernels")
     pos = np.ascontiguousarray(packing.positions)
     pi, pj, po = _neighbor_list(pos, packing.radii, packing.box, _safe_skin(packing, skin))
     out = np.zeros_like(pos)
@@ -260,6 +261,7 @@ def minimize(
     >>> r.converged, r.status, r.energy
     (True, 'zero_energy', 0.0)
     """
+    require_dim(packing, 2, "FIRE minimisation")
     if not (tol > 0 and dt_max > 0 and max_steps > 0):
         raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
                          f" {max_steps}")
