@@ -11,6 +11,11 @@ f0 for 10^6 steps per chain and its estimate and SE are compared with a precise 
 
 Run:  .venv/bin/python benchmarks/bench_sampler.py [--seconds 15] [--quick]
 Writes benchmarks/results/bench_sampler.json and two PNGs next to it.
+
+``--setup-cost`` instead times every stage of the set-up (null space by the Gram matrix and
+by the SVD, analytic centre and rounding) on whole systems and sub-regions of packings with
+N = 300 to 1600 and fits the constants of the set-up cost model of
+``rigidpts.sampling.budget`` (writes benchmarks/results/bench_setup_cost.json; ~3 min).
 """
 
 from __future__ import annotations
@@ -199,6 +204,71 @@ def random_walk_bias(seconds_ref: float, steps_max: int, seed: int) -> dict:
             "walk": rows, "step": 0.05, "acceptance": r.acceptance}
 
 
+SETUP_POINTS = ((300, 0.01), (300, 0.001), (900, 0.01), (900, 0.001), (1600, 0.01),
+                (1600, 0.001))
+SETUP_FRACTIONS = (0.6, 1.0)  # region sides as fractions of max(L); 1.0 = whole system
+
+
+def setup_cost() -> dict:
+    """Time each stage of a sampler's set-up on packing regions; fit the cost model's
+    constants (:mod:`rigidpts.sampling.budget`): ``eigh ~ n^3`` (the Gram null space),
+    ``svd ~ m n^2`` (its fallback), ``start ~ n dn^2`` (analytic centre, rounding, chr
+    engine) and ``prep ~ n`` (face check, start point). One BLAS thread."""
+    import scipy.linalg as sla
+    import scipy.sparse as sp
+
+    from rigidpts.rank.numeric import null_space
+    from rigidpts.sampling.polytope import prepare_polytope
+
+    warm_up()
+    points = []
+    for n_grains, dphi in SETUP_POINTS:
+        p = dense_packing(n_grains, dphi)
+        net = ContactNetwork.from_packing(p)
+        for frac in SETUP_FRACTIONS:
+            system = build_system(net, float(p.box.max()) * frac, p.box / 2)
+            a = sp.csr_matrix(system.A)
+            t0 = time.perf_counter()
+            gram = (a.T @ a).tocsr()
+            bound = float(np.max(np.abs(gram).sum(axis=1)))
+            sla.eigh(gram.toarray(), subset_by_value=(-np.inf, 1e-6 * bound), driver="evr",
+                     check_finite=False)
+            t_eigh = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            null_space(a)
+            t_svd = time.perf_counter() - t0
+            poly = prepare_polytope(system.A, system.b, system.f0)
+            t_prep = poly.seconds["face"] + poly.seconds["interior"]
+            t0 = time.perf_counter()
+            if poly.dn:
+                Sampler(poly, "chr", seed=0)._start()
+            t_start = time.perf_counter() - t0
+            m, n = a.shape
+            row = {"n_grains": n_grains, "dphi": dphi, "size": float(p.box.max()) * frac,
+                   "m": int(m), "n": int(n), "dn": poly.dn,
+                   "null_space_method": poly.rank.method if poly.rank else None,
+                   "eigh": t_eigh, "svd": t_svd, "start": t_start, "prep": t_prep}
+            points.append(row)
+            print(f"  N={n_grains} dphi={dphi} R={row['size']:.1f}: m={m} n={n} dn={poly.dn}"
+                  f" eigh {t_eigh:.3f} s, svd {t_svd:.3f} s, start {t_start:.3f} s,"
+                  f" prep {t_prep:.3f} s ({row['null_space_method']})", flush=True)
+
+    def ratio(key, scale, keep):
+        vals = [r[key] / scale(r) for r in points if keep(r)]
+        return float(np.median(vals)), float(np.min(vals)), float(np.max(vals))
+
+    big = lambda r: r["n"] >= 1000  # noqa: E731 - the cubic terms dominate only there
+    fit = {"eigh_per_n3": ratio("eigh", lambda r: r["n"] ** 3, big),
+           "svd_per_mn2": ratio("svd", lambda r: r["m"] * r["n"] ** 2, big),
+           "start_per_ndn2": ratio("start", lambda r: r["n"] * r["dn"] ** 2,
+                                   lambda r: r["dn"] >= 50),
+           "prep_per_n": ratio("prep", lambda r: r["n"], big)}
+    for k, (med, lo, hi) in fit.items():
+        print(f"  {k}: median {med:.3g} (min {lo:.3g}, max {hi:.3g})")
+    return {"points": points, "fit_median_min_max": fit,
+            "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
+
+
 def plot(regions: list[dict], bias: dict | None, out_dir: Path) -> list[str]:
     import matplotlib
 
@@ -261,7 +331,15 @@ def main(argv=None) -> int:
                     help="kill hopsy (set-up + sampling) after this many seconds")
     ap.add_argument("--hopsy-child", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--replot", action="store_true", help="redraw the PNGs from the JSON")
+    ap.add_argument("--setup-cost", action="store_true",
+                    help="calibrate the set-up cost model only (bench_setup_cost.json)")
     args = ap.parse_args(argv)
+    if args.setup_cost:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        out = setup_cost()
+        (RESULTS / "bench_setup_cost.json").write_text(json.dumps(out, indent=1))
+        print(f"wrote {RESULTS / 'bench_setup_cost.json'}")
+        return 0
     if args.replot:
         out = json.loads((RESULTS / "bench_sampler.json").read_text())
         print(plot(out["regions"], out["random_walk_bias"], RESULTS))

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.region import Boundary, contact_entry_sizes, entry_sizes, wrap_index
+from rigidpts.region import Boundary, RegionCounts, entry_sizes, region_counts
 from rigidpts.system import ForceBalanceSystem, build_system
 
 __all__ = [
@@ -47,11 +47,9 @@ __all__ = [
     "NullityRecord",
     "NullitySweep",
     "NullitySweeps",
-    "RegionCounts",
     "nullity",
     "sweep_nullity",
     "resolve_sizes",
-    "region_counts",
     "validate_sizes",
 ]
 
@@ -295,63 +293,6 @@ def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
         seconds=time.perf_counter() - t0,
         whole=system.is_whole,
     )
-
-
-@dataclass(frozen=True)
-class RegionCounts:
-    """Counts of the squares of a sweep, one entry per size (arrays)."""
-
-    n_contacts: NDArray[np.int64]
-    """n(R): variable contacts."""
-    n_grains: NDArray[np.int64]
-    """m(R): constraint grains."""
-    n_interior: NDArray[np.int64]
-    """Interior grains."""
-    nominal_nullity: NDArray[np.int64]
-    """``n - d m`` (whole system ``n - d m - d(d+1)/2``)."""
-    wraps: NDArray[np.bool_]
-    """The region is a periodic framework (wraps around the torus, or the whole system)."""
-    whole: NDArray[np.bool_]
-    """The size is at or above ``max(L)``: the whole periodic system."""
-
-
-def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
-                  ) -> RegionCounts:
-    """n(R), m(R), interior count and wraps for many sizes from entry thresholds, O(N + n)
-    per call plus O(log) per size.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from rigidpts.packing import Packing
-    >>> rng = np.random.default_rng(5)
-    >>> net = ContactNetwork(Packing(rng.uniform(0, 6, (60, 2)), np.full(60, 0.6), [6.0] * 2))
-    >>> counts = region_counts(net, (3.0, 3.0), [2.0, 6.0])
-    >>> counts.whole.tolist(), int(counts.n_interior[1]) == net.n_nonrattlers
-    ([False, True], True)
-    """
-    sizes = np.asarray(sizes, dtype=float)
-    box = network.packing.box
-    d = network.dim
-    g_entry = entry_sizes(network, center)
-    c_entry = contact_entry_sizes(network, center)
-    touch = np.full(network.packing.n, np.inf)
-    np.minimum.at(touch, network.i, c_entry)
-    np.minimum.at(touch, network.j, c_entry)
-    order = np.argsort(c_entry, kind="stable")
-    k = wrap_index(network, order)  # wrapping is monotone in R: find where it starts
-    first_wrap = c_entry[order[k]] if k is not None else np.inf
-    srt = {k: np.sort(v[np.isfinite(v)]) for k, v in
-           (("g", g_entry), ("c", c_entry), ("t", touch))}
-    whole = sizes >= box.max()
-    n_int = np.where(whole, np.count_nonzero(~network.rattler),
-                     np.searchsorted(srt["g"], sizes, side="left"))
-    n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
-    n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
-                   np.searchsorted(srt["t"], sizes, side="left"))
-    nominal = n_c - d * n_g - np.where(whole, d * (d + 1) // 2, 0)
-    wraps = whole | (sizes > first_wrap)
-    return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
 
 
 def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:

@@ -39,6 +39,8 @@ __all__ = [
     "contacts_wrap",
     "wrap_index",
     "minimum_image_offsets",
+    "RegionCounts",
+    "region_counts",
 ]
 
 
@@ -291,3 +293,57 @@ class Region:
         """``n - d m`` (whole system: ``n - (d m + d(d+1)/2)``; ``n - 2m`` and ``n - 2m - 3``
         in 2D)."""
         return self.n_contacts - (self.dim * self.n_grains + self.n_stress_rows)
+
+
+@dataclass(frozen=True)
+class RegionCounts:
+    """Counts of the squares of a sweep, one entry per size (arrays)."""
+
+    n_contacts: NDArray[np.int64]
+    """n(R): variable contacts."""
+    n_grains: NDArray[np.int64]
+    """m(R): constraint grains."""
+    n_interior: NDArray[np.int64]
+    """Interior grains."""
+    nominal_nullity: NDArray[np.int64]
+    """``n - d m`` (whole system ``n - d m - d(d+1)/2``)."""
+    wraps: NDArray[np.bool_]
+    """The region is a periodic framework (wraps around the torus, or the whole system)."""
+    whole: NDArray[np.bool_]
+    """The size is at or above ``max(L)``: the whole periodic system."""
+
+
+def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
+                  ) -> RegionCounts:
+    """n(R), m(R), interior count and wraps for many sizes from entry thresholds, O(N + n)
+    per call plus O(log) per size.
+
+    Examples
+    --------
+    >>> net = overlapping_network(60, 6, seed=5)
+    >>> counts = region_counts(net, (3.0, 3.0), [2.0, 6.0])
+    >>> counts.whole.tolist(), int(counts.n_interior[1]) == net.n_nonrattlers
+    ([False, True], True)
+    """
+    sizes = np.asarray(sizes, dtype=float)
+    box = network.packing.box
+    d = network.dim
+    g_entry = entry_sizes(network, center)
+    c_entry = contact_entry_sizes(network, center)
+    touch = np.full(network.packing.n, np.inf)
+    np.minimum.at(touch, network.i, c_entry)
+    np.minimum.at(touch, network.j, c_entry)
+    order = np.argsort(c_entry, kind="stable")
+    k = wrap_index(network, order)  # wrapping is monotone in R: find where it starts
+    first_wrap = c_entry[order[k]] if k is not None else np.inf
+    srt = {k: np.sort(v[np.isfinite(v)]) for k, v in
+           (("g", g_entry), ("c", c_entry), ("t", touch))}
+    whole = sizes >= box.max()
+    n_int = np.where(whole, np.count_nonzero(~network.rattler),
+                     np.searchsorted(srt["g"], sizes, side="left"))
+    n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
+    n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
+                   np.searchsorted(srt["t"], sizes, side="left"))
+    nominal = n_c - d * n_g - np.where(whole, d * (d + 1) // 2, 0)
+    wraps = whole | (sizes > first_wrap)
+    return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)

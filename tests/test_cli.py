@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 import numpy as np
@@ -118,3 +119,182 @@ def test_bad_files_exit_2(tmp_path, traj_file, capsys):
     np.savez(nan_file, **data)
     assert main(["info", str(nan_file)]) == 2
     assert "NaN" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------ issue 9: shared arguments
+
+REGION_COMMANDS = {"nullity": "sizes", "clusters": "size", "draw": "size", "sample": "size",
+                   "correlate": "sizes"}
+
+
+def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def test_region_arguments_are_one_helper():
+    from rigidpts.cli.common import CENTER_HELP, add_region_args  # noqa: F401
+    from rigidpts.cli.main import build_parser
+
+    subs = _subparsers(build_parser())
+    for name, size in REGION_COMMANDS.items():
+        acts = {a.dest: a for a in subs[name]._actions}
+        assert acts["file"].help and acts["frame"].type is int, name
+        assert acts["center"].nargs == 2 and acts["center"].metavar == ("X", "Y"), name
+        assert acts[size].metavar == "R" and acts[size].help, name
+        assert (acts[size].nargs == "+") == (size == "sizes"), name
+    assert {a.dest: a for a in subs["clusters"]._actions}["size"].required
+    assert {a.dest: a for a in subs["sample"]._actions}["size"].required
+    assert not {a.dest: a for a in subs["draw"]._actions}["size"].required
+
+
+def test_every_option_has_help_text():
+    from rigidpts.cli.main import build_parser
+
+    missing = []
+
+    def walk(parser: argparse.ArgumentParser, where: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction | argparse._VersionAction):
+                continue
+            if isinstance(action, argparse._SubParsersAction):
+                if not action.help:
+                    missing.append(f"{where} (sub-commands)")
+                for choice in action._choices_actions:
+                    if not choice.help:
+                        missing.append(f"{where} {choice.dest}")
+                for name, sub in action.choices.items():
+                    walk(sub, f"{where} {name}")
+                continue
+            if not action.help:
+                missing.append(f"{where} {'/'.join(action.option_strings) or action.dest}")
+
+    walk(build_parser(), "rigidpts")
+    assert not missing, missing
+
+
+# ------------------------------------------------------------ issue 10: honest output
+
+def test_nullity_marks_sizes_past_the_box_as_the_whole_system(traj_file, capsys):
+    L = load_packings(traj_file)[0].box.max()
+    assert main(["nullity", str(traj_file), "--frame", "0", "--sizes", "2", "100"]) == 0
+    text = capsys.readouterr().out
+    assert "whole periodic system" in text
+    header, *rows = [line.split() for line in text.splitlines() if not line.startswith("#")]
+    assert header[-1] == "whole" and [r[-1] for r in rows] == ["no", "yes"]
+    assert main(["nullity", str(traj_file), "--frame", "0", "--sizes", "2", "100",
+                 "--json"]) == 0
+    out = _json(capsys)
+    assert [list(r) for r in out["records"]] == [RECORD_KEYS] * 2  # the contract stays
+    assert out["whole"] == [False, True] and out["system_size"] == pytest.approx(L)
+
+
+def test_nullity_text_marks_a_saturated_R0(traj_file, capsys):
+    L = load_packings(traj_file)[0].box.max()
+    assert main(["nullity", str(traj_file), "--frame", "0", "--sizes", "1"]) == 0
+    text = capsys.readouterr().out
+    assert f"R0 = {L:.4g} (saturated: no size has dn > 0; the box side)" in text
+    assert f"R0_nominal = {L:.4g} (saturated: no size has n - 2m > 0; the box side)" in text
+
+
+def test_generic_method_says_it_is_a_lower_bound(traj_file, capsys):
+    with pytest.raises(SystemExit):
+        main(["nullity", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "generic positions" in help_text and "lower bound" in help_text
+    assert main(["nullity", str(traj_file), "--frame", "0", "--sizes", "2", "3", "--method",
+                 "generic"]) == 0
+    text = capsys.readouterr().out
+    assert "generic positions" in text and "lower bound" in text
+    assert main(["nullity", str(traj_file), "--frame", "0", "--sizes", "2", "3"]) == 0
+    assert "lower bound" not in capsys.readouterr().out
+
+
+def test_info_shows_box_and_convergence(traj_file, capsys):
+    packings = load_packings(traj_file)
+    assert main(["info", str(traj_file)]) == 0
+    header = capsys.readouterr().out.splitlines()[1].split()
+    assert "box" in header and "converged" in header
+    assert main(["info", str(traj_file), "--json"]) == 0
+    rows = _json(capsys)["packings"]
+    assert [r["box"] for r in rows] == [p.box.tolist() for p in packings]
+    assert [r["converged"] for r in rows] == [p.metadata["converged"] for p in packings]
+
+
+def test_generate_warns_about_a_state_that_did_not_converge(tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    import rigidpts.generate.jamming as jamming
+
+    real = jamming.generate_trajectory
+
+    def unconverged(*args, **kwargs):
+        traj = real(*args, **kwargs)
+        bad = dataclasses.replace(traj.results[0], converged=False, status="stagnated",
+                                  residual=7.7e-9)
+        return dataclasses.replace(traj, results=[bad, *traj.results[1:]])
+
+    monkeypatch.setattr(jamming, "generate_trajectory", unconverged)
+    assert main(["generate", "--n", "16", "--dphi", "0.05", "0.02", "--seed", "2", "-o",
+                 str(tmp_path / "t.npz"), "--quiet"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rigidpts: warning: ")
+    assert "dphi=0.05" in err[0] and "7.7e-09 > tol 1e-12" in err[0]
+
+
+def test_gsd_precision_warning_is_one_line(tmp_path, capsys):
+    import gsd.hoomd
+
+    p = dense_random_packing(20, 6.0, seed=0)
+    frame = gsd.hoomd.Frame()
+    frame.configuration.dimensions = 2
+    frame.configuration.box = [6.0, 6.0, 0, 0, 0, 0]
+    frame.particles.N = p.n
+    pos = np.zeros((p.n, 3), np.float32)
+    pos[:, :2] = p.positions - p.box / 2
+    frame.particles.position = pos
+    frame.particles.diameter = (2 * p.radii).astype(np.float32)
+    with gsd.hoomd.open(tmp_path / "h.gsd", mode="w") as traj:
+        traj.append(frame)
+    assert main(["info", str(tmp_path / "h.gsd")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rigidpts: warning: PrecisionWarning: "), err
+
+
+def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path, monkeypatch,
+                                                                       capsys):
+    import rigidpts.plotting
+    import rigidpts.sampling
+
+    real_correlate, real_draw = rigidpts.sampling.correlate, rigidpts.plotting.draw_packing
+    titles = []
+
+    def unreliable_q0(*args, **kwargs):
+        res = real_correlate(*args, **kwargs)
+        for q in res.q0:
+            q["reliable"] = False  # as when the set-up eats the budget of the q0 run
+        for row in res.summary:
+            if "connected_reliable" in row:
+                row["connected_reliable"] = False
+        return res
+
+    def draw(*args, **kwargs):
+        titles.append(kwargs.get("title"))
+        return real_draw(*args, **kwargs)
+
+    monkeypatch.setattr(rigidpts.sampling, "correlate", unreliable_q0)
+    monkeypatch.setattr(rigidpts.plotting, "draw_packing", draw)
+    figure = tmp_path / "c.png"
+    assert main(["run", "--n", "40", "--dphi", "0.05", "--sampler-seconds", "0.05",
+                 "--figure", str(figure)]) == 0
+    text = capsys.readouterr().out
+    stage4 = text.split("== 4.")[1].splitlines()
+    q0 = next(line for line in stage4 if line.startswith("q0 ="))
+    assert "+-" in q0 and "NOT reliable" in q0
+    at = next(k for k, line in enumerate(stage4) if line.split()[:1] == ["size"])
+    col = stage4[at].split().index("connected_reliable")
+    rows = [line.split() for line in stage4[at + 1:] if line.split()
+            and line.split()[0][0].isdigit()]
+    assert rows and all(r[col] == "no" for r in rows)
+    assert figure.stat().st_size > 0 and "R0 + 2" in text
+    assert titles and "{" not in titles[0] and "R0 + 2" in titles[0]

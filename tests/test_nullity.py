@@ -7,9 +7,9 @@ import pytest
 
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.nullity import METHODS, nullity, region_counts, sweep_nullity
+from rigidpts.nullity import METHODS, nullity, sweep_nullity
 from rigidpts.packing import Packing
-from rigidpts.region import Region
+from rigidpts.region import Region, region_counts
 from rigidpts.system import build_system
 
 from .conftest import dense_random_packing

@@ -6,7 +6,16 @@ from __future__ import annotations
 import argparse
 import time
 
-from rigidpts.cli.common import load_frame, print_json, print_table
+from rigidpts.cli.common import (
+    add_region_args,
+    check_region_args,
+    load_frame,
+    print_json,
+    print_table,
+    resolve_center,
+)
+
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,11 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Classify the contacts and grains inside the square of side R at a centre"
         " (local, isostatic, undetermined), find the clusters and stressed blocks, and"
         " account for dn - dn_nom term by term.")
-    p.add_argument("file", help="a .npz or .gsd packing file")
-    p.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
-                   help="centre of the square (default: the box centre)")
-    p.add_argument("--size", type=float, required=True, metavar="R", help="side R")
-    p.add_argument("--frame", type=int, help="frame of a multi-packing file")
+    add_region_args(p, size_required=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -28,10 +33,11 @@ def run(args: argparse.Namespace) -> int:
     from rigidpts.analysis import RegionAnalysis
     from rigidpts.network import ContactNetwork
 
+    check_region_args(args)
     t0 = time.perf_counter()
     packing = load_frame(args.file, args.frame)
     network = ContactNetwork.from_packing(packing)
-    center = args.center if args.center else (packing.box / 2).tolist()
+    center = resolve_center(args.center, packing.box).tolist()
     analysis = RegionAnalysis(network, args.size, center)
     analysis.check()
     out = analysis.to_dict()

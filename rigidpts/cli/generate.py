@@ -6,32 +6,70 @@ import argparse
 import sys
 import time
 
-from rigidpts.cli.common import SUMMARY_COLUMNS, fraction, print_table, summary_row
+from rigidpts.cli.common import (
+    INFO_COLUMNS,
+    check_count,
+    check_output,
+    check_positive,
+    check_seed,
+    fraction,
+    print_table,
+    summary_row,
+    warn,
+)
+
+__all__ = ["PACKING_SUFFIXES", "add_parser", "run", "warn_unconverged"]
+
+PACKING_SUFFIXES = (".npz", ".gsd")
+"""The packing file formats (:func:`rigidpts.packing.io.file_format`)."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="generate jammed packings (phi_J bisection + FIRE)",
                        description="Find phi_J for one random initial state, then minimise at"
-                       " phi_J + dphi for each dphi (decompressing from the largest).")
+                       " phi_J + dphi for each dphi (decompressing from the largest). A state"
+                       " whose force-balance residual stays above --tol is kept and reported"
+                       " with a warning (converged = no).")
     p.add_argument("--n", type=int, default=900, help="number of grains (default 900)")
     p.add_argument("--dphi", type=float, nargs="+", default=[0.01],
                    help="distances to jamming, each in (0, 0.3] (default 0.01)")
-    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--seed", type=int, default=1,
+                   help="random seed of the initial state, >= 0 (default 1)")
     p.add_argument("--large-fraction", type=fraction, default=1 / 3,
                    help="fraction of large grains, e.g. 1/3 (default) or 0.5")
-    p.add_argument("--tol", type=float, default=1e-12, help="force-balance residual target")
+    p.add_argument("--tol", type=float, default=1e-12,
+                   help="force-balance residual target (default 1e-12)")
     p.add_argument("-o", "--output", required=True, help="output file (.npz or .gsd)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
+def warn_unconverged(packings: list, results: list, tol: float) -> None:
+    """A ``rigidpts: warning:`` line per state whose minimisation ended ``converged=False``
+    (its residual against ``tol``, and why it stopped)."""
+    for p, r in zip(packings, results, strict=True):
+        if r.converged:
+            continue
+        why = {"floor": "at the float64 round-off floor of this packing, the best"
+                        " representable state",
+               "stagnated": "FIRE stalled and Newton could not finish",
+               "max_steps": "out of FIRE steps"}.get(r.status, r.status)
+        warn(f"the state at dphi={p.metadata.get('dphi'):g} did not converge: force-balance"
+             f" residual {r.residual:.2g} > tol {tol:.2g} after {r.steps} FIRE steps ({why});"
+             " kept, with converged = no")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_count("--n", args.n, minimum=2, what="N")
+    check_seed("--seed", args.seed)
+    check_positive("--tol", args.tol)
+    check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
+
     from tqdm import tqdm
 
     from rigidpts.generate.jamming import generate_trajectory
-    from rigidpts.packing.io import file_format, save_packings
+    from rigidpts.packing.io import save_packings
 
-    file_format(args.output)  # fail on a bad extension before minutes of work
     bar = tqdm(total=len(set(args.dphi)) + 1, desc="generate", unit="state", file=sys.stderr,
                disable=args.quiet)
 
@@ -40,13 +78,16 @@ def run(args: argparse.Namespace) -> int:
         bar.set_postfix(stage=info.get("stage"), residual=f"{info.get('residual', 0):.1e}")
 
     t0 = time.perf_counter()
-    traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction, tol=args.tol,
-                               progress=progress)
-    bar.close()
+    try:
+        traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
+                                   tol=args.tol, progress=progress)
+    finally:
+        bar.close()
     save_packings(args.output, traj.packings)
     rows = [summary_row(p, r.seconds) for p, r in zip(traj.packings, traj.results, strict=True)]
     print(f"# {args.output}: N={args.n} seed={args.seed} phi_J={traj.phi_J:.8f}"
           f" (bisection {traj.jamming.seconds:.2f} s, {traj.jamming.steps} FIRE steps);"
           f" total {time.perf_counter() - t0:.2f} s")
-    print_table(rows, SUMMARY_COLUMNS)
+    print_table(rows, INFO_COLUMNS)
+    warn_unconverged(traj.packings, traj.results, args.tol)
     return 0

@@ -1,19 +1,24 @@
 """Entry point of the ``rigidpts`` command: sub-commands and uniform error handling.
 
 Errors a user can cause (a ``RigidptsError``, a missing file, a bad value) print one line
-on stderr and exit with code 2.
+on stderr, ``rigidpts: TypeName: message``, and exit with code 2. Every command checks its
+arguments (budgets, counts, seeds, sizes, centres, output paths) before it starts working.
+Warnings print as one line each, ``rigidpts: warning: ...``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from rigidpts import __version__
 from rigidpts.cli import clusters, correlate, draw, generate, info, nullity, run, sample, study
-from rigidpts.cli.common import fail
+from rigidpts.cli.common import fail, show_warning
 from rigidpts.errors import RigidptsError
+
+__all__ = ["COMMANDS", "build_parser", "main"]
 
 # one line per command module; each module has add_parser(sub) and run(args)
 COMMANDS = (
@@ -34,18 +39,22 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rigidpts",
         description="Rigidity analysis of jammed disk packings: A(R), true nullity, R0.")
     parser.add_argument("--version", action="version", version=f"rigidpts {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True,
+                                help="the command; `rigidpts COMMAND --help` lists its options")
     for module in COMMANDS:
         module.add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns the exit code (0 ok, 2 user error, others per command)."""
     args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except (RigidptsError, FileNotFoundError, IsADirectoryError, ValueError) as exc:
-        return fail(exc)
+    with warnings.catch_warnings():
+        warnings.showwarning = show_warning
+        try:
+            return int(args.func(args) or 0)
+        except (RigidptsError, OSError, ValueError) as exc:
+            return fail(exc)
 
 
 if __name__ == "__main__":

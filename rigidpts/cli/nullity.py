@@ -4,31 +4,49 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 
-from rigidpts.cli.common import load_frame, print_json, print_table
+from rigidpts.cli.common import (
+    add_region_args,
+    check_region_args,
+    check_seed,
+    load_frame,
+    print_json,
+    print_table,
+    resolve_center,
+)
 from rigidpts.nullity import METHODS, NullitySweep, sweep_nullity
+
+__all__ = ["RECORD_KEYS", "METHOD_HELP", "GENERIC_NOTE", "add_parser", "default_sizes",
+           "r0_text", "whole_note", "run"]
 
 RECORD_KEYS = ("size", "n_contacts", "n_grains", "n_interior", "nominal_nullity", "nullity",
                "gap", "ambiguous", "wraps", "seconds")
+
+METHOD_HELP = ("how to compute rank A(R): auto (default; the exact frontal pass over F_p,"
+               " every size in one elimination), exact (integer rank of the stored"
+               " configuration), numeric (SVD, reports the singular-value gap), generic (the"
+               " nullity of generic positions with the same contacts: pebble game or random"
+               " positions mod p; a lower bound of the true nullity for special geometry such"
+               " as a crystal)")
+GENERIC_NOTE = ("# generic: the nullity of generic positions with these contacts, a lower"
+                " bound of the true nullity for special geometry (e.g. a crystal);"
+                " use auto or exact for this configuration's nullity")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("nullity", help="nullity dn(R) against nominal counting, and R0",
                        description="Build A(R) for squares of side R at a centre and report"
-                       " n(R), m(R), n - 2m, the true nullity and R0.")
-    p.add_argument("file", help="a .npz or .gsd packing file")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
-                       help="centre of the squares (default: the box centre)")
-    p.add_argument("--sizes", type=float, nargs="+",
-                   help="sizes R (default: every integer from 1 below min(L), then max(L))")
-    p.add_argument("--method", choices=METHODS, default="auto")
-    where.add_argument("--centers-random", type=int, metavar="K",
-                       help="average over K >= 1 uniformly random centres instead of --center")
-    p.add_argument("--seed", type=int, default=0, help="seed for --centers-random")
-    p.add_argument("--frame", type=int, help="frame of a multi-packing file")
+                       " n(R), m(R), n - 2m, the true nullity and R0. A size at or above"
+                       " max(L) is the whole periodic system (column 'whole').")
+    add_region_args(p, sizes=True, centers_random=True,
+                    size_help="sizes R (default: every integer from 1 below min(L), then"
+                    " max(L)); R >= max(L) is the whole periodic system")
+    p.add_argument("--method", choices=METHODS, default="auto", help=METHOD_HELP)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the --centers-random centres (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -38,10 +56,42 @@ def default_sizes(box: np.ndarray) -> list[float]:
     return [float(s) for s in range(1, int(np.ceil(box.min())))] + [float(box.max())]
 
 
+def _record(r: Any) -> dict[str, Any]:
+    """The contract record (exactly :data:`RECORD_KEYS`)."""
+    d = r.to_dict()
+    return {k: d[k] for k in RECORD_KEYS}
+
+
+def _whole(sweep: NullitySweep) -> list[bool]:
+    """Per record: the size is at or above ``max(L)``, so the region is the whole system."""
+    return [r.whole for r in sweep.records]
+
+
 def _sweep_json(sweep: NullitySweep) -> dict:
     return {"center": list(sweep.center), "R0": sweep.R0, "R0_nominal": sweep.R0_nominal,
             "saturated": sweep.saturated, "saturated_nominal": sweep.saturated_nominal,
-            "records": [r.to_dict() for r in sweep.records]}
+            "records": [_record(r) for r in sweep.records],
+            "system_size": float(sweep.system_size), "whole": _whole(sweep)}
+
+
+def r0_text(name: str, value: float, saturated: bool, system_size: float,
+            count: str = "dn") -> str:
+    """``R0 = 11``, or with the reason when it is not a length scale of a sub-region:
+    ``R0 = 33.05 (saturated: no size has dn > 0; the box side)``."""
+    text = f"{name} = {value:.4g}"
+    if saturated:
+        return f"{text} (saturated: no size has {count} > 0; the box side)"
+    if value >= system_size:
+        return f"{text} (the whole system: no smaller size has {count} > 0)"
+    return text
+
+
+def whole_note(system_size: float, whole: list[bool]) -> str | None:
+    """The header line that says which sizes are the whole system, if any is."""
+    if not any(whole):
+        return None
+    return (f"# sizes R >= max(L) = {system_size:.4g} are the whole periodic system"
+            " (whole = yes): a larger R measures the same system")
 
 
 def _warm_up(method: str) -> None:
@@ -81,8 +131,8 @@ def _average(sweeps: list[NullitySweep]) -> list[dict]:
 def run(args: argparse.Namespace) -> int:
     from rigidpts.network import ContactNetwork
 
-    if args.centers_random is not None and args.centers_random < 1:
-        raise ValueError(f"--centers-random needs K >= 1, got {args.centers_random}")
+    check_region_args(args)
+    check_seed("--seed", args.seed)
     _warm_up(args.method)
     t0 = time.perf_counter()
     packing = load_frame(args.file, args.frame)
@@ -92,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         rng = np.random.default_rng(args.seed)
         centers = rng.uniform(0, 1, (args.centers_random, 2)) * packing.box
     else:
-        centers = np.array([args.center if args.center else packing.box / 2])
+        centers = np.array([resolve_center(args.center, packing.box)])
     sweeps = [sweep_nullity(network, sizes, c, args.method) for c in centers]
     seconds = time.perf_counter() - t0
     if len(sweeps) == 1:
@@ -110,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
                "R0_se": float(r0.std(ddof=1) / np.sqrt(len(r0))),
                "R0_nominal_se": float(r0n.std(ddof=1) / np.sqrt(len(r0n))),
                "records": _average(sweeps),
-               "per_center": [_sweep_json(s) for s in sweeps]}
+               "per_center": [_sweep_json(s) for s in sweeps],
+               "system_size": float(sweeps[0].system_size), "whole": _whole(sweeps[0])}
     key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds",
                  "records"]
     out = {k: out[k] for k in key_order} | {k: v for k, v in out.items() if k not in key_order}
@@ -119,8 +170,26 @@ def run(args: argparse.Namespace) -> int:
         return 0
     where = (f"{len(sweeps)} random centres (seed {args.seed})" if len(sweeps) > 1
              else f"centre ({sweeps[0].center[0]:.4g}, {sweeps[0].center[1]:.4g})")
-    print(f"# {args.file}: method {args.method}, {where}")
-    print(f"# R0 = {out['R0']:.4g}   R0_nominal = {out['R0_nominal']:.4g}"
-          f"   saturated = {out['saturated']}   ({seconds:.3f} s)")
-    print_table(out["records"], RECORD_KEYS)
+    L = out["system_size"]
+    print(f"# {args.file}: method {args.method}, {where}, box max(L) = {L:.4g}"
+          f"   ({seconds:.3f} s)")
+    if args.method == "generic":
+        print(GENERIC_NOTE)
+    note = whole_note(L, out["whole"])
+    if note:
+        print(note)
+    if len(sweeps) == 1:
+        print(f"# {r0_text('R0', out['R0'], out['saturated'], L)}")
+        nominal = r0_text("R0_nominal", out["R0_nominal"], out["saturated_nominal"], L,
+                          "n - 2m")
+        print(f"# {nominal}")
+    else:
+        k = len(sweeps)
+        n_nom = sum(s.saturated_nominal for s in sweeps)
+        print(f"# R0 = {out['R0']:.4g} +- {out['R0_se']:.2g} (mean over {k} centres;"
+              f" {out['n_saturated']} saturated at the box side)")
+        print(f"# R0_nominal = {out['R0_nominal']:.4g} +- {out['R0_nominal_se']:.2g}"
+              f" ({n_nom} of {k} saturated at the box side)")
+    rows = [r | {"whole": w} for r, w in zip(out["records"], out["whole"], strict=True)]
+    print_table(rows, (*RECORD_KEYS, "whole"))
     return 0

@@ -4,62 +4,113 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
-from rigidpts.cli.common import load_frame, print_json
+from rigidpts.cli.common import (
+    add_region_args,
+    check_budget_flags,
+    check_count,
+    check_positive,
+    check_region_args,
+    check_seed,
+    load_frame,
+    print_json,
+    resolve_center,
+)
+from rigidpts.errors import ParameterError
+
+__all__ = ["DEFAULT_SECONDS", "METHOD_HELP", "add_budget_args", "add_parser",
+           "check_sampler_args", "cli_names", "run"]
 
 DEFAULT_SECONDS = 10.0
 
+METHOD_HELP = ("the sampler: chr (coordinate hit-and-run after rounding, exactly uniform;"
+               " default), hit-and-run, random-walk (the paper's walk)")
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+
+def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> None:
+    """``--method``, ``--chains``, the budget (``--seconds``, ``--target-se``, ``--steps``:
+    the run stops at the first one reached, as in :func:`rigidpts.sampling.check_budget`),
+    ``--seed`` and ``--force``: the sampler options of ``sample`` and ``correlate``."""
     from rigidpts.sampling.sampler import METHODS
 
+    each = "per region: " if per_region else ""
+    default = 2.0 if per_region else DEFAULT_SECONDS
+    p.add_argument("--method", choices=METHODS, default="chr", help=METHOD_HELP)
+    p.add_argument("--chains", type=int, default=4, metavar="K",
+                   help="independent chains run side by side, K >= 1 (default 4); their"
+                   " spread gives the split R-hat")
+    p.add_argument("--seconds", type=float, metavar="T",
+                   help=f"{each}time budget in seconds, set-up included (default"
+                   f" {default:g}, unless --target-se or --steps is given)")
+    p.add_argument("--target-se", type=float, metavar="E",
+                   help=f"{each}stop once the SE of C is at most E > 0 (and reliable); with"
+                   " --seconds, at whichever comes first, else with a one-hour cap")
+    p.add_argument("--steps", type=int, metavar="S",
+                   help=f"{each}at most S >= 1 steps per chain")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the chains" + (" and of --centers-random" if per_region
+                                                else "") + " (default 0)")
+    p.add_argument("--force", action="store_true",
+                   help="sample even when preparing the polytope is expected to take longer"
+                   " than the time budget")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sample", help="sample the force network ensemble of one region",
                        description="Sample {f >= 0 : A(R) f = b(R)} uniformly and report"
                        " C(R) = f0^.f^ and eta(R) = |f - f0| with standard errors, ESS,"
-                       " split R-hat, run time and a trace of (seconds, C, se).")
-    p.add_argument("file", help="a .npz or .gsd packing file")
-    p.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"),
-                   help="centre of the square (default: the box centre)")
-    p.add_argument("--size", type=float, required=True, metavar="R",
-                   help="side R of the square; R >= max(L) is the whole system")
-    p.add_argument("--method", choices=METHODS, default="chr")
-    p.add_argument("--chains", type=int, default=4, metavar="K")
-    budget = p.add_mutually_exclusive_group()
-    budget.add_argument("--seconds", type=float, metavar="T",
-                        help=f"time budget including set-up (default {DEFAULT_SECONDS:g})")
-    budget.add_argument("--target-se", type=float, metavar="E",
-                        help="stop once the SE of C is at most E (and reliable); one-hour cap")
-    p.add_argument("--steps", type=int, help="at most this many steps per chain")
-    p.add_argument("--seed", type=int, default=0)
+                       " split R-hat, run time and a trace of (seconds, C, se). A region"
+                       " with dn = 0 has one force network: C = 1 and eta = 0 exactly.")
+    add_region_args(p, size_required=True)
+    add_budget_args(p)
     p.add_argument("--step", type=float, default=0.05,
                    help="random-walk increment half-width in mean contact forces (0.05)")
-    p.add_argument("--frame", type=int, help="frame of a multi-packing file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
+@contextmanager
+def cli_names() -> Iterator[None]:
+    """Re-raise a library ParameterError with the command-line names (``--force``)."""
+    try:
+        yield
+    except ParameterError as exc:
+        raise ParameterError(str(exc).replace("force=True", "--force")) from None
+
+
+def check_sampler_args(args: argparse.Namespace,
+                       default_seconds: float = DEFAULT_SECONDS) -> float | None:
+    """Check ``--chains``, the budget and ``--seed``; returns the time budget to use
+    (``default_seconds`` when no budget is given)."""
+    check_count("--chains", args.chains, what="K")
+    check_budget_flags(args.seconds, args.steps, args.target_se)
+    check_seed("--seed", args.seed)
+    seconds = args.seconds
+    if seconds is None and args.target_se is None and args.steps is None:
+        seconds = default_seconds
+    return seconds
+
+
 def run(args: argparse.Namespace) -> int:
+    check_region_args(args)
+    seconds = check_sampler_args(args)
+    check_positive("--step", args.step)
+
     from rigidpts.network import ContactNetwork
     from rigidpts.sampling.sampler import Sampler
     from rigidpts.system import build_system
 
     t0 = time.perf_counter()
-    if args.chains < 1:
-        raise ValueError("--chains needs K >= 1")
-    for name in ("seconds", "target_se"):
-        value = getattr(args, name)
-        if value is not None and not value > 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be positive")
     packing = load_frame(args.file, args.frame)
     network = ContactNetwork.from_packing(packing)
-    center = args.center if args.center else packing.box / 2
+    center = resolve_center(args.center, packing.box)
     system = build_system(network, args.size, center)
-    seconds = args.seconds
-    if seconds is None and args.target_se is None and args.steps is None:
-        seconds = DEFAULT_SECONDS
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
-                                  step=args.step)
-    result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
+                                  step=args.step, force=args.force)
+    with cli_names():
+        result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
     out = {"size": float(system.region.boundary.size), **result.to_dict(),
            "file": args.file, "center": list(system.region.boundary.center),
            "n_grains": system.n_grains, "wall_seconds": time.perf_counter() - t0}
@@ -71,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
           f" {out['center'][1]:.4g}), n = {system.n_contacts}, m = {system.n_grains},"
           f" dn = {result.nullity}, method {args.method}, {args.chains} chains")
     if result.exact:
-        print("dn = 0: the region has one force network; C = 1 and eta = 0 exactly")
+        print("dn = 0: the region has one force network; C = 1 and eta = 0 exactly"
+              " (nothing to sample; try a larger --size, see `rigidpts nullity`)")
         return 0
     print(f"C    = {C.mean:.8f} +- {C.se:.2e}  (batch means {C.se_batch:.2e}, ESS {C.ess:.0f},"
           f" tau {C.tau:.3g} steps, split R-hat {C.rhat:.4f})")

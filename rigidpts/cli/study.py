@@ -1,11 +1,13 @@
 """``rigidpts study``: run an ensemble study, show a store's status, report its analysis.
 
-    rigidpts study run STUDY.toml --out DIR [--workers K | --dask ADDRESS|local]
+    rigidpts study run STUDY.toml --out DIR [--workers K | --dask ADDRESS|local] [--extend]
     rigidpts study status DIR [--json]
     rigidpts study report DIR [--json] [--figures OUTDIR]
 
 ``run`` skips finished tasks, so rerunning it resumes; it exits 1 when some task failed
-(rerun to retry), 130 when interrupted. See docs/studies.md.
+(rerun to retry), 130 when interrupted. A store holds one study: running another study
+file into it is refused unless ``--extend`` says it is the same study grown (more seeds,
+sizes, measurements). See docs/studies.md.
 """
 
 from __future__ import annotations
@@ -13,7 +15,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rigidpts.cli.common import print_json, print_table
+from rigidpts.cli.common import (
+    check_count,
+    check_output,
+    check_positive,
+    check_seed,
+    print_json,
+    print_table,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -22,30 +31,44 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="ensemble studies: run, status, report",
                        description="Run a study file into a store of Parquet tables, show "
                        "its status, and report the scaling analysis beside the paper.")
-    ss = p.add_subparsers(dest="study_command", required=True)
+    ss = p.add_subparsers(dest="study_command", required=True, metavar="{run,status,report}",
+                          help="run: run or resume a study; status: tasks done per table;"
+                          " report: the scaling analysis")
 
-    r = ss.add_parser("run", help="run (or resume) a study")
+    r = ss.add_parser("run", help="run (or resume) a study",
+                      description="Run every unfinished task of a study file into a store"
+                      " (Parquet tables). Finished tasks are skipped, so rerunning resumes.")
     r.add_argument("study", help="a study file (TOML), e.g. examples/quick.toml")
     r.add_argument("--out", required=True, help="the store directory (created if missing)")
+    r.add_argument("--extend", action="store_true",
+                   help="make this study file the store's study although it differs from"
+                   " the one in the store (without it that is refused): finished tasks both"
+                   " share are kept, the others are set aside in retired/")
     r.add_argument("--workers", type=int,
                    help="local worker processes (default: all CPUs; 1: in-process); with "
                    "--dask local, the LocalCluster's workers")
     r.add_argument("--dask", metavar="ADDRESS",
                    help="run on Dask: a scheduler address (tcp://host:8786) or 'local' "
                    "for a LocalCluster")
-    r.add_argument("--max-tasks", type=int, help="start at most this many tasks, then stop")
-    r.add_argument("--max-seconds", type=float,
-                   help="stop starting tasks after this many seconds (the rest resumes)")
+    r.add_argument("--max-tasks", type=int, metavar="K",
+                   help="start at most K >= 1 tasks, then stop (the rest resumes)")
+    r.add_argument("--max-seconds", type=float, metavar="T",
+                   help="stop starting tasks after T > 0 seconds (the rest resumes)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--json", action="store_true", help="print the run summary as JSON")
     r.set_defaults(func=run_cmd)
 
-    s = ss.add_parser("status", help="tasks done / total per table of a store")
+    s = ss.add_parser("status", help="tasks done / total per table of a store",
+                      description="Tasks done, failed and total per table of a store, and"
+                      " its last run.")
     s.add_argument("dir", help="the store directory")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=status_cmd)
 
-    rep = ss.add_parser("report", help="exponents and fits beside the paper's; figures")
+    rep = ss.add_parser("report", help="exponents and fits beside the paper's; figures",
+                        description="Fit every exponent and constant the store's"
+                        " measurements allow (95 % bootstrap intervals over packings) and"
+                        " set them beside the paper's values.")
     rep.add_argument("dir", help="the store directory")
     rep.add_argument("--json", action="store_true", help="print one JSON object")
     rep.add_argument("--figures", metavar="OUTDIR",
@@ -66,12 +89,17 @@ def run(args: argparse.Namespace) -> int:
 def run_cmd(args: argparse.Namespace) -> int:
     from rigidpts.study.runner import run_study
 
-    if args.workers is not None and args.workers < 1:
-        raise ValueError("--workers must be >= 1")
+    if args.workers is not None:
+        check_count("--workers", args.workers, what="K")
+    if args.max_tasks is not None:
+        check_count("--max-tasks", args.max_tasks, what="K")
+    check_positive("--max-seconds", args.max_seconds)
+    check_output(args.out, "--out", directory=True)
+    extra = {"extend": True} if args.extend else {}
     try:
         summary = run_study(args.study, args.out, workers=args.workers, dask=args.dask,
                             progress=not args.no_progress, max_tasks=args.max_tasks,
-                            max_seconds=args.max_seconds)
+                            max_seconds=args.max_seconds, **extra)
     except KeyboardInterrupt:
         print("rigidpts: interrupted; finished tasks are stored, rerun to resume",
               file=sys.stderr)
@@ -108,8 +136,10 @@ def status_cmd(args: argparse.Namespace) -> int:
 def report_cmd(args: argparse.Namespace) -> int:
     from rigidpts.scaling.report import analyze, report_json, report_markdown, write_report
 
-    if args.boot < 10:
-        raise ValueError("--boot must be >= 10")
+    check_count("--boot", args.boot, minimum=10, what="a count")
+    check_seed("--seed", args.seed)
+    if args.figures:
+        check_output(args.figures, "--figures", directory=True)
     an = analyze(args.dir, n_boot=args.boot, seed=args.seed)
     if args.figures:
         paths = write_report(an, args.figures)

@@ -16,8 +16,6 @@ from numba import njit
 
 # Status codes of the numba loop.
 _CONVERGED, _MAX_STEPS, _STAGNATED, _ZERO_ENERGY = 0, 1, 2, 3
-_STATUS = {_CONVERGED: "converged", _MAX_STEPS: "max_steps", _STAGNATED: "stagnated",
-           _ZERO_ENERGY: "zero_energy"}
 
 
 # ---------------------------------------------------------------------------------------

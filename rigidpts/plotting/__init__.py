@@ -3,7 +3,6 @@
 """
 
 from rigidpts.plotting.packing import (
-    DEFAULT_LAYERS,
     FILL,
     GREEN_SHADES,
     LAYERS,
@@ -15,7 +14,6 @@ from rigidpts.plotting.packing import (
 
 __all__ = [
     "LAYERS",
-    "DEFAULT_LAYERS",
     "FILL",
     "LINE",
     "GREEN_SHADES",

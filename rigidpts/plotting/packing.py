@@ -33,7 +33,7 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.patches import Circle, Patch, Rectangle
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import RegionError
+from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import require_dim
 
@@ -42,7 +42,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LAYERS",
-    "DEFAULT_LAYERS",
     "FILL",
     "LINE",
     "GREEN_SHADES",
@@ -52,7 +51,7 @@ __all__ = [
 ]
 
 LAYERS = ("grains", "forces", "boundary", "classes", "clusters", "wheels")
-DEFAULT_LAYERS = ("grains", "forces", "boundary", "classes", "clusters", "wheels")
+"""Every layer, in drawing order; the default draws them all."""
 
 FILL = {"local": "#f08080", "isostatic": "#ffd92f", "undetermined": "#66c2a5",
         "wheel": "#6baed6", "outside": "#e6e6e6", "rattler": "#ffffff"}
@@ -77,7 +76,8 @@ def required_analysis(layers: Sequence[str]) -> bool:
 def _check_layers(layers: Sequence[str]) -> None:
     bad = [layer for layer in layers if layer not in LAYERS]
     if bad:
-        raise ValueError(f"unknown layer(s) {', '.join(bad)}; choose from {', '.join(LAYERS)}")
+        raise ParameterError(f"unknown layer(s) {', '.join(bad)}; choose from"
+                             f" {', '.join(LAYERS)}")
 
 
 def _window(network: ContactNetwork, size: float | None, center, view: str,
@@ -186,7 +186,7 @@ def draw_packing(
     *,
     size: float | None = None,
     center: ArrayLike | None = None,
-    layers: Sequence[str] = DEFAULT_LAYERS,
+    layers: Sequence[str] = LAYERS,
     analysis: RegionAnalysis | None = None,
     ax: Axes | None = None,
     view: str = "region",
@@ -205,7 +205,7 @@ def draw_packing(
         those of ``analysis`` when it is given (and must agree with it if given too);
         otherwise ``center`` defaults to the box centre.
     layers : sequence of str
-        Any of :data:`LAYERS`.
+        Any of :data:`LAYERS` (default: all of them).
     analysis : RegionAnalysis, optional
         Reuse an analysis of the region (else one is made if a layer needs it). It must be
         an analysis of ``network``.

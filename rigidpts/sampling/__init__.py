@@ -5,12 +5,21 @@ measure. :class:`Sampler` runs one of three samplers on it (``"chr"``: coordinat
 hit-and-run after rounding, exactly uniform; ``"hit-and-run"``; ``"random-walk"``: the
 paper's method) and reports every estimate with its standard error, ESS, split R-hat, run
 time and a trace of error against time. :func:`correlate` sweeps sizes, centres and packings
-for ``<<C(R)>>``, the connected function, ``eta_bar^2`` and the counting model. See
-docs/sampling.md.
+for ``<<C(R)>>``, the connected function, ``eta_bar^2`` and the counting model.
+:func:`check_budget` validates every budget (``seconds``, ``steps``, ``target_se``) and
+:mod:`rigidpts.sampling.budget` estimates the set-up cost so that a time budget is kept or
+refused up front. See docs/sampling.md.
 
 Numba kernels compile on first use (cached on disk afterwards).
 """
 
+from rigidpts.sampling.budget import (
+    Budget,
+    BudgetWarning,
+    SetupEstimate,
+    check_budget,
+    estimate_setup,
+)
 from rigidpts.sampling.correlation import CorrelationSweep, RegionSample, correlate
 from rigidpts.sampling.diagnostics import Estimate
 from rigidpts.sampling.polytope import Polytope, Rounding, prepare_polytope
@@ -18,6 +27,8 @@ from rigidpts.sampling.sampler import METHODS, Sampler, SampleResult
 
 __all__ = [
     "METHODS",
+    "Budget",
+    "BudgetWarning",
     "CorrelationSweep",
     "Estimate",
     "Polytope",
@@ -25,6 +36,9 @@ __all__ = [
     "Rounding",
     "SampleResult",
     "Sampler",
+    "SetupEstimate",
+    "check_budget",
     "correlate",
+    "estimate_setup",
     "prepare_polytope",
 ]

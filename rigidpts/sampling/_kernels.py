@@ -79,21 +79,17 @@ def _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, 
 
 
 @njit(cache=True)
-def _refresh(f, y, W, x, f0, acc):
-    """Re-project: ``f = x + W y`` exactly (stops round-off drift off ``A f = b``), clip at 0,
-    and recompute the running sums from scratch."""
-    n, dn = W.shape
+def _sums(f, f0, acc):
+    """The running sums from scratch: ``acc = (f0.f, f.f, |f - f0|^2, sum f)``.
+
+    The one place they are computed in full: after a re-projection and after an accepted
+    random-walk step (every other move updates them with :func:`_move_sums`)."""
     d0 = 0.0
     ff = 0.0
     e2 = 0.0
     s = 0.0
-    for i in range(n):
-        v = x[i]
-        for k in range(dn):
-            v += W[i, k] * y[k]
-        if v < 0.0:
-            v = 0.0
-        f[i] = v
+    for i in range(f.shape[0]):
+        v = f[i]
         d0 += f0[i] * v
         ff += v * v
         d = v - f0[i]
@@ -105,9 +101,31 @@ def _refresh(f, y, W, x, f0, acc):
     acc[3] = s
 
 
-def sums_reference(f: NDArray, f0: NDArray) -> NDArray:
-    """Plain NumPy running sums (reference for tests)."""
-    return np.array([f0 @ f, f @ f, np.sum((f - f0) ** 2), f.sum()])
+@njit(cache=True)
+def _move_sums(acc, t, fv, f0v, v2, vs):
+    """Exact update of the running sums for the move ``f -> f + t v``.
+
+    ``fv = f.v`` (before the move), ``f0v = f0.v``, ``v2 = v.v`` and ``vs = sum v``: then
+    ``f0.f += t f0v``, ``|f|^2 += 2 t fv + t^2 v2``, ``|f - f0|^2 += 2 t (fv - f0v) + t^2 v2``
+    and ``sum f += t vs``. Shared by ``chr`` (a rounded coordinate direction) and
+    ``hit-and-run`` (a random direction)."""
+    acc[0] += t * f0v
+    acc[1] += 2.0 * t * fv + t * t * v2
+    acc[2] += 2.0 * t * (fv - f0v) + t * t * v2
+    acc[3] += t * vs
+
+
+@njit(cache=True)
+def _refresh(f, y, W, x, f0, acc):
+    """Re-project: ``f = x + W y`` exactly (stops round-off drift off ``A f = b``), clip at 0,
+    and recompute the running sums from scratch."""
+    n, dn = W.shape
+    for i in range(n):
+        v = x[i]
+        for k in range(dn):
+            v += W[i, k] * y[k]
+        f[i] = v if v > 0.0 else 0.0
+    _sums(f, f0, acc)
 
 
 def observe_reference(f: NDArray, poly: Polytope) -> NDArray:

@@ -34,6 +34,7 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _move_sums,
     _observe,
     _record,
     _refresh,
@@ -114,12 +115,7 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
             v = f[i] + t * Wt[k, i]
             f[i] = v if v > 0.0 else 0.0
         y[k] += t
-        fw = q[k]
-        w2 = M[k, k]
-        acc[0] += t * f0w[k]
-        acc[1] += 2.0 * t * fw + t * t * w2
-        acc[2] += 2.0 * t * (fw - f0w[k]) + t * t * w2
-        acc[3] += t * wsum[k]
+        _move_sums(acc, t, q[k], f0w[k], M[k, k], wsum[k])
         for j in range(dn):
             q[j] += t * M[j, k]
         since[0] += 1

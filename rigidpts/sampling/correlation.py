@@ -16,7 +16,16 @@ ensemble is sampled (:class:`~rigidpts.sampling.sampler.Sampler`) and gives
 
 Sizes with ``dn = 0`` have ``C = 1`` and ``eta = 0`` exactly, without sampling.
 ``q0 = C(whole system)`` is sampled once per packing; the connected function is
-``C(R) - q0`` per packing, its error ``sqrt(se_C^2 + se_q0^2)`` (independent runs).
+``C(R) - q0`` per packing, its error ``sqrt(se_C^2 + se_q0^2)`` (independent runs). Every
+q0 entry carries ``reliable`` (that whole-system run's error bar is trustworthy), and a
+summary row's ``connected_reliable`` is its ``all_reliable`` and the reliability of every
+q0 it used: an unreliable q0 (e.g. a run whose set-up ate its budget) never feeds a
+connected value marked reliable.
+
+Before any sampling, every region of the sweep is listed with its exact counts (bad sizes
+and centres raise then) and its set-up cost is estimated (:mod:`rigidpts.sampling.budget`):
+a region whose set-up alone would exceed the per-region time budget stops the sweep with a
+``ParameterError`` before it starts, unless ``force=True``.
 
 Averages over the ``G`` (packing, centre) pairs carry two errors: ``se_sampling =
 sqrt(sum se_i^2) / G`` (the MCMC error of this average, propagated) and ``se_total =
@@ -26,6 +35,7 @@ packings, which contains the geometric spread; ``nan`` for ``G = 1``).
 
 from __future__ import annotations
 
+import numbers
 import time
 import warnings
 from collections.abc import Sequence
@@ -35,9 +45,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rigidpts.errors import ParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
-from rigidpts.sampling.sampler import Sampler, SampleResult
+from rigidpts.sampling.budget import Budget, _plain, check_budget, estimate_setup
+from rigidpts.sampling.random_walk import DEFAULT_STEP
+from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
 
 __all__ = ["RegionSample", "CorrelationSweep", "correlate", "model_C"]
@@ -119,6 +132,8 @@ def _mean_se(values: NDArray, ses: NDArray) -> tuple[float, float, float]:
 
 
 def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> list[dict]:
+    """One row per size; ``connected_reliable`` needs every region of the row and every q0
+    it subtracts to be reliable (an unreliable q0 never feeds a value marked reliable)."""
     q0_of = {q["packing"]: q for q in q0}
     rows = []
     for R in sizes:
@@ -149,15 +164,10 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
             "samples": int(sum(r.samples for r in recs)),
             "seconds": float(sum(r.seconds for r in recs)),
             "all_reliable": bool(all(r.reliable for r in recs)),
+            "connected_reliable": bool(all(r.reliable and q0_of[r.packing]["reliable"]
+                                           for r in recs)),
         })
     return rows
-
-
-def _sample_region(network: ContactNetwork, size: float, center: ArrayLike, kw: dict,
-                   run_kw: dict) -> tuple[SampleResult, Any]:
-    system = build_system(network, size, center)
-    sampler = Sampler.from_system(system, **kw)
-    return sampler.run(**run_kw), system
 
 
 def _record(g: int, center, size: float, counts, result: SampleResult, fscale: float,
@@ -175,6 +185,125 @@ def _record(g: int, center, size: float, counts, result: SampleResult, fscale: f
         samples=result.samples, seconds=seconds, exact=result.exact)
 
 
+@dataclass
+class _Region:
+    """One sampler run of the sweep: packing ``g``, centre, counts, seed (``task``)."""
+
+    g: int
+    net: ContactNetwork
+    center: NDArray[np.float64]
+    counts: Any
+    task: int
+    whole: bool = False
+
+
+def _centers(net: ContactNetwork, centers: ArrayLike | None, centers_random: int | None,
+             rng: np.random.Generator) -> NDArray[np.float64]:
+    box = net.packing.box
+    if centers_random:
+        return rng.uniform(0.0, 1.0, (int(centers_random), 2)) * box
+    if centers is not None:
+        return np.atleast_2d(np.asarray(centers, dtype=float))
+    return (box / 2)[None, :]
+
+
+def _plan(nets: list[ContactNetwork], sizes: NDArray, centers: ArrayLike | None,
+          centers_random: int | None, seed: int, q0: bool) -> list[_Region]:
+    """Every region to sample (per packing its whole system for q0 first), with its exact
+    counts. Builds no polytope: bad sizes or centres raise here, before any sampling."""
+    rng = np.random.default_rng(seed)
+    regions: list[_Region] = []
+    task = 0  # numbers every (packing, centre, size) in order: it seeds that region's chains
+    for g, net in enumerate(nets):
+        if net.n_contacts == 0:
+            continue
+        box = net.packing.box
+        cs = _centers(net, centers, centers_random, rng)
+        if q0:
+            task += 1
+            whole = sweep_nullity(net, [float(box.max())], box / 2).records[0]
+            regions.append(_Region(g, net, box / 2, whole, task, whole=True))
+        records = [(c, r) for c in cs for r in sweep_nullity(net, sizes, c).records]
+        regions += [_Region(g, net, c, r, task + k + 1)
+                    for k, (c, r) in enumerate(records) if r.n_interior > 0]
+        task += len(records)
+    return regions
+
+
+def _check_costs(regions: list[_Region], limit: float | None, method: str,
+                 force: bool) -> None:
+    """Refuse the sweep before any sampling when a region's set-up is estimated above the
+    per-region time budget (:mod:`rigidpts.sampling.budget`); ``force``: the samplers warn."""
+    if limit is None or force:
+        return
+    rounding = method != "random-walk"
+    over = []
+    for r in regions:
+        est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding).total
+        if est > limit:
+            over.append((est, r))
+    if over:
+        est, r = max(over, key=lambda x: x[0])
+        where = ("the whole system" if r.whole else
+                 f"R = {float(r.counts.size):g} at ({float(r.center[0]):.4g},"
+                 f" {float(r.center[1]):.4g})")
+        raise ParameterError(
+            f"correlate: the set-up of {len(over)} of {len(regions)} regions is estimated"
+            f" above the time budget of {limit:g} s per region; the worst, {where} of packing"
+            f" {r.g} (n = {int(r.counts.n_contacts)}, dn = {int(r.counts.nullity)}), at"
+            f" {est:.3g} s. Give seconds >= {1.5 * est:.2g}, a budget in steps, smaller"
+            " sizes, or force=True to run anyway")
+
+
+def _sample(r: _Region, method: str, chains: int, seed: int, budget: Budget,
+            force: bool) -> tuple[SampleResult, float]:
+    t0 = time.perf_counter()
+    size = float(r.net.packing.box.max()) if r.whole else float(r.counts.size)
+    system = build_system(r.net, size, r.center)
+    sampler = Sampler.from_system(system, method, chains=chains,
+                                  seed=seed + 1000003 * r.task, force=force)
+    res = sampler.run(seconds=budget.seconds, target_se=budget.target_se, steps=budget.steps)
+    return res, time.perf_counter() - t0
+
+
+def _run_regions(regions: list[_Region], method: str, chains: int, seed: int, budget: Budget,
+                 force: bool, progress: bool) -> tuple[list[RegionSample], list[dict]]:
+    """Sample every region in order: the sub-region records and the q0 rows."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(regions), desc="correlate", unit="region", leave=False)
+    records: list[RegionSample] = []
+    q0_rows: list[dict] = []
+    try:
+        for r in regions:
+            res, secs = _sample(r, method, chains, seed, budget, force)
+            if r.whole:
+                q0_rows.append({"packing": r.g, "C": res.C.mean, "C_se": res.C.se,
+                                "nullity": res.nullity, "samples": res.samples,
+                                "seconds": secs, "reliable": bool(res.reliable)})
+            else:
+                records.append(_checked_record(r, res, secs))
+            if bar is not None:
+                bar.update()
+                bar.set_postfix(R="whole" if r.whole else f"{r.counts.size:g}",
+                                C=f"{res.C.mean:.4f}")
+    finally:
+        if bar is not None:
+            bar.close()
+    return records, q0_rows
+
+
+def _checked_record(r: _Region, res: SampleResult, seconds: float) -> RegionSample:
+    if res.nullity != r.counts.nullity:
+        warnings.warn(f"R = {r.counts.size:g}: the numeric null space has dimension"
+                      f" {res.nullity}, the exact rank says {r.counts.nullity}",
+                      RuntimeWarning, stacklevel=4)
+    return _record(r.g, r.center, r.counts.size, r.counts, res, float(r.net.force.mean()),
+                   seconds)
+
+
 def correlate(
     networks: ContactNetwork | Sequence[ContactNetwork],
     sizes: ArrayLike,
@@ -189,6 +318,7 @@ def correlate(
     seed: int = 0,
     progress: bool = False,
     q0: bool = True,
+    force: bool = False,
 ) -> CorrelationSweep:
     """Sample ``C(R)`` and ``eta(R)`` for every size, centre and packing, and average.
 
@@ -201,15 +331,36 @@ def correlate(
     centers : array_like (K, 2), optional
         Centres used on every packing (default: the box centre).
     centers_random : int, optional
-        Instead: this many uniformly random centres per packing (seeded by ``seed``).
+        Instead: this many (``>= 1``) uniformly random centres per packing (seeded by
+        ``seed``).
     method, chains : sampler settings.
-    seconds, target_se, steps : budget of *each* region's run (see :meth:`Sampler.run`).
+    seconds, target_se, steps : budget of *each* region's run, validated by
+        :func:`~rigidpts.sampling.budget.check_budget` (see :meth:`Sampler.run`;
+        ``seconds`` and ``target_se`` together: whichever comes first).
     seed : int
         Seeds the centres and every region's chains.
     progress : bool
         A tqdm bar on stderr.
     q0 : bool
         Sample the whole system of each packing for ``q0`` and the connected function.
+    force : bool
+        Sample even regions whose set-up is estimated above the time budget (each warns
+        with a :class:`~rigidpts.sampling.budget.BudgetWarning`).
+
+    Returns
+    -------
+    CorrelationSweep
+        ``q0`` entries carry ``reliable`` (the whole-system run's reliability; ``False``
+        when ``q0=False``); summary rows carry ``all_reliable`` (every region of the row)
+        and ``connected_reliable`` (``all_reliable`` and every q0 the row used).
+
+    Raises
+    ------
+    ParameterError
+        A bad budget, method, chain or centre count, or (unless ``force``) a region whose
+        set-up is estimated above the time budget: all before any sampling.
+    RegionError
+        A size or centre that cannot be built (before any sampling).
 
     Examples
     --------
@@ -219,74 +370,21 @@ def correlate(
     >>> correlate(net, [2.0], q0=False, steps=100).records
     []
     """
+    budget = check_budget(seconds, steps, target_se, required=True)
+    check_options(method, chains, DEFAULT_STEP, "dikin", 0.1, "sokal", "C")
+    if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
+            centers_random, numbers.Integral) or centers_random < 1):
+        raise ParameterError("centers_random must be an integer >= 1, got"
+                             f" {_plain(centers_random)}")
     nets = [networks] if isinstance(networks, ContactNetwork) else list(networks)
     sizes = np.asarray(sizes, dtype=float).ravel()
-    if seconds is None and target_se is None and steps is None:
-        raise ValueError("give seconds, target_se or steps per region")
-    rng = np.random.default_rng(seed)
-    run_kw = {"seconds": seconds, "target_se": target_se, "steps": steps}
-    jobs = []
-    for g, net in enumerate(nets):
-        if net.n_contacts == 0:
-            continue
-        box = net.packing.box
-        if centers_random:
-            cs = rng.uniform(0.0, 1.0, (int(centers_random), 2)) * box
-        elif centers is not None:
-            cs = np.atleast_2d(np.asarray(centers, dtype=float))
-        else:
-            cs = (box / 2)[None, :]
-        jobs.append((g, net, cs))
-    n_tasks = sum(len(cs) * len(sizes) for _, _, cs in jobs) + (len(jobs) if q0 else 0)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_tasks, desc="correlate", unit="region", leave=False)
+    regions = _plan(nets, sizes, centers, centers_random, seed, q0)
+    _check_costs(regions, budget.time_limit, method, force)
     t_start = time.perf_counter()
-    records: list[RegionSample] = []
-    q0_rows: list[dict] = []
-    task = 0
-    try:
-        for g, net, cs in jobs:
-            fscale = float(net.force.mean())
-            if q0:
-                task += 1
-                t0 = time.perf_counter()
-                kw = {"method": method, "chains": chains, "seed": seed + 1000003 * task}
-                res, _ = _sample_region(net, float(net.packing.box.max()), net.packing.box / 2,
-                                        kw, run_kw)
-                q0_rows.append({"packing": g, "C": res.C.mean, "C_se": res.C.se,
-                                "nullity": res.nullity, "samples": res.samples,
-                                "seconds": time.perf_counter() - t0,
-                                "reliable": res.reliable})
-                if bar is not None:
-                    bar.update()
-            for center in cs:
-                sweep = sweep_nullity(net, sizes, center)
-                for counts in sweep.records:
-                    task += 1
-                    if counts.n_interior == 0:
-                        if bar is not None:
-                            bar.update()
-                        continue
-                    t0 = time.perf_counter()
-                    kw = {"method": method, "chains": chains, "seed": seed + 1000003 * task}
-                    res, _ = _sample_region(net, counts.size, center, kw, run_kw)
-                    if res.nullity != counts.nullity:
-                        warnings.warn(f"R = {counts.size:g}: the numeric null space has"
-                                      f" dimension {res.nullity}, the exact rank says"
-                                      f" {counts.nullity}", RuntimeWarning, stacklevel=2)
-                    records.append(_record(g, center, counts.size, counts, res, fscale,
-                                           time.perf_counter() - t0))
-                    if bar is not None:
-                        bar.update()
-                        bar.set_postfix(R=f"{counts.size:g}", C=f"{res.C.mean:.4f}")
-    finally:
-        if bar is not None:
-            bar.close()
-    if not q0:
-        q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan")} for g, _, _ in jobs]
+    records, q0_rows = _run_regions(regions, method, chains, seed, budget, force, progress)
+    if not q0:  # no whole-system run: no q0, and so no reliable connected value
+        q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan"), "reliable": False}
+                   for g, net in enumerate(nets) if net.n_contacts]
     out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start)
     out.summary = _summarize(sizes, records, q0_rows)
     return out

@@ -18,6 +18,7 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _move_sums,
     _observe,
     _record,
     _refresh,
@@ -71,10 +72,7 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
             f[i] = w if w > 0.0 else 0.0
         for k in range(dn):
             y[k] += t * u[s, k]
-        acc[0] += t * f0v
-        acc[2] += 2.0 * t * (fv - f0v) + t * t * v2
-        acc[1] += 2.0 * t * fv + t * t * v2
-        acc[3] += t * vs
+        _move_sums(acc, t, fv, f0v, v2, vs)
         since[0] += 1
         if since[0] >= refresh:
             _refresh(f, y, W, x, f0, acc)

@@ -33,6 +33,7 @@ needs, in order:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,7 +46,8 @@ from rigidpts.rank.numeric import null_space
 from rigidpts.rank.result import RankResult
 
 __all__ = ["Polytope", "Rounding", "analytic_center", "fast_null_space", "prepare_polytope",
-           "relative_residual", "rounding_from_hessian", "rounding_from_samples"]
+           "relative_residual", "rounding_from_hessian", "rounding_from_samples",
+           "validate_problem"]
 
 FACES = ("auto", "lp", "none")
 PROJECT_ABOVE = 1e-12  # relative residual of the start above which it is projected
@@ -197,6 +199,32 @@ def _project(A: sp.csr_matrix, b: NDArray, x: NDArray, scale: float) -> NDArray[
     return y if after < before and np.all(y > 0) else x
 
 
+def validate_problem(A: ArrayLike | sp.spmatrix, b: ArrayLike, f0: ArrayLike | None = None,
+                     face: str = "auto") -> tuple[sp.csr_matrix, NDArray, NDArray | None]:
+    """``(A, b, f0)`` as csr and float arrays, checked (cheap: no factorisation).
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not match, non-finite entries, an unknown ``face``.
+    """
+    if face not in FACES:
+        raise ValueError(f"face must be one of {FACES}, got {face!r}")
+    A = sp.csr_matrix(A, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    m, n = A.shape
+    if b.shape != (m,):
+        raise ValueError(f"b has {b.shape[0]} entries but A has {m} rows")
+    if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
+        raise ValueError("A and b must be finite")
+    ref = None
+    if f0 is not None:
+        ref = np.asarray(f0, dtype=float).ravel()
+        if ref.shape != (n,):
+            raise ValueError(f"f0 has {ref.shape[0]} entries but A has {n} columns")
+    return A, b, ref
+
+
 def prepare_polytope(
     A: ArrayLike | sp.spmatrix,
     b: ArrayLike,
@@ -204,6 +232,7 @@ def prepare_polytope(
     *,
     face: str = "auto",
     null: str = "auto",
+    before_svd: Callable[[int, int], None] | None = None,
 ) -> Polytope:
     """Face, null space and strictly interior start of ``{f >= 0 : A f = b}``.
 
@@ -222,6 +251,11 @@ def prepare_polytope(
         ``"svd"``: :func:`rigidpts.rank.numeric.null_space`; ``"auto"``:
         :func:`fast_null_space` (the same answer, faster, or that function when the
         spectrum is not clean).
+    before_svd : callable, optional
+        Called as ``before_svd(m, n)`` just before a dense SVD of the ``m x n`` matrix
+        ``A`` restricted to the face (``null="svd"``, or the fallback of
+        :func:`fast_null_space`); it may raise to stop the preparation before that cost
+        (the sampler's time-budget check, :mod:`rigidpts.sampling.budget`).
 
     Raises
     ------
@@ -236,24 +270,12 @@ def prepare_polytope(
     >>> p.zero.tolist(), p.free.tolist(), p.dn
     ([2, 3], [0, 1], 1)
     """
-    if face not in FACES:
-        raise ValueError(f"face must be one of {FACES}, got {face!r}")
     if null not in ("auto", "svd"):
         raise ValueError(f"null must be 'auto' or 'svd', got {null!r}")
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
-    A = sp.csr_matrix(A, dtype=float)
-    b = np.asarray(b, dtype=float).ravel()
+    A, b, ref = validate_problem(A, b, f0, face)
     m, n = A.shape
-    if b.shape != (m,):
-        raise ValueError(f"b has {b.shape[0]} entries but A has {m} rows")
-    if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
-        raise ValueError("A and b must be finite")
-    ref = None
-    if f0 is not None:
-        ref = np.asarray(f0, dtype=float).ravel()
-        if ref.shape != (n,):
-            raise ValueError(f"f0 has {ref.shape[0]} entries but A has {n} columns")
     scale = float(ref.mean()) if ref is not None and ref.mean() > 0 else 1.0
     certified = (ref is not None and face != "lp" and np.all(ref > 0)
                  and relative_residual(A, b, ref, scale) <= 1e-8)
@@ -274,7 +296,12 @@ def prepare_polytope(
     t0 = time.perf_counter()
     a_free = A[:, free]
     if len(free):
-        G, rank = fast_null_space(a_free) if null == "auto" else null_space(a_free)
+        if null == "auto":
+            G, rank = fast_null_space(a_free, before_svd=before_svd)
+        else:
+            if before_svd is not None:
+                before_svd(*a_free.shape)
+            G, rank = null_space(a_free)
     else:
         G, rank = np.zeros((0, 0)), None
     seconds["null_space"] = time.perf_counter() - t0
@@ -298,7 +325,9 @@ def prepare_polytope(
                     method, seconds)
 
 
-def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6) -> tuple[NDArray, RankResult]:
+def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6, *,
+                    before_svd: Callable[[int, int], None] | None = None,
+                    ) -> tuple[NDArray, RankResult]:
     """Null space from the eigenvectors of the Gram matrix ``A^T A``, when that is safe.
 
     ``A^T A`` squares the singular values, so it resolves ``sigma`` only down to about
@@ -308,7 +337,8 @@ def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6) -> tuple[NDArray, Ran
     every other singular value exceeds ``sqrt(clean L) >= 1e-3 sigma_1``, and ``|A G|`` is
     at round-off. Otherwise the SVD of :func:`rigidpts.rank.numeric.null_space` decides.
     On packings the smallest non-zero ``sigma`` is typically ``1e-3`` to ``1e-2 sigma_1``;
-    this is several times faster than the SVD.
+    this is several times faster than the SVD. ``before_svd(m, n)``, if given, is called
+    before falling back to the SVD.
 
     Examples
     --------
@@ -320,23 +350,29 @@ def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6) -> tuple[NDArray, Ran
 
     t0 = time.perf_counter()
     m, n = a.shape
+
+    def svd() -> tuple[NDArray, RankResult]:
+        if before_svd is not None:
+            before_svd(m, n)
+        return null_space(a)
+
     gram_sp = (a.T @ a).tocsr()
     # Gershgorin: lambda_max <= largest absolute row sum; only eigenpairs below
     # clean * bound are computed (the expensive back-transformation is skipped for the rest)
     bound = float(np.max(np.abs(gram_sp).sum(axis=1))) if gram_sp.nnz else 0.0
     if bound == 0.0:
-        return null_space(a)
+        return svd()
     lam, vec = sla.eigh(gram_sp.toarray(), subset_by_value=(-np.inf, clean * bound),
                         driver="evr", check_finite=False)
     floor = n * np.finfo(float).eps * bound
     zero = lam <= floor
     if not np.all(zero):  # a small but non-zero singular value: let the SVD decide
-        return null_space(a)
+        return svd()
     dn = int(len(lam))
     G = np.ascontiguousarray(vec)
     sigma_bound = np.sqrt(bound)
     if dn and np.max(np.abs(a @ G)) > 1e3 * max(m, n) * np.finfo(float).eps * sigma_bound:
-        return null_space(a)
+        return svd()
     res = RankResult(n - dn, n, dn, "gram-eigh", time.perf_counter() - t0, None, None, False,
                      {"sigma_1_bound": sigma_bound, "clean": clean, "floor": floor,
                       "sigma_r_at_least": float(np.sqrt(clean * bound))})

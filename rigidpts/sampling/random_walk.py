@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from rigidpts.sampling._kernels import N_OBS, Engine, _observe, _record, _refresh
+from rigidpts.sampling._kernels import N_OBS, Engine, _observe, _record, _refresh, _sums
 from rigidpts.sampling.polytope import Polytope, Rounding
 
 __all__ = ["RandomWalk", "random_walk_reference", "DEFAULT_STEP"]
@@ -48,22 +48,8 @@ def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, st
             prop[i] = v
         if ok:
             accepted[0] += 1
-            d0 = 0.0
-            ff = 0.0
-            e2 = 0.0
-            sm = 0.0
-            for i in range(n):
-                v = prop[i]
-                f[i] = v
-                d0 += f0[i] * v
-                ff += v * v
-                d = v - f0[i]
-                e2 += d * d
-                sm += v
-            acc[0] = d0
-            acc[1] = ff
-            acc[2] = e2
-            acc[3] = sm
+            f[:] = prop
+            _sums(f, f0, acc)
             for j in range(dn):
                 y[j] += du[j]
             _observe(acc, consts, obs)
@@ -105,7 +91,7 @@ class RandomWalk(Engine):
                  step: float = DEFAULT_STEP, **kw):
         super().__init__(poly, Rounding.identity(poly.G), y0, rngs, **kw)
         if not (np.isfinite(step) and step > 0):
-            raise ValueError(f"step must be a positive number, got {step!r}")
+            raise ValueError(f"step must be a positive number, got {step}")
         self.step = float(step)
         self.abs_step = self.step * poly.scale
         self.randoms_per_step = poly.dn

@@ -10,6 +10,12 @@ the target standard error of the chosen observable (only once that error is *rel
 Clock: ``seconds`` counts everything from the start of the preparation (face LP, null space,
 interior point), the pilot and rounding, and all sampling including burn-in.
 
+The budget is the contract (:mod:`rigidpts.sampling.budget`): :meth:`Sampler.run` checks
+its budget, then estimates the set-up from the problem size before doing it, and refuses
+one estimated above a time budget (``ParameterError``; ``force=True``: a ``BudgetWarning``).
+So :meth:`Sampler.from_arrays` only validates the arrays; the first run prepares the
+polytope, and that time counts in its ``seconds``.
+
 Burn-in rule: the first ``burn_fraction`` (default 10 %) of every chain's records is
 discarded at every evaluation, so the discarded part grows with the run.
 
@@ -21,15 +27,27 @@ squares, so the ESS is in states whatever the block length).
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
+from rigidpts.errors import ParameterError
 from rigidpts.sampling._kernels import OBSERVABLES, Engine
+from rigidpts.sampling.budget import (
+    Budget,
+    SetupEstimate,
+    _plain,
+    check_budget,
+    check_setup,
+    estimate_setup,
+)
 from rigidpts.sampling.chr import CoordinateHitAndRun
 from rigidpts.sampling.diagnostics import Estimate, summarize
 from rigidpts.sampling.hit_and_run import HitAndRun
@@ -40,10 +58,12 @@ from rigidpts.sampling.polytope import (
     prepare_polytope,
     rounding_from_hessian,
     rounding_from_samples,
+    validate_problem,
 )
 from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
+from rigidpts.sampling.result import SampleResult
 
-__all__ = ["METHODS", "SampleResult", "Sampler"]
+__all__ = ["METHODS", "SampleResult", "Sampler", "check_options"]
 
 METHODS = ("chr", "hit-and-run", "random-walk")
 ENGINES: dict[str, type[Engine]] = {
@@ -51,85 +71,51 @@ ENGINES: dict[str, type[Engine]] = {
 }
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
 ROUNDINGS = ("dikin", "pilot", "none")
+WINDOWS = ("sokal", "geyer")
 SNAPSHOTS_PER_SWEEP = 8
-TARGET_ONLY_CAP = 3600.0  # seconds: safety cap for a run given only a target SE
 
 
-@dataclass
-class SampleResult:
-    """Estimates of one run with their errors and costs (see :meth:`to_dict`)."""
+@dataclass(frozen=True)
+class _Problem:
+    """``{f >= 0 : A f = b}`` validated but not prepared yet (prepared by the first run)."""
 
-    method: str
-    nullity: int
-    n_contacts: int
-    estimates: dict[str, Estimate]
-    samples: int
-    pilot_samples: int
-    seconds: float
-    setup_seconds: float
-    trace: list[tuple[float, float, float]]
-    converged: bool
-    reliable: bool
-    burn_in: int
-    block_len: int
-    chains: int
-    acceptance: float | None = None
-    rounding_spread: float | None = None
-    exact: bool = False
-    polytope: dict = field(default_factory=dict)
-    forces_mean: NDArray[np.float64] | None = None
-    forces_se: NDArray[np.float64] | None = None
+    A: sp.csr_matrix
+    b: NDArray[np.float64]
+    f0: NDArray[np.float64] | None
+    face: str
 
     @property
-    def C(self) -> Estimate:
-        """The correlation function ``C = f0^ . f^``."""
-        return self.estimates["C"]
+    def nullity_bound(self) -> int:
+        """``n - m <= dn``: a lower bound on the dimension, known before any factorisation."""
+        return max(self.A.shape[1] - self.A.shape[0], 0)
 
-    @property
-    def eta(self) -> Estimate:
-        """``eta = |f - f0|``."""
-        return self.estimates["eta"]
 
-    @property
-    def ess_per_second(self) -> float:
-        """ESS of ``C`` over the total seconds (set-up included)."""
-        if self.exact:
-            return float("inf")
-        return self.C.ess / self.seconds if self.seconds > 0 else 0.0
+def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fraction: Any,
+                   window: str, observable: str) -> None:
+    """Check a sampler's options before anything is prepared.
 
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON object of the ``rigidpts sample`` contract (plus extra keys)."""
-        def short(e: Estimate) -> dict:
-            return {"mean": e.mean, "se": e.se, "ess": e.ess, "se_batch": e.se_batch,
-                    "tau": e.tau, "rhat": e.rhat, "sd": e.sd}
-        out = {
-            "nullity": self.nullity,
-            "method": self.method,
-            "C": short(self.C),
-            "eta": short(self.eta),
-            "rhat": self.C.rhat,
-            "samples": self.samples,
-            "seconds": self.seconds,
-            "ess_per_second": self.ess_per_second,
-            "trace": [list(t) for t in self.trace],
-            "eta2": short(self.estimates["eta2"]),
-            "mean_force": short(self.estimates["mean_force"]),
-            "setup_seconds": self.setup_seconds,
-            "pilot_samples": self.pilot_samples,
-            "chains": self.chains,
-            "converged": self.converged,
-            "reliable": self.reliable,
-            "burn_in": self.burn_in,
-            "block_len": self.block_len,
-            "acceptance": self.acceptance,
-            "rounding_spread": self.rounding_spread,
-            "exact": self.exact,
-            "n_contacts": self.n_contacts,
-            "polytope": self.polytope,
-        }
-        if self.forces_mean is not None:
-            out["forces"] = {"mean": self.forces_mean.tolist(), "se": self.forces_se.tolist()}
-        return out
+    Raises
+    ------
+    ParameterError
+        An unknown method, rounding, window or observable; ``chains`` not an integer
+        ``>= 1``; ``step`` not finite ``> 0``; ``burn_fraction`` outside ``[0, 1)``.
+    """
+    def choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+        if value not in allowed:
+            raise ParameterError(f"unknown {name} {value!r}; choose one of {', '.join(allowed)}")
+
+    choice("method", method, METHODS)
+    choice("rounding", rounding, ROUNDINGS)
+    choice("window", window, WINDOWS)
+    choice("observable", observable, OBSERVABLES)
+    if isinstance(chains, bool) or not isinstance(chains, numbers.Integral) or chains < 1:
+        raise ParameterError(f"chains must be an integer >= 1, got {_plain(chains)}")
+    if isinstance(step, bool) or not isinstance(step, numbers.Real) \
+            or not (math.isfinite(step) and step > 0):
+        raise ParameterError(f"step must be a finite number > 0, got {_plain(step)}")
+    if isinstance(burn_fraction, bool) or not isinstance(burn_fraction, numbers.Real) \
+            or not 0.0 <= burn_fraction < 1.0:
+        raise ParameterError(f"burn_fraction must lie in [0, 1), got {_plain(burn_fraction)}")
 
 
 class Sampler:
@@ -161,6 +147,9 @@ class Sampler:
         Run the chains in numba threads (``prange``); results are identical.
     keep_forces : bool
         Keep snapshots of every force, for per-contact means and errors.
+    force : bool
+        Default of :meth:`run`'s ``force``: run even when the set-up is estimated above
+        the time budget (with a :class:`~rigidpts.sampling.budget.BudgetWarning`).
 
     Examples
     --------
@@ -172,23 +161,17 @@ class Sampler:
     True
     """
 
-    def __init__(self, polytope: Polytope, method: str = "chr", *, chains: int = 4,
+    def __init__(self, polytope: Polytope | _Problem, method: str = "chr", *, chains: int = 4,
                  seed: int | None = None, step: float = DEFAULT_STEP, rounding: str = "dikin",
                  pilot: tuple[int, ...] = DEFAULT_PILOT, burn_fraction: float = 0.1,
                  refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
                  window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
-                 observable: str = "C"):
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-        if int(chains) < 1:
-            raise ValueError(f"need at least one chain, got {chains}")
-        if not 0.0 <= burn_fraction < 1.0:
-            raise ValueError(f"burn_fraction must lie in [0, 1), got {burn_fraction}")
-        if rounding not in ROUNDINGS:
-            raise ValueError(f"rounding must be one of {ROUNDINGS}, got {rounding!r}")
-        if observable not in OBSERVABLES:
-            raise ValueError(f"observable must be one of {OBSERVABLES}")
-        self.poly = polytope
+                 observable: str = "C", force: bool = False):
+        check_options(method, chains, step, rounding, burn_fraction, window, observable)
+        prepared = isinstance(polytope, Polytope)
+        self._poly: Polytope | None = polytope if prepared else None
+        self._problem: _Problem | None = None if prepared else polytope
+        self.force = bool(force)
         self.method = method
         self.K = int(chains)
         self.seed = seed
@@ -205,7 +188,7 @@ class Sampler:
         self.max_records = max(int(max_records), 64) // 2 * 2
         self.max_rhat = float(max_rhat)
         self.observable = observable
-        self.setup_seconds = polytope.setup_seconds
+        self.setup_seconds = polytope.setup_seconds if prepared else 0.0
         self.sampling_seconds = 0.0
         self.pilot_samples = 0
         self.engine: Engine | None = None
@@ -217,9 +200,16 @@ class Sampler:
     # -- construction ---------------------------------------------------------------------
     @classmethod
     def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "chr",
-                    *, face: str = "auto", **kw) -> Sampler:
-        """Prepare ``{f >= 0 : A f = b}`` (timed) and build a sampler on it."""
-        return cls(prepare_polytope(A, b, f0, face=face), method, **kw)
+                    *, face: str = "auto", **kw: Any) -> Sampler:
+        """A sampler on ``{f >= 0 : A f = b}``: the arrays are checked now, the polytope is
+        prepared (timed, after the budget check) by the first :meth:`run`.
+
+        Raises
+        ------
+        ValueError
+            Shapes that do not match, non-finite entries, a bad keyword (see the class).
+        """
+        return cls(_Problem(*validate_problem(A, b, f0, face), face), method, **kw)
 
     @classmethod
     def from_system(cls, system: Any, method: str = "chr", **kw) -> Sampler:
@@ -230,6 +220,48 @@ class Sampler:
     def seconds(self) -> float:
         """Total time so far: preparation, pilot and sampling."""
         return self.setup_seconds + self.sampling_seconds
+
+    @property
+    def poly(self) -> Polytope:
+        """The prepared polytope (prepared now, and timed into the set-up, if deferred)."""
+        if self._poly is None:
+            self._prepare(None)
+        return self._poly
+
+    def _prepare(self, before_svd: Any) -> None:
+        t0 = time.perf_counter()
+        p = self._problem
+        try:
+            self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, before_svd=before_svd)
+        finally:
+            self.setup_seconds += time.perf_counter() - t0
+
+    def setup_estimate(self) -> SetupEstimate:
+        """Estimated seconds of the set-up still to run (:mod:`rigidpts.sampling.budget`).
+
+        Before the preparation the dimension is not known and its lower bound ``n - m`` is
+        used; afterwards the exact ``dn``; zero once the chains are started.
+
+        Examples
+        --------
+        >>> s = Sampler.from_arrays(np.ones((1, 3)), [1.0])
+        >>> e = s.setup_estimate()
+        >>> e.n_contacts, e.n_rows, e.nullity, e.total < 0.01
+        (3, 1, 2, True)
+        """
+        if self.engine is not None:
+            return estimate_setup(0, 0, prepared=True)
+        if self._poly is not None:
+            return estimate_setup(self._poly.n_free, self._poly.dn, rounding=self._rounds,
+                                  prepared=True)
+        A = self._problem.A
+        return estimate_setup(A.shape[1], self._problem.nullity_bound, A.shape[0],
+                              rounding=self._rounds)
+
+    @property
+    def _rounds(self) -> bool:
+        """Whether the start computes the analytic centre and a rounding."""
+        return self.method != "random-walk" and self.rounding_mode != "none"
 
     def networks(self) -> NDArray[np.float64]:
         """The kept force-network snapshots on all ``n`` contacts, shape (K, S, n).
@@ -328,30 +360,66 @@ class Sampler:
 
     # -- running --------------------------------------------------------------------------
     def run(self, seconds: float | None = None, target_se: float | None = None,
-            steps: int | None = None) -> SampleResult:
+            steps: int | None = None, *, force: bool | None = None) -> SampleResult:
         """Sample until the time budget, the target SE or the step count is reached.
 
         Parameters
         ----------
         seconds : float, optional
-            Total budget including the set-up already spent.
+            Total budget including the set-up already spent (finite, ``> 0``).
         target_se : float, optional
             Stop once the SE of the sampler's ``observable`` (default ``C``) is at most this
-            and reliable. Without ``seconds`` a safety cap of one hour applies.
+            and reliable (finite, ``> 0``). With ``seconds`` too, whichever comes first;
+            with neither ``seconds`` nor ``steps``, a safety cap of one hour applies.
         steps : int, optional
-            Maximum steps per chain of the main run (rounded up to whole record pairs).
+            Maximum steps per chain of the main run (an integer ``>= 1``, rounded up to
+            whole record pairs).
+        force : bool, optional
+            Run even when the set-up is estimated above the time budget, with a
+            :class:`~rigidpts.sampling.budget.BudgetWarning` (default: the sampler's
+            ``force``).
+
+        Raises
+        ------
+        ParameterError
+            A budget outside its domain or no budget at all (before any work), or a set-up
+            estimated above the time budget (before that set-up) unless ``force``.
+        ValueError
+            The first run of a sampler from :meth:`from_arrays` prepares the polytope: an
+            empty or unbounded one, or a failed LP (see
+            :func:`~rigidpts.sampling.polytope.prepare_polytope`).
 
         A second call continues the same chains.
         """
-        if seconds is None and target_se is None and steps is None:
-            raise ValueError("give seconds, target_se or steps")
+        budget = check_budget(seconds, steps, target_se, required=True)
+        if self.engine is None:
+            self._setup(budget.time_limit, self.force if force is None else bool(force))
         if self.poly.dn == 0:
             return self._exact()
-        if target_se is not None and seconds is None and steps is None:
-            seconds = TARGET_ONLY_CAP
-        if self.engine is None:
+        return self._sample(budget)
+
+    def _setup(self, limit: float | None, force: bool) -> None:
+        """Budget check, preparation (with a second check before an SVD) and rounding."""
+        est = self.setup_estimate()
+        check_setup(est.total, self.seconds, limit, force=force,
+                    what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
+                         f" dn >= {est.nullity})")
+        if self._poly is None:
+            t0 = time.perf_counter()
+
+            def before_svd(m: int, n: int) -> None:
+                e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
+                check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0, limit,
+                            force=force, what=f"the SVD null space of the {m} x {n} matrix"
+                            " (its Gram spectrum is not clean) and the rounding")
+
+            self._prepare(before_svd if limit is not None else None)
+        if self._poly.dn > 0:
             self._start()
             self.block_len = self._initial_block()
+
+    def _sample(self, budget: Budget) -> SampleResult:
+        seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
         eng = self.engine
         start_steps = eng.steps
         chunk = 32 * self.block_len

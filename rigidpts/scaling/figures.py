@@ -15,8 +15,9 @@ file                    the paper's figure (LaTeX label)
 ``counting_model``      (1 + rank/n)/2 with true ranks and <<C(R)>>_g (C_model_results)
 ======================  =============================================================
 
-Colours follow dphi (as in the paper: open symbols for dphi >= 0.01, filled below);
-marker shapes follow N. A figure whose data are not in the store is skipped.
+Colours follow dphi (as in the paper: open symbols for dphi >= 0.01, filled below), with a
+colour bar for dphi on every figure coloured by it; marker shapes follow N. A figure whose
+data are not in the store is skipped.
 """
 
 from __future__ import annotations
@@ -29,10 +30,8 @@ import numpy as np
 from rigidpts.scaling.collapse import Curve, scaled_curve
 from rigidpts.scaling.fits import geometry_average, stretched_exponential
 
-__all__ = ["write_figures", "FIGURES"]
+__all__ = ["write_figures"]
 
-FIGURES = ("r0_vs_pressure", "collapse", "collapse_quality", "dn_scaling", "gamma", "dz",
-           "eta_collapse", "correlation", "counting_model")
 MARKERS = "osD^v<>ph*"
 
 
@@ -54,12 +53,27 @@ def _save(fig: Any, outdir: Path, name: str) -> list[Path]:
     return paths
 
 
-def _dphi_style(dphis: np.ndarray):
+def _dphi_norm(dphis: np.ndarray) -> tuple[Any, Any]:
     import matplotlib as mpl
 
     d = np.asarray(dphis, float)
     norm = mpl.colors.LogNorm(vmin=max(d.min(), 1e-6), vmax=max(d.max(), 2e-6))
-    cmap = mpl.colormaps["viridis"]
+    return norm, mpl.colormaps["viridis"]
+
+
+def _dphi_colorbar(fig: Any, ax: Any, dphis: np.ndarray) -> Any:
+    """The colour legend of dphi (the colours of :func:`_dphi_style`), beside ``ax``."""
+    import matplotlib as mpl
+
+    norm, cmap = _dphi_norm(dphis)
+    bar = fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, pad=0.02)
+    bar.set_label(r"$\delta\phi$ (open symbols: $\delta\phi \geq 0.01$)", fontsize=8)
+    bar.ax.tick_params(labelsize=7)
+    return bar
+
+
+def _dphi_style(dphis: np.ndarray):
+    norm, cmap = _dphi_norm(dphis)
 
     def style(dphi: float) -> dict[str, Any]:
         c = cmap(norm(dphi))
@@ -174,6 +188,7 @@ def fig_dn(an: Any, outdir: Path) -> list[Path]:
             ax.plot(ys, a * ys**2 - b * ys, "k--", lw=0.8,
                     label=rf"$a y^2 - b y$, a={a:.3g}, b={b:.3g}")
         axes[1].legend(fontsize=7)
+    _dphi_colorbar(fig, axes[1], per["dphi"].to_numpy())
     fig.suptitle(f"N = {an.headline_n}", fontsize=9)
     return _save(fig, outdir, "dn_scaling")
 
@@ -199,6 +214,7 @@ def fig_gamma(an: Any, outdir: Path) -> list[Path]:
             axes[1].legend(fontsize=7)
     axes[1].set_xlabel(r"$\langle P\rangle_g$")
     axes[1].set_ylabel(r"slope of $\langle\gamma\rangle_g$ in R")
+    _dphi_colorbar(fig, axes[1], g["dphis"])
     fig.suptitle(f"N = {an.headline_n}", fontsize=9)
     return _save(fig, outdir, "gamma")
 
@@ -241,6 +257,7 @@ def fig_eta(an: Any, outdir: Path) -> list[Path]:
     ax.set_xlabel(r"$R\,\langle P\rangle_g^{1/2}$")
     ax.set_ylabel(r"$\langle P\rangle_g^{1/2}\langle\bar\eta^2\rangle_g$ (sub-regions)")
     ax.set_title(f"N = {n}", fontsize=9)
+    _dphi_colorbar(fig, ax, c["dphis"])
     return _save(fig, outdir, "eta_collapse")
 
 
@@ -269,6 +286,7 @@ def fig_correlation(an: Any, outdir: Path) -> list[Path]:
     axes[1].set_xlabel(r"$R / \langle R_0\rangle_g$")
     axes[1].set_ylabel(r"$\langle\langle C(R) - q_0\rangle\rangle_g$" +
                        ("" if c["whole"] else " (q0 at the largest R measured)"))
+    _dphi_colorbar(fig, axes[1], c["dphis"])
     fig.suptitle(f"N = {n}", fontsize=9)
     return _save(fig, outdir, "correlation")
 
@@ -292,6 +310,7 @@ def fig_model(an: Any, outdir: Path) -> list[Path]:
     ax.set_xlabel("R")
     ax.set_ylabel(r"$(1 + \mathrm{rank}/n)/2$ (lines), $\langle\langle C\rangle\rangle_g$ (dots)")
     ax.set_title(f"N = {n}", fontsize=9)
+    _dphi_colorbar(fig, ax, model["dphi"].to_numpy())
     return _save(fig, outdir, "counting_model")
 
 

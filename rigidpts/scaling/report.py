@@ -34,9 +34,10 @@ import numpy as np
 from rigidpts.scaling import data as D
 from rigidpts.scaling.collapse import fss_exponent
 from rigidpts.scaling.fits import bootstrap_indices, exponent_fit, geometry_average, stretched_fit
+from rigidpts.serialize import to_jsonable
 
-__all__ = ["PAPER", "Analysis", "analyze", "report_json", "report_markdown", "write_report",
-           "MAX_SATURATED"]
+__all__ = ["PAPER", "OURS", "Analysis", "analyze", "report_json", "report_markdown",
+           "write_report", "MAX_SATURATED"]
 
 MAX_SATURATED = 0.5
 """A dphi enters ``nu`` only if at most this fraction of its sweeps has R0 = L."""
@@ -56,7 +57,29 @@ PAPER: dict[str, tuple[float | None, float | None, str]] = {
     "dn_nominal_b": (None, None, "no value quoted"),
     "counting_model_rmsd": (None, None, "'rough agreement' (figure only)"),
 }
-"""Paper value, its quoted +- and a note, by quantity name."""
+"""Paper value, its quoted +- and the paper's note, by quantity name."""
+
+OURS: dict[str, str] = {
+    "nu": "slope of ln <R0>_g against ln <P>_g at one N; dphi with more than half of the"
+          " sweeps saturated (R0 = L) left out",
+    "nu_with_saturated": "slope of ln <R0>_g against ln <P>_g at one N, every dphi",
+    "nu_nominal": "slope of ln <R0_nom>_g against ln <P>_g at one N; saturated dphi left out",
+    "nu_fss": "minimum of the collapse measure Q(nu) of <R0>_g, every N and dphi",
+    "nu_nominal_fss": "minimum of the collapse measure Q(nu) of <R0_nom>_g, every N and dphi",
+    "dz_exponent": "slope of ln <dz>_g against ln <P>_g at one N",
+    "mu": "<gamma>_g = <dn - dn_nom>_g: its slope in R (R >= 2, no wrapped region) fitted"
+          " as <P>_g^-mu",
+    "G0": "P^1/2 eta_bar^2 = G0 exp(-(b/y)^alpha), y = R P^1/2, over the sampled"
+          " sub-regions (whole system left out)",
+    "b": "as G0",
+    "alpha": "as G0",
+    "dn_nominal_a": "least squares P^1/2 dn_nom = a y^2 - b y, y = R P^1/2, over the regions"
+                    " that do not wrap",
+    "dn_nominal_b": "as dn_nominal_a",
+    "counting_model_rmsd": "RMS over (dphi, R) of (1 + rank/n)/2 minus <<C(R)>>_g",
+}
+"""What rigidpts fitted, by quantity name: the report's ``note`` (the paper's note is
+``paper_note``). Every interval is a 95 % bootstrap over packings."""
 
 
 @dataclass
@@ -94,7 +117,8 @@ def _quantity(name: str, value: float | None = None, lo: float | None = None,
 
     q = {"name": name, "value": clean(value), "ci_low": clean(lo), "ci_high": clean(hi),
          "paper": paper, "n_points": int(n_points), "paper_pm": paper_pm,
-         "note": note if paper is not None or "[" not in name else ""}
+         "note": OURS.get(base, ""),
+         "paper_note": note if paper is not None or "[" not in name else ""}
     if q["value"] is None:
         q["reason"] = reason or "no estimate"
     return q | extra
@@ -313,7 +337,11 @@ def report_markdown(an: Analysis) -> str:
         if q.get("reason"):
             ours.append(q["reason"])
         lines.append(f"| {q['name']} | {_fmt(q['value'])} | {ci} | {paper} | "
-                     f"{q['n_points']} | {'; '.join(ours)} | {q.get('note', '')} |")
+                     f"{q['n_points']} | {'; '.join(ours)} | {q.get('paper_note', '')} |")
+    names = {q["name"].split("[")[0] for q in an.quantities}
+    lines += ["", "How rigidpts fits each quantity (95 % bootstrap intervals over packings):",
+              ""]
+    lines += [f"- `{name}`: {text}" for name, text in OURS.items() if name in names]
     return "\n".join(lines) + "\n"
 
 
@@ -322,12 +350,10 @@ def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list
     figures into ``outdir``; returns the paths written."""
     import json
 
-    from rigidpts.cli.common import _clean
-
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     paths = [outdir / "report.json", outdir / "report.md"]
-    paths[0].write_text(json.dumps(_clean(report_json(an)), indent=1) + "\n")
+    paths[0].write_text(json.dumps(to_jsonable(report_json(an)), indent=1) + "\n")
     paths[1].write_text(report_markdown(an))
     if an.packing_avg is not None:
         p = outdir / "r0_per_packing.csv"

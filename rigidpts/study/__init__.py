@@ -3,13 +3,22 @@
 A study (:mod:`rigidpts.study.spec`) declares system sizes, packings per size, the dphi
 list, boundary sizes and centres, and the measurements to take. :func:`run_study` splits it
 into tasks (:mod:`rigidpts.study.tasks`: one trajectory, one sweep at one centre), skips
-those already in the store (:mod:`rigidpts.study.store`), and runs the rest on a back-end
-(:mod:`rigidpts.study.backends`: in-process, a process pool, or Dask). The analysis of a
+those already in the store (:mod:`rigidpts.study.store`), and the scheduler
+(:mod:`rigidpts.study.scheduler`) runs the rest on a back-end
+(:mod:`rigidpts.study.backends`: in-process, a process pool, or Dask). A store holds one
+study (:func:`canonical_study`); another is refused unless ``extend=True``. The analysis of a
 store is :mod:`rigidpts.scaling`. See ``docs/studies.md``.
 """
 
 from rigidpts.study.runner import RunSummary, load_study, run_study, study_status
-from rigidpts.study.spec import MeasureSpec, StudySpec, load_spec, parse_spec
+from rigidpts.study.spec import (
+    MeasureSpec,
+    StudySpec,
+    canonical_study,
+    load_spec,
+    parse_spec,
+    study_differences,
+)
 from rigidpts.study.store import read_frame, read_table
 from rigidpts.study.tasks import Task, TaskResult, execute, expand, task_id
 
@@ -19,6 +28,7 @@ __all__ = [
     "StudySpec",
     "Task",
     "TaskResult",
+    "canonical_study",
     "execute",
     "expand",
     "load_spec",
@@ -27,6 +37,7 @@ __all__ = [
     "read_frame",
     "read_table",
     "run_study",
+    "study_differences",
     "study_status",
     "task_id",
 ]

@@ -10,7 +10,9 @@ flight. Futures have ``result()`` (which raises the task's exception).
 - :class:`ProcessBackend` is a ``concurrent.futures.ProcessPoolExecutor`` with the
   ``spawn`` start method (the same on Linux, macOS and Windows, and safe with threads in the
   parent). Worker processes inherit ``OMP_NUM_THREADS=1`` and friends so that K workers do
-  not each start K BLAS threads.
+  not each start K BLAS threads. Workers end when their parent dies, however it dies (a
+  ``SIGKILL`` included): :func:`exit_with_parent` runs in each worker at start-up; with the
+  workers gone, multiprocessing's resource tracker sees its pipe close and ends too.
 - :class:`DaskBackend` is a ``dask.distributed.Client`` connected to a scheduler address,
   or to a ``LocalCluster`` it starts (``--dask local``). Results travel back to the client,
   which alone writes the store, so workers need rigidpts installed but no shared file
@@ -30,14 +32,53 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-__all__ = ["SerialBackend", "ProcessBackend", "DaskBackend", "make_backend", "THREAD_ENV"]
+from rigidpts.errors import ParameterError
+
+__all__ = ["SerialBackend", "ProcessBackend", "DaskBackend", "make_backend", "THREAD_ENV",
+           "exit_with_parent"]
 
 THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
               "NUMBA_NUM_THREADS")
 """Environment variables set to 1 (unless already set) for pool worker processes."""
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+PARENT_POLL = 0.5  # seconds between two checks of the parent by the watch thread
+
+
+def _watch_parent(parent: int, interval: float) -> None:
+    while True:
+        if os.getppid() != parent:  # re-parented: the parent is gone
+            os._exit(1)
+        time.sleep(interval)
+
+
+def exit_with_parent(parent: int, interval: float = PARENT_POLL) -> None:
+    """Make this process end when process ``parent`` (its parent) dies.
+
+    The pool's worker initializer. On Linux, ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` (through
+    ``ctypes``) has the kernel send ``SIGTERM`` the moment the parent dies; everywhere, a
+    daemon thread checks ``os.getppid()`` every ``interval`` seconds and exits the process
+    once it has been re-parented. A parent that died before this ran is caught at once.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # no libc prctl: the watch thread does it
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent, interval), daemon=True,
+                     name="rigidpts-exit-with-parent").start()
 
 
 class SerialBackend:
@@ -80,12 +121,14 @@ class ProcessBackend:
 
         self.workers = int(workers or _cpu_count())
         if self.workers < 1:
-            raise ValueError(f"--workers must be >= 1, got {workers}")
+            raise ParameterError(f"workers must be >= 1, got {workers}")
         self.slots = 2 * self.workers  # one queued behind each running task: no idle gaps
         self._saved = {k: os.environ.get(k) for k in THREAD_ENV}
         for k in THREAD_ENV:  # children read these at start-up; restored on close
             os.environ.setdefault(k, "1")
-        self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
+                                           initializer=exit_with_parent,
+                                           initargs=(os.getpid(),))
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
         """Queue ``fn(*args)`` on the pool."""
@@ -174,11 +217,16 @@ def make_backend(workers: int | None = None, dask: str | None = None,
 
     ``workers=1`` without Dask runs in-process; otherwise a process pool of ``workers``
     (default: the CPUs this process may use).
+
+    Raises
+    ------
+    ParameterError
+        ``workers < 1``.
     """
     if dask is not None:
         return DaskBackend(dask, workers, processes)
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise ParameterError(f"workers must be >= 1, got {workers}")
     if workers == 1:
         return SerialBackend()
     return ProcessBackend(workers)

@@ -15,10 +15,14 @@ registry's columns.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from importlib import import_module
 from typing import Any
+
+from rigidpts.errors import StudyError
+from rigidpts.study.spec import _show
 
 __all__ = ["MEASUREMENTS", "Measurement", "available", "measurement_params", "resolve",
            "measure_nullity", "measure_terms", "measure_correlation"]
@@ -78,7 +82,7 @@ def _lookup(name: str) -> Measurement:
     try:
         return MEASUREMENTS[name]
     except KeyError:
-        raise ValueError(f"study: unknown measurement {name!r}; known: "
+        raise StudyError(f"study: unknown measurement {name!r}; known: "
                          f"{', '.join(MEASUREMENTS)}") from None
 
 
@@ -113,10 +117,10 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
     --------
     >>> measurement_params("correlation", {"target_se": 0.002})["target_se"]
     0.002
-    >>> measurement_params("nullity", {"method": "svd"})
+    >>> measurement_params("nullity", {"method": "svd"})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: study: measure.nullity.method: expected one of auto, numeric, exact, generic
+    rigidpts.errors.StudyError: study: measure.nullity.method: expected one of auto, numeric, ...
     """
     entry = _lookup(name)
     out = dict(entry.defaults)
@@ -124,23 +128,39 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
         where = f"study: measure.{name}.{key}"
         if key not in entry.defaults:
             allowed = ", ".join([*entry.defaults, "sizes", "centers", "n", "dphi"])
-            raise ValueError(f"{where}: unknown key; allowed: {allowed}")
+            raise StudyError(f"{where}: unknown key; allowed: {allowed}")
         if key in entry.choices:
             if value not in entry.choices[key]:
-                raise ValueError(f"{where}: expected one of {', '.join(entry.choices[key])}")
+                raise StudyError(f"{where}: expected one of {', '.join(entry.choices[key])}")
         elif isinstance(entry.defaults[key], bool):
             if not isinstance(value, bool):
-                raise ValueError(f"{where}: expected true or false, got {value!r}")
-        elif isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
-            raise ValueError(f"{where}: expected a positive number, got {value!r}")
+                raise StudyError(f"{where}: expected true or false, got {_show(value)}")
+        elif isinstance(value, bool) or not isinstance(value, int | float) \
+                or not (math.isfinite(value) and value > 0):
+            raise StudyError(f"{where}: expected a positive number, got {_show(value)}")
         out[key] = value
     if name == "correlation":
-        if out["seconds"] is None and out["target_se"] is None and out["steps"] is None:
-            raise ValueError(f"study: measure.{name}: give seconds, target_se or steps")
-        out["chains"] = int(out["chains"])
-        if out["steps"] is not None:
-            out["steps"] = int(out["steps"])
+        out |= _correlation_budget(name, out)
     return out
+
+
+def _correlation_budget(name: str, params: dict[str, Any]) -> dict[str, Any]:
+    """Check the sampler budget of a correlation measurement with
+    :func:`rigidpts.sampling.budget.check_budget` (the one budget rule); the integer
+    ``chains`` and ``steps``."""
+    from rigidpts.errors import ParameterError
+    from rigidpts.sampling.budget import check_budget
+
+    try:
+        b = check_budget(params["seconds"], params["steps"], params["target_se"],
+                         required=True)
+    except ParameterError as exc:
+        raise StudyError(f"study: measure.{name}: {exc}") from None
+    chains = params["chains"]
+    if float(chains) != int(chains):
+        raise StudyError(f"study: measure.{name}.chains: expected an integer >= 1, got {chains}")
+    # the given values enter the task ids unchanged (1 and 1.0 would give different ids)
+    return {"chains": int(chains), "steps": b.steps}
 
 
 # -- the measurement functions ---------------------------------------------------------------
@@ -204,10 +224,15 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
     without being the whole system (its polytope is unbounded), give rows of NaN. The
     whole system has the three stress rows, so it is sampled. With a time budget (``seconds``) the
     number of samples depends on the machine, so rows are reproducible only with ``steps``.
+    A study never refuses a region for its set-up cost (``force=True``): a region whose
+    set-up alone exceeds ``seconds`` runs past the budget, as its ``setup_seconds`` shows.
     """
+    import warnings
+
     import numpy as np
 
-    from rigidpts.nullity import region_counts
+    from rigidpts.region import region_counts
+    from rigidpts.sampling.budget import BudgetWarning
     from rigidpts.sampling.sampler import Sampler
     from rigidpts.system import build_system
 
@@ -231,10 +256,14 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
                         | {"n_contacts": system.n_contacts, "n_grains": system.n_grains,
                            "seconds": time.perf_counter() - t0, "error": nan})
             continue
+        # force: a study never refuses a region; one whose set-up exceeds ``seconds`` runs
+        # past its budget and its ``setup_seconds`` and ``seconds`` columns say so
         sampler = Sampler.from_system(system, params["method"], chains=params["chains"],
-                                      seed=seed + k, step=params["step"])
-        res = sampler.run(seconds=params["seconds"], target_se=params["target_se"],
-                          steps=params["steps"])
+                                      seed=seed + k, step=params["step"], force=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BudgetWarning)
+            res = sampler.run(seconds=params["seconds"], target_se=params["target_se"],
+                              steps=params["steps"])
         f0 = float(np.mean(system.f0)) if system.n_contacts else nan
         est = res.estimates
         row.update({

@@ -1,39 +1,50 @@
-"""Run a study: expand it into tasks, skip the finished ones, execute the rest, write each
-result as it arrives; and report a store's status.
+"""Run a study: check the arguments and the store, expand the study into tasks, hand the
+unfinished ones to the scheduler (:mod:`rigidpts.study.scheduler`), and report a store's
+status.
 
-Scheduling. Packing tasks have no inputs from other tasks; a measurement task needs its
-packing task's trajectory, so it becomes ready when that task is finished (in this run or
-an earlier one). Ready measurement tasks go first (they are short and give results early),
-then packing tasks; the runner keeps ``backend.slots`` tasks in flight. The client alone
-writes the store: the packings of a packing task first, then its rows (the rows file marks
-the task finished), so a kill between the two only repeats that task.
-
-Failures. A task that raises is recorded in ``failed/`` with its traceback and the run goes
-on (its measurements are skipped); a rerun retries it.
+A store holds one study. *The same study* means the same :func:`canonical_study` (the name
+and every parsed value that enters a task id; not the description, the file's formatting or
+the run's options). Running a different study into a store is refused with
+:class:`~rigidpts.errors.StudyError` naming the keys that differ, unless ``extend=True``:
+then the new study becomes the store's study (its file replaces ``study.toml``), every
+finished task the two share is kept, and the finished tasks of the old study that the new
+one does not have are moved to ``retired/`` (moved back if a later study wants them).
+``tables/`` therefore always holds exactly the finished tasks of the store's study, and
+:func:`study_status`, the report and :func:`~rigidpts.study.store.read_frame` agree.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
+import os
 import sys
 import time
-import traceback
-from collections import OrderedDict, deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rigidpts.errors import ParameterError, StudyError
 from rigidpts.study import store
-from rigidpts.study.spec import StudySpec, load_spec
+from rigidpts.study.scheduler import Limits, Scheduler, table_of
+from rigidpts.study.spec import StudySpec, _show, load_spec, study_differences
 from rigidpts.study.tasks import Task, execute, expand
 
 __all__ = ["RunSummary", "run_study", "study_status", "load_study", "table_of"]
 
-TRAJECTORY_CACHE = 8  # trajectories kept in memory by the client for measurement tasks
+STORE_ENTRIES = {"study.toml", "study.json", "runs.jsonl", "tables", "packings", "failed",
+                 "cache", "retired"}
+"""What a study store holds (besides hidden files such as ``.lock``)."""
 
 
 @dataclass
 class RunSummary:
-    """What one call of :func:`run_study` did."""
+    """What one call of :func:`run_study` did.
+
+    ``differences`` lists how the study differs from the one the store held before (an
+    extended store); ``retired`` / ``restored`` count finished task files moved out of /
+    back into ``tables/`` to match the study.
+    """
 
     study: str
     out: str
@@ -46,6 +57,9 @@ class RunSummary:
     seconds: float
     task_seconds: dict[str, float] = field(default_factory=dict)
     stopped: str = ""
+    differences: list[str] = field(default_factory=list)
+    retired: int = 0
+    restored: int = 0
 
     @property
     def tasks_done(self) -> int:
@@ -57,11 +71,6 @@ class RunSummary:
         return asdict(self) | {"tasks_done": self.tasks_done}
 
 
-def table_of(task: Task) -> str:
-    """The table a task writes: ``"packing"`` or its measurement's name."""
-    return task.kind
-
-
 def load_study(out: str | Path) -> StudySpec:
     """The spec of the last run into the store ``out`` (its ``study.toml``)."""
     path = Path(out) / "study.toml"
@@ -70,27 +79,24 @@ def load_study(out: str | Path) -> StudySpec:
     return load_spec(path)
 
 
-def _write_spec(out: Path, spec_text: str | None, spec: StudySpec) -> bool:
-    """Store the study file; True when it differs from the one of the previous run."""
+def _write_spec(out: Path, spec_text: str | None, spec: StudySpec) -> None:
+    """Store the study file (verbatim when given as a file) and ``study.json``."""
     import json
     import tomllib
 
     from rigidpts import __version__
     from rigidpts.study.tasks import COMPAT
 
-    out.mkdir(parents=True, exist_ok=True)
     path = out / "study.toml"
     old = path.read_text() if path.exists() else None
     if spec_text is None:
         spec_text = _dump_toml(spec.source)
     tomllib.loads(spec_text)  # must round-trip
-    changed = old is not None and old != spec_text
     if old != spec_text:
         store._atomic_write(path, lambda f: f.write(spec_text.encode()))
     info = {"name": spec.name, "rigidpts_version": __version__, "compat": COMPAT,
             "updated": time.strftime("%Y-%m-%dT%H:%M:%S")}
     store._atomic_write(out / "study.json", lambda f: f.write(json.dumps(info).encode()))
-    return changed
 
 
 def _dump_toml(data: dict[str, Any], prefix: str = "") -> str:
@@ -121,6 +127,65 @@ def _spec_and_text(spec: StudySpec | str | Path) -> tuple[StudySpec, str | None]
     return load_spec(path), path.read_text()
 
 
+def _check_run_args(workers: Any, max_tasks: Any, max_seconds: Any) -> None:
+    """``workers`` and ``max_tasks`` integers >= 1, ``max_seconds`` finite > 0."""
+    for name, value in (("workers", workers), ("max_tasks", max_tasks)):
+        if value is not None and (isinstance(value, bool) or not isinstance(
+                value, numbers.Integral) or value < 1):
+            raise ParameterError(f"{name} must be an integer >= 1, got {_show(value)}")
+    if max_seconds is not None and (isinstance(max_seconds, bool) or not isinstance(
+            max_seconds, numbers.Real) or not (math.isfinite(max_seconds) and max_seconds > 0)):
+        raise ParameterError(f"max_seconds must be a finite number > 0, got"
+                             f" {_show(max_seconds)}")
+
+
+def _check_out(out: Path) -> None:
+    """The store must be a directory (new, empty or a study store) we can write in."""
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"{out}: exists and is not a directory (a study store is a directory)")
+    if out.is_dir():
+        foreign = sorted(e for e in os.listdir(out)
+                         if e not in STORE_ENTRIES and not e.startswith("."))
+        if foreign and not (out / "study.toml").exists():
+            raise StudyError(f"{out}: not empty and not a study store (it holds"
+                             f" {', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''});"
+                             " give a new or empty directory")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise StudyError(f"{out}: cannot be written ({probe} is not a writable directory)")
+
+
+def _check_same_study(out: Path, spec: StudySpec, extend: bool) -> list[str]:
+    """How ``spec`` differs from the store's study; refused unless ``extend``."""
+    if not (out / "study.toml").exists():
+        return []
+    try:
+        old = load_study(out)
+    except (ValueError, OSError) as exc:
+        if extend:
+            return [f"the store's study.toml could not be read ({exc})"]
+        raise StudyError(f"{out}/study.toml cannot be read ({exc}); pass extend=True"
+                         " (--extend) to replace it") from None
+    diffs = study_differences(old, spec)
+    if diffs and not extend:
+        shown = "; ".join(diffs[:8]) + ("; ..." if len(diffs) > 8 else "")
+        raise StudyError(
+            f"{out} holds the study {old.name!r}, and {spec.name!r} differs from it in: "
+            f"{shown}. Use another store, or pass extend=True (`rigidpts study run"
+            " --extend`) to make it this store's study: finished tasks both share are kept,"
+            " the others are set aside in retired/")
+    return diffs
+
+
+def _task_ids(tasks: list[Task]) -> dict[str, set[str]]:
+    ids: dict[str, set[str]] = {}
+    for t in tasks:
+        ids.setdefault(table_of(t), set()).add(t.id)
+    return ids
+
+
 def run_study(
     spec: StudySpec | str | Path,
     out: str | Path,
@@ -131,6 +196,7 @@ def run_study(
     progress: bool = True,
     max_tasks: int | None = None,
     max_seconds: float | None = None,
+    extend: bool = False,
 ) -> RunSummary:
     """Run every unfinished task of a study into the store ``out``.
 
@@ -139,7 +205,8 @@ def run_study(
     spec : StudySpec or path
         The study (a path is parsed with :func:`~rigidpts.study.spec.load_spec`).
     out : path
-        The store; created if missing. Finished tasks already in it are skipped.
+        The store: a new or empty directory (created if missing) or a store of this study.
+        Finished tasks already in it are skipped.
     workers, dask
         Back-end choice, as for :func:`~rigidpts.study.backends.make_backend`.
     backend : optional
@@ -147,125 +214,93 @@ def run_study(
     progress : bool
         A tqdm bar on stderr: tasks done, rate, time left.
     max_tasks, max_seconds : optional
-        Stop submitting after this many tasks have been started / this many seconds; the
-        tasks in flight finish and are written. The rest stays for the next run.
+        Stop submitting after this many tasks (an integer >= 1) have been started / this
+        many seconds (finite, > 0); the tasks in flight finish and are written. The rest
+        stays for the next run.
+    extend : bool
+        Allow a study that differs from the store's (see the module docstring): it becomes
+        the store's study, shared finished tasks are kept, the others set aside.
 
     Raises
     ------
-    ValueError
-        A measurement whose back-end is not available, or a store held by another run.
+    ParameterError
+        ``workers``, ``max_tasks`` or ``max_seconds`` out of their domain.
+    StudyError
+        An invalid study, a measurement whose back-end is not available, an ``out`` that is
+        a file, a foreign non-empty directory or not writable, a store that holds a
+        different study (without ``extend``), or a store held by another run. All before
+        any task runs.
     """
-    from tqdm import tqdm
+    _check_run_args(workers, max_tasks, max_seconds)
+    spec, text = _spec_and_text(spec)
+    _check_available(spec)
+    out = Path(out)
+    _check_out(out)
+    t_start = time.perf_counter()
+    with store.StoreLock(out):
+        diffs = _check_same_study(out, spec, extend)
+        _write_spec(out, text, spec)
+        packs, meas = expand(spec)
+        retired, restored = store.sync_tables(out, _task_ids(packs + meas))
+        if progress and (diffs or retired or restored):
+            print(f"rigidpts: {out}: study {spec.name!r} ({len(diffs)} difference(s) from the"
+                  f" store's study); {retired} finished task(s) set aside in retired/,"
+                  f" {restored} taken back", file=sys.stderr)
+        return _run_tasks(out, spec, packs, meas, workers, dask, backend, progress,
+                          Limits(max_tasks, max_seconds, t_start),
+                          {"differences": diffs, "retired": retired, "restored": restored})
 
-    from rigidpts.study.backends import make_backend
+
+def _check_available(spec: StudySpec) -> None:
     from rigidpts.study.measurements import available
 
-    spec, text = _spec_and_text(spec)
     for m in spec.measurements:
         ok, why = available(m.name)
         if not ok:
-            raise ValueError(f"study {spec.name}: measurement {m.name!r} unavailable: {why}")
-    out = Path(out)
-    t_start = time.perf_counter()
-    with store.StoreLock(out):
-        changed = _write_spec(out, text, spec)
-        if changed and progress:
-            print(f"rigidpts: {out}/study.toml changed; finished tasks with the same inputs "
-                  "are kept", file=sys.stderr)
-        packs, meas = expand(spec)
-        children: dict[str, list[Task]] = {}
-        for t in meas:
-            children.setdefault(t.depends, []).append(t)
-        done = store.done_ids(out)
+            raise StudyError(f"study {spec.name}: measurement {m.name!r} unavailable: {why}")
 
-        def finished(t: Task) -> bool:
-            return t.id in done.get(table_of(t), set())
 
-        total = len(packs) + len(meas)
-        before = sum(finished(t) for t in packs) + sum(finished(t) for t in meas)
-        ready: deque[Task] = deque()
-        waiting: deque[Task] = deque()
-        for p in packs:
-            if finished(p):
-                ready.extend(t for t in children.get(p.id, []) if not finished(t))
-            else:
-                waiting.append(p)
-        own = backend is None
-        backend = make_backend(workers, dask) if own else backend
-        summary = RunSummary(spec.name, str(out), backend.describe(), total, before, 0, 0, 0,
-                             0.0)
-        cache: OrderedDict[str, list[Any]] = OrderedDict()
-        inflight: dict[Any, Task] = {}
-        started = 0
-        bar = tqdm(total=total, initial=before, desc=spec.name, unit="task", file=sys.stderr,
-                   disable=not progress, dynamic_ncols=True, smoothing=0.05)
-        cancel = False
-        try:
-            while True:
-                while len(inflight) < backend.slots and (ready or waiting):
-                    if max_tasks is not None and started >= max_tasks:
-                        summary.stopped = summary.stopped or f"max_tasks={max_tasks}"
-                        break
-                    if max_seconds is not None and time.perf_counter() - t_start > max_seconds:
-                        summary.stopped = summary.stopped or f"max_seconds={max_seconds:g}"
-                        break
-                    task = ready.popleft() if ready else waiting.popleft()
-                    args = (task,) if task.kind == "packing" else \
-                        (task, _frame(out, spec, task, cache))
-                    inflight[backend.submit(execute, *args)] = task
-                    started += 1
-                if not inflight:
-                    break
-                finished_now, _ = backend.wait(list(inflight))
-                for fut in finished_now:
-                    task = inflight.pop(fut)
-                    try:
-                        res = fut.result()
-                    except Exception as exc:
-                        text_tb = "".join(traceback.format_exception(exc))
-                        store.write_failure(out, task.id, task.kind, task.label, text_tb)
-                        summary.tasks_failed += 1
-                        if task.kind == "packing":
-                            summary.tasks_blocked += len(children.get(task.id, []))
-                        bar.set_postfix(failed=summary.tasks_failed)
-                        continue
-                    if res.packings is not None:
-                        store.write_packings(out, task.id, res.packings, spec.format)
-                    store.write_rows(out, table_of(task), task.id, res.rows, task.inputs)
-                    store.clear_failure(out, task.id)
-                    done.setdefault(table_of(task), set()).add(task.id)
-                    summary.tasks_run += 1
-                    summary.task_seconds[task.kind] = \
-                        summary.task_seconds.get(task.kind, 0.0) + res.seconds
-                    if task.kind == "packing":
-                        ready.extend(t for t in children.get(task.id, []) if not finished(t))
-                    bar.update(1)
-        except BaseException:
-            cancel = True
-            summary.stopped = "interrupted"
-            raise
-        finally:
-            bar.close()
-            if own:
-                backend.close(cancel=cancel)
-            summary.seconds = time.perf_counter() - t_start
-            store.append_run(out, {"time": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                   **summary.to_dict()})
+def _run_tasks(out: Path, spec: StudySpec, packs: list[Task], meas: list[Task], workers: Any,
+               dask: Any, backend: Any, progress: bool, limits: Limits,
+               extra: dict[str, Any]) -> RunSummary:
+    """Create the back-end (unless given), schedule the tasks, close it, record the run in
+    ``runs.jsonl`` (also when interrupted); the summary (``extra``: fields to set)."""
+    from tqdm import tqdm
+
+    from rigidpts.study.backends import make_backend
+
+    done = store.done_ids(out)
+    before = sum(t.id in done.get(table_of(t), set()) for t in packs + meas)
+    own = backend is None
+    backend = make_backend(workers, dask) if own else backend
+    summary = RunSummary(spec.name, str(out), backend.describe(), len(packs) + len(meas),
+                         before, 0, 0, 0, 0.0, **extra)
+    bar = tqdm(total=summary.tasks_total, initial=before, desc=spec.name, unit="task",
+               file=sys.stderr, disable=not progress, dynamic_ncols=True, smoothing=0.05)
+    cancel = False
+    try:
+        Scheduler(out, spec, packs, meas, backend, summary, limits, bar, execute).run()
+    except BaseException:
+        cancel = True
+        summary.stopped = "interrupted"
+        raise
+    finally:
+        bar.close()
+        if own:
+            backend.close(cancel=cancel)
+        summary.seconds = time.perf_counter() - limits.t_start
+        store.append_run(out, {"time": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                               **summary.to_dict()})
     return summary
-
-
-def _frame(out: Path, spec: StudySpec, task: Task, cache: OrderedDict) -> Any:
-    pid = task.depends
-    if pid not in cache:
-        cache[pid] = store.load_trajectory(out, pid, spec.format)
-        while len(cache) > TRAJECTORY_CACHE:
-            cache.popitem(last=False)
-    cache.move_to_end(pid)
-    return cache[pid][task.inputs["frame"]]
 
 
 def study_status(out: str | Path) -> dict[str, Any]:
     """Tasks total / done / failed per table, rows per table, and the recorded runs.
+
+    The tasks are those of the store's study (``study.toml``); ``rows`` counts the rows of
+    its finished measurement tasks, which after a run are exactly the rows of ``tables/``
+    (what :func:`~rigidpts.study.store.read_frame` reads). ``tasks_retired`` counts the
+    finished tasks of earlier studies set aside in ``retired/``.
 
     Examples
     --------
@@ -297,5 +332,6 @@ def study_status(out: str | Path) -> dict[str, Any]:
     return {"study": spec.name, "dir": str(out), "tasks_total": total, "tasks_done": n_done,
             "tasks_failed": sum(r["failed"] for r in tables.values()),
             "rows": sum(r["rows"] for k, r in tables.items() if k != "packing"),
-            "tables": tables, "runs": store.runs(out)}
+            "tables": tables, "runs": store.runs(out),
+            "tasks_retired": sum(len(v) for v in store.retired_ids(out).values())}
 

@@ -30,7 +30,8 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     seconds = 5.0                # budget per region (and/or target_se = 0.002)
     sizes = [4, 8, 12]           # any measurement may override sizes, centers, n, dphi
 
-Validation errors are ``ValueError`` with the offending key in the message.
+Validation errors are :class:`~rigidpts.errors.StudyError` (also a ``ValueError``) with the
+offending key in the message.
 """
 
 from __future__ import annotations
@@ -42,7 +43,10 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-__all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS"]
+from rigidpts.errors import StudyError
+
+__all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS",
+           "canonical_study", "study_differences"]
 
 SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 """Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
@@ -94,8 +98,18 @@ class StudySpec:
         return next((m for m in self.measurements if m.name == name), None)
 
 
+def _show(value: Any) -> str:
+    """A value for a message: strings quoted, numbers plain (``nan``, never
+    ``np.float64(nan)``), lists element by element."""
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_show(v) for v in value) + "]"
+    return str(value)
+
+
 def _fail(key: str, msg: str) -> None:
-    raise ValueError(f"study: {key}: {msg}")
+    raise StudyError(f"study: {key}: {msg}")
 
 
 def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
@@ -105,7 +119,7 @@ def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
     out = []
     for v in values:
         if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            _fail(key, f"expected integers >= {minimum}, got {v!r}")
+            _fail(key, f"expected integers >= {minimum}, got {_show(v)}")
         out.append(int(v))
     if len(set(out)) != len(out):
         _fail(key, f"duplicates in {out}")
@@ -114,10 +128,10 @@ def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
 
 def _positive(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        _fail(key, f"expected a number, got {value!r}")
+        _fail(key, f"expected a number, got {_show(value)}")
     v = float(value)
     if not (math.isfinite(v) and v > 0):
-        _fail(key, f"expected a positive finite number, got {value!r}")
+        _fail(key, f"expected a positive finite number, got {_show(value)}")
     return v
 
 
@@ -135,7 +149,7 @@ def _sizes(key: str, value: Any) -> str | tuple[float, ...]:
     if value == "all":
         return "all"
     if not isinstance(value, list) or not value:
-        _fail(key, f'expected "all" or a non-empty list of sizes, got {value!r}')
+        _fail(key, f'expected "all" or a non-empty list of sizes, got {_show(value)}')
     return tuple(sorted({_positive(key, v) for v in value}))
 
 
@@ -143,9 +157,9 @@ def _fraction(key: str, value: Any) -> float:
     try:
         v = float(Fraction(value)) if isinstance(value, str) else float(value)
     except (ValueError, ZeroDivisionError, TypeError):
-        _fail(key, f"expected a number or a fraction string, got {value!r}")
+        _fail(key, f"expected a number or a fraction string, got {_show(value)}")
     if isinstance(value, bool) or not (0.0 <= v <= 1.0):
-        _fail(key, f"must lie in [0, 1], got {value!r}")
+        _fail(key, f"must lie in [0, 1], got {_show(value)}")
     return v
 
 
@@ -187,7 +201,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     >>> parse_spec({"packings": {"n": [30], "seeds": 1, "dphi": [0.5]}})
     Traceback (most recent call last):
     ...
-    ValueError: study: packings.dphi: dphi must lie in (0, 0.3], got 0.5
+    rigidpts.errors.StudyError: study: packings.dphi: dphi must lie in (0, 0.3], got 0.5
     """
     _unknown("top level", data, _TOP_KEYS)
     pk = data.get("packings")
@@ -255,12 +269,84 @@ def load_spec(path: str | Path) -> StudySpec:
     ------
     FileNotFoundError
         No such file.
-    ValueError
-        Not valid TOML, or a key with a bad value (the message names it).
+    StudyError
+        Not valid TOML, or a key with a bad value (the message names it); a ``ValueError``.
     """
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"study: {path}: not valid TOML: {exc}") from exc
+        raise StudyError(f"study: {path}: not valid TOML: {exc}") from exc
     return parse_spec(data, default_name=path.stem)
+
+
+def canonical_study(spec: StudySpec) -> dict[str, Any]:
+    """What makes a study *the same study*: its name and every parsed value that enters a
+    task id, defaults filled in and lists normalised (a plain JSON-able dict).
+
+    Left out: ``description`` (free text) and everything about the file itself (comments,
+    key order, defaults written out or not, ``seeds = 2`` against ``seeds = [1, 2]``). The
+    run's own options (workers, back-end, ``max_tasks``, ``max_seconds``) are not in the
+    study file and never count.
+
+    Examples
+    --------
+    >>> a = parse_spec({"packings": {"n": [30], "seeds": 2, "dphi": [0.1]}})
+    >>> b = parse_spec({"packings": {"n": [30], "seeds": [1, 2], "dphi": 0.1,
+    ...                              "tol": 1e-12}, "description": "the same study"})
+    >>> canonical_study(a) == canonical_study(b)
+    True
+    """
+    def plain(v: Any) -> Any:
+        return list(v) if isinstance(v, tuple) else v
+
+    return {
+        "name": spec.name,
+        "packings": {"n": list(spec.n), "seeds": list(spec.seeds),
+                     "large_fraction": spec.large_fraction, "dphi": list(spec.dphi),
+                     "size_ratio": spec.size_ratio, "tol": spec.tol,
+                     "jamming_tol": spec.jamming_tol, "protocol": spec.protocol,
+                     "format": spec.format},
+        "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
+                       "center_seed": spec.center_seed},
+        "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),
+                             "centers": m.centers, "n": list(m.n), "dphi": list(m.dphi)}
+                    for m in spec.measurements},
+    }
+
+
+def _text(value: Any, limit: int = 60) -> str:
+    import json
+
+    out = json.dumps(value, sort_keys=True)
+    return out if len(out) <= limit else out[:limit - 3] + "..."
+
+
+def _diff(a: Any, b: Any, path: str) -> list[str]:
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return [] if a == b else [f"{path}: {_text(a)} -> {_text(b)}"]
+    out = []
+    for key in sorted(set(a) | set(b)):
+        where = f"{path}.{key}" if path else key
+        if key not in a:
+            out.append(f"{where}: added")
+        elif key not in b:
+            out.append(f"{where}: removed")
+        else:
+            out += _diff(a[key], b[key], where)
+    return out
+
+
+def study_differences(old: StudySpec, new: StudySpec) -> list[str]:
+    """Where ``new`` differs from ``old`` as a study (:func:`canonical_study`), one line per
+    differing key: ``"packings.seeds: [1, 2] -> [1, 2, 3]"``; empty when they are the same.
+
+    Examples
+    --------
+    >>> a = parse_spec({"packings": {"n": [30], "seeds": 2, "dphi": [0.1]}})
+    >>> b = parse_spec({"packings": {"n": [30], "seeds": 3, "dphi": [0.1]},
+    ...                 "measure": {"nullity": {}}})
+    >>> study_differences(a, b)
+    ['measure.nullity: added', 'packings.seeds: [1, 2] -> [1, 2, 3]']
+    """
+    return _diff(canonical_study(old), canonical_study(new), "")

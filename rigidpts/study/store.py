@@ -11,6 +11,8 @@ Layout of a study directory::
       tables/<measurement>/<task>.parquet   one row per (packing, dphi, centre, size)
       failed/<task>.json         the traceback of a task that raised (cleared on success)
       cache/<table>.parquet      all rows of a table in one file (rebuilt on read; optional)
+      retired/<table>/<task>.parquet   finished tasks that are not part of the store's study
+                                 (set aside by an extended study; moved back when wanted)
 
 A task is finished exactly when its Parquet file exists. Files are written to a temporary
 name in the same directory, flushed to disk and renamed over the target (``os.replace``
@@ -19,6 +21,10 @@ The Parquet schema of each table is fixed here (columns and types), so every fil
 table has the same schema and ``pandas.read_parquet("DIR/tables/nullity")``,
 ``polars.read_parquet("DIR/tables/nullity/*.parquet")`` and :func:`read_table` all read a
 table in one call. Each file's schema metadata carries the task id and inputs.
+
+``tables/`` holds the finished tasks of the store's study and nothing else
+(:func:`sync_tables`, called by every run): so the runner's status, the report,
+:func:`read_table` and a plain ``pandas.read_parquet`` of a table folder see the same rows.
 """
 
 from __future__ import annotations
@@ -31,9 +37,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rigidpts.errors import StudyError
+
 __all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "write_rows",
            "write_packings", "load_trajectory", "read_table", "read_frame", "done_ids",
-           "write_failure", "clear_failure", "failures", "append_run", "runs", "StoreLock"]
+           "write_failure", "clear_failure", "failures", "append_run", "runs", "StoreLock",
+           "sync_tables", "retired_ids"]
 
 COMMON_COLUMNS = (
     ("task_id", "str"), ("packing_id", "str"), ("measurement", "str"), ("n", "int"),
@@ -139,13 +148,58 @@ def load_trajectory(root: str | Path, task_id: str, fmt: str = "npz") -> list[An
 
 def done_ids(root: str | Path) -> dict[str, set[str]]:
     """Finished task ids per table, from the Parquet files present."""
+    return _ids(Path(root) / "tables")
+
+
+def retired_ids(root: str | Path) -> dict[str, set[str]]:
+    """Task ids per table set aside in ``retired/`` (finished, not in the store's study)."""
+    return _ids(Path(root) / "retired")
+
+
+def _ids(folder: Path) -> dict[str, set[str]]:
     out: dict[str, set[str]] = {}
-    tables = Path(root) / "tables"
-    if tables.is_dir():
-        for d in tables.iterdir():
+    if folder.is_dir():
+        for d in folder.iterdir():
             if d.is_dir():
                 out[d.name] = {p.stem for p in d.glob("*.parquet")}
     return out
+
+
+def sync_tables(root: str | Path, study_ids: dict[str, set[str]]) -> tuple[int, int]:
+    """Make ``tables/`` hold exactly the finished tasks of the study whose task ids per table
+    are ``study_ids``: move other task files to ``retired/<table>/`` and move retired files
+    the study wants back. Nothing is deleted; ``os.replace`` keeps every file whole.
+
+    Returns
+    -------
+    (retired, restored) : the number of files moved each way.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     for t in ("a", "b"):
+    ...         _ = Path(d, "tables", "nullity").mkdir(parents=True, exist_ok=True)
+    ...         _ = Path(d, "tables", "nullity", f"{t}.parquet").write_bytes(b"")
+    ...     moved = sync_tables(d, {"nullity": {"a"}}), done_ids(d), retired_ids(d)
+    ...     back = sync_tables(d, {"nullity": {"a", "b"}}), sorted(done_ids(d)["nullity"])
+    >>> moved
+    ((1, 0), {'nullity': {'a'}}, {'nullity': {'b'}})
+    >>> back
+    ((0, 1), ['a', 'b'])
+    """
+    root = Path(root)
+    moves = [(root / "tables" / kind / f"{i}.parquet", root / "retired" / kind)
+             for kind, ids in done_ids(root).items()
+             for i in sorted(ids - study_ids.get(kind, set()))]
+    n_retired = len(moves)
+    moves += [(root / "retired" / kind / f"{i}.parquet", root / "tables" / kind)
+              for kind, ids in retired_ids(root).items()
+              for i in sorted(ids & study_ids.get(kind, set()))]
+    for src, folder in moves:
+        folder.mkdir(parents=True, exist_ok=True)
+        os.replace(src, folder / src.name)
+    return n_retired, len(moves) - n_retired
 
 
 def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
@@ -269,12 +323,12 @@ class StoreLock:
                 if owner.get("host") == me["host"] and not _alive(owner.get("pid", -1)):
                     self.path.unlink(missing_ok=True)  # stale: its run was killed
                     continue
-                raise ValueError(f"{self.path.parent}: another run holds the store "
+                raise StudyError(f"{self.path.parent}: another run holds the store "
                                  f"({owner}); remove {self.path} if it is stale") from None
             with os.fdopen(fd, "w") as f:
                 json.dump(me, f)
             return self
-        raise ValueError(f"{self.path}: could not take the store lock")
+        raise StudyError(f"{self.path}: could not take the store lock")
 
     def __exit__(self, *exc: Any) -> None:
         self.path.unlink(missing_ok=True)

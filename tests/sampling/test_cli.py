@@ -73,8 +73,12 @@ def test_sample_errors_exit_2(packing_file, capsys):
     assert main(["sample", str(multi), "--size", "8"]) == 2  # several frames need --frame
     capsys.readouterr()
     assert main(["sample", str(multi), "--size", "8", "--frame", "1", "--steps", "500"]) == 0
-    with pytest.raises(SystemExit):
-        main(["sample", str(path), "--size", "8", "--seconds", "1", "--target-se", "1"])
+    # --seconds and --target-se together: the first one reached ends the run, as in the API
+    capsys.readouterr()
+    assert main(["sample", str(path), "--size", "8", "--seconds", "1", "--target-se", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["seconds"] < 1.5
 
 
 def test_correlate_json(packing_file, capsys):

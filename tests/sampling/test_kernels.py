@@ -94,3 +94,18 @@ def test_refresh_keeps_equations_and_positivity():
     f = eng.embed(blocks.f[0])
     assert np.all(f >= 0)
     assert max(poly.residual(x) for x in f) < 1e-12
+
+
+def test_running_sums_one_implementation():
+    """The full sums and the exact move update (shared by every walk) agree with NumPy."""
+    from rigidpts.sampling._kernels import _move_sums, _sums
+
+    rng = np.random.default_rng(10)
+    f, f0, v = rng.random(37), rng.random(37), rng.normal(size=37)
+    acc = np.zeros(4)
+    _sums(f, f0, acc)
+    assert np.allclose(acc, [f0 @ f, f @ f, np.sum((f - f0) ** 2), f.sum()], rtol=1e-14)
+    t = 0.37
+    _move_sums(acc, t, f @ v, f0 @ v, v @ v, v.sum())
+    g = f + t * v
+    assert np.allclose(acc, [f0 @ g, g @ g, np.sum((g - f0) ** 2), g.sum()], rtol=1e-12)

@@ -1,0 +1,282 @@
+"""Run budgets: one validator for every budget, and the set-up cost model that keeps a time
+budget honest.
+
+**Budgets.** A run stops at the first of three limits (see docs/sampling.md):
+
+- ``seconds``: the time budget, set-up included, a finite number ``> 0``;
+- ``target_se``: the standard error of ``C`` to reach (once it is reliable), finite ``> 0``;
+- ``steps``: at most this many steps per chain, an integer ``>= 1``.
+
+``seconds`` and ``target_se`` may be given together: the run stops at whichever comes first
+(a target with a time cap). A ``target_se`` with neither ``seconds`` nor ``steps`` is capped
+at :data:`TARGET_ONLY_CAP` seconds. :func:`check_budget` is the one validator: the
+:class:`~rigidpts.sampling.sampler.Sampler`, :func:`~rigidpts.sampling.correlation.correlate`
+and the command line all call it before any work, and it raises
+:class:`~rigidpts.errors.ParameterError` (NaN included) with the argument's name.
+
+**The set-up cost model.** Before a sampler can take a step it prepares the polytope (a
+dense null space of the ``n x n`` Gram matrix, or an SVD when that is not clean) and rounds
+it (analytic centre and Dikin ellipsoid). On a big region this costs far more than a small
+time budget (``N = 4096``, whole system: ~540 s). Its cost follows from the problem size:
+
+    prep   = PREP_PER_N * n                   face check, start point
+    eigh   = EIGH_PER_N3 * n^3                 null space from the Gram matrix (first try)
+    svd    = SVD_PER_MN2 * m * n^2             null space by the SVD (fallback, m rows)
+    start  = START_PER_NDN2 * n * dn^2         analytic centre, rounding, chr/hit-and-run
+    total  = OVERHEAD + prep + eigh + start    (the fast path, estimated before any set-up)
+
+The constants were measured by ``benchmarks/bench_sampler.py --setup-cost`` on this project's
+machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.json``): the
+median over whole systems and ``0.6 max(L)`` sub-regions of packings with ``N = 300, 900,
+1600`` at ``dphi = 0.01`` and ``0.001`` (``n = 237 .. 3427``, ``dn = 0 .. 272``), counting
+only regions where the term dominates (``n >= 1000`` for the cubic terms, ``dn >= 50`` for
+``start``). The measured values scatter by a factor of ~2 around the medians (machine load).
+More BLAS threads or a faster machine make the estimate pessimistic; a slower one
+optimistic.
+
+The sampler checks twice: before any set-up, that ``elapsed + total`` fits the time budget;
+and, when the Gram spectrum is not clean and the SVD fallback is needed, that ``elapsed +
+svd + start`` still fits. Otherwise it raises :class:`~rigidpts.errors.ParameterError` with
+the estimate, before the expensive step; with ``force=True`` it warns
+(:class:`BudgetWarning`) and goes on.
+
+Examples
+--------
+>>> check_budget(seconds=2, target_se=1e-3)
+Budget(seconds=2.0, steps=None, target_se=0.001)
+>>> check_budget(steps=0)
+Traceback (most recent call last):
+...
+rigidpts.errors.ParameterError: steps must be an integer >= 1, got 0
+>>> round(estimate_setup(8600, 700).total)     # N = 4096, whole system: refused at 10 s
+88
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+from rigidpts.errors import ParameterError
+
+__all__ = [
+    "Budget",
+    "BudgetWarning",
+    "EIGH_PER_N3",
+    "OVERHEAD",
+    "PREP_PER_N",
+    "START_PER_NDN2",
+    "SVD_PER_MN2",
+    "SetupEstimate",
+    "TARGET_ONLY_CAP",
+    "check_budget",
+    "check_setup",
+    "estimate_setup",
+]
+
+TARGET_ONLY_CAP = 3600.0
+"""Seconds: the safety cap of a run given only a target SE."""
+
+# Set-up cost constants (seconds), medians of benchmarks/bench_sampler.py --setup-cost on
+# 2 shared cores with one BLAS thread; the measured range is in brackets.
+EIGH_PER_N3 = 1.15e-10      # Gram eigh, per n^3            [0.88e-10, 1.95e-10], n >= 1000
+SVD_PER_MN2 = 5.0e-10       # SVD null space, per m n^2     [4.67e-10, 7.49e-10], n >= 1000
+START_PER_NDN2 = 3.4e-9     # analytic centre + rounding    [3.19e-9, 5.96e-9], dn >= 50
+PREP_PER_N = 5.8e-5         # face check and start, per n   [4.5e-5, 8.5e-5], n >= 1000
+OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
+
+
+class BudgetWarning(RuntimeWarning):
+    """A run was forced (``force=True``) although its set-up is estimated above its budget."""
+
+
+@dataclass(frozen=True)
+class Budget:
+    """A validated budget (see :func:`check_budget`)."""
+
+    seconds: float | None = None
+    steps: int | None = None
+    target_se: float | None = None
+
+    @property
+    def time_limit(self) -> float | None:
+        """The seconds the run may take: ``seconds``, the one-hour cap of a target-only run,
+        or None (a run limited by ``steps`` alone)."""
+        if self.seconds is not None:
+            return self.seconds
+        if self.target_se is not None and self.steps is None:
+            return TARGET_ONLY_CAP
+        return None
+
+
+def _plain(value: Any) -> str:
+    """A value as a user typed it: ``nan``, ``-1``, ``0.5`` (never ``np.float64(...)``)."""
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return f"{float(value):g}"
+    return repr(value)
+
+
+def _positive_seconds(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be a number, got {_plain(value)}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(f"{name} must be a finite number > 0, got {_plain(value)}")
+    return v
+
+
+def _steps(value: Any) -> int:
+    ok = not isinstance(value, bool) and isinstance(value, numbers.Real)
+    v = float(value) if ok else math.nan
+    if not (ok and math.isfinite(v) and v >= 1 and v == int(v)):
+        raise ParameterError(f"steps must be an integer >= 1, got {_plain(value)}")
+    return int(v)
+
+
+def check_budget(seconds: float | None = None, steps: int | None = None,
+                 target_se: float | None = None, *, required: bool = False) -> Budget:
+    """Validate a run's budget; the one check every entry point calls before any work.
+
+    Parameters
+    ----------
+    seconds : float, optional
+        Time budget in seconds, set-up included: finite and ``> 0``.
+    steps : int, optional
+        Steps per chain: an integer ``>= 1`` (an integral float such as ``1e5`` is accepted).
+    target_se : float, optional
+        Target standard error of ``C``: finite and ``> 0``. May be combined with ``seconds``
+        (whichever comes first) and with ``steps``.
+    required : bool
+        Refuse a budget with none of the three.
+
+    Returns
+    -------
+    Budget
+
+    Raises
+    ------
+    ParameterError
+        A value outside its domain (NaN, inf, zero, negative, a non-integer step count, a
+        non-number), or no budget at all when ``required``.
+
+    Examples
+    --------
+    >>> check_budget(seconds=float("nan"))
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: seconds must be a finite number > 0, got nan
+    >>> check_budget(steps=1e5).steps, check_budget(target_se=1e-3).time_limit
+    (100000, 3600.0)
+    """
+    budget = Budget(
+        None if seconds is None else _positive_seconds("seconds", seconds),
+        None if steps is None else _steps(steps),
+        None if target_se is None else _positive_seconds("target_se", target_se))
+    if required and budget == Budget():
+        raise ParameterError("give a budget: seconds, target_se or steps")
+    return budget
+
+
+@dataclass(frozen=True)
+class SetupEstimate:
+    """Estimated seconds of each set-up stage of one sampler (see the module docstring).
+
+    ``total`` is the fast path (``overhead + prep + eigh + start``); ``svd`` is the extra
+    cost when the Gram null space is not accepted and the SVD runs too.
+    """
+
+    n_contacts: int
+    n_rows: int
+    nullity: int
+    overhead: float
+    prep: float
+    eigh: float
+    svd: float
+    start: float
+
+    @property
+    def total(self) -> float:
+        """Seconds of the set-up on the fast path."""
+        return self.overhead + self.prep + self.eigh + self.start
+
+
+def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
+                   rounding: bool = True, prepared: bool = False) -> SetupEstimate:
+    """Estimated set-up seconds of a sampler on ``n_contacts`` unknowns and ``n_rows``
+    equations with null-space dimension ``nullity``.
+
+    Parameters
+    ----------
+    n_contacts, nullity : int
+        ``n`` and ``dn`` (a lower bound such as ``n - n_rows`` when ``dn`` is not known).
+    n_rows : int, optional
+        ``m``, the rows of ``A`` (default ``n - dn``).
+    rounding : bool
+        The method rounds the polytope (``chr``, ``hit-and-run``; not ``random-walk``).
+    prepared : bool
+        The polytope is already prepared: only the rounding is left.
+
+    Examples
+    --------
+    >>> e = estimate_setup(3427, 272, 3157)
+    >>> round(e.eigh, 1), round(e.svd, 1), round(e.start, 2)   # measured 4.9, 17.9, 0.81
+    (4.6, 18.5, 0.86)
+    """
+    n = max(int(n_contacts), 0)
+    dn = min(max(int(nullity), 0), n)
+    m = n - dn if n_rows is None else max(int(n_rows), 0)
+    start = START_PER_NDN2 * n * dn * dn if rounding and dn > 0 else 0.0
+    if prepared:
+        return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start)
+    return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, EIGH_PER_N3 * n**3,
+                         SVD_PER_MN2 * m * n * n, start)
+
+
+def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: bool,
+                what: str) -> None:
+    """Refuse (or, with ``force``, warn about) a set-up that cannot fit the time budget.
+
+    Parameters
+    ----------
+    estimate : float
+        Estimated seconds of the set-up still to run.
+    elapsed : float
+        Seconds of the run spent so far (they count against the budget).
+    limit : float or None
+        The time budget (None: no time limit, nothing to check).
+    force : bool
+        Warn with :class:`BudgetWarning` and return instead of raising.
+    what : str
+        The stage and problem size, for the message.
+
+    Raises
+    ------
+    ParameterError
+        ``elapsed + estimate > limit`` and not ``force``.
+
+    Examples
+    --------
+    >>> check_setup(0.5, 0.0, 10.0, force=False, what="set-up")     # fits: nothing happens
+    >>> check_setup(76.0, 0.0, 10.0, force=False, what="set-up of n = 8600")
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: set-up of n = 8600 is estimated at 76 s, more than the ...
+    """
+    if limit is None or elapsed + estimate <= limit:
+        return
+    spent = f" after {elapsed:.3g} s already spent" if elapsed > 0.005 else ""
+    msg = (f"{what} is estimated at {estimate:.3g} s{spent}, more than the time budget of"
+           f" {limit:g} s (model in rigidpts.sampling.budget)")
+    if force:
+        warnings.warn(msg + "; going on because force=True: the run will exceed its budget",
+                      BudgetWarning, stacklevel=3)
+        return
+    raise ParameterError(msg + f". Give seconds >= {1.5 * (elapsed + estimate):.2g}, a"
+                         " budget in steps, a smaller region, or force=True to run anyway")

@@ -1,0 +1,90 @@
+"""The result of a sampler run: estimates with their errors, costs and the trace."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rigidpts.sampling.diagnostics import Estimate
+
+__all__ = ["SampleResult"]
+
+
+@dataclass
+class SampleResult:
+    """Estimates of one run with their errors and costs (see :meth:`to_dict`)."""
+
+    method: str
+    nullity: int
+    n_contacts: int
+    estimates: dict[str, Estimate]
+    samples: int
+    pilot_samples: int
+    seconds: float
+    setup_seconds: float
+    trace: list[tuple[float, float, float]]
+    converged: bool
+    reliable: bool
+    burn_in: int
+    block_len: int
+    chains: int
+    acceptance: float | None = None
+    rounding_spread: float | None = None
+    exact: bool = False
+    polytope: dict = field(default_factory=dict)
+    forces_mean: NDArray[np.float64] | None = None
+    forces_se: NDArray[np.float64] | None = None
+
+    @property
+    def C(self) -> Estimate:
+        """The correlation function ``C = f0^ . f^``."""
+        return self.estimates["C"]
+
+    @property
+    def eta(self) -> Estimate:
+        """``eta = |f - f0|``."""
+        return self.estimates["eta"]
+
+    @property
+    def ess_per_second(self) -> float:
+        """ESS of ``C`` over the total seconds (set-up included)."""
+        if self.exact:
+            return float("inf")
+        return self.C.ess / self.seconds if self.seconds > 0 else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of the ``rigidpts sample`` contract (plus extra keys)."""
+        def short(e: Estimate) -> dict:
+            return {"mean": e.mean, "se": e.se, "ess": e.ess, "se_batch": e.se_batch,
+                    "tau": e.tau, "rhat": e.rhat, "sd": e.sd}
+        out = {
+            "nullity": self.nullity,
+            "method": self.method,
+            "C": short(self.C),
+            "eta": short(self.eta),
+            "rhat": self.C.rhat,
+            "samples": self.samples,
+            "seconds": self.seconds,
+            "ess_per_second": self.ess_per_second,
+            "trace": [list(t) for t in self.trace],
+            "eta2": short(self.estimates["eta2"]),
+            "mean_force": short(self.estimates["mean_force"]),
+            "setup_seconds": self.setup_seconds,
+            "pilot_samples": self.pilot_samples,
+            "chains": self.chains,
+            "converged": self.converged,
+            "reliable": self.reliable,
+            "burn_in": self.burn_in,
+            "block_len": self.block_len,
+            "acceptance": self.acceptance,
+            "rounding_spread": self.rounding_spread,
+            "exact": self.exact,
+            "n_contacts": self.n_contacts,
+            "polytope": self.polytope,
+        }
+        if self.forces_mean is not None:
+            out["forces"] = {"mean": self.forces_mean.tolist(), "se": self.forces_se.tolist()}
+        return out

@@ -1,0 +1,50 @@
+"""The report's notes, its JSON conversion and its place in the library (below the CLI)."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+
+import numpy as np
+
+import rigidpts.scaling.figures as figures
+import rigidpts.scaling.report as report
+from rigidpts.scaling.report import OURS, PAPER, Analysis
+
+
+def _imports(module) -> set[str]:
+    tree = ast.parse(inspect.getsource(module))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+        elif isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+    return names
+
+
+def test_the_scaling_package_does_not_import_the_cli():
+    for module in (report, figures):
+        assert not {m for m in _imports(module) if m.startswith("rigidpts.cli")}, module
+
+
+def test_note_describes_our_fit_and_paper_note_the_papers():
+    for name in ("nu", "mu", "G0", "dz_exponent"):
+        q = report._quantity(name, 0.4, 0.3, 0.5, 5, N=900)
+        assert q["note"] == OURS[name] and q["note"] != PAPER[name][2]
+        assert q["paper_note"] == PAPER[name][2]
+        assert list(q)[:8] == ["name", "value", "ci_low", "ci_high", "paper", "n_points",
+                               "paper_pm", "note"]
+    assert "R0" in OURS["nu"] and "saturated" in OURS["nu"]
+    assert set(OURS) == set(PAPER)
+
+
+def test_report_json_file_is_valid_json(tmp_path):
+    import json
+
+    an = Analysis("s", str(tmp_path), 0, 0, 0)
+    an.quantities = [report._quantity("nu", float("nan")), report._quantity("mu", np.inf)]
+    paths = report.write_report(an, tmp_path / "out", figures=False)
+    data = json.loads(paths[0].read_text())  # no NaN / Infinity tokens
+    assert [q["value"] for q in data["quantities"]] == [None, None]
+    assert "How rigidpts fits" in paths[1].read_text()
