@@ -109,4 +109,5 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    # the public names only (not the imports this module needs for its lazy loading)
+    return sorted(set(__all__) | {k for k in globals() if k.startswith("__")})

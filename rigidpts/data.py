@@ -283,7 +283,8 @@ def triangular_crystal(k: int = 8, ny: int | None = None, *,
     Returns
     -------
     Packing
-        ``metadata`` holds ``lattice="triangular"``, ``spacing``, ``height``, ``shape``.
+        ``metadata`` holds ``lattice="triangular"``, ``spacing``, ``height``, ``nx`` and
+        ``ny`` (scalars, so the packing can be saved to a file).
 
     Examples
     --------
@@ -308,7 +309,7 @@ def triangular_crystal(k: int = 8, ny: int | None = None, *,
     pts = [((i + 0.5 * (j % 2)) * a + x0, j * h + y0) for j in range(ny) for i in range(nx)]
     return Packing(np.array(pts), np.full(len(pts), float(radius)), [nx * a, ny * h],
                    metadata={"lattice": "triangular", "spacing": a, "height": h,
-                             "shape": [nx, ny]})
+                             "nx": nx, "ny": ny})
 
 
 def _hex_distance(q: int, r: int) -> int:

@@ -22,11 +22,21 @@ so a script can catch them all at once; the subclasses say what went wrong.
 - :class:`ConsistencyError` (also a ``RuntimeError``): an internal check of the physics failed,
   e.g. ``A(R) f0(R) = b(R)`` does not hold to the packing's residual.
 
-Reading a GSD frame without rigidpts' float64 chunks warns
-:class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used.
+A file that does not exist raises Python's own :class:`FileNotFoundError` (an ``OSError``).
+
+Warnings: reading a GSD frame without rigidpts' float64 chunks warns
+:class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used;
+a sampler run allowed (``force=True``) past its estimated set-up cost warns
+:class:`rigidpts.sampling.BudgetWarning` (a ``RuntimeWarning``).
+
+Messages show the user's values as typed (:func:`show`): ``nan``, ``-0.5``, ``[1, 2]``, never
+``np.float64(-0.5)``.
 """
 
 from __future__ import annotations
+
+import numbers
+from typing import Any
 
 __all__ = [
     "RigidptsError",
@@ -37,6 +47,7 @@ __all__ = [
     "StudyError",
     "ConvergenceError",
     "ConsistencyError",
+    "show",
 ]
 
 
@@ -70,3 +81,28 @@ class ConvergenceError(RigidptsError, RuntimeError):
 
 class ConsistencyError(RigidptsError, RuntimeError):
     """An internal physics check failed (e.g. A f0 != b beyond the residual)."""
+
+
+def show(value: Any) -> str:
+    """A value for an error message, as a user would type it: numbers plain (``nan``,
+    ``-0.5``, never ``np.float64(-0.5)``), strings quoted, sequences element by element.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> show(np.float64(-0.5)), show(float("nan")), show(np.array([1.0, 2.5])), show("x")
+    ('-0.5', 'nan', '[1, 2.5]', "'x'")
+    """
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return f"{float(value):g}"
+    if hasattr(value, "tolist") and not isinstance(value, str):  # numpy arrays and scalars
+        return show(value.tolist())
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(show(v) for v in value) + "]"
+    return repr(value)

@@ -50,6 +50,7 @@ __all__ = [
     "nullity",
     "sweep_nullity",
     "resolve_sizes",
+    "integer_sizes",
     "validate_sizes",
 ]
 
@@ -120,7 +121,8 @@ class NullitySweep:
         return np.array([r.nominal_nullity for r in self.records], dtype=np.int64)
 
     def _first_positive(self, values: NDArray) -> float | None:
-        sizes = self.sizes
+        # a size past the box is the whole system: its threshold is the box side itself
+        sizes = np.minimum(self.sizes, self.system_size)
         hits = sizes[values > 0]
         return float(hits.min()) if len(hits) else None
 
@@ -136,7 +138,8 @@ class NullitySweep:
 
     @property
     def R0(self) -> float:
-        """Smallest size with ``dn > 0`` (the system size if saturated)."""
+        """Smallest size with ``dn > 0`` (the system size if saturated, or if only sizes at or
+        past the box have it: those are the whole system)."""
         hit = self._first_positive(self.nullities)
         return self.system_size if hit is None else hit
 
@@ -306,6 +309,22 @@ def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
             )
 
 
+def integer_sizes(box: ArrayLike, start: int = 1) -> NDArray[np.float64]:
+    """Every integer size from ``start`` below ``min(L)``, then the whole system ``max(L)``.
+
+    ``box`` may hold the sides of several boxes (a trajectory): the grid then stops below the
+    smallest side and the last size is the largest, the whole system of every box.
+
+    Examples
+    --------
+    >>> integer_sizes([4.5, 4.5]).tolist(), integer_sizes([4.5, 4.5, 5.2, 5.2], 2).tolist()
+    ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0, 4.0, 5.2])
+    """
+    box = np.asarray(box, dtype=float).ravel()
+    grid = np.arange(float(start), np.ceil(box.min()))
+    return np.append(grid, box.max())
+
+
 def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """The sizes of a sweep, and for ``"events"`` the sizes at which each is evaluated.
@@ -324,8 +343,7 @@ def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: Array
     box = network.packing.box
     if isinstance(sizes, str):
         if sizes == "all":
-            grid = np.arange(1.0, np.ceil(box.min()))
-            return np.append(grid, box.max()), None
+            return integer_sizes(box), None
         if sizes == "events":
             g = entry_sizes(network, center)
             ev = np.unique(g[np.isfinite(g) & (g < box.min())])

@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import RegionError
+from rigidpts.errors import RegionError, show
 from rigidpts.indexing import inverse_index
 from rigidpts.network import ContactNetwork
 
@@ -69,9 +69,9 @@ class Boundary:
         center = np.asarray(self.center, dtype=float)
         if center.shape not in ((2,), (3,)):
             raise RegionError(f"centre must be two numbers (x, y) or three (x, y, z), got"
-                              f" {_plain(self.center)}")
+                              f" {show(self.center)}")
         if not np.all(np.isfinite(center)):
-            raise RegionError(f"centre must be finite, got {_plain(self.center)}")
+            raise RegionError(f"centre must be finite, got {show(self.center)}")
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "center", tuple(float(x) for x in center))
 
@@ -81,12 +81,6 @@ class Boundary:
         return len(self.center)
 
 
-def _plain(value) -> str:
-    """A user's value as plain numbers (no ``np.float64(...)`` reprs)."""
-    try:
-        return str([float(x) for x in np.ravel(np.asarray(value, dtype=float))])
-    except (TypeError, ValueError):
-        return repr(value)
 
 
 def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
@@ -199,7 +193,7 @@ class Region:
         box = self.network.packing.box
         size = self.boundary.size
         if self.boundary.dim != self.network.dim:
-            raise RegionError(f"centre {_plain(self.boundary.center)} has"
+            raise RegionError(f"centre {show(self.boundary.center)} has"
                               f" {self.boundary.dim} coordinates; the packing is"
                               f" {self.network.dim}D")
         if box.min() <= size < box.max():

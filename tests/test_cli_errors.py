@@ -104,7 +104,9 @@ BAD = [
     ("10", "correlate {p} --sizes 4 --center nan 1", "RegionError", ["--center", "nan"]),
     ("10", "run --n 16 --figure {tmp}/out.txt", "ParameterError", ["--figure", ".png"]),
     ("10", "run --n 16 --dphi 0.5", "ParameterError", ["--dphi"]),
+    ("10", "generate --n 16 --dphi 0.01 0 -o {tmp}/t.npz", "ParameterError", ["--dphi", "0"]),
     ("10", "sample {p} --size 4 --chains 0", "ParameterError", ["--chains"]),
+    ("10", "sample {p} --size 4 --step 0.1", "ParameterError", ["--step", "random-walk"]),
     ("10", "correlate {p} --sizes 4 --centers-random 0", "ParameterError", ["K >= 1"]),
     ("10", "draw {p} --size 3 --dpi 0 -o {tmp}/x.png", "ParameterError", ["--dpi"]),
     # 11. study budgets
@@ -112,6 +114,7 @@ BAD = [
     ("11", "study run {study} --out {tmp}/s2 --max-seconds -5", "ParameterError",
      ["--max-seconds"]),
     ("11", "study run {study} --out {tmp}/s3 --workers 0", "ParameterError", ["--workers"]),
+    ("11", "study run {study} --out {tmp}/s4 --dask foo", "ParameterError", ["--dask", "foo"]),
     # 12. messages name the option and print plain numbers
     ("12", "generate --n 16 --seed -1 -o {tmp}/t.npz", "ParameterError", ["--seed", "-1"]),
     ("12", "correlate {p} --sizes 4 --seconds nan", "ParameterError", ["--seconds", "nan"]),

@@ -260,3 +260,15 @@ def test_k4_has_one_self_stress():
     assert system.region.n_interior == 4 and not system.wraps
     # 6 bars, generic rank 2 * 4 - 3 = 5: one self-stress
     assert {m: nullity(system, m).nullity for m in METHODS} == dict.fromkeys(METHODS, 1)
+
+
+@pytest.mark.parametrize("ext", ["npz", "gsd"])
+def test_example_packings_can_be_saved(tmp_path, ext):
+    from rigidpts.data import hexagonal_patch, jammed_packing, k4_packing, triangular_crystal
+    from rigidpts.packing import load_packing, save_packing
+
+    for k, p in enumerate([triangular_crystal(4), hexagonal_patch(1), k4_packing(),
+                           jammed_packing(40, 0.05, 2)]):
+        path = tmp_path / f"p{k}.{ext}"
+        save_packing(path, p)
+        assert np.array_equal(load_packing(path).positions, p.positions)

@@ -319,6 +319,9 @@ def test_a_size_past_the_box_is_the_whole_system_and_says_so(random_network):
     assert sw.records[1].whole and not sw.records[0].whole
     assert sw.records[1].nullity == whole.records[0].nullity
     assert "whole" not in sw.records[1].to_dict()  # the JSON record keeps its contract keys
+    small = sweep_nullity(random_network, [1.0, 100.0])
+    assert small.nullities[0] == 0 < small.nullities[1]
+    assert small.R0 == box.max() and not small.saturated  # never past the system
 
 
 def test_several_centres(random_network):

@@ -23,7 +23,7 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, RegionError, RigidptsError
+from rigidpts.errors import ParameterError, RegionError, RigidptsError, show
 from rigidpts.network import ContactNetwork, summarize
 from rigidpts.packing import Packing
 from rigidpts.serialize import to_jsonable
@@ -31,7 +31,7 @@ from rigidpts.serialize import to_jsonable
 __all__ = ["fraction", "load_frame", "print_json", "summary_row", "print_table", "fail",
            "warn", "show_warning", "plain", "SUMMARY_COLUMNS", "INFO_COLUMNS",
            "add_region_args", "check_region_args", "resolve_center", "check_output",
-           "check_budget_flags", "check_count", "check_seed", "check_positive"]
+           "check_budget_flags", "check_count", "check_dphi", "check_seed", "check_positive"]
 
 
 def fraction(text: str) -> float:
@@ -203,12 +203,6 @@ def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
                             " whole periodic system")
 
 
-def _num(value: Any) -> str:
-    """A number as a user typed it: ``nan``, ``-1``, ``0.5``."""
-    try:
-        return f"{float(value):g}"
-    except (TypeError, ValueError):
-        return str(value)
 
 
 def check_region_args(args: argparse.Namespace) -> None:
@@ -229,11 +223,11 @@ def check_region_args(args: argparse.Namespace) -> None:
         bad = [v for v in values if not (math.isfinite(v) and v > 0)]
         if bad:
             raise RegionError(f"--{name}: every size R must be a positive finite number,"
-                              f" got {', '.join(map(_num, bad))}")
+                              f" got {', '.join(map(show, bad))}")
     center = getattr(args, "center", None)
     if center is not None and not all(math.isfinite(c) for c in center):
         raise RegionError(f"--center must be two finite numbers, got"
-                          f" ({_num(center[0])}, {_num(center[1])})")
+                          f" ({show(center[0])}, {show(center[1])})")
     k = getattr(args, "centers_random", None)
     if k is not None:
         check_count("--centers-random", k, what="K")
@@ -257,7 +251,7 @@ def resolve_center(center: Sequence[float] | None, box: ArrayLike) -> NDArray[np
     c = np.asarray(center, dtype=float).ravel()
     if c.shape != (2,) or not np.all(np.isfinite(c)):
         raise RegionError("--center must be two finite numbers, got "
-                          f"({', '.join(map(_num, c))})")
+                          f"({', '.join(map(show, c))})")
     return c
 
 
@@ -279,8 +273,18 @@ def check_seed(flag: str, value: int) -> int:
 def check_positive(flag: str, value: float | None) -> float | None:
     """``value`` if it is None or a positive finite number."""
     if value is not None and not (math.isfinite(value) and value > 0):
-        raise ParameterError(f"{flag} must be a positive finite number, got {_num(value)}")
+        raise ParameterError(f"{flag} must be a positive finite number, got {show(value)}")
     return value
+
+
+def check_dphi(flag: str, values: float | Sequence[float]) -> None:
+    """Every distance to jamming in ``(0, DPHI_MAX]`` (the generator's range), else
+    :class:`ParameterError` naming ``flag``."""
+    from rigidpts.generate.jamming import DPHI_MAX
+
+    for v in np.atleast_1d(np.asarray(values, dtype=float)).tolist():
+        if not (math.isfinite(v) and 0 < v <= DPHI_MAX):
+            raise ParameterError(f"{flag} must lie in (0, {DPHI_MAX:g}], got {show(v)}")
 
 
 def check_budget_flags(seconds: float | None = None, steps: int | None = None,
@@ -304,7 +308,7 @@ def check_budget_flags(seconds: float | None = None, steps: int | None = None,
         except ParameterError as exc:
             msg = str(exc)  # "seconds must be ...": name the option instead
             msg = names[key] + msg[len(key):] if msg.startswith(key + " ") else \
-                f"{names[key]} {_num(value)}: {msg}"
+                f"{names[key]} {show(value)}: {msg}"
             raise ParameterError(msg) from None
     check_budget(**given)
 

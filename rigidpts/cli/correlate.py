@@ -9,6 +9,7 @@ import numpy as np
 
 from rigidpts.cli.common import add_region_args, check_region_args, print_json, print_table
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
+from rigidpts.nullity import integer_sizes
 
 __all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "q0_text", "run"]
 
@@ -62,9 +63,8 @@ def run(args: argparse.Namespace) -> int:
     packings = ([load_packing(args.file, args.frame)] if args.frame is not None
                 else load_packings(args.file))
     networks = [ContactNetwork.from_packing(p) for p in packings]
-    box = packings[0].box
-    sizes = args.sizes or ([float(s) for s in range(2, int(np.ceil(box.min())))]
-                           + [float(box.max())])
+    # the grid stops below the smallest box; the last size is the whole system of every frame
+    sizes = args.sizes or integer_sizes(np.concatenate([p.box for p in packings]), 2).tolist()
     with cli_names():
         sweep = correlate(networks, sizes, args.center, centers_random=args.centers_random,
                           method=args.method, chains=args.chains, seconds=seconds,

@@ -9,6 +9,7 @@ import time
 from rigidpts.cli.common import (
     INFO_COLUMNS,
     check_count,
+    check_dphi,
     check_output,
     check_positive,
     check_seed,
@@ -62,6 +63,7 @@ def warn_unconverged(packings: list, results: list, tol: float) -> None:
 def run(args: argparse.Namespace) -> int:
     check_count("--n", args.n, minimum=2, what="N")
     check_seed("--seed", args.seed)
+    check_dphi("--dphi", args.dphi)
     check_positive("--tol", args.tol)
     check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
 

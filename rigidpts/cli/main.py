@@ -9,6 +9,7 @@ Warnings print as one line each, ``rigidpts: warning: ...``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -53,6 +54,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.showwarning = show_warning
         try:
             return int(args.func(args) or 0)
+        except BrokenPipeError:
+            # the reader went away (``rigidpts ... | head``): stop quietly, as Unix tools do
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 141
         except (RigidptsError, OSError, ValueError) as exc:
             return fail(exc)
 

@@ -17,13 +17,11 @@ from rigidpts.cli.common import (
     print_table,
     resolve_center,
 )
-from rigidpts.nullity import METHODS, NullitySweep, sweep_nullity
+from rigidpts.nullity import METHODS, RECORD_KEYS, NullitySweep, integer_sizes, sweep_nullity
 
 __all__ = ["RECORD_KEYS", "METHOD_HELP", "GENERIC_NOTE", "add_parser", "default_sizes",
            "r0_text", "whole_note", "run"]
 
-RECORD_KEYS = ("size", "n_contacts", "n_grains", "n_interior", "nominal_nullity", "nullity",
-               "gap", "ambiguous", "wraps", "seconds")
 
 METHOD_HELP = ("how to compute rank A(R): auto (default; the exact frontal pass over F_p,"
                " every size in one elimination), exact (integer rank of the stored"
@@ -31,7 +29,7 @@ METHOD_HELP = ("how to compute rank A(R): auto (default; the exact frontal pass 
                " nullity of generic positions with the same contacts: pebble game or random"
                " positions mod p; a lower bound of the true nullity for special geometry such"
                " as a crystal)")
-GENERIC_NOTE = ("# generic: the nullity of generic positions with these contacts, a lower"
+GENERIC_NOTE = ("generic: the nullity of generic positions with these contacts, a lower"
                 " bound of the true nullity for special geometry (e.g. a crystal);"
                 " use auto or exact for this configuration's nullity")
 
@@ -53,7 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def default_sizes(box: np.ndarray) -> list[float]:
     """Every integer size below ``min(L)``, then the whole system ``max(L)``."""
-    return [float(s) for s in range(1, int(np.ceil(box.min())))] + [float(box.max())]
+    return integer_sizes(box).tolist()
 
 
 def _record(r: Any) -> dict[str, Any]:
@@ -139,29 +137,28 @@ def run(args: argparse.Namespace) -> int:
     network = ContactNetwork.from_packing(packing)
     sizes = args.sizes if args.sizes else default_sizes(packing.box)
     if args.centers_random:
-        rng = np.random.default_rng(args.seed)
-        centers = rng.uniform(0, 1, (args.centers_random, 2)) * packing.box
+        sweeps = sweep_nullity(network, sizes, method=args.method, centers=args.centers_random,
+                               seed=args.seed)
     else:
-        centers = np.array([resolve_center(args.center, packing.box)])
-    sweeps = [sweep_nullity(network, sizes, c, args.method) for c in centers]
+        sweeps = [sweep_nullity(network, sizes, resolve_center(args.center, packing.box),
+                                args.method)]
     seconds = time.perf_counter() - t0
-    if len(sweeps) == 1:
+    if not args.centers_random:
         out = {"file": args.file, "method": args.method, **_sweep_json(sweeps[0]),
                "seconds": seconds}
     else:
-        r0 = np.array([s.R0 for s in sweeps])
-        r0n = np.array([s.R0_nominal for s in sweeps])
         out = {"file": args.file, "method": args.method,
                "center": [list(s.center) for s in sweeps],
-               "R0": float(r0.mean()), "R0_nominal": float(r0n.mean()),
+               "R0": sweeps.R0, "R0_nominal": sweeps.R0_nominal,
                "saturated": all(s.saturated for s in sweeps), "seconds": seconds,
-               "n_saturated": sum(s.saturated for s in sweeps),
+               "n_saturated": sweeps.n_saturated,
                "saturated_nominal": all(s.saturated_nominal for s in sweeps),
-               "R0_se": float(r0.std(ddof=1) / np.sqrt(len(r0))),
-               "R0_nominal_se": float(r0n.std(ddof=1) / np.sqrt(len(r0n))),
-               "records": _average(sweeps),
+               "R0_se": sweeps.R0_se, "R0_nominal_se": sweeps.R0_nominal_se,
+               "records": _average(list(sweeps)),
                "per_center": [_sweep_json(s) for s in sweeps],
                "system_size": float(sweeps[0].system_size), "whole": _whole(sweeps[0])}
+    if args.method == "generic":
+        out["method_note"] = GENERIC_NOTE
     key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds",
                  "records"]
     out = {k: out[k] for k in key_order} | {k: v for k, v in out.items() if k not in key_order}
@@ -174,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"# {args.file}: method {args.method}, {where}, box max(L) = {L:.4g}"
           f"   ({seconds:.3f} s)")
     if args.method == "generic":
-        print(GENERIC_NOTE)
+        print(f"# {GENERIC_NOTE}")
     note = whole_note(L, out["whole"])
     if note:
         print(note)

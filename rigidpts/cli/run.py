@@ -14,7 +14,6 @@ Every argument, and both output paths, are checked before the packing is generat
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -23,6 +22,7 @@ from rigidpts.cli.common import (
     INFO_COLUMNS,
     check_budget_flags,
     check_count,
+    check_dphi,
     check_output,
     check_seed,
     fraction,
@@ -33,7 +33,6 @@ from rigidpts.cli.correlate import q0_text
 from rigidpts.cli.draw import FIGURE_SUFFIXES
 from rigidpts.cli.generate import PACKING_SUFFIXES, warn_unconverged
 from rigidpts.cli.nullity import RECORD_KEYS, default_sizes, r0_text, whole_note
-from rigidpts.errors import ParameterError
 
 __all__ = ["FIGURE_OFFSET", "add_parser", "run"]
 
@@ -75,10 +74,7 @@ def _check(args: argparse.Namespace) -> None:
     check_count("--n", args.n, minimum=2, what="N")
     check_seed("--seed", args.seed)
     check_budget_flags(seconds=args.sampler_seconds, flags={"seconds": "--sampler-seconds"})
-    from rigidpts.generate.jamming import DPHI_MAX
-
-    if not (math.isfinite(args.dphi) and 0 < args.dphi <= DPHI_MAX):
-        raise ParameterError(f"--dphi must lie in (0, {DPHI_MAX:g}], got {args.dphi:g}")
+    check_dphi("--dphi", args.dphi)
     if args.output:
         check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
     check_output(args.figure, "--figure", suffixes=FIGURE_SUFFIXES)

@@ -65,8 +65,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        " with dn = 0 has one force network: C = 1 and eta = 0 exactly.")
     add_region_args(p, size_required=True)
     add_budget_args(p)
-    p.add_argument("--step", type=float, default=0.05,
-                   help="random-walk increment half-width in mean contact forces (0.05)")
+    p.add_argument("--step", type=float, metavar="H",
+                   help="--method random-walk only: increment half-width in mean contact"
+                   " forces (default 0.05, the paper's c)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -97,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
     check_region_args(args)
     seconds = check_sampler_args(args)
     check_positive("--step", args.step)
+    if args.step is not None and args.method != "random-walk":
+        raise ParameterError(f"--step applies to --method random-walk only (not {args.method})")
 
     from rigidpts.network import ContactNetwork
     from rigidpts.sampling.sampler import Sampler
@@ -108,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     center = resolve_center(args.center, packing.box)
     system = build_system(network, args.size, center)
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
-                                  step=args.step, force=args.force)
+                                  force=args.force,
+                                  **({} if args.step is None else {"step": args.step}))
     with cli_names():
         result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
     out = {"size": float(system.region.boundary.size), **result.to_dict(),

@@ -94,6 +94,10 @@ def run_cmd(args: argparse.Namespace) -> int:
     if args.max_tasks is not None:
         check_count("--max-tasks", args.max_tasks, what="K")
     check_positive("--max-seconds", args.max_seconds)
+    if args.dask is not None:
+        from rigidpts.study.backends import check_dask_address
+
+        check_dask_address(args.dask)
     check_output(args.out, "--out", directory=True)
     extra = {"extend": True} if args.extend else {}
     try:

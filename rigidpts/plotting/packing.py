@@ -86,7 +86,7 @@ def _window(network: ContactNetwork, size: float | None, center, view: str,
     if view == "box" or size is None or size >= box.max():
         return 0.0, float(box[0]), 0.0, float(box[1])
     if view != "region":
-        raise ValueError(f"view must be 'region' or 'box', got {view!r}")
+        raise ParameterError(f"view must be 'region' or 'box', got {view!r}")
     half = size / 2 + margin
     cx, cy = float(center[0]), float(center[1])
     return cx - half, cx + half, cy - half, cy + half
@@ -237,7 +237,7 @@ def draw_packing(
     size, center = _region_of(network, size, center, analysis)
     needs = required_analysis(layers)
     if (needs or "boundary" in layers) and size is None:
-        raise ValueError("the boundary and colour layers need a size R (or an analysis)")
+        raise RegionError("the boundary and colour layers need a size R (or an analysis)")
     if needs and analysis is None:
         from rigidpts.analysis import RegionAnalysis
 

@@ -1,5 +1,5 @@
-"""Run budgets: one validator for every budget, and the set-up cost model that keeps a time
-budget honest.
+"""Run budgets and sampler options: one validator for every budget and every option, and
+the set-up cost model that keeps a time budget honest.
 
 **Budgets.** A run stops at the first of three limits (see docs/sampling.md):
 
@@ -31,8 +31,10 @@ median over whole systems and ``0.6 max(L)`` sub-regions of packings with ``N = 
 1600`` at ``dphi = 0.01`` and ``0.001`` (``n = 237 .. 3427``, ``dn = 0 .. 272``), counting
 only regions where the term dominates (``n >= 1000`` for the cubic terms, ``dn >= 50`` for
 ``start``). The measured values scatter by a factor of ~2 around the medians (machine load).
-More BLAS threads or a faster machine make the estimate pessimistic; a slower one
-optimistic.
+A faster machine makes the estimate pessimistic, a slower or loaded one optimistic. More
+BLAS threads help only on idle cores: when the cores are shared, oversubscribed BLAS
+threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
+one thread), so set ``OPENBLAS_NUM_THREADS=1`` (or ``OMP_NUM_THREADS=1``) on a busy machine.
 
 The sampler checks twice: before any set-up, that ``elapsed + total`` fits the time budget;
 and, when the Gram spectrum is not clean and the SVD fallback is needed, that ``elapsed +
@@ -60,9 +62,11 @@ import warnings
 from dataclasses import dataclass
 from typing import Any
 
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ParameterError, show
 
 __all__ = [
+    "METHODS",
+    "check_options",
     "Budget",
     "BudgetWarning",
     "EIGH_PER_N3",
@@ -112,23 +116,14 @@ class Budget:
         return None
 
 
-def _plain(value: Any) -> str:
-    """A value as a user typed it: ``nan``, ``-1``, ``0.5`` (never ``np.float64(...)``)."""
-    if isinstance(value, bool):
-        return repr(value)
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return f"{float(value):g}"
-    return repr(value)
 
 
 def _positive_seconds(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{name} must be a number, got {_plain(value)}")
+        raise ParameterError(f"{name} must be a number, got {show(value)}")
     v = float(value)
     if not (math.isfinite(v) and v > 0):
-        raise ParameterError(f"{name} must be a finite number > 0, got {_plain(value)}")
+        raise ParameterError(f"{name} must be a finite number > 0, got {show(value)}")
     return v
 
 
@@ -136,7 +131,7 @@ def _steps(value: Any) -> int:
     ok = not isinstance(value, bool) and isinstance(value, numbers.Real)
     v = float(value) if ok else math.nan
     if not (ok and math.isfinite(v) and v >= 1 and v == int(v)):
-        raise ParameterError(f"steps must be an integer >= 1, got {_plain(value)}")
+        raise ParameterError(f"steps must be an integer >= 1, got {show(value)}")
     return int(v)
 
 
@@ -280,3 +275,41 @@ def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: 
         return
     raise ParameterError(msg + f". Give seconds >= {1.5 * (elapsed + estimate):.2g}, a"
                          " budget in steps, a smaller region, or force=True to run anyway")
+
+
+# -- the sampler's options ------------------------------------------------------------------
+
+METHODS = ("chr", "hit-and-run", "random-walk")
+"""The sampler's walks (:class:`~rigidpts.sampling.sampler.Sampler`)."""
+ROUNDINGS = ("dikin", "pilot", "none")
+WINDOWS = ("sokal", "geyer")
+
+
+def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fraction: Any,
+                  window: str, observable: str) -> None:
+    """Check a sampler's options before anything is prepared.
+
+    Raises
+    ------
+    ParameterError
+        An unknown method, rounding, window or observable; ``chains`` not an integer
+        ``>= 1``; ``step`` not finite ``> 0``; ``burn_fraction`` outside ``[0, 1)``.
+    """
+    from rigidpts.sampling._kernels import OBSERVABLES as observables
+
+    def choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+        if value not in allowed:
+            raise ParameterError(f"unknown {name} {value!r}; choose one of {', '.join(allowed)}")
+
+    choice("method", method, METHODS)
+    choice("rounding", rounding, ROUNDINGS)
+    choice("window", window, WINDOWS)
+    choice("observable", observable, observables)
+    if isinstance(chains, bool) or not isinstance(chains, numbers.Integral) or chains < 1:
+        raise ParameterError(f"chains must be an integer >= 1, got {show(chains)}")
+    if isinstance(step, bool) or not isinstance(step, numbers.Real) \
+            or not (math.isfinite(step) and step > 0):
+        raise ParameterError(f"step must be a finite number > 0, got {show(step)}")
+    if isinstance(burn_fraction, bool) or not isinstance(burn_fraction, numbers.Real) \
+            or not 0.0 <= burn_fraction < 1.0:
+        raise ParameterError(f"burn_fraction must lie in [0, 1), got {show(burn_fraction)}")

@@ -45,10 +45,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ParameterError, show
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
-from rigidpts.sampling.budget import Budget, _plain, check_budget, estimate_setup
+from rigidpts.sampling.budget import Budget, check_budget, estimate_setup
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
@@ -276,9 +276,18 @@ def _run_regions(regions: list[_Region], method: str, chains: int, seed: int, bu
         bar = tqdm(total=len(regions), desc="correlate", unit="region", leave=False)
     records: list[RegionSample] = []
     q0_rows: list[dict] = []
+    whole_run: dict[int, tuple[SampleResult, float]] = {}  # per packing: its whole system
     try:
         for r in regions:
-            res, secs = _sample(r, method, chains, seed, budget, force)
+            is_whole = r.whole or bool(r.counts.whole)
+            if is_whole and r.g in whole_run:
+                # the whole system does not depend on the centre: sampled once per packing
+                # (q0 and every whole-system size share it, so there connected = 0 exactly)
+                res, secs = whole_run[r.g]
+            else:
+                res, secs = _sample(r, method, chains, seed, budget, force)
+                if is_whole:
+                    whole_run[r.g] = (res, secs)
             if r.whole:
                 q0_rows.append({"packing": r.g, "C": res.C.mean, "C_se": res.C.se,
                                 "nullity": res.nullity, "samples": res.samples,
@@ -375,7 +384,7 @@ def correlate(
     if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
             centers_random, numbers.Integral) or centers_random < 1):
         raise ParameterError("centers_random must be an integer >= 1, got"
-                             f" {_plain(centers_random)}")
+                             f" {show(centers_random)}")
     nets = [networks] if isinstance(networks, ContactNetwork) else list(networks)
     sizes = np.asarray(sizes, dtype=float).ravel()
     regions = _plan(nets, sizes, centers, centers_random, seed, q0)

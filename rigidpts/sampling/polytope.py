@@ -42,6 +42,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
+from rigidpts.errors import ParameterError
 from rigidpts.rank.numeric import null_space
 from rigidpts.rank.result import RankResult
 
@@ -209,19 +210,19 @@ def validate_problem(A: ArrayLike | sp.spmatrix, b: ArrayLike, f0: ArrayLike | N
         Shapes that do not match, non-finite entries, an unknown ``face``.
     """
     if face not in FACES:
-        raise ValueError(f"face must be one of {FACES}, got {face!r}")
+        raise ParameterError(f"face must be one of {FACES}, got {face!r}")
     A = sp.csr_matrix(A, dtype=float)
     b = np.asarray(b, dtype=float).ravel()
     m, n = A.shape
     if b.shape != (m,):
-        raise ValueError(f"b has {b.shape[0]} entries but A has {m} rows")
+        raise ParameterError(f"b has {b.shape[0]} entries but A has {m} rows")
     if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
-        raise ValueError("A and b must be finite")
+        raise ParameterError("A and b must be finite")
     ref = None
     if f0 is not None:
         ref = np.asarray(f0, dtype=float).ravel()
         if ref.shape != (n,):
-            raise ValueError(f"f0 has {ref.shape[0]} entries but A has {n} columns")
+            raise ParameterError(f"f0 has {ref.shape[0]} entries but A has {n} columns")
     return A, b, ref
 
 
@@ -271,7 +272,7 @@ def prepare_polytope(
     ([2, 3], [0, 1], 1)
     """
     if null not in ("auto", "svd"):
-        raise ValueError(f"null must be 'auto' or 'svd', got {null!r}")
+        raise ParameterError(f"null must be 'auto' or 'svd', got {null!r}")
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     A, b, ref = validate_problem(A, b, f0, face)
@@ -288,9 +289,9 @@ def prepare_polytope(
     free, zero = np.flatnonzero(free_mask), np.flatnonzero(~free_mask)
     if method == "lp":
         if len(free) == 0 and np.max(np.abs(b), initial=0.0) > 0:
-            raise ValueError("the polytope {f >= 0 : A f = b} is empty")
+            raise ParameterError("the polytope {f >= 0 : A f = b} is empty")
         if not _lp_bounded(A[:, free]):
-            raise ValueError("the set {f >= 0 : A f = b} is unbounded")
+            raise ParameterError("the set {f >= 0 : A f = b} is unbounded")
     seconds["face"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -27,8 +27,6 @@ squares, so the ESS is in states whatever the block length).
 
 from __future__ import annotations
 
-import math
-import numbers
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -38,13 +36,13 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.errors import ParameterError
 from rigidpts.sampling._kernels import OBSERVABLES, Engine
 from rigidpts.sampling.budget import (
+    METHODS,
     Budget,
     SetupEstimate,
-    _plain,
     check_budget,
+    check_options,
     check_setup,
     estimate_setup,
 )
@@ -63,15 +61,13 @@ from rigidpts.sampling.polytope import (
 from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
 from rigidpts.sampling.result import SampleResult
 
-__all__ = ["METHODS", "SampleResult", "Sampler", "check_options"]
+__all__ = [
+    "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
 
-METHODS = ("chr", "hit-and-run", "random-walk")
 ENGINES: dict[str, type[Engine]] = {
     "chr": CoordinateHitAndRun, "hit-and-run": HitAndRun, "random-walk": RandomWalk,
 }
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
-ROUNDINGS = ("dikin", "pilot", "none")
-WINDOWS = ("sokal", "geyer")
 SNAPSHOTS_PER_SWEEP = 8
 
 
@@ -88,34 +84,6 @@ class _Problem:
     def nullity_bound(self) -> int:
         """``n - m <= dn``: a lower bound on the dimension, known before any factorisation."""
         return max(self.A.shape[1] - self.A.shape[0], 0)
-
-
-def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fraction: Any,
-                   window: str, observable: str) -> None:
-    """Check a sampler's options before anything is prepared.
-
-    Raises
-    ------
-    ParameterError
-        An unknown method, rounding, window or observable; ``chains`` not an integer
-        ``>= 1``; ``step`` not finite ``> 0``; ``burn_fraction`` outside ``[0, 1)``.
-    """
-    def choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
-        if value not in allowed:
-            raise ParameterError(f"unknown {name} {value!r}; choose one of {', '.join(allowed)}")
-
-    choice("method", method, METHODS)
-    choice("rounding", rounding, ROUNDINGS)
-    choice("window", window, WINDOWS)
-    choice("observable", observable, OBSERVABLES)
-    if isinstance(chains, bool) or not isinstance(chains, numbers.Integral) or chains < 1:
-        raise ParameterError(f"chains must be an integer >= 1, got {_plain(chains)}")
-    if isinstance(step, bool) or not isinstance(step, numbers.Real) \
-            or not (math.isfinite(step) and step > 0):
-        raise ParameterError(f"step must be a finite number > 0, got {_plain(step)}")
-    if isinstance(burn_fraction, bool) or not isinstance(burn_fraction, numbers.Real) \
-            or not 0.0 <= burn_fraction < 1.0:
-        raise ParameterError(f"burn_fraction must lie in [0, 1), got {_plain(burn_fraction)}")
 
 
 class Sampler:
@@ -389,7 +357,9 @@ class Sampler:
             empty or unbounded one, or a failed LP (see
             :func:`~rigidpts.sampling.polytope.prepare_polytope`).
 
-        A second call continues the same chains.
+        A second call continues the same chains. The first run of a method in a process
+        loads its compiled kernels (:func:`load_kernels`) before the clock starts, as an
+        import would.
         """
         budget = check_budget(seconds, steps, target_se, required=True)
         if self.engine is None:
@@ -404,6 +374,7 @@ class Sampler:
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
+        load_kernels(self.method, self.rounding_mode)  # not timed: like an import
         if self._poly is None:
             t0 = time.perf_counter()
 
@@ -498,3 +469,25 @@ class Sampler:
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
             forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
+
+
+_LOADED: set[tuple[str, str]] = set()
+
+
+def load_kernels(method: str = "chr", rounding: str = "dikin") -> None:
+    """Load (compile on a cold cache) the numba kernels of ``method`` once per process.
+
+    :meth:`Sampler.run` calls it before its clock starts, so that a time budget measures the
+    sampling, not the one-time loading of machine code (about 0.2 s from the on-disk cache).
+
+    Examples
+    --------
+    >>> load_kernels("chr")          # idempotent: the second call returns at once
+    >>> load_kernels("chr")
+    """
+    key = (method, rounding)
+    if key in _LOADED:
+        return
+    _LOADED.add(key)
+    A, b = np.ones((1, 3)), np.ones(1)  # a triangle: the smallest polytope with dn = 2
+    Sampler.from_arrays(A, b, method=method, rounding=rounding, chains=2, seed=0).run(steps=8)

@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+import re
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ParameterError, StudyError
 
 __all__ = ["SerialBackend", "ProcessBackend", "DaskBackend", "make_backend", "THREAD_ENV",
            "exit_with_parent"]
@@ -153,6 +154,27 @@ class ProcessBackend:
         return f"process pool, {self.workers} workers"
 
 
+_DASK_ADDRESS = re.compile(r"^((tcp|tls|ucx|inproc)://)?[^\s:/]+(:\d{1,5})$")
+
+
+def check_dask_address(address: str) -> str:
+    """``"local"`` or a scheduler address ``[tcp://]host:port``, else ParameterError.
+
+    Examples
+    --------
+    >>> check_dask_address("tcp://10.0.0.5:8786")
+    'tcp://10.0.0.5:8786'
+    >>> check_dask_address("foo")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: --dask needs 'local' or a scheduler address ..., got 'foo'
+    """
+    if address == "local" or _DASK_ADDRESS.match(str(address)):
+        return address
+    raise ParameterError("--dask needs 'local' or a scheduler address like tcp://host:8786,"
+                         f" got {address!r}")
+
+
 class DaskBackend:
     """A Dask distributed client: ``address`` of a running scheduler, or ``"local"``.
 
@@ -173,7 +195,11 @@ class DaskBackend:
                                         processes=processes, dashboard_address=None)
             self.client = Client(self.cluster)
         else:
-            self.client = Client(address)
+            check_dask_address(address)
+            try:
+                self.client = Client(address, timeout=30)
+            except (OSError, TimeoutError) as exc:
+                raise StudyError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         self.address = address
         threads = sum(self.client.nthreads().values()) or 1
         self.workers = threads

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 from importlib import import_module
 from typing import Any
 
-from rigidpts.errors import StudyError
-from rigidpts.study.spec import _show
+from rigidpts.errors import StudyError, show
 
 __all__ = ["MEASUREMENTS", "Measurement", "available", "measurement_params", "resolve",
            "measure_nullity", "measure_terms", "measure_correlation"]
@@ -134,10 +133,10 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
                 raise StudyError(f"{where}: expected one of {', '.join(entry.choices[key])}")
         elif isinstance(entry.defaults[key], bool):
             if not isinstance(value, bool):
-                raise StudyError(f"{where}: expected true or false, got {_show(value)}")
+                raise StudyError(f"{where}: expected true or false, got {show(value)}")
         elif isinstance(value, bool) or not isinstance(value, int | float) \
                 or not (math.isfinite(value) and value > 0):
-            raise StudyError(f"{where}: expected a positive number, got {_show(value)}")
+            raise StudyError(f"{where}: expected a positive number, got {show(value)}")
         out[key] = value
     if name == "correlation":
         out |= _correlation_budget(name, out)

@@ -24,10 +24,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rigidpts.errors import ParameterError, StudyError
+from rigidpts.errors import ParameterError, StudyError, show
 from rigidpts.study import store
 from rigidpts.study.scheduler import Limits, Scheduler, table_of
-from rigidpts.study.spec import StudySpec, _show, load_spec, study_differences
+from rigidpts.study.spec import StudySpec, load_spec, study_differences
 from rigidpts.study.tasks import Task, execute, expand
 
 __all__ = ["RunSummary", "run_study", "study_status", "load_study", "table_of"]
@@ -132,11 +132,11 @@ def _check_run_args(workers: Any, max_tasks: Any, max_seconds: Any) -> None:
     for name, value in (("workers", workers), ("max_tasks", max_tasks)):
         if value is not None and (isinstance(value, bool) or not isinstance(
                 value, numbers.Integral) or value < 1):
-            raise ParameterError(f"{name} must be an integer >= 1, got {_show(value)}")
+            raise ParameterError(f"{name} must be an integer >= 1, got {show(value)}")
     if max_seconds is not None and (isinstance(max_seconds, bool) or not isinstance(
             max_seconds, numbers.Real) or not (math.isfinite(max_seconds) and max_seconds > 0)):
         raise ParameterError(f"max_seconds must be a finite number > 0, got"
-                             f" {_show(max_seconds)}")
+                             f" {show(max_seconds)}")
 
 
 def _check_out(out: Path) -> None:
@@ -232,6 +232,10 @@ def run_study(
         any task runs.
     """
     _check_run_args(workers, max_tasks, max_seconds)
+    if dask is not None and backend is None:
+        from rigidpts.study.backends import check_dask_address
+
+        check_dask_address(dask)
     spec, text = _spec_and_text(spec)
     _check_available(spec)
     out = Path(out)

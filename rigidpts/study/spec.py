@@ -43,7 +43,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from rigidpts.errors import StudyError
+from rigidpts.errors import StudyError, show
 
 __all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS",
            "canonical_study", "study_differences"]
@@ -98,14 +98,6 @@ class StudySpec:
         return next((m for m in self.measurements if m.name == name), None)
 
 
-def _show(value: Any) -> str:
-    """A value for a message: strings quoted, numbers plain (``nan``, never
-    ``np.float64(nan)``), lists element by element."""
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_show(v) for v in value) + "]"
-    return str(value)
 
 
 def _fail(key: str, msg: str) -> None:
@@ -119,7 +111,7 @@ def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
     out = []
     for v in values:
         if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            _fail(key, f"expected integers >= {minimum}, got {_show(v)}")
+            _fail(key, f"expected integers >= {minimum}, got {show(v)}")
         out.append(int(v))
     if len(set(out)) != len(out):
         _fail(key, f"duplicates in {out}")
@@ -128,10 +120,10 @@ def _int_list(key: str, value: Any, minimum: int) -> tuple[int, ...]:
 
 def _positive(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        _fail(key, f"expected a number, got {_show(value)}")
+        _fail(key, f"expected a number, got {show(value)}")
     v = float(value)
     if not (math.isfinite(v) and v > 0):
-        _fail(key, f"expected a positive finite number, got {_show(value)}")
+        _fail(key, f"expected a positive finite number, got {show(value)}")
     return v
 
 
@@ -149,7 +141,7 @@ def _sizes(key: str, value: Any) -> str | tuple[float, ...]:
     if value == "all":
         return "all"
     if not isinstance(value, list) or not value:
-        _fail(key, f'expected "all" or a non-empty list of sizes, got {_show(value)}')
+        _fail(key, f'expected "all" or a non-empty list of sizes, got {show(value)}')
     return tuple(sorted({_positive(key, v) for v in value}))
 
 
@@ -157,9 +149,9 @@ def _fraction(key: str, value: Any) -> float:
     try:
         v = float(Fraction(value)) if isinstance(value, str) else float(value)
     except (ValueError, ZeroDivisionError, TypeError):
-        _fail(key, f"expected a number or a fraction string, got {_show(value)}")
+        _fail(key, f"expected a number or a fraction string, got {show(value)}")
     if isinstance(value, bool) or not (0.0 <= v <= 1.0):
-        _fail(key, f"must lie in [0, 1], got {_show(value)}")
+        _fail(key, f"must lie in [0, 1], got {show(value)}")
     return v
 
 

@@ -180,11 +180,10 @@ def resolve_sizes(sizes: str | list[float], box: Any) -> list[float]:
     >>> resolve_sizes("all", [4.5, 4.5]), resolve_sizes([2, 3], [4.5, 4.5])
     ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0])
     """
-    import math
+    from rigidpts.nullity import integer_sizes
 
     if sizes == "all":
-        lo, hi = float(min(box)), float(max(box))
-        return [float(s) for s in range(1, math.ceil(lo))] + [hi]
+        return integer_sizes(box).tolist()
     return [float(s) for s in sizes]
 
 

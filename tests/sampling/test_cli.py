@@ -93,3 +93,21 @@ def test_correlate_json(packing_file, capsys):
     assert main(["correlate", str(multi), "--sizes", "4", "8", "--steps", "500",
                  "--frame", "0", "--no-q0"]) == 0
     assert "C_model" in capsys.readouterr().out
+
+
+def test_correlate_default_sizes_end_with_the_whole_system_of_every_frame(tmp_path, capsys):
+    """Frames of different box sizes: the default grid stops below the smallest box and the
+    last size is the whole system of every frame (not a wrapped window of the larger one)."""
+    from rigidpts.generate import generate_packing
+    from rigidpts.network import ContactNetwork
+
+    frames = [generate_packing(30, 0.05, seed=3), generate_packing(40, 0.05, seed=4)]
+    assert frames[0].box.max() < frames[1].box.max()
+    path = tmp_path / "two.npz"
+    save_packings(path, frames)
+    out = _json(capsys, ["correlate", str(path), "--steps", "300", "--chains", "2",
+                         "--no-q0", "--json"])
+    last = max(out["sizes"])
+    assert last == frames[1].box.max() and max(out["sizes"][:-1]) < frames[0].box.min()
+    whole = [r for r in out["records"] if r["size"] == last]
+    assert [r["n_contacts"] for r in whole] == [ContactNetwork(p).n_contacts for p in frames]

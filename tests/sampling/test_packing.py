@@ -104,3 +104,22 @@ def test_whole_system_has_stress_rows(network):
     r = Sampler.from_system(system, seed=1).run(steps=5000)
     assert r.nullity == system.n_contacts - np.linalg.matrix_rank(system.A.toarray())
     assert 0.5 < r.C.mean < 1.0
+
+
+def test_the_whole_system_is_sampled_once_per_packing(network, monkeypatch):
+    """q0 and a whole-system size are the same region: one run serves both (so the connected
+    correlation of the whole system is exactly 0), at every centre."""
+    from rigidpts.sampling import correlation
+    from rigidpts.sampling.sampler import Sampler
+
+    runs = []
+    real = Sampler.run
+    monkeypatch.setattr(Sampler, "run", lambda self, **kw: runs.append(self) or real(self, **kw))
+    L = float(network.packing.box.max())
+    sweep = correlation.correlate(network, [5.0, L], centers_random=2, seed=1, steps=300,
+                                  chains=2)
+    whole = [r for r in sweep.records if r.size == L]
+    assert len(whole) == 2 and all(r.C == sweep.q0[0]["C"] for r in whole)
+    assert sweep.summary[-1]["connected"] == 0.0
+    sizes_sampled = 2 + 1  # R = 5 at two centres, and the whole system once
+    assert len(runs) == sizes_sampled
