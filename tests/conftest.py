@@ -2,22 +2,21 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
+from rigidpts.data import overlapping_bidisperse_packing
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import Packing
 
 
 def dense_random_packing(n: int, L: float, seed: int, large_fraction: float = 1 / 3) -> Packing:
-    """Random overlapping bidisperse disks: a contact network with many contacts per grain.
+    """Random overlapping bidisperse disks: a contact network with many contacts per grain
+    (:func:`rigidpts.data.overlapping_bidisperse_packing`).
 
     Not mechanically stable; fine for anything that is a statement about geometry or
     linear algebra rather than about equilibrium.
     """
-    rng = np.random.default_rng(seed)
-    radii = np.where(rng.random(n) < large_fraction, 0.7, 0.5)
-    return Packing(rng.uniform(0, L, (n, 2)), radii, [L, L])
+    return overlapping_bidisperse_packing(n, L, seed, large_fraction)
 
 
 @pytest.fixture

@@ -145,11 +145,10 @@ def test_saturated_sweep_reports_system_size():
 
 
 def _triangular_crystal(nx: int = 8, ny: int = 8, a: float = 0.96875) -> Packing:
-    """Equal disks (d = 1) on a compressed triangular lattice; dyadic spacing, so the
-    stored geometry is exactly as intended up to the rounding of sqrt(3)."""
-    h = a * np.sqrt(3) / 2
-    pts = [((i + 0.5 * (j % 2)) * a + 0.1, j * h + 0.1) for j in range(ny) for i in range(nx)]
-    return Packing(np.array(pts), np.full(len(pts), 0.5), [nx * a, ny * h])
+    """Equal disks (d = 1) on a compressed triangular lattice (:mod:`rigidpts.data`)."""
+    from .analysis._geometry import triangular_crystal
+
+    return triangular_crystal(nx, ny, a)
 
 
 def _wheels(net: ContactNetwork, interior: set[int]) -> int:

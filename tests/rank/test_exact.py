@@ -232,12 +232,9 @@ def test_region_with_boundary_grains():
 
 def jittered_lattice(seed: int = 0) -> ContactNetwork:
     """900 grains on a jittered triangular lattice: ~850 non-rattlers, ~2000 contacts."""
-    rng = np.random.default_rng(seed)
-    ii, jj = np.meshgrid(np.arange(30), np.arange(30))
-    pos = np.c_[(ii + 0.5 * (jj % 2)).ravel(), (jj * np.sqrt(3) / 2).ravel()]
-    pos = pos + rng.normal(0, 0.05, (900, 2))
-    radii = rng.uniform(0.475, 0.595, 900)
-    return ContactNetwork.from_packing(Packing(pos, radii, [30.0, 15 * np.sqrt(3)]))
+    from rigidpts.data import jittered_lattice as lattice
+
+    return ContactNetwork.from_packing(lattice(30, seed))
 
 
 @pytest.mark.slow

@@ -203,12 +203,9 @@ def test_rigid_components(graph):
 
 def torus_lattice(k):
     """Triangular lattice on a k x k torus (in lattice coordinates): i, j, shift."""
-    a, b = np.divmod(np.arange(k * k), k)
-    steps = [(1, 0), (0, 1), (1, -1)]
-    i = np.tile(np.arange(k * k), 3)
-    j = np.concatenate([((a + s) % k) * k + (b + t) % k for s, t in steps])
-    shift = np.concatenate([np.stack([(a + s) // k, (b + t) // k], 1) for s, t in steps])
-    return i, j, shift
+    from rigidpts.data import triangular_torus_bars
+
+    return triangular_torus_bars(k)
 
 
 @pytest.mark.parametrize("k", [2, 3, 4])
