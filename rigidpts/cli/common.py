@@ -290,8 +290,8 @@ def check_dphi(flag: str, values: float | Sequence[float]) -> None:
 def check_budget_flags(seconds: float | None = None, steps: int | None = None,
                        target_se: float | None = None, *,
                        flags: dict[str, str] | None = None) -> None:
-    """Check a sampling budget the way the API does
-    (:func:`rigidpts.sampling.check_budget`), naming the offending option.
+    """Check a sampling budget with the API's own check
+    (:func:`rigidpts.sampling.check_budget`), its messages naming the options.
 
     ``flags`` renames the options in messages, e.g. ``{"seconds": "--sampler-seconds"}``.
     """
@@ -299,18 +299,7 @@ def check_budget_flags(seconds: float | None = None, steps: int | None = None,
 
     names = {"seconds": "--seconds", "steps": "--steps", "target_se": "--target-se",
              **(flags or {})}
-    given = {"seconds": seconds, "steps": steps, "target_se": target_se}
-    for key, value in given.items():
-        if value is None:
-            continue
-        try:
-            check_budget(**{key: value})
-        except ParameterError as exc:
-            msg = str(exc)  # "seconds must be ...": name the option instead
-            msg = names[key] + msg[len(key):] if msg.startswith(key + " ") else \
-                f"{names[key]} {show(value)}: {msg}"
-            raise ParameterError(msg) from None
-    check_budget(**given)
+    check_budget(seconds, steps, target_se, names=names)
 
 
 def check_output(path: str | os.PathLike[str], flag: str, *,

@@ -127,16 +127,17 @@ def _positive_seconds(name: str, value: Any) -> float:
     return v
 
 
-def _steps(value: Any) -> int:
+def _steps(name: str, value: Any) -> int:
     ok = not isinstance(value, bool) and isinstance(value, numbers.Real)
     v = float(value) if ok else math.nan
     if not (ok and math.isfinite(v) and v >= 1 and v == int(v)):
-        raise ParameterError(f"steps must be an integer >= 1, got {show(value)}")
+        raise ParameterError(f"{name} must be an integer >= 1, got {show(value)}")
     return int(v)
 
 
 def check_budget(seconds: float | None = None, steps: int | None = None,
-                 target_se: float | None = None, *, required: bool = False) -> Budget:
+                 target_se: float | None = None, *, required: bool = False,
+                 names: dict[str, str] | None = None) -> Budget:
     """Validate a run's budget; the one check every entry point calls before any work.
 
     Parameters
@@ -150,6 +151,9 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
         (whichever comes first) and with ``steps``.
     required : bool
         Refuse a budget with none of the three.
+    names : dict, optional
+        The names to use in messages (e.g. ``{"seconds": "--sampler-seconds"}`` for a
+        command-line option); by default the argument names.
 
     Returns
     -------
@@ -170,10 +174,11 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
     >>> check_budget(steps=1e5).steps, check_budget(target_se=1e-3).time_limit
     (100000, 3600.0)
     """
+    name = {"seconds": "seconds", "steps": "steps", "target_se": "target_se", **(names or {})}
     budget = Budget(
-        None if seconds is None else _positive_seconds("seconds", seconds),
-        None if steps is None else _steps(steps),
-        None if target_se is None else _positive_seconds("target_se", target_se))
+        None if seconds is None else _positive_seconds(name["seconds"], seconds),
+        None if steps is None else _steps(name["steps"], steps),
+        None if target_se is None else _positive_seconds(name["target_se"], target_se))
     if required and budget == Budget():
         raise ParameterError("give a budget: seconds, target_se or steps")
     return budget
