@@ -48,7 +48,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; returns the exit code (0 ok, 2 user error, others per command)."""
+    """Run one command; returns the exit code (0 ok, 2 user error, others per command).
+
+    A user error prints one line; set ``RIGIDPTS_TRACEBACK=1`` to see the full traceback.
+    """
     args = build_parser().parse_args(argv)
     with warnings.catch_warnings():
         warnings.showwarning = show_warning
@@ -59,6 +62,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 141
         except (RigidptsError, OSError, ValueError) as exc:
+            if os.environ.get("RIGIDPTS_TRACEBACK"):
+                raise  # for bug reports: the full traceback instead of one line
             return fail(exc)
 
 

@@ -75,7 +75,7 @@ def load_study(out: str | Path) -> StudySpec:
     """The spec of the last run into the store ``out`` (its ``study.toml``)."""
     path = Path(out) / "study.toml"
     if not path.exists():
-        raise FileNotFoundError(f"{out}: not a study directory (no study.toml)")
+        raise StudyError(f"{out}: not a study directory (no study.toml)")
     return load_spec(path)
 
 
@@ -313,7 +313,7 @@ def study_status(out: str | Path) -> dict[str, Any]:
     ...     study_status(d)
     Traceback (most recent call last):
     ...
-    FileNotFoundError: ...: not a study directory (no study.toml)
+    rigidpts.errors.StudyError: ...: not a study directory (no study.toml)
     """
     import pyarrow.parquet as pq
 
