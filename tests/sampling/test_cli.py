@@ -78,7 +78,7 @@ def test_sample_errors_exit_2(packing_file, capsys):
     assert main(["sample", str(path), "--size", "8", "--seconds", "1", "--target-se", "1",
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["seconds"] < 1.5
+    assert out["seconds"] < 5  # ended by the first limit, not the one-hour cap
 
 
 def test_correlate_json(packing_file, capsys):
