@@ -33,7 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.network import ContactNetwork
-from rigidpts.rank.frontal import rank_mod_p_frontal
+from rigidpts.rank.echelon import sweep_order
+from rigidpts.rank.frontal import basis_pivots_mod_p, rank_mod_p_frontal
 from rigidpts.rank.integer import (
     IntegerMatrix,
     exact_integer_state,
@@ -52,6 +53,7 @@ from rigidpts.rank.primes import (
 from rigidpts.rank.result import RankResult
 
 __all__ = [
+    "exact_basis",
     "exact_rank",
     "failure_bound",
     "integer_matrix",
@@ -393,3 +395,35 @@ def exact_rank(
     details = {**res.details, "build_seconds": t_build, "stress_rows": bool(stress_rows)}
     return RankResult(res.rank, res.n_columns, res.nullity, res.method,
                       time.perf_counter() - t0, details=details)
+
+
+def exact_basis(
+    network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike,
+    stress_rows: bool = False, *, center: ArrayLike | None = None, seed: int | None = None,
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Rows and columns of a non-singular ``r x r`` submatrix of ``A(R)``, ``r`` its exact rank.
+
+    One frontal pass over ``F_p`` (:func:`rigidpts.rank.frontal.basis_pivots_mod_p`, ``p`` a
+    random 50-bit prime from ``seed``) on the integer matrix of :func:`integer_matrix`,
+    columns inserted along the sweep line of :func:`rigidpts.rank.echelon.sweep_order` about
+    ``center`` (default the box centre; the region's centre keeps the front smallest). The
+    columns are the greedy basis in that order, the rows a row basis (so ``A`` and ``A``
+    restricted to those rows have the same null space: what
+    :func:`rigidpts.sampling.null_space.projected_null_space` uses). Wrong only if ``p``
+    divides a fixed non-zero minor (the bound of :func:`rank_of_integer_matrix`,
+    ``"frontal"``).
+
+    Examples
+    --------
+    >>> net = overlapping_network(30, 5, seed=0)
+    >>> grains, contacts = np.flatnonzero(~net.rattler), np.arange(net.n_contacts)
+    >>> rows, cols = exact_basis(net, contacts, grains, stress_rows=True)
+    >>> len(rows), len(cols), exact_rank(net, contacts, grains, stress_rows=True).rank
+    (43, 43, 43)
+    """
+    contacts = np.asarray(contacts, dtype=np.int64)
+    rows, cols, values, shape = integer_matrix(network, contacts, grains, stress_rows)
+    center = network.packing.box / 2 if center is None else center
+    (p,) = random_primes(1, seed, bits=KERNEL_BITS)
+    return basis_pivots_mod_p(rows, cols, values, shape, p,
+                              sweep_order(network, contacts, center))

@@ -44,6 +44,7 @@ __all__ = [
     "run_frontal",
     "columns_mod_p",
     "rank_mod_p_frontal",
+    "basis_pivots_mod_p",
     "frontal_rank_reference",
     "EVENT_RECORD",
     "EVENT_INSERT",
@@ -97,9 +98,18 @@ def run_frontal(
     ev_index: NDArray[np.int64],
     p: int,
     capacity: int,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], int]:
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], int, NDArray[np.bool_]]:
     """Process insert/close/record events; return per-record (inserted, rank), per-column
-    independence (in insertion order) and the peak front size.
+    independence (in insertion order), the peak front size and, per row, whether closing
+    it removed an active vector.
+
+    When every row is closed after the last column touching it, the rows whose closing
+    removed a vector are a row basis of the independent columns: with ``U`` the span of
+    all independent columns and ``C`` the rows closed so far, the active span plus the
+    columns still to come is ``U`` restricted to ``{x_C = 0}`` (later columns vanish on
+    closed rows), so a close removes a vector exactly when its row is independent, as a
+    linear form on ``U``, of the rows closed before it. Those rows and the independent
+    columns therefore select a non-singular square submatrix.
 
     Columns are CSC-like: column ``k`` has rows ``col_rows[col_ptr[k]:col_ptr[k+1]]`` with
     values ``col_vals[...]`` already reduced into ``[0, p)``.
@@ -116,6 +126,7 @@ def run_frontal(
     x = np.zeros(capacity, np.int64)
     n_cols = col_ptr.shape[0] - 1
     independent = np.zeros(n_cols, np.bool_)
+    row_basis = np.zeros(n_rows, np.bool_)
     n_records = 0
     for e in range(ev_type.shape[0]):
         if ev_type[e] == 0:
@@ -211,6 +222,7 @@ def run_frontal(
                                     basis[u, b] = v + p if v < 0 else v
                     owner[pivot[a]] = -1
             if a >= 0:
+                row_basis[r] = True
                 # drop vector a: move the last active vector into its column
                 last = n_active - 1
                 if a != last:
@@ -226,7 +238,7 @@ def run_frontal(
             slot_of_row[r] = -1
             free[n_free] = s
             n_free += 1
-    return rec_inserted, rec_rank, independent, peak
+    return rec_inserted, rec_rank, independent, peak, row_basis
 
 
 def columns_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int], n_cols: int,
@@ -248,27 +260,16 @@ def columns_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int], n_col
     return ptr, rows[order], vals.reshape(-1)
 
 
-def rank_mod_p_frontal(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
-                       shape: tuple[int, int], p: int, order: ArrayLike | None = None) -> int:
-    """Rank over ``F_p`` (``p < 2^50``) of a sparse matrix by one frontal pass.
-
-    Columns are inserted in ``order`` (a permutation of the columns; default the natural
-    order) and every row is closed right after the last column with an entry in it, so
-    memory and time follow the front (rows touched but not finished), not the matrix.
-
-    Examples
-    --------
-    >>> rank_mod_p_frontal([0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 3, 6], (2, 2), DEFAULT_PRIME)
-    1
-    >>> rank_mod_p_frontal([0, 1, 2], [0, 1, 2], [1, 1, 1], (3, 3), DEFAULT_PRIME, [2, 0, 1])
-    3
-    """
+def _frontal_pass(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
+                  shape: tuple[int, int], p: int, order: ArrayLike | None
+                  ) -> tuple[int, NDArray[np.bool_], NDArray[np.bool_]]:
+    """One frontal pass: rank, independence per column (original labels), row basis."""
     p = check_prime(p, KERNEL_PRIME_LIMIT, "the frontal kernel's prime")
     m, n = (int(x) for x in shape)
     rows = np.asarray(rows, dtype=np.int64).ravel()
     cols = np.asarray(cols, dtype=np.int64).ravel()
     if n == 0 or len(rows) == 0:
-        return 0
+        return 0, np.zeros(n, np.bool_), np.zeros(m, np.bool_)
     order = np.arange(n) if order is None else np.asarray(order, dtype=np.int64).ravel()
     if len(order) != n or not np.array_equal(np.sort(order), np.arange(n)):
         raise ValueError("order must be a permutation of the columns")
@@ -290,9 +291,53 @@ def rank_mod_p_frontal(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
     np.add.at(delta, first[used], 1)
     np.add.at(delta, last[used] + 1, -1)
     capacity = int(np.cumsum(delta).max()) + 2
-    _, rank, _, _ = run_frontal(col_ptr, col_rows, col_vals, m, kind[ev], index[ev],
-                                np.int64(p), capacity)
-    return int(rank[0])
+    _, rank, independent, _, row_basis = run_frontal(col_ptr, col_rows, col_vals, m,
+                                                     kind[ev], index[ev], np.int64(p),
+                                                     capacity)
+    return int(rank[0]), independent[at], row_basis
+
+
+def rank_mod_p_frontal(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
+                       shape: tuple[int, int], p: int, order: ArrayLike | None = None) -> int:
+    """Rank over ``F_p`` (``p < 2^50``) of a sparse matrix by one frontal pass.
+
+    Columns are inserted in ``order`` (a permutation of the columns; default the natural
+    order) and every row is closed right after the last column with an entry in it, so
+    memory and time follow the front (rows touched but not finished), not the matrix.
+
+    Examples
+    --------
+    >>> rank_mod_p_frontal([0, 0, 1, 1], [0, 1, 0, 1], [1, 2, 3, 6], (2, 2), DEFAULT_PRIME)
+    1
+    >>> rank_mod_p_frontal([0, 1, 2], [0, 1, 2], [1, 1, 1], (3, 3), DEFAULT_PRIME, [2, 0, 1])
+    3
+    """
+    return _frontal_pass(rows, cols, values, shape, p, order)[0]
+
+
+def basis_pivots_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
+                       shape: tuple[int, int], p: int, order: ArrayLike | None = None
+                       ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Rows and columns of a non-singular ``r x r`` submatrix over ``F_p``, ``r`` the rank.
+
+    The columns are the greedy basis in ``order`` (the independent columns of the frontal
+    pass of :func:`rank_mod_p_frontal`), in that order; the rows are the rows whose closing
+    removed a vector (see :func:`run_frontal`), ascending. Over ``Q`` the submatrix is
+    non-singular too unless ``p`` divides its determinant.
+
+    Examples
+    --------
+    Columns (1, 2), (2, 4), (0, 1): the second is twice the first.
+
+    >>> r, c = basis_pivots_mod_p([0, 1, 0, 1, 1], [0, 0, 1, 1, 2], [1, 2, 2, 4, 1], (2, 3),
+    ...                           DEFAULT_PRIME)
+    >>> c.tolist(), sorted(r.tolist())
+    ([0, 2], [0, 1])
+    """
+    n = int(shape[1])
+    _, independent, row_basis = _frontal_pass(rows, cols, values, shape, p, order)
+    order = np.arange(n) if order is None else np.asarray(order, dtype=np.int64).ravel()
+    return np.flatnonzero(row_basis), order[independent[order]]
 
 
 def frontal_rank_reference(

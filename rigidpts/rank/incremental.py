@@ -137,7 +137,7 @@ def incremental_ranks(
         if generic else None
     col_ptr, col_rows, col_vals = _global_columns(network, stress_rows, prime, D)
     capacity = _front_capacity(network, ev_type, ev_index) + n_stress + 2
-    rec_n, rec_rank, independent, peak = run_frontal(
+    rec_n, rec_rank, independent, peak, _ = run_frontal(
         col_ptr, col_rows, col_vals, n_rows, ev_type, ev_index, np.int64(prime), capacity
     )
     n_out = np.empty(len(sizes), np.int64)

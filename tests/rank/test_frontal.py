@@ -27,6 +27,12 @@ def _rank_q(cols: list[dict[int, int]], n_rows: int) -> int:
     return M.rank()
 
 
+def _rank_q_dense(rows: list[list[int]]) -> int:
+    if not rows:
+        return 0
+    return flint.fmpz_mat(rows).rank()
+
+
 def _random_problem(rng: np.random.Generator, n_rows: int, n_cols: int, per_col: int):
     cols = []
     for _ in range(n_cols):
@@ -65,7 +71,9 @@ def _run(cols, events, n_rows):
 def test_frontal_equals_rank_over_q_of_every_prefix(seed, n_rows, n_cols, per_col):
     rng = np.random.default_rng(seed)
     cols, events = _random_problem(rng, n_rows, n_cols, per_col)
-    rec_n, rec_rank, independent, _ = _run(cols, events, n_rows)
+    closed = {r for kind, r in events if kind == EVENT_CLOSE}
+    closes = [(EVENT_CLOSE, r) for r in range(n_rows) if r not in closed]  # close the rest
+    rec_n, rec_rank, independent, _, row_basis = _run(cols, events + closes, n_rows)
     expected = [_rank_q(cols[: k + 1], n_rows) for k in range(n_cols)]
     assert rec_n.tolist() == list(range(1, n_cols + 1))
     assert rec_rank.tolist() == expected
@@ -73,6 +81,12 @@ def test_frontal_equals_rank_over_q_of_every_prefix(seed, n_rows, n_cols, per_co
     jumps = np.diff([0] + expected) == 1
     assert independent.tolist() == jumps.tolist()
     assert [r for _, r in frontal_rank_reference(cols, events)] == expected
+    # with every row closed, the row basis and the independent columns select a
+    # non-singular square submatrix
+    assert int(row_basis.sum()) == int(independent.sum())
+    basis = [cols[k] for k in np.flatnonzero(independent)]
+    square = [[col.get(int(r), 0) for col in basis] for r in np.flatnonzero(row_basis)]
+    assert _rank_q_dense(square) == len(basis)
 
 
 def test_closing_rows_changes_no_count():
