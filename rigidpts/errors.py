@@ -11,7 +11,9 @@ so a script can catch them all at once; the subclasses say what went wrong.
   file, metadata that cannot be stored, a frame out of range, or several frames where one
   was asked for without ``frame=``).
 - :class:`RegionError` (also a ``ValueError``): a boundary that cannot be built (size <= 0,
-  non-finite centre, an empty region, ``min(L) <= R < max(L)``).
+  non-finite centre, an empty region, ``min(L) <= R < max(L)``). Its subclass
+  :class:`UnboundedEnsembleError`: a region (wrapped around the periodic box) whose force
+  network ensemble is unbounded, so that it cannot be sampled and ``C(R)`` is undefined.
 - :class:`ParameterError` (also a ``ValueError``): an argument outside its documented domain
   (a negative or zero budget, a count below one, an unknown method name, an output path that
   cannot be written), refused before any work starts.
@@ -43,6 +45,7 @@ __all__ = [
     "InvalidPackingError",
     "PackingFormatError",
     "RegionError",
+    "UnboundedEnsembleError",
     "ParameterError",
     "StudyError",
     "ConvergenceError",
@@ -65,6 +68,12 @@ class PackingFormatError(RigidptsError, ValueError):
 
 class RegionError(RigidptsError, ValueError):
     """A boundary (size, centre) cannot be built on this packing."""
+
+
+class UnboundedEnsembleError(RegionError):
+    """The region's force network ensemble ``{f >= 0 : A f = b}`` is unbounded, so ``C(R)``
+    is not defined: a region wrapped around the periodic box (not the whole system) can
+    carry compressive self-stresses round the torus."""
 
 
 class ParameterError(RigidptsError, ValueError):

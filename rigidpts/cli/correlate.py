@@ -69,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
         sweep = correlate(networks, sizes, args.center, centers_random=args.centers_random,
                           method=args.method, chains=args.chains, seconds=seconds,
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
-                          progress=True, q0=not args.no_q0, force=args.force)
+                          progress=True, q0=not args.no_q0, force=args.force,
+                          parallel=args.parallel)
     out = {"file": args.file, "packings": len(networks), **sweep.to_dict(),
            "wall_seconds": time.perf_counter() - t0}
     if args.json:

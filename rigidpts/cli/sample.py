@@ -25,8 +25,10 @@ __all__ = ["DEFAULT_SECONDS", "METHOD_HELP", "add_budget_args", "add_parser",
 
 DEFAULT_SECONDS = 10.0
 
-METHOD_HELP = ("the sampler: chr (coordinate hit-and-run after rounding, exactly uniform;"
-               " default), hit-and-run, random-walk (the paper's walk)")
+METHOD_HELP = ("the sampler: auto (default: chr below dn = 6, billiard from there; the JSON"
+               " says which ran), chr (coordinate hit-and-run after rounding), billiard"
+               " (billiard walk: reflections off the facets, fastest in high dn),"
+               " hit-and-run, random-walk (the paper's walk)")
 
 
 def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> None:
@@ -37,7 +39,7 @@ def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> Non
 
     each = "per region: " if per_region else ""
     default = 2.0 if per_region else DEFAULT_SECONDS
-    p.add_argument("--method", choices=METHODS, default="chr", help=METHOD_HELP)
+    p.add_argument("--method", choices=METHODS, default="auto", help=METHOD_HELP)
     p.add_argument("--chains", type=int, default=4, metavar="K",
                    help="independent chains run side by side, K >= 1 (default 4); their"
                    " spread gives the split R-hat")
@@ -52,6 +54,9 @@ def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> Non
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the chains" + (" and of --centers-random" if per_region
                                                 else "") + " (default 0)")
+    p.add_argument("--parallel", action="store_true",
+                   help="run the chains in parallel numba threads (NUMBA_NUM_THREADS); pays"
+                   " on idle cores only, identical results")
     p.add_argument("--force", action="store_true",
                    help="sample even when preparing the polytope is expected to take longer"
                    " than the time budget")
@@ -111,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     center = resolve_center(args.center, packing.box)
     system = build_system(network, args.size, center)
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
-                                  force=args.force,
+                                  force=args.force, parallel=args.parallel,
                                   **({} if args.step is None else {"step": args.step}))
     with cli_names():
         result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
@@ -124,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     C, eta = result.C, result.eta
     print(f"# {args.file}: R = {out['size']:g} at ({out['center'][0]:.4g},"
           f" {out['center'][1]:.4g}), n = {system.n_contacts}, m = {system.n_grains},"
-          f" dn = {result.nullity}, method {args.method}, {args.chains} chains")
+          f" dn = {result.nullity}, method {result.method}, {args.chains} chains")
     if result.exact:
         print("dn = 0: the region has one force network; C = 1 and eta = 0 exactly"
               " (nothing to sample; try a larger --size, see `rigidpts nullity`)")

@@ -128,6 +128,21 @@ def _refresh(f, y, W, x, f0, acc):
     _sums(f, f0, acc)
 
 
+@njit(cache=True)
+def _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, nout,
+                block_len, out_mean, out_sq, snap_y, snap_f):
+    """End of one step of any walk: count it, re-project every ``refresh`` steps
+    (:func:`_refresh`), observe and record the state. Returns whether it re-projected."""
+    since[0] += 1
+    refreshed = since[0] >= refresh
+    if refreshed:
+        _refresh(f, y, W, x, f0, acc)
+        since[0] = 0
+    _observe(acc, consts, obs)
+    _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, y, f)
+    return refreshed
+
+
 def observe_reference(f: NDArray, poly: Polytope) -> NDArray:
     """Plain NumPy observables of a face network ``f`` (reference for tests)."""
     full = poly.full(f)
@@ -199,6 +214,16 @@ class Engine:
     def _draw(self, n_steps: int) -> NDArray[np.float64]:
         r = self.randoms_per_step
         return np.stack([g.random((n_steps, r)) for g in self.rngs])
+
+    def _draw_directions(self, n_steps: int) -> NDArray[np.float64]:
+        """Per step ``dn`` standard normals (an isotropic direction) and one uniform: the
+        draws of the walks that move along random directions (``_draw`` for them)."""
+        dn = self.poly.dn
+        out = np.empty((self.K, n_steps, dn + 1))
+        for k, g in enumerate(self.rngs):
+            out[k, :, :dn] = g.standard_normal((n_steps, dn))
+            out[k, :, dn] = g.random(n_steps)
+        return out
 
     def advance(self, n_steps: int, block_len: int, keep_y: bool = False,
                 keep_f: bool = False) -> Blocks:

@@ -14,13 +14,18 @@ at :data:`TARGET_ONLY_CAP` seconds. :func:`check_budget` is the one validator: t
 and the command line all call it before any work, and it raises
 :class:`~rigidpts.errors.ParameterError` (NaN included) with the argument's name.
 
-**The set-up cost model.** Before a sampler can take a step it prepares the polytope (a
-dense null space of the ``n x n`` Gram matrix, or an SVD when that is not clean) and rounds
-it (analytic centre and Dikin ellipsoid). On a big region this costs far more than a small
-time budget (``N = 4096``, whole system: ~540 s). Its cost follows from the problem size:
+**The set-up cost model.** Before a sampler can take a step it prepares the polytope (its
+null space) and rounds it (analytic centre and Dikin ellipsoid). A region of a packing
+(:meth:`~rigidpts.sampling.sampler.Sampler.from_system`) gets the sparse null space of
+:func:`~rigidpts.sampling.null_space.projected_null_space` (exact row pivots, a sparse LU,
+``2 dn`` solves, a thin QR); bare arrays get the dense null space of the ``n x n`` Gram
+matrix, or an SVD when that is not clean. On a big region the dense path costs far more
+than a small time budget (``N = 4096``, whole system: ~540 s). The cost follows from the
+problem size:
 
     prep   = PREP_PER_N * n                   face check, start point
-    eigh   = EIGH_PER_N3 * n^3                 null space from the Gram matrix (first try)
+    eigh   = EIGH_PER_N3 * n^3                 dense: null space from the Gram matrix
+           = SPARSE_PER_N15_DN * n^1.5 * dn    sparse: LU fill ~ n^1.5, one solve per dn
     svd    = SVD_PER_MN2 * m * n^2             null space by the SVD (fallback, m rows)
     start  = START_PER_NDN2 * n * dn^2         analytic centre, rounding, chr/hit-and-run
     total  = OVERHEAD + prep + eigh + start    (the fast path, estimated before any set-up)
@@ -30,7 +35,11 @@ machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.
 median over whole systems and ``0.6 max(L)`` sub-regions of packings with ``N = 300, 900,
 1600`` at ``dphi = 0.01`` and ``0.001`` (``n = 237 .. 3427``, ``dn = 0 .. 272``), counting
 only regions where the term dominates (``n >= 1000`` for the cubic terms, ``dn >= 50`` for
-``start``). The measured values scatter by a factor of ~2 around the medians (machine load).
+``start``). The sparse null space (``SPARSE_PER_N15_DN``) and the Newton centring with its
+line search (``START_PER_NDN2``) were fitted to 20 regions of packings with ``N = 300 ..
+4096`` at ``dphi = 0.01, 0.1`` (``n = 177 .. 8712``, ``dn = 0 .. 689``; the fit is in
+``benchmarks/results/bench_sampler_ess.json`` under ``"prep"``). The measured values
+scatter by a factor of ~2 around the medians (machine load).
 A faster machine makes the estimate pessimistic, a slower or loaded one optimistic. More
 BLAS threads help only on idle cores: when the cores are shared, oversubscribed BLAS
 threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
@@ -50,8 +59,10 @@ Budget(seconds=2.0, steps=None, target_se=0.001)
 Traceback (most recent call last):
 ...
 rigidpts.errors.ParameterError: steps must be an integer >= 1, got 0
->>> round(estimate_setup(8600, 700).total)     # N = 4096, whole system: refused at 10 s
-88
+>>> round(estimate_setup(8712, 689, sparse=True).total, 1)  # N = 4096 whole: measured 9.7
+7.7
+>>> round(estimate_setup(8712, 689).total)   # the same as bare arrays (dense): refused at 10 s
+80
 """
 
 from __future__ import annotations
@@ -65,13 +76,17 @@ from typing import Any
 from rigidpts.errors import ParameterError, show
 
 __all__ = [
+    "AUTO_BILLIARD_FROM",
     "METHODS",
+    "WALKS",
+    "resolve_method",
     "check_options",
     "Budget",
     "BudgetWarning",
     "EIGH_PER_N3",
     "OVERHEAD",
     "PREP_PER_N",
+    "SPARSE_PER_N15_DN",
     "START_PER_NDN2",
     "SVD_PER_MN2",
     "SetupEstimate",
@@ -88,8 +103,9 @@ TARGET_ONLY_CAP = 3600.0
 # 2 shared cores with one BLAS thread; the measured range is in brackets.
 EIGH_PER_N3 = 1.15e-10      # Gram eigh, per n^3            [0.88e-10, 1.95e-10], n >= 1000
 SVD_PER_MN2 = 5.0e-10       # SVD null space, per m n^2     [4.67e-10, 7.49e-10], n >= 1000
-START_PER_NDN2 = 3.4e-9     # analytic centre + rounding    [3.19e-9, 5.96e-9], dn >= 50
+START_PER_NDN2 = 8.0e-10    # analytic centre + rounding    [5.3e-10, 1.4e-9], dn >= 50
 PREP_PER_N = 5.8e-5         # face check and start, per n   [4.5e-5, 8.5e-5], n >= 1000
+SPARSE_PER_N15_DN = 7.0e-9  # sparse null space, per n^1.5 dn  [4e-9, 1.2e-8], dn >= 20
 OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 
@@ -188,8 +204,9 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
 class SetupEstimate:
     """Estimated seconds of each set-up stage of one sampler (see the module docstring).
 
-    ``total`` is the fast path (``overhead + prep + eigh + start``); ``svd`` is the extra
-    cost when the Gram null space is not accepted and the SVD runs too.
+    ``total`` is the fast path (``overhead + prep + eigh + start``, ``eigh`` the null space:
+    the sparse projection or the dense Gram eigenvectors); ``svd`` is the extra cost when
+    that null space is not accepted and the SVD runs too.
     """
 
     n_contacts: int
@@ -208,7 +225,8 @@ class SetupEstimate:
 
 
 def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
-                   rounding: bool = True, prepared: bool = False) -> SetupEstimate:
+                   rounding: bool = True, prepared: bool = False,
+                   sparse: bool = False) -> SetupEstimate:
     """Estimated set-up seconds of a sampler on ``n_contacts`` unknowns and ``n_rows``
     equations with null-space dimension ``nullity``.
 
@@ -222,12 +240,20 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
         The method rounds the polytope (``chr``, ``hit-and-run``; not ``random-walk``).
     prepared : bool
         The polytope is already prepared: only the rounding is left.
+    sparse : bool
+        The null space is the sparse projection (a region of a packing, with exact pivots),
+        not the dense Gram eigenvectors.
 
     Examples
     --------
+    The whole ``N = 1600`` system, ``dphi = 0.01``, dense (bare arrays) and sparse:
+
     >>> e = estimate_setup(3427, 272, 3157)
-    >>> round(e.eigh, 1), round(e.svd, 1), round(e.start, 2)   # measured 4.9, 17.9, 0.81
-    (4.6, 18.5, 0.86)
+    >>> round(e.eigh, 1), round(e.svd, 1)          # measured 4.9, 17.9
+    (4.6, 18.5)
+    >>> e = estimate_setup(3427, 272, 3157, sparse=True)
+    >>> round(e.eigh, 2), round(e.start, 2)        # measured 0.37, 0.15
+    (0.38, 0.2)
     """
     n = max(int(n_contacts), 0)
     dn = min(max(int(nullity), 0), n)
@@ -235,8 +261,9 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
     start = START_PER_NDN2 * n * dn * dn if rounding and dn > 0 else 0.0
     if prepared:
         return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start)
-    return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, EIGH_PER_N3 * n**3,
-                         SVD_PER_MN2 * m * n * n, start)
+    null = SPARSE_PER_N15_DN * n**1.5 * dn if sparse else EIGH_PER_N3 * n**3
+    return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, null, SVD_PER_MN2 * m * n * n,
+                         start)
 
 
 def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: bool,
@@ -284,8 +311,28 @@ def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: 
 
 # -- the sampler's options ------------------------------------------------------------------
 
-METHODS = ("chr", "hit-and-run", "random-walk")
+WALKS = ("chr", "hit-and-run", "random-walk", "billiard")
 """The sampler's walks (:class:`~rigidpts.sampling.sampler.Sampler`)."""
+METHODS = ("auto",) + WALKS
+"""The ``method=`` choices: a walk, or ``"auto"`` (:func:`resolve_method`)."""
+AUTO_BILLIARD_FROM = 6
+"""``"auto"`` runs ``billiard`` from this dimension on and ``chr`` below it. Measured on
+regions of an ``N = 300``, ``dphi = 0.01`` packing (4 s runs, ESS/s of C, set-up included):
+chr / billiard = 4.2 at dn = 1, 1.6 at dn = 2, 1.05 at dn = 5, 0.66 at dn = 8, 0.27 at
+dn = 18; and 0.03 on the whole ``N = 900`` system (dn = 144)."""
+
+
+def resolve_method(method: str, nullity: int) -> str:
+    """The walk that ``method`` means for a polytope of dimension ``nullity``.
+
+    Examples
+    --------
+    >>> resolve_method("auto", 3), resolve_method("auto", 150), resolve_method("chr", 150)
+    ('chr', 'billiard', 'chr')
+    """
+    if method != "auto":
+        return method
+    return "billiard" if nullity >= AUTO_BILLIARD_FROM else "chr"
 ROUNDINGS = ("dikin", "pilot", "none")
 WINDOWS = ("sokal", "geyer")
 

@@ -34,10 +34,9 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _close_step,
     _move_sums,
     _observe,
-    _record,
-    _refresh,
     observe_reference,
 )
 from rigidpts.sampling.polytope import Polytope, Rounding
@@ -118,13 +117,9 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
         _move_sums(acc, t, q[k], f0w[k], M[k, k], wsum[k])
         for j in range(dn):
             q[j] += t * M[j, k]
-        since[0] += 1
-        if since[0] >= refresh:
-            _refresh(f, y, W, x, f0, acc)
+        if _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, nout,
+                       block_len, out_mean, out_sq, snap_y, snap_f):
             _project_q(f, Wt, q)
-            since[0] = 0
-        _observe(acc, consts, obs)
-        _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, y, f)
     return 0
 
 

@@ -14,7 +14,11 @@ ensemble is sampled (:class:`~rigidpts.sampling.sampler.Sampler`) and gives
   ``C ~ 1 - eta^2 / (2 |f|^2)``. ``C_model_nominal`` uses the mean-field counts instead,
   ``m -> min(2 m(R), n)`` (twice the constraint grains, capped at ``n``).
 
-Sizes with ``dn = 0`` have ``C = 1`` and ``eta = 0`` exactly, without sampling.
+Sizes with ``dn = 0`` have ``C = 1`` and ``eta = 0`` exactly, without sampling. A region
+that wraps around the periodic box (not the whole system) is checked for boundedness (one
+LP); if its ensemble is unbounded (compressive self-stresses round the torus) ``C(R)`` is
+not defined: its record has ``bounded = False`` and NaN estimates, and the summary row
+counts it in ``unbounded`` and leaves it out of the averages.
 ``q0 = C(whole system)`` is sampled once per packing; the connected function is
 ``C(R) - q0`` per packing, its error ``sqrt(se_C^2 + se_q0^2)`` (independent runs). Every
 q0 entry carries ``reliable`` (that whole-system run's error bar is trustworthy), and a
@@ -45,7 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, show
+from rigidpts.errors import ParameterError, UnboundedEnsembleError, show
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling.budget import Budget, check_budget, estimate_setup
@@ -97,6 +101,8 @@ class RegionSample:
     samples: int
     seconds: float
     exact: bool
+    method: str = ""  # the walk that ran ("auto" resolves per region)
+    bounded: bool = True  # False: a wrapped region with an unbounded ensemble (C is NaN)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready record."""
@@ -137,8 +143,15 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
     q0_of = {q["packing"]: q for q in q0}
     rows = []
     for R in sizes:
-        recs = [r for r in records if r.size == R]
-        if not recs:
+        at_size = [r for r in records if r.size == R]
+        recs = [r for r in at_size if r.bounded]
+        if not at_size:
+            continue
+        if not recs:  # every region of this size wraps with an unbounded ensemble
+            row = _nan_row(float(R), len(at_size), rows[-1] if rows else None)
+            row["n_contacts"] = float(np.mean([r.n_contacts for r in at_size]))
+            row["nullity"] = float(np.mean([r.nullity for r in at_size]))
+            rows.append(row)
             continue
         C = np.array([r.C for r in recs])
         C_se = np.array([r.C_se for r in recs])
@@ -151,7 +164,7 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
         e_mean, e_ses, e_set = _mean_se(eb, eb_se)
         model = np.array([r.C_model for r in recs])
         rows.append({
-            "size": float(R), "regions": len(recs),
+            "size": float(R), "regions": len(recs), "unbounded": len(at_size) - len(recs),
             "n_contacts": float(np.mean([r.n_contacts for r in recs])),
             "nullity": float(np.mean([r.nullity for r in recs])),
             "C": c_mean, "C_se_sampling": c_ses, "C_se_total": c_set,
@@ -170,6 +183,15 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
     return rows
 
 
+def _nan_row(size: float, unbounded: int, like: dict | None) -> dict:
+    """A summary row of a size whose every region has an unbounded ensemble."""
+    keys = like.keys() if like else ("C", "C_se_sampling", "C_se_total", "connected")
+    row = {k: float("nan") for k in keys}
+    row.update(size=size, regions=0, unbounded=unbounded, samples=0, seconds=0.0,
+               all_reliable=False, connected_reliable=False)
+    return row
+
+
 def _record(g: int, center, size: float, counts, result: SampleResult, fscale: float,
             seconds: float) -> RegionSample:
     n, m, dn = int(counts.n_contacts), int(counts.n_grains), int(counts.nullity)
@@ -182,7 +204,7 @@ def _record(g: int, center, size: float, counts, result: SampleResult, fscale: f
         C_model=float(model_C(n, dn)),
         C_model_nominal=float(model_C(n, max(n - min(2 * m, n), 0))),
         ess=result.C.ess, rhat=result.C.rhat, reliable=result.reliable,
-        samples=result.samples, seconds=seconds, exact=result.exact)
+        samples=result.samples, seconds=seconds, exact=result.exact, method=result.method)
 
 
 @dataclass
@@ -239,7 +261,8 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
     rounding = method != "random-walk"
     over = []
     for r in regions:
-        est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding).total
+        est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding,
+                             sparse=True).total
         if est > limit:
             over.append((est, r))
     if over:
@@ -255,20 +278,38 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
             " sizes, or force=True to run anyway")
 
 
-def _sample(r: _Region, method: str, chains: int, seed: int, budget: Budget,
-            force: bool) -> tuple[SampleResult, float]:
+def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
+            warm: NDArray | None = None) -> tuple[SampleResult, float, NDArray | None]:
+    """One region's run; also its chains' last networks on every contact of the packing
+    (``f0`` outside the region), the warm start of the next nested size."""
     t0 = time.perf_counter()
     size = float(r.net.packing.box.max()) if r.whole else float(r.counts.size)
     system = build_system(r.net, size, r.center)
-    sampler = Sampler.from_system(system, method, chains=chains,
-                                  seed=seed + 1000003 * r.task, force=force)
+    start = None
+    if warm is not None and not system.is_whole:  # the whole system also fixes the stress
+        start = warm[:, system.contacts]
+    sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
+                                  **options)
     res = sampler.run(seconds=budget.seconds, target_se=budget.target_se, steps=budget.steps)
-    return res, time.perf_counter() - t0
+    last = None
+    if sampler.engine is not None:
+        last = np.tile(r.net.force, (sampler.K, 1))
+        last[:, system.contacts] = sampler.engine.forces()
+    elif warm is not None:
+        last = warm  # dn = 0: the region's forces are f0, the earlier states still hold
+    return res, time.perf_counter() - t0, last
 
 
-def _run_regions(regions: list[_Region], method: str, chains: int, seed: int, budget: Budget,
-                 force: bool, progress: bool) -> tuple[list[RegionSample], list[dict]]:
-    """Sample every region in order: the sub-region records and the q0 rows."""
+def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, budget: Budget,
+                 progress: bool, warm_start: bool = True
+                 ) -> tuple[list[RegionSample], list[dict]]:
+    """Sample every region in order (``options``: the Sampler's keywords): the sub-region
+    records and the q0 rows.
+
+    With ``warm_start``, each size of a (packing, centre) starts its chains from the last
+    states of the previous, smaller size, extended by ``f0`` (a point of the larger
+    polytope: a null vector of a nested smaller region, padded with zeros, is one of the
+    larger region's)."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -277,21 +318,34 @@ def _run_regions(regions: list[_Region], method: str, chains: int, seed: int, bu
     records: list[RegionSample] = []
     q0_rows: list[dict] = []
     whole_run: dict[int, tuple[SampleResult, float]] = {}  # per packing: its whole system
+    warm, warm_key = None, None
     try:
         for r in regions:
+            key = (r.g, tuple(np.asarray(r.center, dtype=float).tolist()))
+            if not warm_start or r.whole or key != warm_key:
+                warm, warm_key = None, key
             is_whole = r.whole or bool(r.counts.whole)
             if is_whole and r.g in whole_run:
                 # the whole system does not depend on the centre: sampled once per packing
                 # (q0 and every whole-system size share it, so there connected = 0 exactly)
                 res, secs = whole_run[r.g]
             else:
-                res, secs = _sample(r, method, chains, seed, budget, force)
+                try:
+                    res, secs, last = _sample(r, options, seed, budget, warm)
+                except UnboundedEnsembleError:  # a wrapped region: C(R) is not defined
+                    records.append(_unbounded_record(r))
+                    if bar is not None:
+                        bar.update()
+                    continue
+                if not r.whole:
+                    warm = last
                 if is_whole:
                     whole_run[r.g] = (res, secs)
             if r.whole:
                 q0_rows.append({"packing": r.g, "C": res.C.mean, "C_se": res.C.se,
                                 "nullity": res.nullity, "samples": res.samples,
-                                "seconds": secs, "reliable": bool(res.reliable)})
+                                "seconds": secs, "reliable": bool(res.reliable),
+                                "method": res.method})
             else:
                 records.append(_checked_record(r, res, secs))
             if bar is not None:
@@ -302,6 +356,18 @@ def _run_regions(regions: list[_Region], method: str, chains: int, seed: int, bu
         if bar is not None:
             bar.close()
     return records, q0_rows
+
+
+def _unbounded_record(r: _Region) -> RegionSample:
+    """A wrapped region whose ensemble is unbounded: counts, and NaN for every estimate."""
+    nan = float("nan")
+    c = r.counts
+    return RegionSample(
+        packing=r.g, center=(float(r.center[0]), float(r.center[1])), size=float(c.size),
+        n_contacts=int(c.n_contacts), n_grains=int(c.n_grains), nullity=int(c.nullity),
+        nullity_sampled=0, C=nan, C_se=nan, eta=nan, eta_se=nan, eta2=nan, eta2_se=nan,
+        eta_bar2=nan, eta_bar2_se=nan, C_model=nan, C_model_nominal=nan, ess=nan, rhat=nan,
+        reliable=False, samples=0, seconds=0.0, exact=False, method="", bounded=False)
 
 
 def _checked_record(r: _Region, res: SampleResult, seconds: float) -> RegionSample:
@@ -319,7 +385,7 @@ def correlate(
     centers: ArrayLike | None = None,
     *,
     centers_random: int | None = None,
-    method: str = "chr",
+    method: str = "auto",
     chains: int = 4,
     seconds: float | None = None,
     target_se: float | None = None,
@@ -328,6 +394,8 @@ def correlate(
     progress: bool = False,
     q0: bool = True,
     force: bool = False,
+    warm_start: bool = True,
+    parallel: bool = False,
 ) -> CorrelationSweep:
     """Sample ``C(R)`` and ``eta(R)`` for every size, centre and packing, and average.
 
@@ -355,6 +423,13 @@ def correlate(
     force : bool
         Sample even regions whose set-up is estimated above the time budget (each warns
         with a :class:`~rigidpts.sampling.budget.BudgetWarning`).
+    warm_start : bool
+        Start each size's chains from the last states of the previous size at the same
+        centre, extended by ``f0`` (the paper continued its walk as ``R`` grew); the
+        burn-in is still discarded and the convergence diagnosed. ``False``: every size
+        starts at its analytic centre.
+    parallel : bool
+        Run each region's chains in numba threads (see :class:`Sampler`).
 
     Returns
     -------
@@ -390,7 +465,8 @@ def correlate(
     regions = _plan(nets, sizes, centers, centers_random, seed, q0)
     _check_costs(regions, budget.time_limit, method, force)
     t_start = time.perf_counter()
-    records, q0_rows = _run_regions(regions, method, chains, seed, budget, force, progress)
+    options = {"method": method, "chains": chains, "force": force, "parallel": parallel}
+    records, q0_rows = _run_regions(regions, options, seed, budget, progress, warm_start)
     if not q0:  # no whole-system run: no q0, and so no reliable connected value
         q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan"), "reliable": False}
                    for g, net in enumerate(nets) if net.n_contacts]

@@ -18,10 +18,9 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _close_step,
     _move_sums,
     _observe,
-    _record,
-    _refresh,
     observe_reference,
 )
 from rigidpts.sampling.polytope import Polytope
@@ -73,12 +72,8 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
         for k in range(dn):
             y[k] += t * u[s, k]
         _move_sums(acc, t, fv, f0v, v2, vs)
-        since[0] += 1
-        if since[0] >= refresh:
-            _refresh(f, y, W, x, f0, acc)
-            since[0] = 0
-        _observe(acc, consts, obs)
-        _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, y, f)
+        _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, nout,
+                    block_len, out_mean, out_sq, snap_y, snap_f)
     return 0
 
 
@@ -115,13 +110,7 @@ class HitAndRun(Engine):
         self.Wt = np.ascontiguousarray(self.W.T)
         self.randoms_per_step = poly.dn + 1
 
-    def _draw(self, n_steps: int) -> NDArray[np.float64]:
-        dn = self.poly.dn
-        out = np.empty((self.K, n_steps, dn + 1))
-        for k, g in enumerate(self.rngs):
-            out[k, :, :dn] = g.standard_normal((n_steps, dn))
-            out[k, :, dn] = g.random(n_steps)
-        return out
+    _draw = Engine._draw_directions
 
     def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
         fn = _hr_parallel if self.parallel else _hr_serial

@@ -17,8 +17,11 @@ needs, in order:
    finds them all at once: the cone is closed under sums and positive scaling, so its
    optimum has ``t_i = 1`` exactly for the coordinates that are positive somewhere in ``P``
    and ``t_i = 0`` for the implicit zeros. A second LP checks that ``P`` is bounded.
-2. **The null space** ``G`` (orthonormal, ``n_free x dn``) of ``A`` restricted to the face,
-   from :func:`rigidpts.rank.numeric.null_space` (SVD, block by block): ``f = x + G c``.
+2. **The null space** ``G`` (orthonormal, ``n_free x dn``) of ``A`` restricted to the face:
+   ``f = x + G c``. With exact pivots (a region of a packing: ``pivots=``), the sparse
+   projection of :func:`rigidpts.sampling.null_space.projected_null_space`;
+   otherwise the Gram eigenvectors or the SVD of
+   :func:`rigidpts.sampling.null_space.fast_null_space`.
 3. **A strictly interior start** ``x``: the reference ``f0`` when it is strictly positive on
    the face, otherwise the point that maximises the smallest force (one more LP). A start
    whose relative residual ``max |A x - b| / [f]`` exceeds ``1e-12`` (an LP solution, not a
@@ -32,6 +35,7 @@ needs, in order:
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,13 +46,16 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ConsistencyError, ParameterError
 from rigidpts.rank.numeric import null_space
 from rigidpts.rank.result import RankResult
+from rigidpts.sampling.null_space import fast_null_space, projected_null_space
 
-__all__ = ["Polytope", "Rounding", "analytic_center", "fast_null_space", "prepare_polytope",
+__all__ = ["Polytope", "Rounding", "analytic_center", "is_bounded", "prepare_polytope",
            "relative_residual", "rounding_from_hessian", "rounding_from_samples",
            "validate_problem"]
+
+Pivots = Callable[[], tuple[NDArray[np.int64], NDArray[np.int64]]]
 
 FACES = ("auto", "lp", "none")
 PROJECT_ABOVE = 1e-12  # relative residual of the start above which it is projected
@@ -145,6 +152,8 @@ class Polytope:
                 "dn": self.dn, "face_method": self.face_method, "scale": self.scale,
                 "min_start_force": float(self.x.min() / self.scale) if self.n_free else None,
                 "rank_ambiguous": bool(self.rank.ambiguous) if self.rank else False,
+                "null_method": self.rank.method if self.rank else None,
+                "null_residual": (self.rank.details or {}).get("residual") if self.rank else None,
                 "seconds": dict(self.seconds)}
 
 
@@ -165,8 +174,17 @@ def _lp_face(A: sp.csr_matrix, b: NDArray) -> NDArray[np.bool_]:
     return res.x[n:2 * n] > 0.5
 
 
-def _lp_bounded(A: sp.csr_matrix) -> bool:
-    """True when ``{f >= 0 : A f = 0} = {0}``, i.e. the polytope is bounded."""
+def is_bounded(A: sp.csr_matrix) -> bool:
+    """True when ``{f >= 0 : A f = 0} = {0}``, i.e. ``{f >= 0 : A f = b}`` is bounded.
+
+    One LP (HiGHS): the largest ``sum d`` over ``{d : A d = 0, 0 <= d <= 1}`` is 0 exactly
+    when no non-zero ``d >= 0`` has ``A d = 0`` (a recession direction).
+
+    Examples
+    --------
+    >>> is_bounded(sp.csr_matrix([[1.0, 1.0]])), is_bounded(sp.csr_matrix([[1.0, -1.0]]))
+    (True, False)
+    """
     m, n = A.shape
     if m == 0:
         return n == 0
@@ -233,6 +251,7 @@ def prepare_polytope(
     *,
     face: str = "auto",
     null: str = "auto",
+    pivots: Pivots | None = None,
     before_svd: Callable[[int, int], None] | None = None,
 ) -> Polytope:
     """Face, null space and strictly interior start of ``{f >= 0 : A f = b}``.
@@ -248,10 +267,17 @@ def prepare_polytope(
     face : {"auto", "lp", "none"}
         ``"auto"``: LP face detection unless ``f0`` certifies the interior; ``"lp"``:
         always; ``"none"``: never (every coordinate is taken to be free).
-    null : {"auto", "svd"}
-        ``"svd"``: :func:`rigidpts.rank.numeric.null_space`; ``"auto"``:
-        :func:`fast_null_space` (the same answer, faster, or that function when the
-        spectrum is not clean).
+    null : {"auto", "projected", "svd"}
+        ``"svd"``: :func:`rigidpts.rank.numeric.null_space`; ``"projected"``: the sparse
+        projection onto the null space of the pivot rows (an error without ``pivots``);
+        ``"auto"``: ``"projected"`` when ``pivots`` are given and every coordinate is free,
+        falling back (with ``details["fallback"]`` saying why) to
+        :func:`~rigidpts.sampling.null_space.fast_null_space` (Gram eigenvectors, or the
+        SVD when the spectrum is not clean), which is also the choice without pivots.
+    pivots : callable, optional
+        ``pivots() -> (rows, cols)`` of a non-singular ``r x r`` block of ``A`` with
+        ``r = rank A`` (:func:`rigidpts.rank.exact.exact_basis`; only the rows are used);
+        called, and timed as ``seconds["pivots"]``, only for the projected basis.
     before_svd : callable, optional
         Called as ``before_svd(m, n)`` just before a dense SVD of the ``m x n`` matrix
         ``A`` restricted to the face (``null="svd"``, or the fallback of
@@ -271,8 +297,10 @@ def prepare_polytope(
     >>> p.zero.tolist(), p.free.tolist(), p.dn
     ([2, 3], [0, 1], 1)
     """
-    if null not in ("auto", "svd"):
-        raise ParameterError(f"null must be 'auto' or 'svd', got {null!r}")
+    if null not in ("auto", "projected", "svd"):
+        raise ParameterError(f"null must be 'auto', 'projected' or 'svd', got {null!r}")
+    if null == "projected" and pivots is None:
+        raise ParameterError("null='projected' needs pivots")
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
     A, b, ref = validate_problem(A, b, f0, face)
@@ -290,21 +318,40 @@ def prepare_polytope(
     if method == "lp":
         if len(free) == 0 and np.max(np.abs(b), initial=0.0) > 0:
             raise ParameterError("the polytope {f >= 0 : A f = b} is empty")
-        if not _lp_bounded(A[:, free]):
+        if not is_bounded(A[:, free]):
             raise ParameterError("the set {f >= 0 : A f = b} is unbounded")
     seconds["face"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     a_free = A[:, free]
-    if len(free):
-        if null == "auto":
-            G, rank = fast_null_space(a_free, before_svd=before_svd)
+    G, rank, fallback = None, None, None
+    if len(free) and pivots is not None and null in ("auto", "projected"):
+        if len(zero):
+            fallback = "implicit zeros: the pivots describe A, not its face"
         else:
+            rows, _ = pivots()
+            seconds["pivots"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            try:
+                G, rank = projected_null_space(a_free, rows)
+            except ConsistencyError as exc:
+                if null == "projected":
+                    raise
+                fallback = str(exc)
+    if null == "projected" and G is None:
+        raise ParameterError(f"null='projected' is not possible here: {fallback}")
+    if G is None and len(free):
+        if null == "svd":
             if before_svd is not None:
                 before_svd(*a_free.shape)
             G, rank = null_space(a_free)
-    else:
-        G, rank = np.zeros((0, 0)), None
+        else:
+            G, rank = fast_null_space(a_free, before_svd=before_svd)
+        if fallback is not None:
+            rank = dataclasses.replace(rank, details={**(rank.details or {}),
+                                                      "fallback": fallback})
+    elif G is None:
+        G = np.zeros((0, 0))
     seconds["null_space"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -324,60 +371,6 @@ def prepare_polytope(
     seconds["interior"] = time.perf_counter() - t0
     return Polytope(A, b, reference, free, zero, np.ascontiguousarray(G), x, scale, rank,
                     method, seconds)
-
-
-def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6, *,
-                    before_svd: Callable[[int, int], None] | None = None,
-                    ) -> tuple[NDArray, RankResult]:
-    """Null space from the eigenvectors of the Gram matrix ``A^T A``, when that is safe.
-
-    ``A^T A`` squares the singular values, so it resolves ``sigma`` only down to about
-    ``sqrt(eps) sigma_1``. With ``L >= lambda_max`` the Gershgorin bound, the result is
-    accepted when the spectrum is *clean*: every eigenvalue below ``clean * L`` (only those
-    are computed) is also below ``n eps L`` (a zero singular value, to round-off), so that
-    every other singular value exceeds ``sqrt(clean L) >= 1e-3 sigma_1``, and ``|A G|`` is
-    at round-off. Otherwise the SVD of :func:`rigidpts.rank.numeric.null_space` decides.
-    On packings the smallest non-zero ``sigma`` is typically ``1e-3`` to ``1e-2 sigma_1``;
-    this is several times faster than the SVD. ``before_svd(m, n)``, if given, is called
-    before falling back to the SVD.
-
-    Examples
-    --------
-    >>> g, r = fast_null_space(sp.csr_matrix([[1.0, 1.0, 0.0]]))
-    >>> g.shape, r.nullity, r.method
-    ((3, 2), 2, 'gram-eigh')
-    """
-    import scipy.linalg as sla
-
-    t0 = time.perf_counter()
-    m, n = a.shape
-
-    def svd() -> tuple[NDArray, RankResult]:
-        if before_svd is not None:
-            before_svd(m, n)
-        return null_space(a)
-
-    gram_sp = (a.T @ a).tocsr()
-    # Gershgorin: lambda_max <= largest absolute row sum; only eigenpairs below
-    # clean * bound are computed (the expensive back-transformation is skipped for the rest)
-    bound = float(np.max(np.abs(gram_sp).sum(axis=1))) if gram_sp.nnz else 0.0
-    if bound == 0.0:
-        return svd()
-    lam, vec = sla.eigh(gram_sp.toarray(), subset_by_value=(-np.inf, clean * bound),
-                        driver="evr", check_finite=False)
-    floor = n * np.finfo(float).eps * bound
-    zero = lam <= floor
-    if not np.all(zero):  # a small but non-zero singular value: let the SVD decide
-        return svd()
-    dn = int(len(lam))
-    G = np.ascontiguousarray(vec)
-    sigma_bound = np.sqrt(bound)
-    if dn and np.max(np.abs(a @ G)) > 1e3 * max(m, n) * np.finfo(float).eps * sigma_bound:
-        return svd()
-    res = RankResult(n - dn, n, dn, "gram-eigh", time.perf_counter() - t0, None, None, False,
-                     {"sigma_1_bound": sigma_bound, "clean": clean, "floor": floor,
-                      "sigma_r_at_least": float(np.sqrt(clean * bound))})
-    return G, res
 
 
 def _embed(x: NDArray, free: NDArray, n: int) -> NDArray[np.float64]:
@@ -436,11 +429,16 @@ def rounding_from_samples(c: ArrayLike, G: NDArray[np.float64], jitter: float = 
 
 def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
                     tol: float = 1e-14) -> tuple[NDArray, NDArray, int]:
-    """Analytic centre of ``{c : x + G c >= 0}`` by damped Newton on ``sum log(x + G c)``.
+    """Analytic centre of ``{c : x + G c >= 0}`` by Newton's method on ``-sum log(x + G c)``.
 
     Returns the coefficients ``c*``, the barrier Hessian ``H = G^T diag(1/s^2) G`` there
     (its inverse is the Dikin ellipsoid, a rounding: ``E subset P subset n E``) and the
-    number of Newton steps. Stops when the Newton decrement squared is below ``tol``.
+    number of Newton steps. Each step is the Newton direction with a backtracking (Armijo)
+    line search from ``min(1, 0.99 t_max)``, ``t_max`` the step to the nearest facet; it
+    stops when the Newton decrement squared is below ``tol``. A Hessian costs ``O(n dn^2)``
+    (dense BLAS), so the step count matters: from a packing's ``f0`` the line search takes
+    about 11 steps where the classical damped step ``1 / (1 + lambda)`` took 41 (whole
+    ``N = 900`` system).
 
     Examples
     --------
@@ -458,21 +456,26 @@ def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
         inv = 1.0 / s
         g = G.T @ inv
-        H = (G * inv[:, None] ** 2).T @ G
+        Gs = G * inv[:, None]
+        H = Gs.T @ Gs
         step = np.linalg.solve(H, g)
         dec = float(g @ step)
         if dec < tol:
             break
         ds = G @ step
-        t = 1.0 / (1.0 + np.sqrt(dec)) if dec > 0.25 else 1.0  # damped phase, then full
         neg = ds < 0
-        if neg.any():
-            t = min(t, 0.99 * float(np.min(-s[neg] / ds[neg])))
+        t = min(1.0, 0.99 * float(np.min(-s[neg] / ds[neg]))) if neg.any() else 1.0
+        phi = -float(np.sum(np.log(s)))
+        for _ in range(60):  # Armijo: the barrier falls by a quarter of its linear model
+            trial = s + t * ds
+            if np.all(trial > 0) and -float(np.sum(np.log(trial))) <= phi - 0.25 * t * dec:
+                break
+            t *= 0.5
         c += t * step
         s = x + G @ c
     inv = 1.0 / s
-    H = (G * inv[:, None] ** 2).T @ G
-    return c, H, it
+    Gs = G * inv[:, None]
+    return c, Gs.T @ Gs, it
 
 
 def rounding_from_hessian(H: NDArray, G: NDArray) -> Rounding:

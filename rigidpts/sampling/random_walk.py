@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from rigidpts.sampling._kernels import N_OBS, Engine, _observe, _record, _refresh, _sums
+from rigidpts.sampling._kernels import N_OBS, Engine, _close_step, _observe, _sums
 from rigidpts.sampling.polytope import Polytope, Rounding
 
 __all__ = ["RandomWalk", "random_walk_reference", "DEFAULT_STEP"]
@@ -53,12 +53,8 @@ def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, st
             for j in range(dn):
                 y[j] += du[j]
             _observe(acc, consts, obs)
-        since[0] += 1
-        if since[0] >= refresh:
-            _refresh(f, y, G, x, f0, acc)
-            _observe(acc, consts, obs)
-            since[0] = 0
-        _record(obs, bacc, bpos, nout, block_len, out_mean, out_sq, snap_y, snap_f, y, f)
+        _close_step(f, y, G, x, f0, acc, since, refresh, consts, obs, bacc, bpos, nout,
+                    block_len, out_mean, out_sq, snap_y, snap_f)
     return 0
 
 

@@ -37,6 +37,7 @@ class SampleResult:
     polytope: dict = field(default_factory=dict)
     forces_mean: NDArray[np.float64] | None = None
     forces_se: NDArray[np.float64] | None = None
+    requested_method: str | None = None
 
     @property
     def C(self) -> Estimate:
@@ -63,6 +64,7 @@ class SampleResult:
         out = {
             "nullity": self.nullity,
             "method": self.method,
+            "method_requested": self.requested_method or self.method,
             "C": short(self.C),
             "eta": short(self.eta),
             "rhat": self.C.rhat,

@@ -16,13 +16,9 @@ one estimated above a time budget (``ParameterError``; ``force=True``: a ``Budge
 So :meth:`Sampler.from_arrays` only validates the arrays; the first run prepares the
 polytope, and that time counts in its ``seconds``.
 
-Burn-in rule: the first ``burn_fraction`` (default 10 %) of every chain's records is
-discarded at every evaluation, so the discarded part grows with the run.
-
-Records: block means of ``block_len`` states. When a chain has more than ``max_records``
-records, neighbouring pairs are merged and ``block_len`` doubles (memory stays bounded; the
-estimators work on block means, and the per-state variance is kept from the sums of
-squares, so the ESS is in states whatever the block length).
+Records and the burn-in rule (the first ``burn_fraction``, default 10 %, of every chain's
+records is discarded at every evaluation) are those of
+:class:`~rigidpts.sampling.records.ChainRecords`.
 """
 
 from __future__ import annotations
@@ -36,7 +32,9 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.sampling._kernels import OBSERVABLES, Engine
+from rigidpts.errors import ParameterError, UnboundedEnsembleError
+from rigidpts.sampling._kernels import Engine
+from rigidpts.sampling.billiard import BilliardWalk
 from rigidpts.sampling.budget import (
     METHODS,
     Budget,
@@ -45,6 +43,7 @@ from rigidpts.sampling.budget import (
     check_options,
     check_setup,
     estimate_setup,
+    resolve_method,
 )
 from rigidpts.sampling.chr import CoordinateHitAndRun
 from rigidpts.sampling.diagnostics import Estimate, summarize
@@ -53,19 +52,23 @@ from rigidpts.sampling.polytope import (
     Polytope,
     Rounding,
     analytic_center,
+    is_bounded,
     prepare_polytope,
     rounding_from_hessian,
     rounding_from_samples,
     validate_problem,
 )
 from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
+from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
+from rigidpts.sampling.warmup import load_kernels
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
 
 ENGINES: dict[str, type[Engine]] = {
     "chr": CoordinateHitAndRun, "hit-and-run": HitAndRun, "random-walk": RandomWalk,
+    "billiard": BilliardWalk,
 }
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
 SNAPSHOTS_PER_SWEEP = 8
@@ -79,6 +82,8 @@ class _Problem:
     b: NDArray[np.float64]
     f0: NDArray[np.float64] | None
     face: str
+    pivots: Any = None  # () -> (rows, cols) of a non-singular block of A, for the sparse basis
+    check_bounded: bool = False  # a wrapped region: its polytope may be unbounded
 
     @property
     def nullity_bound(self) -> int:
@@ -94,7 +99,11 @@ class Sampler:
     polytope : Polytope
         From :func:`~rigidpts.sampling.polytope.prepare_polytope` (or use
         :meth:`from_arrays` / :meth:`from_system`).
-    method : {"chr", "hit-and-run", "random-walk"}
+    method : {"auto", "chr", "hit-and-run", "random-walk", "billiard"}
+        ``"auto"`` (the default) picks the walk from the dimension once the polytope is
+        prepared (:func:`~rigidpts.sampling.budget.resolve_method`: ``chr`` below
+        ``dn = 6``, ``billiard`` from there); :attr:`method` then names the walk that
+        ran, :attr:`requested_method` what was asked for.
     chains : int
     seed : int, optional
         Seeds every chain (``numpy.random.SeedSequence(seed).spawn(chains)``).
@@ -112,12 +121,19 @@ class Sampler:
     burn_fraction : float
         Fraction of each chain's records discarded at every evaluation.
     parallel : bool
-        Run the chains in numba threads (``prange``); results are identical.
+        Run the chains in numba threads (``prange``, ``NUMBA_NUM_THREADS`` of them);
+        results are identical. Off by default: it pays on idle cores only (see
+        docs/sampling.md, "Parallel chains"); a loaded machine makes it slower.
     keep_forces : bool
         Keep snapshots of every force, for per-contact means and errors.
     force : bool
         Default of :meth:`run`'s ``force``: run even when the set-up is estimated above
         the time budget (with a :class:`~rigidpts.sampling.budget.BudgetWarning`).
+    start : array_like (K, n) or (n,), optional
+        Networks on all ``n`` contacts to start the chains from (a warm start, e.g. the
+        last states of a smaller nested region extended by ``f0``); each must solve
+        ``A f = b`` and be strictly positive on the face. The rounding is computed as
+        usual; burn-in is still discarded and diagnosed.
 
     Examples
     --------
@@ -129,18 +145,21 @@ class Sampler:
     True
     """
 
-    def __init__(self, polytope: Polytope | _Problem, method: str = "chr", *, chains: int = 4,
+    def __init__(self, polytope: Polytope | _Problem, method: str = "auto", *, chains: int = 4,
                  seed: int | None = None, step: float = DEFAULT_STEP, rounding: str = "dikin",
                  pilot: tuple[int, ...] = DEFAULT_PILOT, burn_fraction: float = 0.1,
                  refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
                  window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
-                 observable: str = "C", force: bool = False):
+                 observable: str = "C", force: bool = False, start: ArrayLike | None = None):
         check_options(method, chains, step, rounding, burn_fraction, window, observable)
         prepared = isinstance(polytope, Polytope)
         self._poly: Polytope | None = polytope if prepared else None
         self._problem: _Problem | None = None if prepared else polytope
         self.force = bool(force)
-        self.method = method
+        self.requested_method = method
+        self.method = method  # the walk; "auto" is resolved once the dimension is known
+        if prepared:
+            self.method = resolve_method(method, polytope.dn)
         self.K = int(chains)
         self.seed = seed
         self.rngs = [np.random.default_rng(s) for s in
@@ -150,25 +169,25 @@ class Sampler:
         self.pilot = tuple(int(p) for p in pilot)
         self.burn_fraction = float(burn_fraction)
         self.refresh = refresh
-        self.parallel = parallel
+        self.parallel = bool(parallel)
         self.keep_forces = keep_forces
         self.window = window
-        self.max_records = max(int(max_records), 64) // 2 * 2
+        self.records = ChainRecords(max_records)
         self.max_rhat = float(max_rhat)
+        self.start = None if start is None else np.atleast_2d(np.asarray(start, dtype=float))
         self.observable = observable
         self.setup_seconds = polytope.setup_seconds if prepared else 0.0
         self.sampling_seconds = 0.0
         self.pilot_samples = 0
         self.engine: Engine | None = None
         self.rounding: Rounding | None = None
-        self._mean = self._sq = self._fsnap = None
-        self.block_len = 1
         self.trace: list[tuple[float, float, float]] = []
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
-    def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "chr",
-                    *, face: str = "auto", **kw: Any) -> Sampler:
+    def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "auto",
+                    *, face: str = "auto", pivots: Any = None, check_bounded: bool = False,
+                    **kw: Any) -> Sampler:
         """A sampler on ``{f >= 0 : A f = b}``: the arrays are checked now, the polytope is
         prepared (timed, after the budget check) by the first :meth:`run`.
 
@@ -177,12 +196,28 @@ class Sampler:
         ValueError
             Shapes that do not match, non-finite entries, a bad keyword (see the class).
         """
-        return cls(_Problem(*validate_problem(A, b, f0, face), face), method, **kw)
+        return cls(_Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded),
+                   method, **kw)
 
     @classmethod
-    def from_system(cls, system: Any, method: str = "chr", **kw) -> Sampler:
-        """A sampler for a :class:`~rigidpts.system.ForceBalanceSystem`: reference ``f0(R)``."""
-        return cls.from_arrays(system.A, system.b, system.f0, method, **kw)
+    def from_system(cls, system: Any, method: str = "auto", **kw) -> Sampler:
+        """A sampler for a :class:`~rigidpts.system.ForceBalanceSystem`: reference ``f0(R)``.
+
+        The null space is the sparse projection onto the null space of the pivot rows of
+        one exact frontal pass (:func:`rigidpts.rank.exact.exact_basis`), computed in the
+        set-up. A region that wraps around the periodic box (not the whole system) is
+        checked for boundedness by one LP in the set-up, and an unbounded one raises
+        :class:`~rigidpts.errors.UnboundedEnsembleError` before any step.
+        """
+        def pivots() -> tuple[NDArray, NDArray]:
+            from rigidpts.rank.exact import exact_basis
+
+            return exact_basis(system.network, system.contacts, system.grains,
+                               stress_rows=system.is_whole,
+                               center=system.region.boundary.center)
+
+        return cls.from_arrays(system.A, system.b, system.f0, method, pivots=pivots,
+                               check_bounded=system.wraps and not system.is_whole, **kw)
 
     @property
     def seconds(self) -> float:
@@ -200,7 +235,13 @@ class Sampler:
         t0 = time.perf_counter()
         p = self._problem
         try:
-            self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, before_svd=before_svd)
+            if p.check_bounded and not is_bounded(p.A):
+                raise UnboundedEnsembleError(
+                    "the region wraps around the periodic box and its force network ensemble"
+                    " {f >= 0 : A f = b} is unbounded (compressive self-stresses round the"
+                    " torus): C(R) is not defined; take a smaller size or the whole system")
+            self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, pivots=p.pivots,
+                                          before_svd=before_svd)
         finally:
             self.setup_seconds += time.perf_counter() - t0
 
@@ -224,7 +265,7 @@ class Sampler:
                                   prepared=True)
         A = self._problem.A
         return estimate_setup(A.shape[1], self._problem.nullity_bound, A.shape[0],
-                              rounding=self._rounds)
+                              rounding=self._rounds, sparse=self._problem.pivots is not None)
 
     @property
     def _rounds(self) -> bool:
@@ -236,9 +277,7 @@ class Sampler:
 
         Needs ``keep_forces=True``; one snapshot per record (block end), burn-in included.
         """
-        if self._fsnap is None:
-            raise ValueError("no snapshots: build the sampler with keep_forces=True and run it")
-        return self.engine.embed(self._fsnap)
+        return self.engine.embed(self.records.kept_forces(0.0))
 
     def estimate(self, observable: str = "C", burn_fraction: float | None = None) -> Estimate:
         """All chains pooled, with another burn-in fraction if given (e.g. 0: no burn-in)."""
@@ -251,15 +290,13 @@ class Sampler:
 
     def _summaries(self, observable: str, burn_fraction: float | None,
                    pooled: bool) -> list[Estimate]:
-        if self._mean is None:
-            raise ValueError("run the sampler first")
-        j = OBSERVABLES.index(observable)
         frac = self.burn_fraction if burn_fraction is None else float(burn_fraction)
-        burn = int(frac * self._mean.shape[1])
-        mean, sq = self._mean[:, burn:, j], self._sq[:, burn:, j]
-        groups = [(mean, sq)] if pooled else [(mean[k], sq[k]) for k in range(self.K)]
-        return [summarize(m, self.block_len, max(float(q.mean() - m.mean() ** 2), 0.0),
-                          self.window) for m, q in groups]
+        return self.records.summaries(observable, frac, self.window, pooled)
+
+    @property
+    def block_len(self) -> int:
+        """States per record (doubles as records merge)."""
+        return self.records.block_len
 
     @property
     def steps(self) -> int:
@@ -293,38 +330,26 @@ class Sampler:
                 # carry the chains over: same points, new coordinates
                 y = solve_triangular(new.T, eng.coefficients.T, lower=True).T
                 rounding = new
+        if self.start is not None:
+            y = self._warm_coordinates(rounding)
         self.rounding = rounding
         self.engine = self._make_engine(rounding, y)
         self.setup_seconds += time.perf_counter() - t0
 
-    # -- records --------------------------------------------------------------------------
-    def _append(self, blocks) -> None:
-        if self._mean is None:
-            self._mean, self._sq = blocks.mean, blocks.sq
-            self._fsnap = blocks.f
-        else:
-            self._mean = np.concatenate([self._mean, blocks.mean], axis=1)
-            self._sq = np.concatenate([self._sq, blocks.sq], axis=1)
-            if blocks.f is not None:
-                self._fsnap = np.concatenate([self._fsnap, blocks.f], axis=1)
-        while self._mean.shape[1] > self.max_records and self._mean.shape[1] % 2 == 0:
-            k, r, o = self._mean.shape
-            self._mean = self._mean.reshape(k, r // 2, 2, o).mean(axis=2)
-            self._sq = self._sq.reshape(k, r // 2, 2, o).mean(axis=2)
-            if self._fsnap is not None:
-                self._fsnap = self._fsnap[:, 1::2]  # thinning keeps a valid series
-            self.block_len *= 2
-
-    def _estimates(self) -> tuple[dict[str, Estimate], int]:
-        r = self._mean.shape[1]
-        burn = int(self.burn_fraction * r)
-        mean, sq = self._mean[:, burn:], self._sq[:, burn:]
-        out = {}
-        for j, name in enumerate(OBSERVABLES):
-            m = float(mean[..., j].mean())
-            state_var = max(float(sq[..., j].mean()) - m * m, 0.0)
-            out[name] = summarize(mean[..., j], self.block_len, state_var, self.window)
-        return out, burn * self.block_len
+    def _warm_coordinates(self, rounding: Rounding) -> NDArray:
+        """Rounded coordinates of the ``start`` networks (checked: on ``A f = b``, inside)."""
+        p = self.poly
+        if self.start.shape[1] != p.n or len(self.start) not in (1, self.K):
+            raise ParameterError(f"start must have shape ({self.K}, {p.n}) or ({p.n},), got"
+                                 f" {self.start.shape}")
+        f = np.broadcast_to(self.start, (self.K, p.n))
+        if np.any(f[:, p.zero] != 0) or not np.all(f[:, p.free] > 0):
+            raise ParameterError("start networks must be strictly positive on the face")
+        worst = max(p.residual(row) for row in f)
+        if not worst <= 1e-8:
+            raise ParameterError(f"start networks miss A f = b by {worst:.3g} (relative)")
+        c = (f[:, p.free] - p.x) @ p.G  # G is orthonormal: exact coefficients
+        return solve_triangular(rounding.T, c.T, lower=True).T
 
     # -- running --------------------------------------------------------------------------
     def run(self, seconds: float | None = None, target_se: float | None = None,
@@ -374,7 +399,8 @@ class Sampler:
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
-        load_kernels(self.method, self.rounding_mode)  # not timed: like an import
+        for walk in ("chr", "billiard") if self.method == "auto" else (self.method,):
+            load_kernels(walk, self.rounding_mode)  # not timed: like an import
         if self._poly is None:
             t0 = time.perf_counter()
 
@@ -385,9 +411,10 @@ class Sampler:
                             " (its Gram spectrum is not clean) and the rounding")
 
             self._prepare(before_svd if limit is not None else None)
+        self.method = resolve_method(self.method, self._poly.dn)
         if self._poly.dn > 0:
             self._start()
-            self.block_len = self._initial_block()
+            self.records.block_len = self._initial_block()
 
     def _sample(self, budget: Budget) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
@@ -402,14 +429,14 @@ class Sampler:
                 rate = eng.steps / max(self.sampling_seconds, 1e-9)
                 chunk = min(chunk, int((seconds - self.seconds) * rate))
             # whole blocks, and an even record count afterwards so that pairs can merge
-            have = 0 if self._mean is None else self._mean.shape[1]
+            have = self.records.count
             nb = max(1, -(-chunk // self.block_len))
             nb += (have + nb) % 2
             chunk = nb * self.block_len
             t0 = time.perf_counter()
             blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces)
-            self._append(blocks)
-            est, burn = self._estimates()
+            self.records.append(blocks)
+            est, burn = self.records.estimates(self.burn_fraction, self.window)
             self.sampling_seconds += time.perf_counter() - t0
             obs = est[self.observable]
             self.trace.append((self.seconds, est["C"].mean, est["C"].se))
@@ -439,15 +466,15 @@ class Sampler:
         acceptance = (float(eng.accepted.sum() / (eng.steps * self.K))
                       if self.method == "random-walk" and eng.steps else None)
         fmean = fse = None
-        if self._fsnap is not None:
-            kept = self._fsnap[:, int(self.burn_fraction * self._fsnap.shape[1]):]
-            full = self.engine.embed(kept)
+        if self.records.forces is not None:
+            full = self.engine.embed(self.records.kept_forces(self.burn_fraction))
             fmean = full.mean(axis=(0, 1))
             fse = np.zeros(self.poly.n)
             for i in self.poly.free:  # snapshots are single states: block length 1
                 fse[i] = summarize(full[..., i], 1, None, self.window).se
         return SampleResult(
-            method=self.method, nullity=self.poly.dn, n_contacts=self.poly.n, estimates=est,
+            method=self.method, requested_method=self.requested_method,
+            nullity=self.poly.dn, n_contacts=self.poly.n, estimates=est,
             samples=int(eng.steps * self.K), pilot_samples=int(self.pilot_samples),
             seconds=self.seconds, setup_seconds=self.setup_seconds, trace=list(self.trace),
             converged=converged, reliable=bool(est["C"].reliable), burn_in=burn,
@@ -463,31 +490,10 @@ class Sampler:
         est = {k: Estimate(v, 0.0, 0.0, float("inf"), 0.0, 1.0, 0.0, True)
                for k, v in exact.items()}
         return SampleResult(
-            method=self.method, nullity=0, n_contacts=self.poly.n, estimates=est, samples=0,
+            method=self.method, requested_method=self.requested_method,
+            nullity=0, n_contacts=self.poly.n, estimates=est, samples=0,
             pilot_samples=0, seconds=self.seconds, setup_seconds=self.setup_seconds,
             trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
             forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
-
-
-_LOADED: set[tuple[str, str]] = set()
-
-
-def load_kernels(method: str = "chr", rounding: str = "dikin") -> None:
-    """Load (compile on a cold cache) the numba kernels of ``method`` once per process.
-
-    :meth:`Sampler.run` calls it before its clock starts, so that a time budget measures the
-    sampling, not the one-time loading of machine code (about 0.2 s from the on-disk cache).
-
-    Examples
-    --------
-    >>> load_kernels("chr")          # idempotent: the second call returns at once
-    >>> load_kernels("chr")
-    """
-    key = (method, rounding)
-    if key in _LOADED:
-        return
-    _LOADED.add(key)
-    A, b = np.ones((1, 3)), np.ones(1)  # a triangle: the smallest polytope with dn = 2
-    Sampler.from_arrays(A, b, method=method, rounding=rounding, chains=2, seed=0).run(steps=8)

@@ -22,6 +22,7 @@ from importlib import import_module
 from typing import Any
 
 from rigidpts.errors import StudyError, show
+from rigidpts.sampling.budget import METHODS
 
 __all__ = ["MEASUREMENTS", "Measurement", "available", "measurement_params", "resolve",
            "measure_nullity", "measure_terms", "measure_correlation"]
@@ -69,9 +70,9 @@ MEASUREMENTS: dict[str, Measurement] = {
     "correlation": Measurement(
         "correlation", "rigidpts.study.measurements:measure_correlation",
         "rigidpts.sampling.sampler:Sampler",
-        {"method": "chr", "seconds": 5.0, "target_se": None, "steps": None, "chains": 4,
+        {"method": "auto", "seconds": 5.0, "target_se": None, "steps": None, "chains": 4,
          "step": 0.05},
-        {"method": ("chr", "hit-and-run", "random-walk")}, _CORR_COLS, 1,
+        {"method": METHODS}, _CORR_COLS, 1,
         "C(R), eta(R), eta_bar^2 by force network ensemble sampling (rigidpts.sampling)"),
 }
 """Every measurement a study can take, by name."""

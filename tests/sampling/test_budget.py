@@ -18,7 +18,7 @@ from rigidpts.sampling import (
     estimate_setup,
 )
 from rigidpts.sampling import budget as budget_mod
-from rigidpts.sampling import polytope as polytope_mod
+from rigidpts.sampling import null_space as null_space_mod
 from rigidpts.sampling.correlation import RegionSample, _summarize
 from rigidpts.system import build_system
 from tests.sampling._polytopes import simplex
@@ -135,8 +135,8 @@ def test_svd_fallback_is_checked_before_the_svd(monkeypatch):
     f0 = np.full(4, 0.25)
     b = A @ f0
     calls = []
-    real = polytope_mod.null_space
-    monkeypatch.setattr(polytope_mod, "null_space", lambda a: calls.append(a) or real(a))
+    real = null_space_mod.null_space
+    monkeypatch.setattr(null_space_mod, "null_space", lambda a: calls.append(a) or real(a))
     monkeypatch.setattr(budget_mod, "SVD_PER_MN2", 1.0)  # 32 s for this 2 x 4 SVD
     with pytest.raises(ParameterError, match="SVD null space of the 2 x 4 matrix"):
         Sampler.from_arrays(A, b, f0, seed=0).run(seconds=5.0)

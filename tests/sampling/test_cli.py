@@ -31,7 +31,7 @@ def _json(capsys, argv):
     return json.loads(capsys.readouterr().out)
 
 
-@pytest.mark.parametrize("method", ["chr", "hit-and-run", "random-walk"])
+@pytest.mark.parametrize("method", ["chr", "hit-and-run", "random-walk", "billiard"])
 def test_sample_json_contract(packing_file, capsys, method):
     path, _, p = packing_file
     out = _json(capsys, ["sample", str(path), "--size", "8", "--method", method,
@@ -111,3 +111,13 @@ def test_correlate_default_sizes_end_with_the_whole_system_of_every_frame(tmp_pa
     assert last == frames[1].box.max() and max(out["sizes"][:-1]) < frames[0].box.min()
     whole = [r for r in out["records"] if r["size"] == last]
     assert [r["n_contacts"] for r in whole] == [ContactNetwork(p).n_contacts for p in frames]
+
+
+def test_sample_default_method_is_auto_and_says_which_walk_ran(packing_file, capsys):
+    from rigidpts.sampling.budget import resolve_method
+
+    path, _, _ = packing_file
+    out = _json(capsys, ["sample", str(path), "--size", "8", "--chains", "2", "--steps",
+                         "500", "--json"])
+    assert out["method_requested"] == "auto"
+    assert out["method"] == resolve_method("auto", out["nullity"]) != "auto"

@@ -1,0 +1,171 @@
+"""Null-space bases of ``A`` for the sampler: a sparse projection, or dense spectra.
+
+The sampler needs an orthonormal basis ``G`` (``n x dn``) of ``{g : A g = 0}``.
+
+- :func:`projected_null_space` (the path for a packing's regions): given ``r = rank A``
+  independent rows ``P`` (found exactly, by one frontal pass over ``F_p``:
+  :func:`rigidpts.rank.exact.exact_basis`), ``{A g = 0} = {A_P g = 0}`` and the orthogonal
+  projector onto it is ``Pi = I - A_P^T (A_P A_P^T)^-1 A_P``, with ``A_P A_P^T`` an
+  ``r x r`` sparse positive definite matrix (a grain couples only to its neighbours) that
+  one sparse LU (SuperLU, minimum-degree ordering on ``A + A^T``) factorises. ``G`` is the
+  thin QR of ``Pi Omega``, ``Omega`` an ``n x dn`` Gaussian sketch (seeded): ``Pi Omega`` has
+  rank ``dn`` with probability one (residual ``~1e-12`` on a whole 900-grain system; the
+  SVD's is ``~1e-13``); should round-off leave more than :data:`PROJECTED_TOL`, the
+  basis is projected again. No ``n x n`` matrix is formed; the cost is the LU plus ``dn``
+  sparse solves and an ``O(n dn^2)`` QR. The dimension is exact by
+  construction, and the round-off is measured, ``max |A G|`` relative to ``max |A|``; a
+  basis above :data:`PROJECTED_TOL` after three projections is refused and the caller
+  falls back to a spectral method.
+
+  Why not the fundamental-circuit basis ``[-A[P, B]^-1 A[P, N]; I]`` of the same exact
+  pass? Its block ``A[P, B]`` is the greedy basis in sweep order, chosen for exactness, not
+  conditioning: on the whole ``N = 900``, ``dphi = 0.01`` system its condition number is
+  ``1.5e10`` and the basis misses ``A G = 0`` by ``3e-9``, far above round-off.
+- :func:`fast_null_space`: eigenvectors of the Gram matrix ``A^T A`` (dense ``n x n``) when its
+  spectrum is clean, else the SVD of :func:`rigidpts.rank.numeric.null_space`. Needs no
+  pivots, so it serves any ``(A, b)`` given as arrays.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.errors import ConsistencyError
+from rigidpts.rank.numeric import null_space
+from rigidpts.rank.result import RankResult
+
+__all__ = ["PROJECTED_TOL", "projected_null_space", "fast_null_space"]
+
+PROJECTED_TOL = 1e-10
+"""Largest accepted ``max |A G| / max |A|`` of a projected basis (round-off is ~1e-13)."""
+MAX_PROJECTIONS = 3
+
+
+def projected_null_space(a: sp.csr_matrix, rows: ArrayLike, *, seed: int = 0
+                         ) -> tuple[NDArray[np.float64], RankResult]:
+    """Orthonormal null-space basis of ``a`` from ``r = rank(a)`` independent rows.
+
+    Parameters
+    ----------
+    a : sparse matrix, shape (m, n)
+    rows : array_like of int
+        ``r`` rows of ``a`` that are linearly independent, ``r = rank(a)`` (e.g. from
+        :func:`rigidpts.rank.exact.exact_basis`).
+    seed : int
+        Seed of the Gaussian sketch (the basis, not its span, depends on it).
+
+    Returns
+    -------
+    G : ndarray (n, n - r)
+        Orthonormal columns spanning the null space.
+    rank : RankResult
+        ``method="projected-lu"``; ``details`` has ``residual`` (``max |a G| / max |a|``),
+        ``projections``, ``lu_nnz`` and ``lu_seconds``.
+
+    Raises
+    ------
+    ConsistencyError
+        ``a[rows] a[rows]^T`` is singular in floating point, or the basis still misses
+        ``a G = 0`` by more than :data:`PROJECTED_TOL` after three projections.
+
+    Examples
+    --------
+    ``f1 + f2 + f3 = 0`` twice and ``f1 - f2 = 0``: rank 2 (rows 0 and 2).
+
+    >>> a = sp.csr_matrix([[1.0, 1, 1], [1, 1, 1], [1, -1, 0]])
+    >>> G, r = projected_null_space(a, [0, 2])
+    >>> np.round(G[:, 0] / G[2, 0], 12).tolist(), r.nullity, r.method
+    ([-0.5, -0.5, 1.0], 1, 'projected-lu')
+    """
+    t0 = time.perf_counter()
+    a = sp.csr_matrix(a, dtype=float)
+    m, n = a.shape
+    rows = np.asarray(rows, dtype=np.int64).ravel()
+    r = len(rows)
+    if len(np.unique(rows)) != r or r > min(m, n) or (r and (rows.min() < 0 or rows.max() >= m)):
+        raise ValueError(f"need at most min(m, n) = {min(m, n)} distinct rows of a")
+    dn = n - r
+    details: dict = {"lu_nnz": 0, "projections": 0}
+    scale = float(np.max(np.abs(a.data))) if a.nnz else 1.0
+    ap = a[rows]
+    Y = np.random.default_rng(seed).standard_normal((n, dn))
+    if r and dn:
+        try:
+            lu = spla.splu((ap @ ap.T).tocsc(), permc_spec="MMD_AT_PLUS_A")
+        except RuntimeError as exc:  # "Factor is exactly singular"
+            raise ConsistencyError(f"the rows are dependent in float64: {exc}") from None
+        details["lu_nnz"] = int(lu.L.nnz + lu.U.nnz)
+        details["lu_seconds"] = time.perf_counter() - t0
+        residual = np.inf
+        while residual > PROJECTED_TOL and details["projections"] < MAX_PROJECTIONS:
+            Y = np.linalg.qr(Y - ap.T @ lu.solve(ap @ Y))[0]
+            details["projections"] += 1
+            residual = float(np.max(np.abs(a @ Y), initial=0.0) / scale)
+    elif dn:
+        Y = np.linalg.qr(Y)[0]
+    residual = float(np.max(np.abs(a @ Y), initial=0.0) / scale) if dn else 0.0
+    details["residual"] = residual
+    if not residual <= PROJECTED_TOL:
+        raise ConsistencyError(f"projected basis misses A G = 0 by {residual:.3g} (relative)")
+    res = RankResult(r, n, dn, "projected-lu", time.perf_counter() - t0, None, None, False,
+                     details)
+    return np.ascontiguousarray(Y), res
+
+
+def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6, *,
+                    before_svd: Callable[[int, int], None] | None = None,
+                    ) -> tuple[NDArray, RankResult]:
+    """Null space from the eigenvectors of the Gram matrix ``A^T A``, when that is safe.
+
+    ``A^T A`` squares the singular values, so it resolves ``sigma`` only down to about
+    ``sqrt(eps) sigma_1``. With ``L >= lambda_max`` the Gershgorin bound, the result is
+    accepted when the spectrum is *clean*: every eigenvalue below ``clean * L`` (only those
+    are computed) is also below ``n eps L`` (a zero singular value, to round-off), so that
+    every other singular value exceeds ``sqrt(clean L) >= 1e-3 sigma_1``, and ``|A G|`` is
+    at round-off. Otherwise the SVD of :func:`rigidpts.rank.numeric.null_space` decides.
+    On packings the smallest non-zero ``sigma`` is typically ``1e-3`` to ``1e-2 sigma_1``;
+    this is several times faster than the SVD. ``before_svd(m, n)``, if given, is called
+    before falling back to the SVD.
+
+    Examples
+    --------
+    >>> g, r = fast_null_space(sp.csr_matrix([[1.0, 1.0, 0.0]]))
+    >>> g.shape, r.nullity, r.method
+    ((3, 2), 2, 'gram-eigh')
+    """
+    t0 = time.perf_counter()
+    m, n = a.shape
+
+    def svd() -> tuple[NDArray, RankResult]:
+        if before_svd is not None:
+            before_svd(m, n)
+        return null_space(a)
+
+    gram_sp = (a.T @ a).tocsr()
+    # Gershgorin: lambda_max <= largest absolute row sum; only eigenpairs below
+    # clean * bound are computed (the expensive back-transformation is skipped for the rest)
+    bound = float(np.max(np.abs(gram_sp).sum(axis=1))) if gram_sp.nnz else 0.0
+    if bound == 0.0:
+        return svd()
+    lam, vec = sla.eigh(gram_sp.toarray(), subset_by_value=(-np.inf, clean * bound),
+                        driver="evr", check_finite=False)
+    floor = n * np.finfo(float).eps * bound
+    zero = lam <= floor
+    if not np.all(zero):  # a small but non-zero singular value: let the SVD decide
+        return svd()
+    dn = int(len(lam))
+    G = np.ascontiguousarray(vec)
+    sigma_bound = np.sqrt(bound)
+    if dn and np.max(np.abs(a @ G)) > 1e3 * max(m, n) * np.finfo(float).eps * sigma_bound:
+        return svd()
+    res = RankResult(n - dn, n, dn, "gram-eigh", time.perf_counter() - t0, None, None, False,
+                     {"sigma_1_bound": sigma_bound, "clean": clean, "floor": floor,
+                      "sigma_r_at_least": float(np.sqrt(clean * bound))})
+    return G, res

@@ -1,0 +1,110 @@
+"""The sparse null space: exact dimension, spans the null space, agrees with the SVD."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from rigidpts.data import jammed_network, triangular_crystal
+from rigidpts.errors import ConsistencyError, ParameterError
+from rigidpts.network import ContactNetwork
+from rigidpts.rank.exact import exact_basis, exact_rank
+from rigidpts.rank.numeric import null_space
+from rigidpts.sampling import Sampler
+from rigidpts.sampling.null_space import PROJECTED_TOL, projected_null_space
+from rigidpts.sampling.polytope import prepare_polytope
+from rigidpts.system import build_system
+
+
+def _systems(network: ContactNetwork, fractions=(0.45, 0.6, 0.8, 1.0), seed: int = 0):
+    box = network.packing.box
+    rng = np.random.default_rng(seed)
+    for frac in fractions:
+        center = box / 2 if frac == 1.0 else rng.uniform(0, 1, 2) * box
+        yield build_system(network, frac * float(box.max()) + (frac == 1.0), center,
+                           check=False)
+
+
+def _pivots(system):
+    return exact_basis(system.network, system.contacts, system.grains,
+                       stress_rows=system.is_whole, center=system.region.boundary.center)
+
+
+@pytest.fixture(scope="module")
+def network():
+    return jammed_network(200, 0.01, seed=4)
+
+
+def test_exact_basis_rows_and_columns_have_the_exact_rank(network):
+    for s in _systems(network):
+        rows, cols = _pivots(s)
+        exact = exact_rank(network, s.contacts, s.grains, stress_rows=s.is_whole).rank
+        assert len(rows) == len(cols) == exact
+        # the selected rows are independent and the columns a basis: rank is kept
+        assert np.linalg.matrix_rank(s.A[rows][:, cols].toarray()) == exact
+
+
+def test_projected_basis_spans_the_null_space_of_the_exact_rank(network):
+    seen_positive = 0
+    for s in _systems(network):
+        rows, _ = _pivots(s)
+        G, res = projected_null_space(s.A, rows)
+        exact = exact_rank(network, s.contacts, s.grains, stress_rows=s.is_whole)
+        assert G.shape == (s.n_contacts, exact.nullity) and res.nullity == exact.nullity
+        assert res.details["residual"] <= PROJECTED_TOL
+        if exact.nullity:
+            seen_positive += 1
+            assert np.abs(G.T @ G - np.eye(exact.nullity)).max() < 1e-12  # orthonormal
+            assert np.abs(s.A @ G).max() < 1e-10 * np.abs(s.A.data).max()
+            # the same subspace as the SVD's, to the accuracy the spectrum allows:
+            # sin(angle) <= (|A G| + |A Gs|) / sigma_r (Wedin), sigma_r the smallest
+            # non-zero singular value
+            Gs, _ = null_space(s.A)
+            sigma = np.linalg.svd(s.A.toarray(), compute_uv=False)
+            sigma_r = sigma[s.n_contacts - exact.nullity - 1]
+            bound = (np.linalg.norm(s.A @ G, 2) + np.linalg.norm(s.A @ Gs, 2)) / sigma_r
+            assert np.linalg.norm(G @ G.T - Gs @ Gs.T, 2) <= 10 * bound + 1e-14
+    assert seen_positive >= 2
+
+
+def test_crystal_with_special_position_stresses():
+    # exact straight lattice lines: the exact rank is below the generic one, and the
+    # projected basis must have the exact (larger) nullity, not a generic count
+    net = ContactNetwork(triangular_crystal(8))
+    s = build_system(net, float(net.packing.box.max()) + 1, net.packing.box / 2, check=False)
+    rows, _ = _pivots(s)
+    G, res = projected_null_space(s.A, rows)
+    exact = exact_rank(net, s.contacts, s.grains, stress_rows=True)
+    assert res.nullity == exact.nullity > s.nominal_nullity
+    assert np.abs(s.A @ G).max() < 1e-10
+
+
+def test_dependent_rows_are_refused():
+    a = sp.csr_matrix([[1.0, 1, 1], [1, 1, 1], [1, -1, 0]])
+    with pytest.raises(ConsistencyError):
+        projected_null_space(a, [0, 1])          # rows 0 and 1 are equal: singular
+    with pytest.raises(ValueError):
+        projected_null_space(a, [0, 0])
+
+
+def test_wrong_pivots_fall_back_and_say_so():
+    # rows [0] claim rank 1, but the rank is 2: the basis misses A G = 0 and is refused
+    a = np.array([[1.0, 1, 1, 1], [1.0, -1, 0, 0]])
+    f0 = np.full(4, 0.25)
+    b = a @ f0
+    p = prepare_polytope(a, b, f0, pivots=lambda: (np.array([0]), np.array([0])))
+    assert p.dn == 2 and "fallback" in p.rank.details and p.rank.method != "projected-lu"
+    with pytest.raises(ConsistencyError):
+        prepare_polytope(a, b, f0, null="projected",
+                         pivots=lambda: (np.array([0]), np.array([0])))
+    with pytest.raises(ParameterError):
+        prepare_polytope(a, b, f0, null="projected")
+
+
+def test_sampler_from_system_uses_the_sparse_basis(network):
+    s = next(_systems(network, (1.0,)))
+    r = Sampler.from_system(s, seed=0).run(steps=200)
+    assert r.polytope["null_method"] == "projected-lu"
+    assert r.polytope["null_residual"] <= PROJECTED_TOL
+    assert r.nullity == exact_rank(network, s.contacts, s.grains, stress_rows=True).nullity
