@@ -4,18 +4,30 @@ random walk's bias from f0, and HOPS (hopsy) on the same polytopes.
 For regions of a 300- and a 900-grain packing (phi_J + 0.1, cached) with dn near 20, 100 and
 300, every sampler runs on the same polytope in the same process with the same budget; ESS
 per second counts everything from the null space on (set-up, rounding, burn-in). hopsy (the
-C++ HOPS toolbox, ``pip install hopsy``, not a rigidpts dependency) runs its uniform
-coordinate hit-and-run after its own PolyRound rounding; it is skipped when not importable.
+C++ HOPS toolbox, not a rigidpts dependency) runs its uniform coordinate hit-and-run after
+its own PolyRound rounding, in a child process of a separate interpreter (``--peer-python``,
+default ``/work/peers-venv/bin/python``: ``python3 -m venv /work/peers-venv &&
+/work/peers-venv/bin/pip install hopsy numpy scipy``) that gets ``A, b, f0`` in an npz and
+imports no rigidpts; without it hopsy is skipped with the reason recorded.
 On the dn = 35 region of the 900-grain packing at phi_J + 0.01 the paper's walk is run from
 f0 for 10^6 steps per chain and its estimate and SE are compared with a precise CHRR value.
 
 Run:  .venv/bin/python benchmarks/bench_sampler.py [--seconds 15] [--quick]
 Writes benchmarks/results/bench_sampler.json and two PNGs next to it.
 
-``--setup-cost`` instead times every stage of the set-up (null space by the Gram matrix and
-by the SVD, analytic centre and rounding) on whole systems and sub-regions of packings with
-N = 300 to 1600 and fits the constants of the set-up cost model of
-``rigidpts.sampling.budget`` (writes benchmarks/results/bench_setup_cost.json; ~3 min).
+``--setup-cost`` instead times every stage of the set-up (the sparse null space of a
+region, the analytic centre and rounding, and the dense Gram eigh and SVD of bare arrays up
+to 3500 contacts) on whole systems and sub-regions of packings with N = 300 to 4096 and fits
+the constants of the set-up cost model of ``rigidpts.sampling.budget``
+(``benchmarks/_setup_cost.py``; writes benchmarks/results/bench_setup_cost.json; ~5 min).
+
+``--ess-table --cores --prep`` (any of them; ~40 min in all, ``--quick`` for a smoke run
+that writes ``*_quick`` files) write benchmarks/results/bench_sampler_ess.json: ESS/s of C
+against dn (regions picked by exact nullity near dn = 20 .. 500) for every method of
+``rigidpts.sampling.budget.METHODS`` and hopsy, each in its own child process for a fixed
+wall budget (``--seconds``, set-up included; peak RSS = the child's ``ru_maxrss``), with
+the headline ratios on the whole N = 900, dphi = 0.01 system (dn = 153); the parallel-chain
+speed-up on 1 and 2 numba threads; and set-up time and peak RSS against their targets.
 """
 
 from __future__ import annotations
@@ -30,19 +42,29 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _packings import CACHE, benchmark_packings  # noqa: E402
+from _sampler_peers import (  # noqa: E402
+    default_peer_python,
+    fmt_row,
+    headline_hopsy,
+    headline_ratios,
+    plot_ess,
+    prep,
+    run_hopsy,
+    run_ours_child,
+    speedups,
+)
 
 from rigidpts.network import ContactNetwork  # noqa: E402
 from rigidpts.nullity import sweep_nullity  # noqa: E402
 from rigidpts.packing import Packing, load_packings, save_packings  # noqa: E402
 from rigidpts.sampling import Sampler  # noqa: E402
-from rigidpts.sampling.diagnostics import summarize  # noqa: E402
+from rigidpts.sampling.budget import METHODS  # noqa: E402
 from rigidpts.system import build_system  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
@@ -87,81 +109,6 @@ def run_ours(system, method: str, seconds: float, seed: int) -> dict:
             "ess_per_sampling_second": r.C.ess / max(r.seconds - r.setup_seconds, 1e-9)}
 
 
-def run_hopsy(system, seconds: float, seed: int, timeout: float) -> dict:
-    """hopsy in a child process (its set-up cannot be interrupted in-process), killed after
-    ``timeout`` seconds; a kill is reported as a lower bound on its set-up time."""
-    import subprocess
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        data, out = Path(tmp) / "poly.npz", Path(tmp) / "out.json"
-        np.savez(data, A=system.A.toarray(), b=system.b, f0=system.f0)
-        cmd = [sys.executable, __file__, "--hopsy-child", str(data), str(out),
-               str(seconds), str(seed)]
-        try:
-            subprocess.run(cmd, timeout=timeout, check=True, capture_output=True, text=True)
-        except subprocess.TimeoutExpired:
-            return {"skipped": f"hopsy did not finish within {timeout:g} s (set-up + sampling)",
-                    "timeout": timeout}
-        except subprocess.CalledProcessError as exc:
-            tail = (exc.stderr or "").strip().splitlines()[-1:] or ["?"]
-            return {"skipped": f"hopsy failed: {tail[0]}"}
-        return json.loads(out.read_text())
-
-
-def hopsy_child(data: str, out: str, seconds: float, seed: int, chains: int = 4) -> None:
-    """Body of :func:`run_hopsy`: uniform CHRR after PolyRound rounding, C of every sample."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            import hopsy
-    except Exception as exc:  # not installed, or broken: the benchmark goes on without it
-        Path(out).write_text(json.dumps({"skipped": f"hopsy not importable: {exc}"}))
-        return
-    d = np.load(data)
-    A, b, f0 = d["A"], d["b"], d["f0"]
-    n = A.shape[1]
-    nf0 = np.linalg.norm(f0)
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        prob = hopsy.Problem(-np.eye(n), np.zeros(n))
-        prob = hopsy.add_equality_constraints(prob, A, b)
-        prob = hopsy.round(prob)
-        start = hopsy.compute_chebyshev_center(prob)
-        mcs = [hopsy.MarkovChain(prob, hopsy.UniformCoordinateHitAndRunProposal,
-                                 starting_point=start) for _ in range(chains)]
-        rngs = [hopsy.RandomNumberGenerator(seed=seed + k) for k in range(chains)]
-    setup = time.perf_counter() - t0
-    dn = prob.A.shape[1]
-    thin = max(1, dn)
-    series: list[np.ndarray] = []
-    trace = []
-    n_samples, sampling = 8, 0.0
-    while sampling < seconds:
-        t1 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            _, states = hopsy.sample(mcs, rngs, n_samples=n_samples, thinning=thin)
-        sampling += time.perf_counter() - t1
-        series.append(states @ f0 / (nf0 * np.linalg.norm(states, axis=2)))
-        c = np.concatenate(series, axis=1)
-        e = summarize(c[:, c.shape[1] // 10:])
-        trace.append([setup + sampling, e.mean, e.se])
-        rate = c.shape[1] / sampling
-        n_samples = int(min(max(c.shape[1] // 2, 8), max((seconds - sampling) * rate, 8), 4000))
-    c = np.concatenate(series, axis=1)
-    e = summarize(c[:, c.shape[1] // 10:])  # thinned states: ESS in states as for ours
-    total = setup + sampling
-    Path(out).write_text(json.dumps({
-        "C": e.mean, "se": e.se, "se_batch": e.se_batch, "ess": e.ess,
-        "tau_steps": e.tau * thin, "rhat": e.rhat, "reliable": e.reliable,
-        "samples": int(c.size * thin), "seconds": total, "setup_seconds": setup,
-        "ess_per_second": e.ess / total, "trace": trace, "dn": int(dn),
-        "ess_per_sampling_second": e.ess / max(sampling, 1e-9),
-        "facets": int(prob.A.shape[0])}))
-
-
 def warm_up() -> None:
     """Load the compiled kernels once so that no region pays for it."""
     for m in OURS:
@@ -202,71 +149,6 @@ def random_walk_bias(seconds_ref: float, steps_max: int, seed: int) -> dict:
             "reference": {"method": "chr", "C": ref.C.mean, "se": ref.C.se, "ess": ref.C.ess,
                           "seconds": ref.seconds},
             "walk": rows, "step": 0.05, "acceptance": r.acceptance}
-
-
-SETUP_POINTS = ((300, 0.01), (300, 0.001), (900, 0.01), (900, 0.001), (1600, 0.01),
-                (1600, 0.001))
-SETUP_FRACTIONS = (0.6, 1.0)  # region sides as fractions of max(L); 1.0 = whole system
-
-
-def setup_cost() -> dict:
-    """Time each stage of a sampler's set-up on packing regions; fit the cost model's
-    constants (:mod:`rigidpts.sampling.budget`): ``eigh ~ n^3`` (the Gram null space),
-    ``svd ~ m n^2`` (its fallback), ``start ~ n dn^2`` (analytic centre, rounding, chr
-    engine) and ``prep ~ n`` (face check, start point). One BLAS thread."""
-    import scipy.linalg as sla
-    import scipy.sparse as sp
-
-    from rigidpts.rank.numeric import null_space
-    from rigidpts.sampling.polytope import prepare_polytope
-
-    warm_up()
-    points = []
-    for n_grains, dphi in SETUP_POINTS:
-        p = dense_packing(n_grains, dphi)
-        net = ContactNetwork.from_packing(p)
-        for frac in SETUP_FRACTIONS:
-            system = build_system(net, float(p.box.max()) * frac, p.box / 2)
-            a = sp.csr_matrix(system.A)
-            t0 = time.perf_counter()
-            gram = (a.T @ a).tocsr()
-            bound = float(np.max(np.abs(gram).sum(axis=1)))
-            sla.eigh(gram.toarray(), subset_by_value=(-np.inf, 1e-6 * bound), driver="evr",
-                     check_finite=False)
-            t_eigh = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            null_space(a)
-            t_svd = time.perf_counter() - t0
-            poly = prepare_polytope(system.A, system.b, system.f0)
-            t_prep = poly.seconds["face"] + poly.seconds["interior"]
-            t0 = time.perf_counter()
-            if poly.dn:
-                Sampler(poly, "chr", seed=0)._start()
-            t_start = time.perf_counter() - t0
-            m, n = a.shape
-            row = {"n_grains": n_grains, "dphi": dphi, "size": float(p.box.max()) * frac,
-                   "m": int(m), "n": int(n), "dn": poly.dn,
-                   "null_space_method": poly.rank.method if poly.rank else None,
-                   "eigh": t_eigh, "svd": t_svd, "start": t_start, "prep": t_prep}
-            points.append(row)
-            print(f"  N={n_grains} dphi={dphi} R={row['size']:.1f}: m={m} n={n} dn={poly.dn}"
-                  f" eigh {t_eigh:.3f} s, svd {t_svd:.3f} s, start {t_start:.3f} s,"
-                  f" prep {t_prep:.3f} s ({row['null_space_method']})", flush=True)
-
-    def ratio(key, scale, keep):
-        vals = [r[key] / scale(r) for r in points if keep(r)]
-        return float(np.median(vals)), float(np.min(vals)), float(np.max(vals))
-
-    big = lambda r: r["n"] >= 1000  # noqa: E731 - the cubic terms dominate only there
-    fit = {"eigh_per_n3": ratio("eigh", lambda r: r["n"] ** 3, big),
-           "svd_per_mn2": ratio("svd", lambda r: r["m"] * r["n"] ** 2, big),
-           "start_per_ndn2": ratio("start", lambda r: r["n"] * r["dn"] ** 2,
-                                   lambda r: r["dn"] >= 50),
-           "prep_per_n": ratio("prep", lambda r: r["n"], big)}
-    for k, (med, lo, hi) in fit.items():
-        print(f"  {k}: median {med:.3g} (min {lo:.3g}, max {hi:.3g})")
-    return {"points": points, "fit_median_min_max": fit,
-            "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
 
 
 def plot(regions: list[dict], bias: dict | None, out_dir: Path) -> list[str]:
@@ -321,33 +203,169 @@ def plot(regions: list[dict], bias: dict | None, out_dir: Path) -> list[str]:
     return files
 
 
+ESS_TARGETS = (20, 40, 80, 150, 300, 500)
+ESS_PACKINGS = ((300, 0.01), (300, 0.1), (900, 0.01), (900, 0.1))
+HEADLINE = (900, 0.01, None)  # the whole N = 900, dphi = 0.01 system, dn ~ 150
+
+
+def ess_regions(targets) -> list[dict]:
+    """Per target dn: a whole system within 15 % of it if any (the closest), else the
+    centred sub-square with the nearest exact nullity (sweep_nullity, sizes every 0.25)."""
+    cands = []
+    for n, dphi in ESS_PACKINGS:
+        p = dense_packing(n, dphi)
+        sizes = list(np.arange(2.0, p.box.min(), 0.25)) + [float(p.box.max())]
+        sw = sweep_nullity(ContactNetwork.from_packing(p), sizes, p.box / 2)
+        for r in sw.records:
+            whole = bool(r.size >= p.box.max())
+            cands.append({"n_grains": n, "dphi": dphi, "size": None if whole else float(r.size),
+                          "dn": int(r.nullity), "whole": whole})
+    out = []
+    for t in targets:
+        wholes = [c for c in cands if c["whole"] and abs(c["dn"] - t) <= 0.15 * t]
+        pool = wholes or [c for c in cands if c not in out and c["dn"] > 0]
+        out.append(dict(min(pool, key=lambda c: (abs(c["dn"] - t), -c["n_grains"])), target=t))
+    return out
+
+
+def packing_path(n: int, dphi: float) -> Path:
+    dense_packing(n, dphi)  # generated and cached if missing
+    return CACHE / f"n{n}_dphi{dphi}_seed1.npz"
+
+
+def ess_table(args, seconds: float, quick: bool) -> dict:
+    regions = ess_regions((20, 150) if quick else ESS_TARGETS)
+    methods = tuple(METHODS)
+    print(f"methods: {', '.join(methods)} + hopsy; budget {seconds:g} s per sampler (set-up"
+          " included); peak RSS = the child's ru_maxrss (wait4)", flush=True)
+    print(f"{'N':>4} {'dphi':<5} {'R':>6} {'n':>5} {'dn':>4}  {'method':<12} {'setup':>7}"
+          f" {'poly':>7} {'total':>7}  {'C':>8} {'SE':>8} {'ESS':>9} {'ESS/s':>10} {'R-hat':>6}"
+          f" {'MB':>7}", flush=True)
+    hopsy_off = None if args.peer_python and not args.no_hopsy else (
+        "hopsy disabled (--no-hopsy)" if args.no_hopsy else "no peer interpreter")
+    for reg in regions:
+        path = packing_path(reg["n_grains"], reg["dphi"])
+        reg["samplers"] = {}
+        for m in methods:
+            r = run_ours_child(path, reg["size"], m, seconds=seconds, seed=args.seed,
+                               timeout=3 * seconds + 180)
+            reg["samplers"][m] = r
+            reg.setdefault("n", r.get("n", 0))
+            print(fmt_row(reg, m, r), flush=True)
+        if hopsy_off:
+            r = {"skipped": hopsy_off}
+        else:
+            p = dense_packing(reg["n_grains"], reg["dphi"])
+            size = float(p.box.max()) if reg["size"] is None else reg["size"]
+            system = build_system(ContactNetwork.from_packing(p), size, p.box / 2)
+            r = run_hopsy(system, seconds, args.seed, args.peer_python,
+                          30.0 if quick else args.hopsy_timeout,
+                          min_sampling=min(args.hopsy_min_sampling, seconds))
+            if r.get("killed"):  # its set-up grows with dn: do not wait again on larger ones
+                hopsy_off = f"skipped: hopsy timed out at dn = {reg['dn']}"
+        reg["samplers"]["hopsy"] = r
+        print(fmt_row(reg, "hopsy", r), flush=True)
+    print("(* = tau not reliable: the ESS is an upper bound)")
+    return {"regions": regions, "seconds_per_sampler": seconds, "methods": list(methods),
+            "ratios": headline_ratios(regions, methods, HEADLINE)}
+
+
+def cores(args, seconds: float) -> dict:
+    path = packing_path(900, 0.01)
+    rows = []
+    for m in [m for m in ("chr", "billiard") if m in METHODS]:
+        for parallel, threads in ((False, 1), (True, 1), (True, 2)):
+            r = run_ours_child(path, None, m, seconds=seconds, seed=args.seed,
+                               parallel=parallel, threads=threads, timeout=3 * seconds + 180)
+            r = {k: v for k, v in r.items() if k != "trace"}
+            r.update(parallel=parallel, threads=threads, load=os.getloadavg()[0])
+            rows.append(r)
+            print(f"  {m:9s} parallel={parallel!s:5} NUMBA_NUM_THREADS={threads}: " + (
+                r["skipped"] if "skipped" in r else
+                f"{r['steps_per_second']:10.4g} steps/s (4 chains), ESS/s"
+                f" {r['ess_per_second']:8.3g}, R-hat {r['rhat']:.3f} (load {r['load']:.1f})"),
+                flush=True)
+    speed = speedups(rows)
+    return {"region": "N = 900, dphi = 0.01, whole", "seconds": seconds, "rows": rows,
+            "speedup": speed}
+
+
+def ess_main(args) -> int:
+    quick = args.quick
+    seconds = 2.0 if quick else args.seconds
+    path = RESULTS / "bench_sampler_ess.json"
+    out = json.loads(path.read_text()) if path.exists() and not quick else {}
+    if quick:
+        path = RESULTS / "bench_sampler_ess_quick.json"
+    t0 = time.perf_counter()
+    if args.ess_table:
+        out["ess_table"] = ess_table(args, seconds, quick)
+        out["ratios"] = out["ess_table"].pop("ratios")
+        out["figures"] = plot_ess(out["ess_table"]["regions"], RESULTS, quick, HEADLINE)
+    if args.headline_hopsy and "ratios" in out:
+        p = dense_packing(*HEADLINE[:2])
+        system = build_system(ContactNetwork.from_packing(p), float(p.box.max()), p.box / 2)
+        out["ratios"]["hopsy_separate_run"] = headline_hopsy(system, args, out["ratios"])
+    if args.cores:
+        print("parallel chains (numba prange), the whole N = 900, dphi = 0.01 system:")
+        out["cores"] = cores(args, seconds)
+    if args.prep:
+        print("set-up only (chr, steps = 1), peak RSS of the child:")
+        out["prep"] = prep(args.seed, packing_path,
+                           lambda n, d: float(dense_packing(n, d).box.max()))
+    meta = {"argv": sys.argv, "peer_python": args.peer_python, "seconds": seconds,
+                   "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+                   "wall_seconds": time.perf_counter() - t0, "cpus": os.cpu_count()}
+    if args.ess_table or args.cores or args.prep:
+        out["meta"] = meta
+    elif "hopsy_separate_run" in out.get("ratios", {}):
+        out["ratios"]["hopsy_separate_run"]["meta"] = meta
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=1, default=lambda o: getattr(o, "item", str)()))
+    print(f"wrote {path} ({meta['wall_seconds']:.0f} s)")
+    return 0
+
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=12.0, help="budget per sampler and region")
     ap.add_argument("--quick", action="store_true", help="300 grains, one region, 3 s")
     ap.add_argument("--no-hopsy", action="store_true")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--hopsy-timeout", type=float, default=150.0,
+    ap.add_argument("--hopsy-timeout", type=float, default=300.0,
                     help="kill hopsy (set-up + sampling) after this many seconds")
-    ap.add_argument("--hopsy-child", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--hopsy-min-sampling", type=float, default=5.0,
+                    help="--ess-table: hopsy samples at least this long after its set-up")
+    ap.add_argument("--peer-python", default=default_peer_python(),
+                    help="interpreter with hopsy (default /work/peers-venv/bin/python)")
+    ap.add_argument("--ess-table", action="store_true",
+                    help="ESS/s against dn, every method and hopsy (bench_sampler_ess.json)")
+    ap.add_argument("--cores", action="store_true", help="parallel chains on 1 and 2 threads")
+    ap.add_argument("--prep", action="store_true", help="set-up time and peak RSS targets")
+    ap.add_argument("--headline-hopsy", action="store_true",
+                    help="hopsy alone on the dn = 153 region (give a long --hopsy-timeout)")
     ap.add_argument("--replot", action="store_true", help="redraw the PNGs from the JSON")
     ap.add_argument("--setup-cost", action="store_true",
                     help="calibrate the set-up cost model only (bench_setup_cost.json)")
     args = ap.parse_args(argv)
     if args.setup_cost:
         RESULTS.mkdir(parents=True, exist_ok=True)
-        out = setup_cost()
+        from _setup_cost import setup_cost
+
+        out = setup_cost(dense_packing)
         (RESULTS / "bench_setup_cost.json").write_text(json.dumps(out, indent=1))
         print(f"wrote {RESULTS / 'bench_setup_cost.json'}")
         return 0
     if args.replot:
         out = json.loads((RESULTS / "bench_sampler.json").read_text())
         print(plot(out["regions"], out["random_walk_bias"], RESULTS))
+        if (RESULTS / "bench_sampler_ess.json").exists():  # and the --ess-table figures
+            ess = json.loads((RESULTS / "bench_sampler_ess.json").read_text())
+            print(plot_ess(ess["ess_table"]["regions"], RESULTS, False, HEADLINE))
         return 0
-    if args.hopsy_child:
-        data, out, secs, seed = args.hopsy_child
-        hopsy_child(data, out, float(secs), int(seed))
-        return 0
+    if args.ess_table or args.cores or args.prep or args.headline_hopsy:
+        return ess_main(args)
     seconds = 3.0 if args.quick else args.seconds
     t_start = time.perf_counter()
     warm_up()
@@ -371,7 +389,8 @@ def main(argv=None) -> int:
                       f"  reliable {res['reliable']}  set-up {res['setup_seconds']:.2f} s",
                       flush=True)
             if not args.no_hopsy:
-                res = run_hopsy(system, budget, args.seed, args.hopsy_timeout)
+                res = run_hopsy(system, budget, args.seed, args.peer_python,
+                                args.hopsy_timeout, min_sampling=budget)
                 reg["samplers"]["hopsy"] = res
                 if "skipped" in res:
                     print(f"  hopsy: {res['skipped']}")

@@ -32,14 +32,11 @@ problem size:
 
 The constants were measured by ``benchmarks/bench_sampler.py --setup-cost`` on this project's
 machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.json``): the
-median over whole systems and ``0.6 max(L)`` sub-regions of packings with ``N = 300, 900,
-1600`` at ``dphi = 0.01`` and ``0.001`` (``n = 237 .. 3427``, ``dn = 0 .. 272``), counting
-only regions where the term dominates (``n >= 1000`` for the cubic terms, ``dn >= 50`` for
-``start``). The sparse null space (``SPARSE_PER_N15_DN``) and the Newton centring with its
-line search (``START_PER_NDN2``) were fitted to 20 regions of packings with ``N = 300 ..
-4096`` at ``dphi = 0.01, 0.1`` (``n = 177 .. 8712``, ``dn = 0 .. 689``; the fit is in
-``benchmarks/results/bench_sampler_ess.json`` under ``"prep"``). The measured values
-scatter by a factor of ~2 around the medians (machine load).
+median over whole systems and ``0.6, 0.9 max(L)`` sub-regions of packings with ``N = 300 ..
+4096`` at ``dphi = 0.001, 0.01, 0.1`` (``n = 237 .. 8712``, ``dn = 0 .. 689``; the dense
+path timed up to 3500 contacts), counting only regions where the term dominates (``n >=
+1000`` for the cubic terms, ``dn >= 50`` for ``start``, ``dn >= 20`` for the sparse null
+space). The measured values scatter by a factor of ~2 around the medians (machine load).
 A faster machine makes the estimate pessimistic, a slower or loaded one optimistic. More
 BLAS threads help only on idle cores: when the cores are shared, oversubscribed BLAS
 threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
@@ -59,10 +56,10 @@ Budget(seconds=2.0, steps=None, target_se=0.001)
 Traceback (most recent call last):
 ...
 rigidpts.errors.ParameterError: steps must be an integer >= 1, got 0
->>> round(estimate_setup(8712, 689, sparse=True).total, 1)  # N = 4096 whole: measured 9.7
-7.7
+>>> round(estimate_setup(8712, 689, sparse=True).total, 1)  # N = 4096 whole: measured 7.1
+7.9
 >>> round(estimate_setup(8712, 689).total)   # the same as bare arrays (dense): refused at 10 s
-80
+61
 """
 
 from __future__ import annotations
@@ -101,11 +98,11 @@ TARGET_ONLY_CAP = 3600.0
 
 # Set-up cost constants (seconds), medians of benchmarks/bench_sampler.py --setup-cost on
 # 2 shared cores with one BLAS thread; the measured range is in brackets.
-EIGH_PER_N3 = 1.15e-10      # Gram eigh, per n^3            [0.88e-10, 1.95e-10], n >= 1000
-SVD_PER_MN2 = 5.0e-10       # SVD null space, per m n^2     [4.67e-10, 7.49e-10], n >= 1000
-START_PER_NDN2 = 8.0e-10    # analytic centre + rounding    [5.3e-10, 1.4e-9], dn >= 50
-PREP_PER_N = 5.8e-5         # face check and start, per n   [4.5e-5, 8.5e-5], n >= 1000
-SPARSE_PER_N15_DN = 7.0e-9  # sparse null space, per n^1.5 dn  [4e-9, 1.2e-8], dn >= 20
+EIGH_PER_N3 = 8.7e-11       # Gram eigh, per n^3            [7.1e-11, 1.4e-10], n >= 1000
+SVD_PER_MN2 = 4.5e-10       # SVD null space, per m n^2     [3.8e-10, 5.4e-10], n >= 1000
+START_PER_NDN2 = 7.4e-10    # analytic centre + rounding    [5.3e-10, 1.8e-9], dn >= 50
+PREP_PER_N = 4.8e-5         # face check and start, per n   [1.6e-7, 6.5e-5], n >= 1000
+SPARSE_PER_N15_DN = 7.8e-9  # sparse null space, per n^1.5 dn  [4.6e-9, 2.0e-8], dn >= 20
 OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 
@@ -249,11 +246,11 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
     The whole ``N = 1600`` system, ``dphi = 0.01``, dense (bare arrays) and sparse:
 
     >>> e = estimate_setup(3427, 272, 3157)
-    >>> round(e.eigh, 1), round(e.svd, 1)          # measured 4.9, 17.9
-    (4.6, 18.5)
+    >>> round(e.eigh, 1), round(e.svd, 1)          # measured 3.5, 15.3
+    (3.5, 16.7)
     >>> e = estimate_setup(3427, 272, 3157, sparse=True)
-    >>> round(e.eigh, 2), round(e.start, 2)        # measured 0.37, 0.15
-    (0.38, 0.2)
+    >>> round(e.eigh, 2), round(e.start, 2)        # measured 0.39, 0.16
+    (0.43, 0.19)
     """
     n = max(int(n_contacts), 0)
     dn = min(max(int(nullity), 0), n)

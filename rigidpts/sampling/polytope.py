@@ -428,17 +428,18 @@ def rounding_from_samples(c: ArrayLike, G: NDArray[np.float64], jitter: float = 
 
 
 def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
-                    tol: float = 1e-14) -> tuple[NDArray, NDArray, int]:
+                    tol: float = 1e-8) -> tuple[NDArray, NDArray, int]:
     """Analytic centre of ``{c : x + G c >= 0}`` by Newton's method on ``-sum log(x + G c)``.
 
     Returns the coefficients ``c*``, the barrier Hessian ``H = G^T diag(1/s^2) G`` there
     (its inverse is the Dikin ellipsoid, a rounding: ``E subset P subset n E``) and the
     number of Newton steps. Each step is the Newton direction with a backtracking (Armijo)
     line search from ``min(1, 0.99 t_max)``, ``t_max`` the step to the nearest facet; it
-    stops when the Newton decrement squared is below ``tol``. A Hessian costs ``O(n dn^2)``
-    (dense BLAS), so the step count matters: from a packing's ``f0`` the line search takes
-    about 11 steps where the classical damped step ``1 / (1 + lambda)`` took 41 (whole
-    ``N = 900`` system).
+    stops when the Newton decrement squared is below ``tol`` (``1e-8``: the centre to about
+    ``1e-4`` in the local norm, plenty for a rounding). A Hessian costs ``O(n dn^2)`` (dense
+    BLAS), so the step count matters: from a packing's ``f0`` the line search takes about
+    10 steps where the classical damped step ``1 / (1 + lambda)`` took 41 (whole ``N = 900``
+    system).
 
     Examples
     --------
