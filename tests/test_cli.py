@@ -64,6 +64,33 @@ def test_nullity_json_contract(traj_file, capsys):
         assert isinstance(out["seconds"], float) and 0 < out["seconds"] < 60
 
 
+def test_nullity_events_gives_the_exact_threshold(traj_file, capsys):
+    from rigidpts.network import ContactNetwork
+    from rigidpts.nullity import sweep_nullity
+    from rigidpts.system import build_system
+
+    packing = load_packings(traj_file)[1]
+    center = [1.3, 2.7]
+    assert main(["nullity", str(traj_file), "--frame", "1", "--center", *map(str, center),
+                 "--sizes", "events", "--json"]) == 0
+    out = _json(capsys)
+    assert list(out)[: len(NULLITY_KEYS)] == NULLITY_KEYS
+    assert all(list(r) == RECORD_KEYS for r in out["records"])
+    sizes = [r["size"] for r in out["records"]]
+    assert sizes == sorted(sizes) and sizes[-1] == packing.box.max()
+    dn = [r["nullity"] for r in out["records"][:-1]]
+    assert dn == sorted(dn)  # below the whole system dn never decreases
+    net = ContactNetwork(packing)
+    assert out["R0"] == sweep_nullity(net, "events", center).R0
+    if not out["saturated"]:
+        # the threshold is exact: dn = 0 just below R0, dn > 0 just above (fresh ranks)
+        from rigidpts.nullity import nullity
+
+        below = build_system(net, float(np.nextafter(out["R0"], 0)), center)
+        above = build_system(net, float(np.nextafter(out["R0"], np.inf)), center)
+        assert nullity(below, "exact").nullity == 0 < nullity(above, "exact").nullity
+
+
 def test_nullity_default_sizes_end_with_whole_system(traj_file, capsys):
     assert main(["nullity", str(traj_file), "--frame", "-1", "--json"]) == 0
     out = _json(capsys)
@@ -97,6 +124,8 @@ def test_nullity_table_output(traj_file, capsys):
     (["--sizes", "-2"], "positive"),
     (["--center", "nan", "1", "--sizes", "2"], "finite"),
     (["--sizes", "0.001", "--center", "0.123", "0.456"], "no size"),
+    (["--sizes", "events", "3"], "stands alone"),
+    (["--sizes", "events", "--centers-random", "2"], "own sizes"),
 ])
 def test_nullity_errors_exit_2(traj_file, capsys, args, needle):
     assert main(["nullity", str(traj_file), "--frame", "0", *args]) == 2

@@ -162,6 +162,7 @@ CENTER_HELP = ("centre of the square (default: the box centre L/2; `rigidpts inf
 
 
 def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
+                    size_words: tuple[str, ...] = (),
                     size_required: bool = False, size_help: str | None = None,
                     centers_random: bool = False, file_help: str = FILE_HELP,
                     frame_help: str = FRAME_HELP, center_help: str = CENTER_HELP) -> None:
@@ -174,6 +175,8 @@ def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
         A sub-command's parser.
     sizes : bool
         ``--sizes`` (several, optional) instead of ``--size`` (one).
+    size_words : tuple of str
+        Words ``--sizes`` also takes, alone, instead of numbers (e.g. ``"events"``).
     size_required : bool
         ``--size`` is required (ignored with ``sizes``).
     size_help : str, optional
@@ -195,7 +198,17 @@ def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
                            help="K >= 1 uniformly random centres per packing instead of"
                            " --center (seeded by --seed)")
     if sizes:
-        parser.add_argument("--sizes", type=float, nargs="+", metavar="R",
+        def size_or_word(text: str) -> float | str:
+            if text in size_words:
+                return text
+            try:
+                return float(text)
+            except ValueError:
+                words = "".join(f" or {w!r}" for w in size_words)
+                raise argparse.ArgumentTypeError(f"expected numbers{words}, got {text!r}"
+                                                 ) from None
+
+        parser.add_argument("--sizes", type=size_or_word, nargs="+", metavar="R",
                             help=size_help or "sizes R of the squares")
     else:
         parser.add_argument("--size", type=float, required=size_required, metavar="R",
@@ -220,7 +233,12 @@ def check_region_args(args: argparse.Namespace) -> None:
         if values is None:
             continue
         values = values if isinstance(values, list) else [values]
-        bad = [v for v in values if not (math.isfinite(v) and v > 0)]
+        words = [v for v in values if isinstance(v, str)]
+        if words and len(values) > 1:
+            raise RegionError(f"--{name} {words[0]} stands alone: give it or numbers, not"
+                              " both")
+        bad = [v for v in values if not isinstance(v, str)
+               and not (math.isfinite(v) and v > 0)]
         if bad:
             raise RegionError(f"--{name}: every size R must be a positive finite number,"
                               f" got {', '.join(map(show, bad))}")

@@ -17,6 +17,7 @@ from rigidpts.cli.common import (
     print_table,
     resolve_center,
 )
+from rigidpts.errors import ParameterError
 from rigidpts.nullity import METHODS, RECORD_KEYS, NullitySweep, integer_sizes, sweep_nullity
 
 __all__ = ["RECORD_KEYS", "METHOD_HELP", "GENERIC_NOTE", "add_parser", "default_sizes",
@@ -39,9 +40,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Build A(R) for squares of side R at a centre and report"
                        " n(R), m(R), n - 2m, the true nullity and R0. A size at or above"
                        " max(L) is the whole periodic system (column 'whole').")
-    add_region_args(p, sizes=True, centers_random=True,
+    add_region_args(p, sizes=True, size_words=("events",), centers_random=True,
                     size_help="sizes R (default: every integer from 1 below min(L), then"
-                    " max(L)); R >= max(L) is the whole periodic system")
+                    " max(L)); R >= max(L) is the whole periodic system; or 'events':"
+                    " one record per entry size (a grain centre entering the square, where"
+                    " A(R) changes), so that R0 is exact, then the whole system")
     p.add_argument("--method", choices=METHODS, default="auto", help=METHOD_HELP)
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the --centers-random centres (default 0)")
@@ -136,6 +139,12 @@ def run(args: argparse.Namespace) -> int:
     packing = load_frame(args.file, args.frame)
     network = ContactNetwork.from_packing(packing)
     sizes = args.sizes if args.sizes else default_sizes(packing.box)
+    if sizes == ["events"]:
+        sizes = "events"
+        if args.centers_random:
+            raise ParameterError("--sizes events gives every centre its own sizes, so the"
+                                 " records of random centres cannot be averaged; use"
+                                 " --center, or a grid of --sizes with --centers-random")
     if args.centers_random:
         sweeps = sweep_nullity(network, sizes, method=args.method, centers=args.centers_random,
                                seed=args.seed)

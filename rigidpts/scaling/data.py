@@ -50,7 +50,9 @@ def sweep_lengths(nullity: Any) -> Any:
     ``R0`` is the smallest size with ``dn > 0``; a sweep where it never turns positive gets
     the system size ``max(L)`` and ``saturated``. ``at_system`` says that ``R0`` is set by
     the system size: saturated, or the region at ``R0`` already wraps around the periodic
-    box (the paper's ``R0 = L``, left out of the fit); likewise ``*_nominal``.
+    box (the paper's ``R0 = L``, left out of the fit); likewise ``*_nominal``. When the table
+    has the exact thresholds of the entry-event pass (``R0_exact``, the nullity
+    measurement's schema 2), ``R0`` is that float and ``R0_grid`` the grid's value.
 
     Examples
     --------
@@ -75,6 +77,17 @@ def sweep_lengths(nullity: Any) -> Any:
         # the first region with dn > 0 already reaches round the box: R0 is set by L
         out["at_system" + suffix] = out["saturated" + suffix] | \
             first["wraps"].fillna(True).astype(bool)
+        exact_col = "R0" + suffix + "_exact"
+        if exact_col in nullity.columns:
+            exact = nullity.groupby(keys)[[exact_col, exact_col + "_at_system"]].first()
+            exact = exact.reindex(out.index)
+            ok = exact[exact_col].notna()
+            out["R0" + suffix + "_grid"] = out["R0" + suffix]
+            out.loc[ok, "R0" + suffix] = exact.loc[ok, exact_col]
+            out.loc[ok, "at_system" + suffix] = \
+                exact.loc[ok, exact_col + "_at_system"].astype(bool)
+            out.loc[ok, "saturated" + suffix] = exact.loc[ok, exact_col] >= \
+                out.loc[ok, "box_max"]
     return out.reset_index()
 
 

@@ -44,7 +44,9 @@ class Measurement:
 
 _NULLITY_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("n_interior", "int"),
                  ("nominal_nullity", "int"), ("nullity", "int"), ("wraps", "bool"),
-                 ("whole", "bool"), ("gap", "float"), ("ambiguous", "bool"))
+                 ("whole", "bool"), ("gap", "float"), ("ambiguous", "bool"),
+                 ("R0_exact", "float"), ("R0_exact_at_system", "bool"),
+                 ("R0_nominal_exact", "float"), ("R0_nominal_exact_at_system", "bool"))
 _TERM_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("nominal_nullity", "int"),
               ("nullity", "int"), ("local", "int"), ("isostatic", "int"), ("clusters", "int"),
               ("glue", "int"), ("special", "int"), ("k", "int"), ("n_isostatic", "int"),
@@ -61,8 +63,8 @@ MEASUREMENTS: dict[str, Measurement] = {
     "nullity": Measurement(
         "nullity", "rigidpts.study.measurements:measure_nullity",
         "rigidpts.nullity:sweep_nullity", {"method": "auto"},
-        {"method": ("auto", "numeric", "exact", "generic")}, _NULLITY_COLS, 1,
-        "true nullity dn(R), nominal n - 2m, counts (one exact pass per sweep)"),
+        {"method": ("auto", "numeric", "exact", "generic")}, _NULLITY_COLS, 2,
+        "true nullity dn(R), nominal n - 2m, counts, and R0 exact from entry events"),
     "terms": Measurement(
         "terms", "rigidpts.study.measurements:measure_terms",
         "rigidpts.analysis.sweep:sweep_terms", {"check": True}, {}, _TERM_COLS, 1,
@@ -167,7 +169,16 @@ def _correlation_budget(name: str, params: dict[str, Any]) -> dict[str, Any]:
 
 def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any],
                     seed: int) -> list[dict[str, Any]]:
-    """One nullity sweep: a row per size (exact methods have ``error = 0``).
+    """One nullity sweep: a row per size (exact methods have ``error = 0``), and the exact
+    ``R0`` of the centre.
+
+    ``R0_exact`` and ``R0_nominal_exact`` come from a second frontal pass over every *entry
+    size* (:func:`rigidpts.nullity.sweep_nullity` with ``sizes="events"``): the thresholds
+    themselves, floats with no grid, whatever sizes the rows use. ``*_at_system`` says that
+    the region just above the threshold already wraps around the box, or that ``dn`` never
+    turns positive below the whole system (``R0`` set by ``L``). They repeat on every row of
+    the sweep. With ``method = "numeric"`` or ``"generic"`` they are NaN (not exact: R0
+    comes from the rows).
 
     Examples
     --------
@@ -180,12 +191,17 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     >>> rows = measure_nullity(net, [2.0, 4.0, 6.0], (3.0, 3.0), {"method": "auto"}, 0)
     >>> [r["size"] for r in rows], rows[-1]["whole"], rows[0]["error"]
     ([2.0, 4.0, 6.0], True, 0.0)
+    >>> bool(rows[0]["R0_exact"] <= min(r["size"] for r in rows if r["nullity"] > 0))
+    True
     """
     from rigidpts.nullity import sweep_nullity
 
     method = params["method"]
     sweep = sweep_nullity(network, sizes, center, method)
     box_max = float(network.packing.box.max())
+    exact = _exact_thresholds(network, center) if method in ("auto", "exact") else \
+        dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \
+        dict.fromkeys(("R0_exact_at_system", "R0_nominal_exact_at_system"), False)
     rows = []
     for r in sweep.records:
         # exact arithmetic: no error; an ambiguous numeric rank has no honest point error
@@ -194,8 +210,22 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
                      "n_contacts": r.n_contacts, "n_grains": r.n_grains,
                      "n_interior": r.n_interior, "nominal_nullity": r.nominal_nullity,
                      "nullity": r.nullity, "wraps": r.wraps, "whole": r.size >= box_max,
-                     "gap": r.gap, "ambiguous": r.ambiguous})
+                     "gap": r.gap, "ambiguous": r.ambiguous, **exact})
     return rows
+
+
+def _exact_thresholds(network: Any, center: Any) -> dict[str, Any]:
+    """``R0`` and ``R0_nominal`` of one centre from an events sweep, and whether each is set
+    by the system size (saturated, or the region just above it wraps)."""
+    from rigidpts.nullity import sweep_nullity
+
+    ev = sweep_nullity(network, "events", center, "auto")
+    out: dict[str, Any] = {}
+    for col, name in (("nullity", "R0_exact"), ("nominal_nullity", "R0_nominal_exact")):
+        first = next((r for r in ev.records if getattr(r, col) > 0), None)
+        out[name] = float(first.size) if first is not None else float(ev.system_size)
+        out[name + "_at_system"] = bool(first is None or first.wraps)
+    return out
 
 
 def measure_terms(network: Any, sizes: Any, center: Any, params: dict[str, Any],

@@ -71,7 +71,7 @@ def table_columns(kind: str) -> tuple[tuple[str, str], ...]:
     Examples
     --------
     >>> [c for c, _ in table_columns("nullity")][-3:]
-    ['whole', 'gap', 'ambiguous']
+    ['R0_exact_at_system', 'R0_nominal_exact', 'R0_nominal_exact_at_system']
     """
     if kind == "packing":
         return PACKING_COLUMNS

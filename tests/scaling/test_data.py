@@ -68,3 +68,33 @@ def test_pivot_shapes():
     seeds, d, v = D.pivot(df, 30, "R0", [0.01, 0.1, 0.5])
     assert seeds.tolist() == [1, 2] and d.tolist() == [0.01, 0.1, 0.5]
     assert np.isnan(v[0, 0]) and v[1, 0] == 3.0 and np.isnan(v[:, 2]).all()
+
+
+def test_exact_thresholds_replace_the_grid_value():
+    df = sweep_rows(30, 1, 0.01, 1e-3, [0, 0, 2, 5, 8], [-9, -4, -1, 3, 6])
+    df["R0_exact"], df["R0_exact_at_system"] = 2.37, False
+    df["R0_nominal_exact"], df["R0_nominal_exact_at_system"] = 10.5, True
+    r = D.sweep_lengths(df).iloc[0]
+    assert r.R0 == 2.37 and r.R0_grid == 3.0 and not r.at_system and not r.saturated
+    assert r.R0_nominal == 10.5 and r.R0_nominal_grid == 4.0 and r.at_system_nominal
+    assert r.saturated_nominal
+    df["R0_exact"] = np.nan  # a numeric-method sweep: no exact value, the grid's is kept
+    assert D.sweep_lengths(df).iloc[0].R0 == 3.0
+
+
+def test_measure_nullity_thresholds_are_the_events_thresholds():
+    from rigidpts.data import jammed_network
+    from rigidpts.nullity import sweep_nullity
+    from rigidpts.study.measurements import measure_nullity
+
+    net = jammed_network(100, 0.05, seed=2)
+    rng = np.random.default_rng(0)
+    for center in rng.uniform(0, 1, (3, 2)) * net.packing.box:
+        rows = measure_nullity(net, "all", center, {"method": "auto"}, 0)
+        ev = sweep_nullity(net, "events", center)
+        assert {r["R0_exact"] for r in rows} == {ev.R0}
+        assert {r["R0_nominal_exact"] for r in rows} == {ev.R0_nominal}
+        grid_r0 = min(r["size"] for r in rows if r["nullity"] > 0)
+        assert ev.R0 <= grid_r0 <= ev.R0 + 1.0  # the grid rounds R0 up, by at most 1
+    numeric = measure_nullity(net, [4.0, 6.0], center, {"method": "numeric"}, 0)
+    assert all(np.isnan(r["R0_exact"]) for r in numeric)
