@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bench_sampler import dense_packing  # noqa: E402
 
 from rigidpts.network import ContactNetwork  # noqa: E402
-from rigidpts.nullity import integer_sizes  # noqa: E402
+from rigidpts.region import integer_sizes  # noqa: E402
 from rigidpts.sampling import correlate  # noqa: E402
 from rigidpts.sampling.warmup import load_kernels  # noqa: E402
 

@@ -38,7 +38,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.region import Boundary, RegionCounts, entry_sizes, region_counts
+from rigidpts.region import (
+    Boundary,
+    RegionCounts,
+    region_counts,
+    resolve_sizes,
+)
 from rigidpts.system import ForceBalanceSystem, build_system
 
 __all__ = [
@@ -49,8 +54,6 @@ __all__ = [
     "NullitySweeps",
     "nullity",
     "sweep_nullity",
-    "resolve_sizes",
-    "integer_sizes",
     "validate_sizes",
 ]
 
@@ -219,10 +222,11 @@ class NullitySweeps:
         return pd.concat([s.to_frame() for s in self.sweeps], ignore_index=True)
 
 
-def _rank_numeric(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
+def _rank_numeric(system: ForceBalanceSystem, tol: float | None = None
+                  ) -> tuple[int, float | None, bool]:
     from rigidpts.rank.numeric import numeric_rank
 
-    res = numeric_rank(system.A)
+    res = numeric_rank(system.A, rtol=tol)
     return res.rank, res.gap, res.ambiguous
 
 
@@ -270,8 +274,21 @@ def _check_method(method: str) -> None:
         raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
 
 
-def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
+def _check_tol(method: str, tol: float | None) -> None:
+    if tol is None:
+        return
+    if method != "numeric":
+        raise ParameterError(f"tol applies to method='numeric' only (not {method!r})")
+    if isinstance(tol, bool) or not isinstance(tol, int | float) or not (0 < tol < 1):
+        raise ParameterError(f"tol must be a number in (0, 1), got {tol!r}")
+
+
+def nullity(system: ForceBalanceSystem, method: str = "auto", *,
+            tol: float | None = None) -> NullityRecord:
     """True nullity of one system by ``method`` (see the module docstring).
+
+    ``tol`` (``method="numeric"`` only): a singular value below ``tol * sigma_1`` counts as
+    zero; default ``max(m, n) eps`` relative, LAPACK's (see :mod:`rigidpts.rank.numeric`).
 
     Examples
     --------
@@ -281,8 +298,10 @@ def nullity(system: ForceBalanceSystem, method: str = "auto") -> NullityRecord:
     1
     """
     _check_method(method)
+    _check_tol(method, tol)
     t0 = time.perf_counter()
-    rank, gap, ambiguous = _RANKERS[method](system)
+    rank, gap, ambiguous = (_rank_numeric(system, tol) if tol is not None
+                            else _RANKERS[method](system))
     return NullityRecord(
         size=system.region.boundary.size,
         n_contacts=system.n_contacts,
@@ -309,56 +328,6 @@ def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
             )
 
 
-def integer_sizes(box: ArrayLike, start: int = 1) -> NDArray[np.float64]:
-    """Every integer size from ``start`` below ``min(L)``, then the whole system ``max(L)``.
-
-    ``box`` may hold the sides of several boxes (a trajectory): the grid then stops below the
-    smallest side and the last size is the largest, the whole system of every box.
-
-    Examples
-    --------
-    >>> integer_sizes([4.5, 4.5]).tolist(), integer_sizes([4.5, 4.5, 5.2, 5.2], 2).tolist()
-    ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0, 4.0, 5.2])
-    """
-    box = np.asarray(box, dtype=float).ravel()
-    grid = np.arange(float(start), np.ceil(box.min()))
-    return np.append(grid, box.max())
-
-
-def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """The sizes of a sweep, and for ``"events"`` the sizes at which each is evaluated.
-
-    ``"all"``: every integer ``1 .. ceil(min(L)) - 1``, then ``max(L)``. ``"events"``: the
-    distinct entry sizes below ``min(L)`` (each record is the region just above its size,
-    evaluated at the next float up), then ``max(L)``. An array is used as given.
-
-    Examples
-    --------
-    >>> from rigidpts.packing import Packing
-    >>> net = ContactNetwork(Packing([[1.0, 1.0], [2.5, 3.0]], [0.5] * 2, [5.0, 5.0]))
-    >>> resolve_sizes(net, "all", (1.0, 1.0))[0].tolist()
-    [1.0, 2.0, 3.0, 4.0, 5.0]
-    """
-    box = network.packing.box
-    if isinstance(sizes, str):
-        if sizes == "all":
-            return integer_sizes(box), None
-        if sizes == "events":
-            g = entry_sizes(network, center)
-            ev = np.unique(g[np.isfinite(g) & (g < box.min())])
-            ev = ev[np.nextafter(ev, np.inf) < box.min()]
-            return (np.append(ev, box.max()),
-                    np.append(np.nextafter(ev, np.inf), box.max()))
-        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}")
-    try:
-        arr = np.asarray(sizes, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}"
-                             ) from None
-    return arr, None
-
-
 def sweep_nullity(
     network: ContactNetwork,
     sizes: str | ArrayLike = "all",
@@ -367,6 +336,7 @@ def sweep_nullity(
     *,
     centers: int | ArrayLike | None = None,
     seed: int = 0,
+    tol: float | None = None,
 ) -> NullitySweep | NullitySweeps:
     """Nullity for every size at one centre (or at several).
 
@@ -386,6 +356,11 @@ def sweep_nullity(
         array of centres (one per row). Then a :class:`NullitySweeps` is returned.
     seed : int
         Seed of the random centres.
+    tol : float, optional
+        ``method="numeric"`` only: the relative tolerance of the rank, a singular value
+        below ``tol * sigma_1`` counts as zero (default ``max(m, n) eps``, LAPACK's). A
+        looser tolerance finds more (near-)dependencies, so a larger ``dn`` and a smaller
+        ``R0``.
 
     ``auto`` does one exact frontal pass for all sizes below ``max(L)`` plus one with stress
     rows for the whole system; per-record ``seconds`` is then that pass's time shared out
@@ -404,10 +379,11 @@ def sweep_nullity(
     True
     """
     _check_method(method)
+    _check_tol(method, tol)
     if centers is not None:
         if center is not None:
             raise ParameterError("give center or centers, not both")
-        return NullitySweeps([sweep_nullity(network, sizes, c, method)
+        return NullitySweeps([sweep_nullity(network, sizes, c, method, tol=tol)
                               for c in _centers(network, centers, seed)])
     t0 = time.perf_counter()
     center = network.packing.box / 2 if center is None else np.asarray(center, dtype=float)
@@ -429,7 +405,7 @@ def sweep_nullity(
             if counts.n_interior[k] == 0:
                 records.append(_empty_record(R))
                 continue
-            rec = nullity(build_system(network, float(at[k]), center), method)
+            rec = nullity(build_system(network, float(at[k]), center), method, tol=tol)
             records.append(_replace_size(rec, float(R)))
     return NullitySweep(tuple(float(x) for x in center), method, records,
                         float(network.packing.box.max()), time.perf_counter() - t0)

@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import RegionError, show
+from rigidpts.errors import ParameterError, RegionError, show
 from rigidpts.indexing import inverse_index
 from rigidpts.network import ContactNetwork
 
@@ -35,6 +35,8 @@ __all__ = [
     "Boundary",
     "Region",
     "entry_sizes",
+    "integer_sizes",
+    "resolve_sizes",
     "contact_entry_sizes",
     "contacts_wrap",
     "wrap_index",
@@ -341,3 +343,53 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     nominal = n_c - d * n_g - np.where(whole, d * (d + 1) // 2, 0)
     wraps = whole | (sizes > first_wrap)
     return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
+
+
+def integer_sizes(box: ArrayLike, start: int = 1) -> NDArray[np.float64]:
+    """Every integer size from ``start`` below ``min(L)``, then the whole system ``max(L)``.
+
+    ``box`` may hold the sides of several boxes (a trajectory): the grid then stops below the
+    smallest side and the last size is the largest, the whole system of every box.
+
+    Examples
+    --------
+    >>> integer_sizes([4.5, 4.5]).tolist(), integer_sizes([4.5, 4.5, 5.2, 5.2], 2).tolist()
+    ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0, 4.0, 5.2])
+    """
+    box = np.asarray(box, dtype=float).ravel()
+    grid = np.arange(float(start), np.ceil(box.min()))
+    return np.append(grid, box.max())
+
+
+def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """The sizes of a sweep, and for ``"events"`` the sizes at which each is evaluated.
+
+    ``"all"``: every integer ``1 .. ceil(min(L)) - 1``, then ``max(L)``. ``"events"``: the
+    distinct entry sizes below ``min(L)`` (each record is the region just above its size,
+    evaluated at the next float up), then ``max(L)``. An array is used as given.
+
+    Examples
+    --------
+    >>> from rigidpts.packing import Packing
+    >>> net = ContactNetwork(Packing([[1.0, 1.0], [2.5, 3.0]], [0.5] * 2, [5.0, 5.0]))
+    >>> resolve_sizes(net, "all", (1.0, 1.0))[0].tolist()
+    [1.0, 2.0, 3.0, 4.0, 5.0]
+    """
+    box = network.packing.box
+    if isinstance(sizes, str):
+        if sizes == "all":
+            return integer_sizes(box), None
+        if sizes == "events":
+            g = entry_sizes(network, center)
+            ev = np.unique(g[np.isfinite(g) & (g < box.min())])
+            ev = ev[np.nextafter(ev, np.inf) < box.min()]
+            return (np.append(ev, box.max()),
+                    np.append(np.nextafter(ev, np.inf), box.max()))
+        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}")
+    try:
+        arr = np.asarray(sizes, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}"
+                             ) from None
+    return arr, None

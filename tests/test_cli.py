@@ -91,6 +91,19 @@ def test_nullity_events_gives_the_exact_threshold(traj_file, capsys):
         assert nullity(below, "exact").nullity == 0 < nullity(above, "exact").nullity
 
 
+def test_nullity_numeric_tolerance(traj_file, capsys):
+    base = ["nullity", str(traj_file), "--frame", "0", "--method", "numeric", "--json"]
+    assert main(base) == 0
+    default = _json(capsys)
+    assert main([*base, "--tol", "0.05"]) == 0
+    loose = _json(capsys)
+    assert loose["tol"] == 0.05 and "tol" not in default
+    assert [list(r) for r in loose["records"]] == [RECORD_KEYS] * len(default["records"])
+    assert all(a["nullity"] >= b["nullity"]
+               for a, b in zip(loose["records"], default["records"], strict=True))
+    assert loose["R0"] <= default["R0"]
+
+
 def test_nullity_default_sizes_end_with_whole_system(traj_file, capsys):
     assert main(["nullity", str(traj_file), "--frame", "-1", "--json"]) == 0
     out = _json(capsys)
@@ -126,6 +139,8 @@ def test_nullity_table_output(traj_file, capsys):
     (["--sizes", "0.001", "--center", "0.123", "0.456"], "no size"),
     (["--sizes", "events", "3"], "stands alone"),
     (["--sizes", "events", "--centers-random", "2"], "own sizes"),
+    (["--tol", "1e-3"], "numeric"),
+    (["--method", "numeric", "--tol", "3"], "(0, 1)"),
 ])
 def test_nullity_errors_exit_2(traj_file, capsys, args, needle):
     assert main(["nullity", str(traj_file), "--frame", "0", *args]) == 2

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.errors import RegionError
+from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import METHODS, nullity, sweep_nullity
 from rigidpts.packing import Packing
@@ -350,3 +350,24 @@ def test_unknown_method_is_a_parameter_error(random_network):
 
     with pytest.raises(ParameterError, match="choose one of auto, numeric, exact, generic"):
         sweep_nullity(random_network, [2.0], method="svd")
+
+
+def test_numeric_tolerance_is_an_explicit_relative_option(jammed):
+    """A looser relative tolerance can only raise the numeric nullity; the default agrees
+    with the exact rank; tol is refused for the exact methods and outside (0, 1)."""
+    net = jammed[0]  # N = 40 at dphi = 0.1
+    L = float(net.packing.box.min())
+    sizes = [0.5 * L, 0.7 * L, 0.9 * L]
+    center = net.packing.box / 2
+    exact = [r.nullity for r in sweep_nullity(net, sizes, center, "auto").records]
+    default = [r.nullity for r in sweep_nullity(net, sizes, center, "numeric").records]
+    loose = [r.nullity for r in sweep_nullity(net, sizes, center, "numeric", tol=1e-2).records]
+    assert default == exact
+    assert all(lo >= d for lo, d in zip(loose, default, strict=True))
+    system = build_system(net, sizes[-1], center)
+    sigma = np.linalg.svd(system.A.toarray(), compute_uv=False)
+    assert nullity(system, "numeric", tol=1e-2).nullity == \
+        system.n_contacts - int(np.count_nonzero(sigma > 1e-2 * sigma[0]))
+    for method, tol in (("auto", 1e-3), ("exact", 1e-3), ("numeric", 0.0), ("numeric", 2.0)):
+        with pytest.raises(ParameterError):
+            sweep_nullity(net, sizes, center, method, tol=tol)

@@ -9,7 +9,7 @@ import numpy as np
 
 from rigidpts.cli.common import add_region_args, check_region_args, print_json, print_table
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
-from rigidpts.nullity import integer_sizes
+from rigidpts.region import integer_sizes
 
 __all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "q0_text", "run"]
 

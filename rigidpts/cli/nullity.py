@@ -17,8 +17,9 @@ from rigidpts.cli.common import (
     print_table,
     resolve_center,
 )
-from rigidpts.errors import ParameterError
-from rigidpts.nullity import METHODS, RECORD_KEYS, NullitySweep, integer_sizes, sweep_nullity
+from rigidpts.errors import ParameterError, show
+from rigidpts.nullity import METHODS, RECORD_KEYS, NullitySweep, sweep_nullity
+from rigidpts.region import integer_sizes
 
 __all__ = ["RECORD_KEYS", "METHOD_HELP", "GENERIC_NOTE", "add_parser", "default_sizes",
            "r0_text", "whole_note", "run"]
@@ -46,6 +47,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     " one record per entry size (a grain centre entering the square, where"
                     " A(R) changes), so that R0 is exact, then the whole system")
     p.add_argument("--method", choices=METHODS, default="auto", help=METHOD_HELP)
+    p.add_argument("--tol", type=float, metavar="RTOL",
+                   help="--method numeric only: relative tolerance of the rank, a singular"
+                   " value below RTOL * sigma_1 counts as zero (default max(m, n) * eps,"
+                   " LAPACK's); 0 < RTOL < 1")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the --centers-random centres (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -134,6 +139,9 @@ def run(args: argparse.Namespace) -> int:
 
     check_region_args(args)
     check_seed("--seed", args.seed)
+    if args.tol is not None and (args.method != "numeric" or not 0 < args.tol < 1):
+        raise ParameterError(f"--tol is a relative tolerance in (0, 1) for --method numeric"
+                             f" only (got --tol {show(args.tol)} with --method {args.method})")
     _warm_up(args.method)
     t0 = time.perf_counter()
     packing = load_frame(args.file, args.frame)
@@ -147,10 +155,10 @@ def run(args: argparse.Namespace) -> int:
                                  " --center, or a grid of --sizes with --centers-random")
     if args.centers_random:
         sweeps = sweep_nullity(network, sizes, method=args.method, centers=args.centers_random,
-                               seed=args.seed)
+                               seed=args.seed, tol=args.tol)
     else:
         sweeps = [sweep_nullity(network, sizes, resolve_center(args.center, packing.box),
-                                args.method)]
+                                args.method, tol=args.tol)]
     seconds = time.perf_counter() - t0
     if not args.centers_random:
         out = {"file": args.file, "method": args.method, **_sweep_json(sweeps[0]),
@@ -168,6 +176,8 @@ def run(args: argparse.Namespace) -> int:
                "system_size": float(sweeps[0].system_size), "whole": _whole(sweeps[0])}
     if args.method == "generic":
         out["method_note"] = GENERIC_NOTE
+    if args.tol is not None:
+        out["tol"] = args.tol
     key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds",
                  "records"]
     out = {k: out[k] for k in key_order} | {k: v for k, v in out.items() if k not in key_order}

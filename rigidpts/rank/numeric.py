@@ -201,11 +201,19 @@ def _spectra(a: Any, method: str, split: bool | None, want_v: bool):
     return dense.shape, [(np.arange(dense.shape[1]), *spec, dense.shape)]
 
 
-def _summarize(shape, blocks, tol, gap_threshold, method, t0) -> tuple[RankResult, list[int]]:
+def _summarize(shape, blocks, tol, gap_threshold, method, t0, rtol=None
+               ) -> tuple[RankResult, list[int]]:
     m, n = (int(s) for s in shape)
     allsv = np.sort(np.concatenate([b[1] for b in blocks] + [np.zeros(0)]))[::-1]
     sigma_1 = float(allsv[0]) if len(allsv) else 0.0
-    tol_given = tol is not None
+    if rtol is not None:
+        if tol is not None:
+            raise ValueError("give tol or rtol, not both")
+        if not (np.isfinite(rtol) and rtol >= 0):
+            raise ValueError(f"rtol must be a finite non-negative number, got {rtol!r}")
+        tol = float(rtol) * sigma_1
+    rule = ("rtol * sigma_1" if rtol is not None else "user" if tol is not None
+            else "sigma_1 * max(m, n) * eps")
     tol = default_tolerance(sigma_1, shape) if tol is None else float(tol)
     if not (np.isfinite(tol) and tol >= 0):
         raise ValueError(f"tol must be a finite non-negative number, got {tol!r}")
@@ -230,7 +238,7 @@ def _summarize(shape, blocks, tol, gap_threshold, method, t0) -> tuple[RankResul
     details = {
         "shape": (m, n),
         "tol": tol,
-        "tol_rule": "user" if tol_given else "sigma_1 * max(m, n) * eps",
+        "tol_rule": rule,
         "gap_threshold": float(gap_threshold),
         "noise_band": NOISE_BAND,
         "sigma_1": sigma_1,
@@ -249,6 +257,7 @@ def numeric_rank(
     a: Any,
     *,
     tol: float | None = None,
+    rtol: float | None = None,
     gap_threshold: float = DEFAULT_GAP_THRESHOLD,
     method: Literal["svd", "qr"] = "svd",
     split: bool | None = None,
@@ -262,6 +271,9 @@ def numeric_rank(
     tol : float, optional
         Absolute threshold on singular values; default ``sigma_1 * max(m, n) * eps``
         (:func:`default_tolerance`).
+    rtol : float, optional
+        Instead of ``tol``: the threshold relative to the largest singular value,
+        ``tol = rtol * sigma_1`` (a singular value below ``rtol sigma_1`` counts as zero).
     gap_threshold : float
         ``ambiguous`` is set when ``sigma_r < gap_threshold * tol`` (see module docstring).
     method : {"svd", "qr"}
@@ -293,10 +305,12 @@ def numeric_rank(
     True
     >>> numeric_rank(sp.eye(3, format="csr")).details["n_blocks"]
     3
+    >>> numeric_rank(np.diag([1.0, 1e-4])).rank, numeric_rank(np.diag([1.0, 1e-4]), rtol=1e-3).rank
+    (2, 1)
     """
     t0 = time.perf_counter()
     shape, blocks = _spectra(a, method, split, want_v=False)
-    return _summarize(shape, blocks, tol, gap_threshold, method, t0)[0]
+    return _summarize(shape, blocks, tol, gap_threshold, method, t0, rtol)[0]
 
 
 def null_space(

@@ -62,7 +62,7 @@ _CORR_COLS = (("n_contacts", "int"), ("n_grains", "int"), ("nullity", "int"),
 MEASUREMENTS: dict[str, Measurement] = {
     "nullity": Measurement(
         "nullity", "rigidpts.study.measurements:measure_nullity",
-        "rigidpts.nullity:sweep_nullity", {"method": "auto"},
+        "rigidpts.nullity:sweep_nullity", {"method": "auto", "tol": None},
         {"method": ("auto", "numeric", "exact", "generic")}, _NULLITY_COLS, 2,
         "true nullity dn(R), nominal n - 2m, counts, and R0 exact from entry events"),
     "terms": Measurement(
@@ -143,6 +143,11 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
         out[key] = value
     if name == "correlation":
         out |= _correlation_budget(name, out)
+    if name == "nullity" and out["tol"] is not None:
+        if out["method"] != "numeric" or not out["tol"] < 1:
+            raise StudyError(f"study: measure.nullity.tol: a relative tolerance in (0, 1) for"
+                             f" method = \"numeric\" only, got tol = {show(out['tol'])} with"
+                             f" method = {out['method']!r}")
     return out
 
 
@@ -197,7 +202,7 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     from rigidpts.nullity import sweep_nullity
 
     method = params["method"]
-    sweep = sweep_nullity(network, sizes, center, method)
+    sweep = sweep_nullity(network, sizes, center, method, tol=params.get("tol"))
     box_max = float(network.packing.box.max())
     exact = _exact_thresholds(network, center) if method in ("auto", "exact") else \
         dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \

@@ -180,7 +180,7 @@ def resolve_sizes(sizes: str | list[float], box: Any) -> list[float]:
     >>> resolve_sizes("all", [4.5, 4.5]), resolve_sizes([2, 3], [4.5, 4.5])
     ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0])
     """
-    from rigidpts.nullity import integer_sizes
+    from rigidpts.region import integer_sizes
 
     if sizes == "all":
         return integer_sizes(box).tolist()

@@ -49,7 +49,7 @@ def test_measurement_overrides():
                        "correlation": {"sizes": [5], "steps": 100}}
     spec = parse_spec(data)
     null, corr = spec.measurements
-    assert null.params == {"method": "exact"} and null.n == (60,) and null.centers == 1
+    assert null.params == {"method": "exact", "tol": None} and null.n == (60,) and null.centers == 1
     assert null.sizes == (2.0, 4.0) and corr.sizes == (5.0,) and corr.centers == 3
     assert corr.params["steps"] == 100 and corr.params["seconds"] == 5.0
 
@@ -67,6 +67,9 @@ def test_measurement_overrides():
     ({**base(), "measure": {"magic": {}}}, "magic"),
     ({**base(), "measure": {"nullity": {"method": "svd"}}}, "measure.nullity.method"),
     ({**base(), "measure": {"nullity": {"n": [60]}}}, "measure.nullity.n"),
+    ({**base(), "measure": {"nullity": {"tol": 1e-3}}}, "measure.nullity.tol"),
+    ({**base(), "measure": {"nullity": {"method": "numeric", "tol": 2}}},
+     "measure.nullity.tol"),
     ({**base(), "measure": {"terms": {"check": 1}}}, "measure.terms.check"),
     ({**base(), "measure": {"correlation": {"seconds": -1}}}, "measure.correlation.seconds"),
     ({**base(), "extra": 1}, "top level"),
