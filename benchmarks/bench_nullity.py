@@ -8,7 +8,9 @@ sizes and extrapolated by the sizes' column counts cubed; the table says which.
 
     python benchmarks/bench_nullity.py [--sizes 300 900 3600] [--budget 120]
 
-Writes benchmarks/results/bench_nullity.json.
+Writes benchmarks/results/bench_nullity.json. ``--events`` instead times the events sweep
+(every entry size, exact R0) against the integer sweep, best of ``--repeat`` calls at
+``--centers`` random centres, and writes benchmarks/results/bench_nullity_events.json.
 """
 
 from __future__ import annotations
@@ -111,13 +113,63 @@ def bench_one(n: int, dphi: float, packing, budget: float) -> dict:
     return row
 
 
+def bench_events(n: int, dphi: float, packing, repeat: int, centers: int) -> dict:
+    """The events sweep (every entry size: exact R0) against the integer sweep, both with
+    ``method="auto"``, best of ``repeat`` calls, at ``centers`` seeded random centres."""
+    net = ContactNetwork.from_packing(packing)
+    sweep_nullity(net, "events"), sweep_nullity(net)  # warm-up: kernels, exact separations
+    rows = []
+    for center in np.random.default_rng(0).uniform(0, 1, (centers, 2)) * packing.box:
+        best = {}
+        for sizes in ("all", "events"):
+            best[sizes] = float("inf")
+            for _ in range(repeat):
+                t = time.perf_counter()
+                sweep = sweep_nullity(net, sizes, center)
+                best[sizes] = min(best[sizes], time.perf_counter() - t)
+            best[sizes + "_records"] = len(sweep.records)
+            best[sizes + "_R0"] = sweep.R0
+        best["ratio"] = best["events"] / best["all"]
+        rows.append(best)
+    return {"n": n, "dphi": dphi, "centers": rows,
+            "max_ratio": max(r["ratio"] for r in rows),
+            "median_ratio": float(np.median([r["ratio"] for r in rows]))}
+
+
+def main_events(args) -> None:
+    out = []
+    print(f"{'N':>5} {'dphi':>6} {'records all/events':>19} {'all s':>8} {'events s':>8}"
+          f" {'ratio':>6} {'R0 grid':>8} {'R0 exact':>9}")
+    for n in args.sizes:
+        packings = benchmark_packings(n)
+        for dphi in args.dphi:
+            row = bench_events(n, dphi, packings[dphi], args.repeat, args.centers)
+            out.append(row)
+            for c in row["centers"]:
+                print(f"{n:>5} {dphi:>6} {c['all_records']:>8} / {c['events_records']:<8}"
+                      f" {c['all']:8.4f} {c['events']:8.4f} {c['ratio']:6.2f}"
+                      f" {c['all_R0']:8.4g} {c['events_R0']:9.6g}")
+    print(f"events / integer sweep: max {max(r['max_ratio'] for r in out):.2f} (target <= 3)")
+    path = OUT.with_name("bench_nullity_events.json")
+    path.write_text(json.dumps({"machine": platform.platform(), "repeat": args.repeat,
+                                "rows": out}, indent=1))
+    print(f"wrote {path}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[300, 900, 3600])
     ap.add_argument("--dphi", type=float, nargs="+", default=[0.01, 0.001])
     ap.add_argument("--budget", type=float, default=120.0,
                     help="seconds per method and packing before extrapolating")
+    ap.add_argument("--events", action="store_true",
+                    help="only: events sweep against integer sweep (bench_nullity_events.json)")
+    ap.add_argument("--repeat", type=int, default=5, help="--events: best of this many")
+    ap.add_argument("--centers", type=int, default=3, help="--events: random centres")
     args = ap.parse_args(argv)
+    if args.events:
+        main_events(args)
+        return
     rows = []
     for n in args.sizes:
         packings = benchmark_packings(n)
