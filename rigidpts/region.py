@@ -35,6 +35,7 @@ __all__ = [
     "Boundary",
     "Region",
     "entry_sizes",
+    "grid_sizes",
     "integer_sizes",
     "resolve_sizes",
     "contact_entry_sizes",
@@ -359,6 +360,23 @@ def integer_sizes(box: ArrayLike, start: int = 1) -> NDArray[np.float64]:
     box = np.asarray(box, dtype=float).ravel()
     grid = np.arange(float(start), np.ceil(box.min()))
     return np.append(grid, box.max())
+
+
+def grid_sizes(box: ArrayLike, step: float = 1.0) -> NDArray[np.float64]:
+    """Every multiple of ``step`` below ``min(L)``, then the whole system ``max(L)``
+    (``step = 1``: :func:`integer_sizes`). Multiples are ``k * step`` (no accumulated sums).
+
+    Examples
+    --------
+    >>> grid_sizes([2.2, 2.2], 0.5).tolist()
+    [0.5, 1.0, 1.5, 2.0, 2.2]
+    """
+    box = np.asarray(box, dtype=float).ravel()
+    if not (np.isfinite(step) and step > 0):
+        raise ParameterError(f"step must be a finite number > 0, got {show(step)}")
+    k = np.arange(1, int(np.ceil(box.min() / step)) + 1)
+    grid = k * float(step)
+    return np.append(grid[grid < box.min()], box.max())
 
 
 def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike

@@ -18,6 +18,7 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
 
     [boundaries]
     sizes = "all"                # every integer below min(L), then max(L); or a list
+    step = 1.0                   # the grid of "all": multiples of step below min(L)
     centers = 1                  # per packing: the box centre, then seeded random ones
     center_seed = 0
 
@@ -53,7 +54,7 @@ SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
                  "jamming_tol", "format", "protocol"}
-_BOUNDARY_KEYS = {"sizes", "centers", "center_seed"}
+_BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
 
 
@@ -61,12 +62,13 @@ _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
 class MeasureSpec:
     """One measurement of a study: its name, parameters and the part of the study it covers.
 
-    ``sizes`` is ``"all"`` or a tuple of floats; ``n`` and ``dphi`` are the subsets it runs on.
+    ``sizes`` is ``"all"``, ``{"step": h}`` (the grid of multiples of ``h`` below ``min(L)``,
+    then ``max(L)``) or a tuple of floats; ``n`` and ``dphi`` are the subsets it runs on.
     """
 
     name: str
     params: dict[str, Any]
-    sizes: str | tuple[float, ...]
+    sizes: str | dict[str, float] | tuple[float, ...]
     centers: int
     n: tuple[int, ...]
     dphi: tuple[float, ...]
@@ -81,7 +83,7 @@ class StudySpec:
     seeds: tuple[int, ...]
     large_fraction: float
     dphi: tuple[float, ...]
-    sizes: str | tuple[float, ...] = "all"
+    sizes: str | dict[str, float] | tuple[float, ...] = "all"
     centers: int = 1
     center_seed: int = 0
     size_ratio: float = 1.4
@@ -178,6 +180,8 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
     centers = (_int_list(f"{where}.centers", sel["centers"], 1)[0] if "centers" in sel
                else base["centers"])
     sizes = _sizes(f"{where}.sizes", sel["sizes"]) if "sizes" in sel else base["sizes"]
+    if sizes == "all" and base["step"] != 1.0:
+        sizes = {"step": base["step"]}
     return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi)
 
 
@@ -225,8 +229,11 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         "n": n,
         "dphi": _dphis("packings.dphi", pk["dphi"]),
         "sizes": _sizes("boundaries.sizes", bd.get("sizes", "all")),
+        "step": _positive("boundaries.step", bd.get("step", 1.0)),
         "centers": _int_list("boundaries.centers", bd.get("centers", 1), 1)[0],
     }
+    if "step" in bd and base["sizes"] != "all":
+        _fail("boundaries.step", 'sets the grid of sizes = "all"; give one or the other')
     measure = data.get("measure", {})
     if not isinstance(measure, dict):
         _fail("measure", "must be a table of [measure.NAME] tables")
@@ -240,7 +247,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         seeds=seeds,
         large_fraction=_fraction("packings.large_fraction", pk.get("large_fraction", "1/3")),
         dphi=base["dphi"],
-        sizes=base["sizes"],
+        sizes=({"step": base["step"]} if base["sizes"] == "all" and base["step"] != 1.0
+               else base["sizes"]),
         centers=base["centers"],
         center_seed=_int_list("boundaries.center_seed", bd.get("center_seed", 0), 0)[0],
         size_ratio=_positive("packings.size_ratio", pk.get("size_ratio", 1.4)),
@@ -290,7 +298,7 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
     True
     """
     def plain(v: Any) -> Any:
-        return list(v) if isinstance(v, tuple) else v
+        return list(v) if isinstance(v, tuple) else dict(v) if isinstance(v, dict) else v
 
     return {
         "name": spec.name,

@@ -150,7 +150,8 @@ def measure_tasks(spec: StudySpec, packing: Task) -> list[Task]:
                           "n": n, "seed": seed, "large_fraction": spec.large_fraction,
                           "dphi": d, "frame": spec.dphi.index(d), "center_index": k,
                           "center": c,
-                          "sizes": m.sizes if m.sizes == "all" else list(m.sizes),
+                          "sizes": (m.sizes if isinstance(m.sizes, str | dict)
+                                    else list(m.sizes)),
                           "params": m.params}
                 out.append(Task(task_id(inputs), m.name, inputs, packing.id))
     return out
@@ -172,18 +173,23 @@ def expand(spec: StudySpec) -> tuple[list[Task], list[Task]]:
     return packs, [t for p in packs for t in measure_tasks(spec, p)]
 
 
-def resolve_sizes(sizes: str | list[float], box: Any) -> list[float]:
-    """``"all"``: every integer size below ``min(L)``, then the whole system ``max(L)``.
+def resolve_sizes(sizes: str | dict[str, float] | list[float], box: Any) -> list[float]:
+    """``"all"``: every integer size below ``min(L)``, then the whole system ``max(L)``;
+    ``{"step": h}``: every multiple of ``h`` below ``min(L)``, then ``max(L)``.
 
     Examples
     --------
     >>> resolve_sizes("all", [4.5, 4.5]), resolve_sizes([2, 3], [4.5, 4.5])
     ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0])
+    >>> resolve_sizes({"step": 1.5}, [4.5, 4.5])
+    [1.5, 3.0, 4.5]
     """
-    from rigidpts.region import integer_sizes
+    from rigidpts.region import grid_sizes
 
     if sizes == "all":
-        return integer_sizes(box).tolist()
+        return grid_sizes(box).tolist()
+    if isinstance(sizes, dict):
+        return grid_sizes(box, float(sizes["step"])).tolist()
     return [float(s) for s in sizes]
 
 

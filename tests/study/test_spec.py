@@ -89,3 +89,24 @@ def test_load_spec_errors(tmp_path):
     ok = tmp_path / "mystudy.toml"
     ok.write_text('[packings]\nn = [30]\nseeds = 1\ndphi = [0.01]\n')
     assert load_spec(ok).name == "mystudy"
+
+
+def test_boundaries_step_sets_the_grid_of_every_measurement():
+    from rigidpts.study.tasks import expand, resolve_sizes
+
+    spec = parse_spec({**base(), "boundaries": {"step": 0.5},
+                       "measure": {"nullity": {}, "terms": {"sizes": [3, 4]}}})
+    assert spec.sizes == {"step": 0.5}
+    assert spec.measurement("nullity").sizes == {"step": 0.5}
+    assert spec.measurement("terms").sizes == (3.0, 4.0)
+    _, tasks = expand(spec)
+    null = next(t for t in tasks if t.kind == "nullity")
+    assert null.inputs["sizes"] == {"step": 0.5}
+    assert resolve_sizes(null.inputs["sizes"], [3.2, 3.2]) == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.2]
+    # the default grid keeps the task ids of studies written before step existed
+    plain = parse_spec({**base(), "measure": {"nullity": {}}})
+    assert plain.sizes == "all" and plain.measurement("nullity").sizes == "all"
+    with pytest.raises(ValueError, match=r"boundaries\.step"):
+        parse_spec({**base(), "boundaries": {"step": 0.5, "sizes": [2, 3]}})
+    with pytest.raises(ValueError, match=r"boundaries\.step"):
+        parse_spec({**base(), "boundaries": {"step": -1}})
