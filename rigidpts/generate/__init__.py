@@ -4,7 +4,9 @@ It sits above :mod:`rigidpts.network` (the Newton polish of :mod:`~rigidpts.gene
 uses the contact network), so :mod:`rigidpts.packing` stays the model and its files.
 
 - :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish;
-- :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection, dphi trajectories.
+- :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection, dphi trajectories;
+- :mod:`rigidpts.generate.protocols`: the decompression protocol's own jamming point, and
+  the per-dphi report of both protocols (spread of P, unjammed states).
 """
 
 from rigidpts.generate.fire import MinimizeResult, energy_and_forces, minimize
@@ -16,6 +18,7 @@ from rigidpts.generate.jamming import (
     generate_trajectory,
     random_packing,
 )
+from rigidpts.generate.protocols import protocol_report, refind_jamming
 
 __all__ = [
     "MinimizeResult",
@@ -27,4 +30,6 @@ __all__ = [
     "generate_packing",
     "generate_trajectory",
     "random_packing",
+    "protocol_report",
+    "refind_jamming",
 ]

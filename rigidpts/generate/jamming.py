@@ -13,10 +13,11 @@ Protocol (details and measured numbers in ``docs/generation.md``):
 3. :func:`generate_trajectory` compresses the jammed state at ``phi_hi`` step by step
    to ``phi_J + dphi`` for the dphis in increasing order, every state warm-started from the
    previous one (affinely rescaled) and minimised to ``tol`` (``protocol="compress"``).
-   ``protocol="decompress"`` instead jumps to ``phi_J + max(dphis)`` and decompresses in
-   decreasing order; the large compression rearranges the packing and moves its jamming
-   point (by ~1e-3 at N = 900), so states with dphi below that unjam. That is why
-   compression is the default.
+   ``protocol="decompress"`` instead jumps to ``phi_J + max(dphis)`` (the top state), where
+   the compression has rearranged the packing and moved its jamming point (by ~1e-3, up
+   or down). :func:`~rigidpts.generate.protocols.refind_jamming` finds it again by a gentle
+   decompression of the top state closed by bisection, and the states at
+   ``phi_J' + dphi`` branch off that decompression, so all of them are jammed.
 """
 
 from __future__ import annotations
@@ -30,12 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from rigidpts.errors import ConvergenceError, InvalidPackingError
+from rigidpts.errors import ConvergenceError, InvalidPackingError, ParameterError, show
 from rigidpts.generate.fire import MinimizeResult, minimize
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
 __all__ = [
+    "GenerateParameterError",
     "JammingResult",
     "Trajectory",
     "find_jamming",
@@ -47,7 +49,15 @@ __all__ = [
 SMALL_RADIUS = 0.5
 DPHI_MAX = 0.3
 
+PROTOCOLS = ("compress", "decompress")
+
 ProgressCallback = Callable[[int, int, dict[str, Any]], None]
+
+
+class GenerateParameterError(ParameterError, InvalidPackingError):
+    """A generation argument (``dphis``, ``tol``, ``jamming_tol``, ``protocol``) outside its
+    documented domain: a :class:`~rigidpts.errors.ParameterError`, and also an
+    :class:`~rigidpts.errors.InvalidPackingError`, which is what these checks raised before."""
 
 
 def _check_common(n: int, large_fraction: float, size_ratio: float, aspect: float) -> None:
@@ -66,7 +76,7 @@ def _check_common(n: int, large_fraction: float, size_ratio: float, aspect: floa
 def _check_dphi(dphi: float) -> float:
     d = float(dphi)
     if not (math.isfinite(d) and 0.0 < d <= DPHI_MAX):
-        raise InvalidPackingError(f"dphi must lie in (0, {DPHI_MAX}], got {dphi!r}")
+        raise GenerateParameterError(f"dphi must lie in (0, {DPHI_MAX}], got {show(dphi)}")
     return d
 
 
@@ -132,6 +142,9 @@ class JammingResult:
         Wall time.
     bisections : int
         Number of trial minimisations after the initial quench.
+    chain : tuple of Packing
+        :func:`~rigidpts.generate.protocols.refind_jamming` only (else empty): the jammed
+        states of its decompression, the start state first, phi decreasing.
     """
 
     phi_J: float
@@ -141,6 +154,7 @@ class JammingResult:
     steps: int
     seconds: float
     bisections: int
+    chain: tuple[Packing, ...] = ()
 
 
 def _is_jammed(result: MinimizeResult, decision_tol: float) -> bool:
@@ -202,7 +216,7 @@ def find_jamming(
     """
     _check_common(n, large_fraction, size_ratio, aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
-        raise InvalidPackingError(f"tol must lie in (0, 0.1), got {tol!r}")
+        raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
     start = time.perf_counter()
     opts = {"max_steps": max_steps, "energy_floor": energy_floor}
     steps = 0
@@ -234,6 +248,13 @@ def find_jamming(
         else:
             phi_lo = phi
             verified_lo = True
+    return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials)
+
+
+def _polished(state: Packing, phi_lo: float, phi_hi: float, final_tol: float,
+              opts: dict[str, Any], start: float, steps: int, trials: int,
+              chain: tuple[Packing, ...] = ()) -> JammingResult:
+    """The jammed ``state`` at ``phi_hi`` polished to ``final_tol``, as a JammingResult."""
     final = minimize(state, tol=final_tol, **opts)
     steps += final.steps
     # A pending rearrangement could still unjam the state while it is polished; then the
@@ -244,7 +265,7 @@ def find_jamming(
     packing = best.with_positions(best.positions, phi_J=phi_j, dphi=phi_hi - phi_j,
                                   residual=residual, fire_steps=final.steps)
     return JammingResult(phi_j, phi_lo, phi_hi, packing, steps, time.perf_counter() - start,
-                         trials)
+                         trials, chain)
 
 
 @dataclass(frozen=True, eq=False)
@@ -256,13 +277,18 @@ class Trajectory:
     packings : list of Packing
         In the order of the requested ``dphis``.
     phi_J : float
-        The jamming density the dphis refer to.
+        The jamming density the dphis refer to (``jamming.phi_J``).
     jamming : JammingResult
-        The bisection that produced ``phi_J`` and the initial state.
+        The bisection that produced ``phi_J``: :func:`find_jamming` for ``"compress"``, the
+        re-bisection from the top state for ``"decompress"``.
     results : list of MinimizeResult
         One per packing, same order.
     dphis : list of float
         The requested distances, same order.
+    first_quench : JammingResult or None
+        :func:`find_jamming` of the random quench (``jamming`` itself for ``"compress"``).
+    protocol : str
+        ``"compress"`` or ``"decompress"``.
     """
 
     packings: list[Packing]
@@ -270,6 +296,29 @@ class Trajectory:
     jamming: JammingResult
     results: list[MinimizeResult]
     dphis: list[float] = field(default_factory=list)
+    first_quench: JammingResult | None = None
+    protocol: str = "compress"
+
+
+def _check_trajectory_args(dphis: Sequence[float], tol: float, jamming_tol: float,
+                           protocol: str) -> list[float]:
+    if isinstance(dphis, int | float):
+        raise GenerateParameterError("dphis must be a sequence of floats, not a single number")
+    dlist = [_check_dphi(d) for d in dphis]
+    if not dlist:
+        raise GenerateParameterError("dphis is empty")
+    if not (math.isfinite(tol) and tol > 0):
+        raise GenerateParameterError(f"tol must be positive, got {show(tol)}")
+    if not (math.isfinite(jamming_tol) and 0.0 < jamming_tol < 0.1):
+        raise GenerateParameterError(
+            f"jamming_tol must lie in (0, 0.1), got {show(jamming_tol)}")
+    if min(dlist) < jamming_tol:
+        raise GenerateParameterError(
+            f"dphi={min(dlist):g} is below the phi_J uncertainty jamming_tol={jamming_tol:g}")
+    if protocol not in PROTOCOLS:
+        raise GenerateParameterError(
+            f"protocol must be 'compress' or 'decompress', got {show(protocol)}")
+    return dlist
 
 
 def generate_trajectory(
@@ -291,8 +340,14 @@ def generate_trajectory(
     With ``protocol="compress"`` the jammed state of :func:`find_jamming` is rescaled
     affinely to ``phi_J + min(dphis)`` and minimised; each larger dphi (in increasing
     order) then starts from the previous minimum, rescaled affinely. With
-    ``"decompress"`` the order is reversed, starting from the jammed state compressed to
-    ``phi_J + max(dphis)``; this can unjam the smallest dphis (see the module docstring).
+    ``"decompress"`` that state is compressed to ``phi_J + max(dphis)`` and minimised (the
+    *top state*). The jump moves the jamming point, so it is found again from the top state,
+    ``phi_J' = refind_jamming(top).phi_J``: a gentle decompression (each jammed trial the
+    warm start of the next) closed by bisection to ``|phi_hi - phi_lo| <= jamming_tol``.
+    The states are then made at ``phi_J' + dphi`` in decreasing order, each by rescaling the
+    state of that decompression chain just above it (``branch_source``) and minimising, so
+    each lies on the very path whose jamming point is ``phi_J'``. See
+    ``docs/generation.md`` for why not from the previous state.
 
     Parameters
     ----------
@@ -305,30 +360,37 @@ def generate_trajectory(
         ``2e-16 L / dphi`` for box side L) may exceed it; the state is then returned with
         ``converged=False`` and its honest residual.
     progress : callable, optional
-        Called as ``progress(i, total, info)`` after the phi_J search (``i = 1``) and after
-        each state (``i = 2 .. total``), ``total = len(set(dphis)) + 1``. ``info`` has
-        ``stage`` ("jamming" or "state"), ``phi``, ``dphi``, ``phi_J``, ``residual``,
-        ``pressure``, ``steps`` and ``seconds``.
+        Called as ``progress(i, total, info)`` after the phi_J search (``i = 1``; for
+        ``"decompress"`` after the re-bisection) and after each state (``i = 2 .. total``),
+        ``total = len(set(dphis)) + 1``. ``info`` has ``stage`` ("jamming" or "state"),
+        ``phi``, ``dphi``, ``phi_J``, ``residual``, ``pressure``, ``steps`` and ``seconds``.
     jamming_tol : float
-        Bisection tolerance passed to :func:`find_jamming`.
+        Bisection tolerance of :func:`find_jamming` (and of the re-bisection), in (0, 0.1).
     max_steps : int
         FIRE budget per state.
     protocol : {"compress", "decompress"}
-        Order in which the states are visited.
+        Order in which the states are visited, and which jamming point they refer to.
 
     Returns
     -------
     Trajectory
-        Every packing's metadata holds ``phi_J``, ``dphi``, ``seed``, ``k``,
-        ``large_fraction``, ``size_ratio``, ``aspect``, ``residual``, ``fire_steps``,
-        ``converged``, ``pressure`` and ``jammed`` (False if the state unjammed, i.e. lost
-        all load-bearing contacts; a warning is issued too).
+        Every packing's metadata holds ``phi_J`` (the reference of ``dphi``),
+        ``phi_J_first_quench`` (:func:`find_jamming`'s; equal to ``phi_J`` for
+        ``"compress"``), ``dphi`` (nominal), ``dphi_realised`` (``phi - phi_J``),
+        ``protocol``, ``seed``, ``k``, ``large_fraction``, ``size_ratio``, ``aspect``,
+        ``residual``, ``fire_steps``, ``converged``, ``pressure`` and ``jammed`` (``P > 0``,
+        ``n_contacts >= 2(N'-1)+1`` and energy left; if False a warning is issued too).
 
     Raises
     ------
+    GenerateParameterError
+        (a ``ParameterError`` and an ``InvalidPackingError``) Empty ``dphis``, a dphi
+        outside (0, 0.3] or below ``jamming_tol``, ``tol <= 0``, ``jamming_tol`` outside
+        (0, 0.1), an unknown ``protocol``.
     InvalidPackingError
-        Empty ``dphis``, a dphi outside (0, 0.3] or below ``jamming_tol``, an unknown
-        ``protocol``, or bad ``n`` etc.
+        Bad ``n``, ``large_fraction``, ``size_ratio`` or ``aspect``.
+    ConvergenceError
+        As :func:`find_jamming`; for ``"decompress"`` also if the top state is not jammed.
 
     Examples
     --------
@@ -339,31 +401,28 @@ def generate_trajectory(
     True
     """
     _check_common(n, large_fraction, size_ratio, aspect)
-    if isinstance(dphis, int | float):
-        raise InvalidPackingError("dphis must be a sequence of floats, not a single number")
-    dlist = [_check_dphi(d) for d in dphis]
-    if not dlist:
-        raise InvalidPackingError("dphis is empty")
-    if not (math.isfinite(tol) and tol > 0):
-        raise InvalidPackingError(f"tol must be positive, got {tol!r}")
-    if min(dlist) < jamming_tol:
-        raise InvalidPackingError(
-            f"dphi={min(dlist):g} is below the phi_J uncertainty jamming_tol={jamming_tol:g}")
-    if protocol not in ("compress", "decompress"):
-        raise InvalidPackingError(
-            f"protocol must be 'compress' or 'decompress', got {protocol!r}")
+    dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
     unique = sorted(set(dlist), reverse=protocol == "decompress")
     total = len(unique) + 1
-    jam = find_jamming(n, seed, large_fraction, tol=jamming_tol, size_ratio=size_ratio,
-                       aspect=aspect, max_steps=max_steps)
+    first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
+                               size_ratio=size_ratio, aspect=aspect, max_steps=max_steps)
+    state = first.packing
+    if protocol == "decompress":
+        from rigidpts.generate.protocols import branch_source, refind_jamming
+
+        top = minimize(state.scaled_to_phi(first.phi_J + unique[0]), tol=tol,
+                       max_steps=max_steps)
+        jam = refind_jamming(top.packing, tol=jamming_tol, max_steps=max_steps)
     phi_j = jam.phi_J
     if progress is not None:
         progress(1, total, {"stage": "jamming", "phi": jam.phi_hi, "dphi": None,
-                            "phi_J": phi_j, "residual": jam.packing.metadata["residual"],
+                            "phi_J": phi_j, "phi_J_first_quench": first.phi_J,
+                            "residual": jam.packing.metadata["residual"],
                             "pressure": None, "steps": jam.steps, "seconds": jam.seconds})
-    state = jam.packing
     by_dphi: dict[float, tuple[Packing, MinimizeResult]] = {}
     for idx, d in enumerate(unique):
+        if protocol == "decompress":  # branch off the decompression chain just above
+            state = branch_source(jam.chain, phi_j + d)
         res = minimize(state.scaled_to_phi(phi_j + d), tol=tol, max_steps=max_steps)
         net = ContactNetwork.from_packing(res.packing)
         pressure = net.pressure
@@ -373,7 +432,8 @@ def generate_trajectory(
             warnings.warn(f"state at dphi={d:g} (n={n}, seed={seed}, {protocol}) is not "
                           f"jammed: P={pressure:.3g}, {net.n_contacts} contacts",
                           RuntimeWarning, stacklevel=2)
-        meta = {"phi_J": phi_j, "dphi": d, "seed": seed, "k": res.packing.k,
+        meta = {"phi_J": phi_j, "phi_J_first_quench": first.phi_J, "dphi": d,
+                "dphi_realised": res.packing.phi - phi_j, "seed": seed, "k": res.packing.k,
                 "large_fraction": float(large_fraction), "size_ratio": float(size_ratio),
                 "aspect": float(aspect), "residual": res.residual, "fire_steps": res.steps,
                 "converged": res.converged, "pressure": pressure, "jammed": bool(jammed),
@@ -387,7 +447,7 @@ def generate_trajectory(
                                       "pressure": pressure, "steps": res.steps,
                                       "seconds": res.seconds})
     return Trajectory([by_dphi[d][0] for d in dlist], phi_j, jam,
-                      [by_dphi[d][1] for d in dlist], dlist)
+                      [by_dphi[d][1] for d in dlist], dlist, first, protocol)
 
 
 def generate_packing(

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rigidpts.errors import InvalidPackingError, RigidptsError
+from rigidpts.errors import InvalidPackingError, ParameterError, RigidptsError
 from rigidpts.generate import (
     find_jamming,
     generate_packing,
@@ -17,8 +17,8 @@ from rigidpts.generate import (
 from rigidpts.generate.fire import _floor_force
 from rigidpts.network import ContactNetwork
 
-META_KEYS = {"phi_J", "dphi", "seed", "k", "large_fraction", "residual", "fire_steps"}
-
+META_KEYS = {"phi_J", "dphi", "seed", "k", "large_fraction", "residual", "fire_steps",
+             "phi_J_first_quench", "dphi_realised", "protocol", "jammed", "pressure"}
 
 def _residual_limit(p) -> float:
     """tol = 1e-12, or 3x the float64 floor estimate where that is larger."""
@@ -114,6 +114,16 @@ def test_trajectory_order_and_metadata(trajectory):
         assert p.metadata["jammed"] is True
 
 
+def test_compress_metadata_refers_to_the_first_quench(trajectory):
+    assert trajectory.protocol == "compress" and trajectory.first_quench is trajectory.jamming
+    for p in trajectory.packings:
+        m = p.metadata
+        assert m["protocol"] == "compress"
+        assert m["phi_J_first_quench"] == m["phi_J"] == trajectory.phi_J
+        assert m["dphi_realised"] == p.phi - m["phi_J"]
+        assert abs(m["dphi_realised"] - m["dphi"]) <= 1e-12
+
+
 def test_trajectory_states_are_jammed_and_balanced(trajectory):
     for p in trajectory.packings:
         net = ContactNetwork.from_packing(p)
@@ -169,27 +179,50 @@ def test_decompress_protocol_runs_in_reverse():
                             protocol="decompress")
     assert [p.metadata["protocol"] for p in t.packings] == ["decompress"] * 2
     assert [p.metadata["dphi"] for p in t.packings] == [0.001, 0.05]
-    assert ContactNetwork.from_packing(t.packings[1]).pressure > 0
+    assert all(ContactNetwork.from_packing(p).pressure > 0 for p in t.packings)
+    assert t.protocol == "decompress" and t.first_quench is not t.jamming
 
 
 @pytest.mark.parametrize("dphis", [[0.0], [-0.01], [0.31], [math.nan], [], [math.inf]])
-def test_trajectory_bad_dphi(dphis):
-    with pytest.raises(InvalidPackingError):
-        generate_trajectory(16, dphis, seed=0)
+@pytest.mark.parametrize("protocol", ["compress", "decompress"])
+def test_trajectory_bad_dphi(dphis, protocol):
+    # a ParameterError, and still an InvalidPackingError as before
+    with pytest.raises(ParameterError) as info:
+        generate_trajectory(16, dphis, seed=0, protocol=protocol)
+    assert isinstance(info.value, InvalidPackingError)
 
 
-@pytest.mark.parametrize("kwargs", [{"n": 1}, {"n": 3.0}, {"protocol": "anneal"},
-                                    {"tol": -1.0}, {"dphis": 0.01}, {"dphis": [1e-8]}])
-def test_trajectory_bad_arguments(kwargs):
+@pytest.mark.parametrize("kwargs", [{"protocol": "anneal"}, {"protocol": None},
+                                    {"tol": -1.0}, {"tol": math.nan}, {"dphis": 0.01},
+                                    {"dphis": [1e-8]}, {"jamming_tol": 0.0},
+                                    {"jamming_tol": 0.5},
+                                    {"dphis": [1e-6], "jamming_tol": 1e-5,
+                                     "protocol": "decompress"}])
+def test_trajectory_bad_arguments_are_parameter_errors(kwargs):
+    args = {"n": 16, "dphis": [0.01], "seed": 0, **kwargs}
+    with pytest.raises(ParameterError) as info:
+        generate_trajectory(**args)
+    assert isinstance(info.value, InvalidPackingError)
+
+
+def test_protocol_error_names_the_value():
+    with pytest.raises(ParameterError, match="'anneal'"):
+        generate_trajectory(16, [0.01], seed=0, protocol="anneal")
+
+
+@pytest.mark.parametrize("kwargs", [{"n": 1}, {"n": 3.0}, {"large_fraction": 2.0}])
+def test_trajectory_bad_packing_arguments(kwargs):
     args = {"n": 16, "dphis": [0.01], "seed": 0, **kwargs}
     with pytest.raises(InvalidPackingError):
         generate_trajectory(**args)
 
 
 def test_generate_packing_bad_dphi():
-    with pytest.raises(InvalidPackingError, match="dphi"):
+    with pytest.raises(ParameterError, match="dphi"):
         generate_packing(16, 0.5, seed=0)
-    with pytest.raises(ValueError):  # InvalidPackingError is a ValueError
+    with pytest.raises(InvalidPackingError):  # still caught as before
+        generate_packing(16, 0.0, seed=0)
+    with pytest.raises(ValueError):
         generate_packing(16, 0.0, seed=0)
 
 
