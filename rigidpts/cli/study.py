@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 from rigidpts.cli.common import (
     check_count,
@@ -77,6 +78,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     rep.add_argument("--boot", type=int, default=1000,
                      help="bootstrap resamples of the power-law fits (default 1000)")
     rep.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    ch = rep.add_argument_group("analysis choices (rigidpts.scaling.choices; default: the "
+                                "baseline)")
+    ch.add_argument("--choices", choices=("baseline", "paper"), default="baseline",
+                    help="start from rigidpts' baseline or the paper's combination (grid "
+                    "R0, saturation 0.9, decompress); the flags below change it")
+    ch.add_argument("--r0", choices=("exact", "grid"),
+                    help="R0 from entry events (exact) or the first grid size with dn > 0")
+    ch.add_argument("--x", choices=("pressure", "dphi"), help="x-axis of the nu fit")
+    ch.add_argument("--average", choices=("dphi", "pressure_bins", "states"),
+                    help="points of the fit: fixed dphi, logarithmic bins, every state")
+    ch.add_argument("--bins", type=int, help="bins of --average pressure_bins (default 12)")
+    ch.add_argument("--max-saturated", type=float, metavar="F",
+                    help="leave out a point where more than this fraction of sweeps has "
+                    "R0 = L (baseline 0.5)")
+    ch.add_argument("--centers", choices=("all", "first"),
+                    help="every sweep's centre, or the box centre only")
+    ch.add_argument("--mu-sizes", nargs=2, metavar=("RMIN", "RMAX"),
+                    help="window in R of gamma's slope (RMAX 'L': up to the box)")
+    ch.add_argument("--mu-pressure", nargs=2, metavar=("PMIN", "PMAX"),
+                    help="<P>_g range of the mu fit ('-' for no limit)")
+    ch.add_argument("--protocol", choices=("compress", "decompress"),
+                    help="the packings to analyse (default the study's first)")
+    ch.add_argument("--no-systematics", action="store_true",
+                    help="skip the table of one-at-a-time changes")
     rep.set_defaults(func=report_cmd)
     p.set_defaults(func=run)
 
@@ -144,7 +169,8 @@ def report_cmd(args: argparse.Namespace) -> int:
     check_seed("--seed", args.seed)
     if args.figures:
         check_output(args.figures, "--figures", directory=True)
-    an = analyze(args.dir, n_boot=args.boot, seed=args.seed)
+    an = analyze(args.dir, choices=_choices(args), n_boot=args.boot, seed=args.seed,
+                 systematics=not args.no_systematics)
     if args.figures:
         paths = write_report(an, args.figures)
         if not args.json:
@@ -154,3 +180,30 @@ def report_cmd(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(report_markdown(an))
     return 0
+
+
+def _choices(args: argparse.Namespace) -> Any:
+    """The :class:`~rigidpts.scaling.choices.Choices` of the report flags."""
+    from rigidpts.errors import ParameterError
+    from rigidpts.scaling.choices import BASELINE, PAPER_CHOICES
+
+    def number(flag: str, text: str, none: str) -> float | None:
+        if text == none:
+            return None
+        try:
+            return float(text)
+        except ValueError:
+            raise ParameterError(f"{flag}: expected a number or {none!r}, got {text!r}"
+                                 ) from None
+
+    ch = PAPER_CHOICES if args.choices == "paper" else BASELINE
+    kw: dict[str, Any] = {k: getattr(args, k) for k in ("r0", "x", "average", "bins",
+                                                         "max_saturated", "centers",
+                                                         "protocol")
+                          if getattr(args, k) is not None}
+    if args.mu_sizes:
+        kw["mu_sizes"] = (number("--mu-sizes", args.mu_sizes[0], "-") or 0.0,
+                          number("--mu-sizes", args.mu_sizes[1], "L"))
+    if args.mu_pressure:
+        kw["mu_pressure"] = tuple(number("--mu-pressure", t, "-") for t in args.mu_pressure)
+    return ch.changed(**kw)

@@ -5,10 +5,14 @@ finite-size scaling collapse, and the report that sets every exponent beside the
   stretched exponential ``G(y) = G0 exp(-(b/y)^alpha)``;
 - :mod:`rigidpts.scaling.collapse`: the collapse measure ``Q(nu)`` and its minimum;
 - :mod:`rigidpts.scaling.data`: store tables to ensemble arrays (R0, gamma, C(R));
+- :mod:`rigidpts.scaling.choices`: the analysis choices (R0 exact or grid, x-axis,
+  averaging, saturation rule, window of mu) and the fits under them;
+- :mod:`rigidpts.scaling.systematics`: the table of exponents under each choice;
 - :mod:`rigidpts.scaling.report`: :func:`analyze` a store, the JSON / Markdown report;
 - :mod:`rigidpts.scaling.figures`: the figures (PNG and PDF).
 """
 
+from rigidpts.scaling.choices import BASELINE, PAPER_CHOICES, Choices
 from rigidpts.scaling.collapse import CollapseResult, Curve, collapse_quality, fss_exponent
 from rigidpts.scaling.fits import (
     ExponentFit,
@@ -23,7 +27,10 @@ from rigidpts.scaling.fits import (
 from rigidpts.scaling.report import PAPER, Analysis, analyze, report_json, write_report
 
 __all__ = [
+    "BASELINE",
     "PAPER",
+    "PAPER_CHOICES",
+    "Choices",
     "Analysis",
     "CollapseResult",
     "Curve",

@@ -15,33 +15,103 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["load_tables", "sweep_lengths", "per_packing", "pivot", "gamma_slopes",
+__all__ = ["load_tables", "events_on_grid", "sweep_lengths", "per_packing", "pivot", "gamma_slopes",
            "packing_observable", "correlation_points", "counting_model", "KEYS"]
 
 KEYS = ["n", "seed", "dphi"]
 """A packing state: system size, trajectory seed, distance to jamming."""
 
 
-def load_tables(out: str | Path) -> tuple[Any, dict[str, Any]]:
+def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict[str, Any]]:
     """The study spec of a store and its tables as DataFrames (this study's tasks only).
 
-    Tables with no rows are left out of the dict.
+    Every table gains ``protocol`` (of its trajectory) and the measurement tables
+    ``events`` (the rows are entry sizes, ``sizes = "events"``) and, when the packing table
+    is there, ``dphi_realised = phi - phi_J`` (``phi_J`` of the row's own trajectory).
+    ``protocol`` keeps the tasks of that preparation only (default: every protocol; the
+    analysis takes the study's first). Tables with no rows are left out of the dict.
     """
+    from rigidpts.errors import ParameterError
     from rigidpts.study.runner import load_study, table_of
     from rigidpts.study.store import read_frame
     from rigidpts.study.tasks import expand
 
     spec = load_study(out)
+    if protocol is not None and protocol not in spec.protocols:
+        raise ParameterError(f"protocol {protocol!r} is not in this study (it has "
+                             f"{', '.join(spec.protocols)})")
     packs, meas = expand(spec)
+    proto = {t.id: t.inputs["protocol"] for t in packs}
+    keep = {t.id for t in packs if protocol is None or proto[t.id] == protocol}
+    events = {t.id for t in meas if t.inputs["sizes"] == "events"}
     ids: dict[str, set[str]] = {}
     for t in packs + meas:
-        ids.setdefault(table_of(t), set()).add(t.id)
+        if (t.depends or t.id) in keep:
+            ids.setdefault(table_of(t), set()).add(t.id)
     tables = {}
     for kind, want in ids.items():
         df = read_frame(out, kind, want)
         if len(df):
+            df["protocol"] = df["packing_id"].map(proto)
+            if kind != "packing":
+                df["events"] = df["task_id"].isin(events)
             tables[kind] = df
+    if "packing" in tables:
+        phi_j = tables["packing"].groupby("packing_id")["phi_J"].first()
+        for kind, df in tables.items():
+            if kind != "packing":
+                df["dphi_realised"] = df["phi"] - df["packing_id"].map(phi_j)
     return spec, tables
+
+
+def events_on_grid(nullity: Any, step: float = 1.0) -> Any:
+    """Rows of ``sizes = "events"`` sweeps as the rows of a grid sweep (other rows as they
+    are): the multiples of ``step`` below the box, then the whole system.
+
+    Exact, not an interpolation: the square of side ``R`` holds the grains whose entry size
+    is below ``R``, which is the region of the last event below ``R``; below the first event
+    the square is empty (every count 0).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> ev = pd.DataFrame({"n": 30, "seed": 1, "dphi": 0.01, "center_index": 0,
+    ...     "box_max": 4.5, "events": True, "size": [0.7, 2.0, 2.6, 4.5],
+    ...     "whole": [False, False, False, True], "wraps": False,
+    ...     "nullity": [0, 0, 1, 5], "nominal_nullity": [-2, -3, -1, 4]})
+    >>> g = events_on_grid(ev)
+    >>> g["size"].tolist(), g["nullity"].tolist(), g["nominal_nullity"].tolist()
+    ([1.0, 2.0, 3.0, 4.0, 4.5], [0, 0, 1, 1, 5], [-2, -2, -1, -1, 4])
+    >>> events_on_grid(ev, step=0.5)["nominal_nullity"].tolist()[:2]   # R = 0.5: empty
+    [0, -2]
+    """
+    import pandas as pd
+
+    if "events" not in nullity.columns or not nullity["events"].any():
+        return nullity
+    counts = [c for c in ("n_contacts", "n_grains", "n_interior", "nominal_nullity",
+                          "nullity") if c in nullity.columns]
+    keys = [*KEYS, "center_index"]
+    parts = [nullity[~nullity["events"]]]
+    for _, sw in nullity[nullity["events"]].groupby(keys, sort=False):
+        sw = sw.sort_values("size")
+        part = sw[~sw["whole"]]
+        box = float(sw["box_max"].iloc[0])
+        grid = step * np.arange(1, int(np.ceil(box / step - 1e-12)))
+        grid = grid[grid < box]
+        # the last event strictly below R: the square of side R holds exactly those grains
+        k = np.searchsorted(part["size"].to_numpy(), grid, side="left") - 1
+        rows = part.iloc[np.maximum(k, 0)].reset_index(drop=True)
+        rows["size"] = grid
+        empty = k < 0
+        if empty.any():
+            rows.loc[rows.index[empty], counts] = 0
+            rows.loc[rows.index[empty], "wraps"] = False
+        parts.append(rows)
+        parts.append(sw[sw["whole"]])
+    out = pd.concat(parts, ignore_index=True)
+    out["events"] = False
+    return out
 
 
 def sweep_lengths(nullity: Any) -> Any:
@@ -52,7 +122,9 @@ def sweep_lengths(nullity: Any) -> Any:
     the system size: saturated, or the region at ``R0`` already wraps around the periodic
     box (the paper's ``R0 = L``, left out of the fit); likewise ``*_nominal``. When the table
     has the exact thresholds of the entry-event pass (``R0_exact``, the nullity
-    measurement's schema 2), ``R0`` is that float and ``R0_grid`` the grid's value.
+    measurement's schema 2), ``R0`` is that float; ``R0_grid``, ``at_system_grid`` and
+    ``saturated_grid`` are always the values from the rows' own sizes (likewise
+    ``*_nominal_grid``).
 
     Examples
     --------
@@ -67,8 +139,9 @@ def sweep_lengths(nullity: Any) -> Any:
     (2.0, 5.5, False, True)
     """
     keys = [*KEYS, "center_index"]
-    out = nullity.groupby(keys, sort=True).agg(pressure=("pressure", "first"),
-                                               box_max=("box_max", "first"))
+    first_of = {c: (c, "first") for c in ("pressure", "box_max", "dphi_realised")
+                if c in nullity.columns}
+    out = nullity.groupby(keys, sort=True).agg(**first_of)
     for col, suffix in (("nullity", ""), ("nominal_nullity", "_nominal")):
         hits = nullity[nullity[col] > 0].sort_values("size")
         first = hits.groupby(keys)[["size", "wraps"]].first().reindex(out.index)
@@ -77,12 +150,13 @@ def sweep_lengths(nullity: Any) -> Any:
         # the first region with dn > 0 already reaches round the box: R0 is set by L
         out["at_system" + suffix] = out["saturated" + suffix] | \
             first["wraps"].fillna(True).astype(bool)
+        for c in ("R0", "at_system", "saturated"):  # the rows' own values, kept
+            out[c + suffix + "_grid"] = out[c + suffix]
         exact_col = "R0" + suffix + "_exact"
         if exact_col in nullity.columns:
             exact = nullity.groupby(keys)[[exact_col, exact_col + "_at_system"]].first()
             exact = exact.reindex(out.index)
             ok = exact[exact_col].notna()
-            out["R0" + suffix + "_grid"] = out["R0" + suffix]
             out.loc[ok, "R0" + suffix] = exact.loc[ok, exact_col]
             out.loc[ok, "at_system" + suffix] = \
                 exact.loc[ok, exact_col + "_at_system"].astype(bool)
@@ -94,9 +168,11 @@ def sweep_lengths(nullity: Any) -> Any:
 def per_packing(lengths: Any) -> Any:
     """Centre averages per packing state: ``R0``, ``R0_nominal``, the fractions of sweeps at
     the system size, and the pressure."""
-    agg = {"R0": "mean", "R0_nominal": "mean", "at_system": "mean",
-           "at_system_nominal": "mean", "saturated": "mean", "pressure": "first",
-           "box_max": "first", "center_index": "count"}
+    agg = {c: "mean" for c in lengths.columns
+           if c.startswith(("R0", "at_system", "saturated"))}
+    agg |= {"pressure": "first", "box_max": "first", "center_index": "count"}
+    if "dphi_realised" in lengths.columns:
+        agg["dphi_realised"] = "first"
     out = lengths.groupby(KEYS, sort=True).agg(agg).reset_index()
     return out.rename(columns={"center_index": "centers"})
 
@@ -133,11 +209,13 @@ def packing_observable(packing: Any, n: int, column: str) -> tuple[NDArray, NDAr
     return d, P, Y
 
 
-def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0) -> dict[str, Any]:
+def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0,
+                 r_max: float | None = None) -> dict[str, Any]:
     """Net correction ``gamma(R) = dn - dn_nom`` and its linear slope in ``R`` per packing.
 
     Per packing state, ``gamma`` is averaged over centres at each size below the box; the
-    slope is the least-squares slope over the sizes ``R >= r_min`` common to every packing
+    slope is the least-squares slope over the sizes ``r_min <= R <= r_max`` (no upper
+    limit if ``r_max`` is None) common to every packing
     of this ``n`` at which no region wraps around the periodic box (near ``R = L`` the
     counts change form and ``gamma`` drops). On a common grid the slope of the average is
     the average of the slopes, so the geometry average of the slopes is the slope of
@@ -155,7 +233,8 @@ def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0) -> dict[str, Any]:
     per_size = g.groupby("size").agg(seeds=("seed", "nunique"), wraps=("wraps", "max"))
     n_seeds = g["seed"].nunique()
     sizes = np.array(sorted(s for s, r in per_size.iterrows()
-                            if r["seeds"] == n_seeds and not r["wraps"] and s >= r_min))
+                            if r["seeds"] == n_seeds and not r["wraps"] and s >= r_min
+                            and (r_max is None or s <= r_max)))
     seeds = np.array(sorted(g["seed"].unique()))
     dphis = np.array(sorted(g["dphi"].unique()))
     gamma = np.full((len(seeds), len(dphis), len(sizes)), np.nan)

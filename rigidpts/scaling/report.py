@@ -10,6 +10,9 @@ Rules (the paper's, made explicit):
 - ``nu``: slope of ``ln <R0>_g`` against ``ln <P>_g`` at one N, leaving out the dphis at
   which more than half of the sweeps have ``R0`` at the system size (no sub-region with
   ``dn > 0``); ``nu_with_saturated`` keeps them. Likewise ``nu_nominal`` from ``R0_nom``.
+  Each of these choices is a field of :class:`~rigidpts.scaling.choices.Choices`, and the
+  report's systematics table (:mod:`rigidpts.scaling.systematics`) changes them one at a
+  time.
 - ``nu_fss`` / ``nu_nominal_fss``: the minimum of the collapse quality (all points, all N).
 - ``dz_exponent``: ``<dz>_g ~ <P>_g^e`` at one N.
 - ``mu``: the slope in R of ``<gamma>_g = <dn - dn_nom>_g`` (sizes ``R >= 2`` at which no
@@ -32,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from rigidpts.scaling import data as D
+from rigidpts.scaling.choices import BASELINE, Choices, mu_exponent, r0_exponent
 from rigidpts.scaling.collapse import fss_exponent
 from rigidpts.scaling.fits import bootstrap_indices, exponent_fit, geometry_average, stretched_fit
 from rigidpts.serialize import to_jsonable
@@ -39,7 +43,7 @@ from rigidpts.serialize import to_jsonable
 __all__ = ["PAPER", "OURS", "Analysis", "analyze", "report_json", "report_markdown",
            "write_report", "MAX_SATURATED"]
 
-MAX_SATURATED = 0.5
+MAX_SATURATED = BASELINE.max_saturated
 """A dphi enters ``nu`` only if at most this fraction of its sweeps has R0 = L."""
 
 PAPER: dict[str, tuple[float | None, float | None, str]] = {
@@ -101,6 +105,10 @@ class Analysis:
     correlation: dict[int, dict[str, Any]] = field(default_factory=dict, repr=False)
     model: dict[int, Any] = field(default_factory=dict, repr=False)
     headline_n: int | None = None
+    choices: Choices = BASELINE
+    protocol: str = "compress"
+    systematics: list[dict[str, Any]] = field(default_factory=list)
+    mu_windows: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _quantity(name: str, value: float | None = None, lo: float | None = None,
@@ -128,15 +136,29 @@ def _absent(names: list[str], reason: str) -> list[dict[str, Any]]:
     return [_quantity(n, reason=reason) for n in names]
 
 
-def analyze(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
-            max_saturated: float = MAX_SATURATED) -> Analysis:
-    """Run every analysis the store's measurements allow (see the module docstring)."""
+def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 1000,
+            seed: int = 0, max_saturated: float | None = None,
+            systematics: bool = True) -> Analysis:
+    """Run every analysis the store's measurements allow (see the module docstring).
+
+    ``choices`` (default :data:`~rigidpts.scaling.choices.BASELINE`) sets how ``R0`` is
+    read, averaged and fitted; ``max_saturated`` overrides its saturation rule.
+    ``systematics`` adds the table of nu, nu_nominal and mu under each choice changed one
+    at a time (:func:`rigidpts.scaling.systematics.systematics`).
+    """
     from rigidpts.study.runner import study_status
 
+    choices = BASELINE if choices is None else choices
+    if max_saturated is not None:
+        choices = choices.changed(max_saturated=max_saturated)
+    from rigidpts.study.runner import load_study
+
     status = study_status(out)
-    spec, tables = D.load_tables(out)
+    protocol = choices.protocol or load_study(out).protocol  # one preparation at a time
+    spec, tables = D.load_tables(out, protocol)
+    tables = select_tables(tables, choices)
     an = Analysis(spec.name, str(out), status["rows"], status["tasks_done"],
-                  status["tasks_total"], tables=tables)
+                  status["tasks_total"], tables=tables, choices=choices, protocol=protocol)
     qs = an.quantities
     pk = tables.get("packing")
     null = tables.get("nullity")
@@ -147,7 +169,7 @@ def analyze(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
                        "mu", "dn_nominal_a", "dn_nominal_b"],
                       "no nullity rows in the store ([measure.nullity] not run)")
     else:
-        _lengths(an, null, ns, n_boot, seed, max_saturated)
+        _lengths(an, null, ns, n_boot, seed)
         _gamma(an, null, ns, n_boot, seed)
         _dn_quadratic(an, null, n_boot, seed)
         an.model[an.headline_n] = D.counting_model(null, an.headline_n)
@@ -164,41 +186,59 @@ def analyze(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
         qs += [_quantity(f"dz_exponent[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
                for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "dz"]
     _correlation(an, tables.get("correlation"), null, n_boot, seed)
+    if systematics and null is not None:
+        from rigidpts.scaling.systematics import mu_windows
+        from rigidpts.scaling.systematics import systematics as table
+
+        an.systematics = table(out, n=an.headline_n, base=choices, n_boot=n_boot,
+                               seed=seed)
+        an.mu_windows = mu_windows(null, an.headline_n, choices, n_boot=n_boot, seed=seed)
     return an
 
 
-def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int,
-             max_saturated: float) -> None:
+def select_tables(tables: dict[str, Any], choices: Choices) -> dict[str, Any]:
+    """The tables as ``choices`` reads them: event sweeps on the integer grid, and only the
+    box centre's sweeps with ``centers = "first"``."""
+    out = dict(tables)
+    if "nullity" in out:
+        out["nullity"] = D.events_on_grid(out["nullity"])
+    if choices.centers == "first":
+        for kind, df in out.items():
+            if kind != "packing" and "center_index" in df.columns:
+                out[kind] = df[df["center_index"] == 0]
+    return out
+
+
+def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> None:
+    ch = an.choices
     an.lengths = D.sweep_lengths(null)
     an.packing_avg = D.per_packing(an.lengths)
     avg = an.packing_avg
     qs = an.quantities
     per_n: list[dict[str, Any]] = []
     fss_data: dict[str, list] = {"R0": [], "R0_nominal": []}
+    grid = "_grid" if ch.r0 == "grid" else ""
     for n in ns:
         _, dphis, P = D.pivot(avg, n, "pressure")
         an.fits[("dphis", int(n))] = dphis
         for col, name in (("R0", "nu"), ("R0_nominal", "nu_nominal")):
-            _, _, Y = D.pivot(avg, n, col, list(dphis))
-            sat_col = "at_system" if col == "R0" else "at_system_nominal"
-            _, _, S = D.pivot(avg, n, sat_col, list(dphis))
-            frac = geometry_average(S)
-            keep = frac <= max_saturated
-            fit = exponent_fit(P, Y, keep, n_boot=n_boot, seed=seed)
+            fit, _ = r0_exponent(avg, n, ch, nominal=col == "R0_nominal", n_boot=n_boot,
+                                 seed=seed)
             an.fits[(name, int(n))] = fit
             per_n.append(_quantity(f"{name}[N={n}]", fit.value, *fit.ci, fit.n_points,
-                                   N=int(n), left_out=[float(d) for d in dphis[~keep]]))
+                                   N=int(n), **_left_out(fit, dphis, ch)))
             if name == "nu":
-                all_fit = exponent_fit(P, Y, n_boot=n_boot, seed=seed)
+                all_fit, _ = r0_exponent(avg, n, ch.changed(max_saturated=1.0),
+                                         n_boot=n_boot, seed=seed)
                 an.fits[("nu_with_saturated", int(n))] = all_fit
+            _, _, Y = D.pivot(avg, n, col + grid, list(dphis))
             fss_data[col].append((math.sqrt(n), P, Y))
     head = an.headline_n
     for name in ("nu", "nu_with_saturated", "nu_nominal"):
         f = an.fits[(name, head)]
-        d = an.fits[("dphis", head)]
         qs.append(_quantity(name, f.value, *f.ci, f.n_points, N=head,
                             n_packings=f.n_packings,
-                            left_out=[float(x) for x in d[~f.points]]))
+                            **_left_out(f, an.fits[("dphis", head)], ch)))
     for col, name in (("R0", "nu_fss"), ("R0_nominal", "nu_nominal_fss")):
         if len(fss_data[col]) < 2:
             qs.append(_quantity(name, reason="finite-size scaling needs at least 2 system "
@@ -211,15 +251,20 @@ def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int,
     qs += per_n
 
 
+def _left_out(fit: Any, dphis: Any, ch: Choices) -> dict[str, Any]:
+    """The dphis a fit at fixed dphi left out (other averages have no dphi points)."""
+    if ch.average != "dphi":
+        return {}
+    return {"left_out": [float(d) for d in dphis[~fit.points]]}
+
+
 def _gamma(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> None:
     qs = an.quantities
     for n in ns:
-        g = D.gamma_slopes(null, n)
+        fit, g = mu_exponent(null, n, an.choices, n_boot=n_boot, seed=seed)
         an.gamma[int(n)] = g
-        if g["sizes"].size < 2:
-            continue
-        fit = exponent_fit(g["P"], g["slope"], n_boot=n_boot, seed=seed)
-        an.fits[("mu", int(n))] = fit
+        if fit is not None:
+            an.fits[("mu", int(n))] = fit
     head = an.headline_n
     if ("mu", head) not in an.fits:
         qs.append(_quantity("mu", reason="too few sizes below the box for a slope in R"))
@@ -307,9 +352,13 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
 
 def report_json(an: Analysis) -> dict[str, Any]:
     """The ``rigidpts study report --json`` object (fixed keys; see docs/studies.md)."""
+    from dataclasses import asdict
+
     return {"study": an.study, "rows": an.rows, "tasks_done": an.tasks_done,
             "tasks_total": an.tasks_total, "headline_n": an.headline_n,
-            "quantities": an.quantities}
+            "quantities": an.quantities,
+            "choices": asdict(an.choices) | {"protocol": an.protocol},
+            "systematics": an.systematics, "mu_windows": an.mu_windows}
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -342,12 +391,47 @@ def report_markdown(an: Analysis) -> str:
     lines += ["", "How rigidpts fits each quantity (95 % bootstrap intervals over packings):",
               ""]
     lines += [f"- `{name}`: {text}" for name, text in OURS.items() if name in names]
+    lines += ["", f"Choices: {an.choices.describe()} (protocol {an.protocol}; see "
+              "rigidpts.scaling.choices).", ""]
+    if an.systematics:
+        from rigidpts.scaling.systematics import systematics_markdown
+
+        lines += ["", systematics_markdown(an.systematics, an.mu_windows)]
     return "\n".join(lines) + "\n"
 
 
+def _sem(a: np.ndarray) -> float:
+    """Standard error of the mean of the finite entries (NaN with fewer than two)."""
+    a = a[np.isfinite(a)]
+    return float(np.std(a, ddof=1) / math.sqrt(len(a))) if len(a) > 1 else float("nan")
+
+
+def correlation_table(c: dict[str, Any], n: int) -> Any:
+    """Geometry averages of ``C`` and ``eta_bar2`` per (dphi, size) with their standard
+    errors over packings (the compact table of a sampled ensemble; ``whole`` marks the
+    whole system, whose size is the mean box side)."""
+    import pandas as pd
+
+    rows = []
+    P = geometry_average(c["P"])
+    last = len(c["sizes"]) - 1
+    for i, d in enumerate(c["dphis"]):
+        for k, R in enumerate(c["sizes"]):
+            C, E = c["C"][:, i, k], c["eta_bar2"][:, i, k]
+            if not np.isfinite(C).any():
+                continue
+            rows.append({"n": int(n), "dphi": float(d), "pressure": float(P[i]),
+                         "size": float(R), "whole": bool(c["whole"] and k == last),
+                         "packings": int(np.isfinite(C).sum()), "C": float(np.nanmean(C)),
+                         "C_se": _sem(C), "eta_bar2": float(np.nanmean(E))
+                         if np.isfinite(E).any() else float("nan"), "eta_bar2_se": _sem(E)})
+    return pd.DataFrame(rows)
+
+
 def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list[Path]:
-    """Write ``report.json``, ``report.md``, per-packing R0 as CSV and (optionally) the
-    figures into ``outdir``; returns the paths written."""
+    """Write ``report.json``, ``report.md``, per-packing R0 as CSV, the geometry-averaged
+    C(R) per sampled N as CSV (``correlation_N<N>.csv``) and (optionally) the figures into
+    ``outdir``; returns the paths written."""
     import json
 
     outdir = Path(outdir)
@@ -358,6 +442,10 @@ def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list
     if an.packing_avg is not None:
         p = outdir / "r0_per_packing.csv"
         an.packing_avg.to_csv(p, index=False)
+        paths.append(p)
+    for n, c in an.correlation.items():
+        p = outdir / f"correlation_N{n}.csv"
+        correlation_table(c, n).to_csv(p, index=False)
         paths.append(p)
     if figures:
         from rigidpts.scaling.figures import write_figures

@@ -183,7 +183,9 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     the region just above the threshold already wraps around the box, or that ``dn`` never
     turns positive below the whole system (``R0`` set by ``L``). They repeat on every row of
     the sweep. With ``method = "numeric"`` or ``"generic"`` they are NaN (not exact: R0
-    comes from the rows).
+    comes from the rows). With ``sizes = "events"`` the rows themselves are the entry sizes
+    (the region of a row is the one just above its size), and the thresholds come from that
+    same pass.
 
     Examples
     --------
@@ -202,11 +204,14 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     from rigidpts.nullity import sweep_nullity
 
     method = params["method"]
+    events = isinstance(sizes, str) and sizes == "events"
     sweep = sweep_nullity(network, sizes, center, method, tol=params.get("tol"))
     box_max = float(network.packing.box.max())
-    exact = _exact_thresholds(network, center) if method in ("auto", "exact") else \
-        dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \
-        dict.fromkeys(("R0_exact_at_system", "R0_nominal_exact_at_system"), False)
+    if method not in ("auto", "exact"):
+        exact = dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \
+            dict.fromkeys(("R0_exact_at_system", "R0_nominal_exact_at_system"), False)
+    else:  # an events sweep is its own exact pass
+        exact = _exact_thresholds(network, center, sweep if events else None)
     rows = []
     for r in sweep.records:
         # exact arithmetic: no error; an ambiguous numeric rank has no honest point error
@@ -219,12 +224,14 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     return rows
 
 
-def _exact_thresholds(network: Any, center: Any) -> dict[str, Any]:
-    """``R0`` and ``R0_nominal`` of one centre from an events sweep, and whether each is set
-    by the system size (saturated, or the region just above it wraps)."""
+def _exact_thresholds(network: Any, center: Any, ev: Any = None) -> dict[str, Any]:
+    """``R0`` and ``R0_nominal`` of one centre from an events sweep (run here unless given),
+    and whether each is set by the system size (saturated, or the region just above it
+    wraps)."""
     from rigidpts.nullity import sweep_nullity
 
-    ev = sweep_nullity(network, "events", center, "auto")
+    if ev is None:
+        ev = sweep_nullity(network, "events", center, "auto")
     out: dict[str, Any] = {}
     for col, name in (("nullity", "R0_exact"), ("nominal_nullity", "R0_nominal_exact")):
         first = next((r for r in ev.records if getattr(r, col) > 0), None)

@@ -15,9 +15,11 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     large_fraction = "1/3"       # a float or a fraction string
     dphi = [0.001, 0.01, 0.1]
     # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
+    # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
 
     [boundaries]
-    sizes = "all"                # every integer below min(L), then max(L); or a list
+    sizes = "all"                # every integer below min(L), then max(L); a list; or
+                                 # "events" (nullity only: every entry size, exact R0)
     step = 1.0                   # the grid of "all": multiples of step below min(L)
     centers = 1                  # per packing: the box centre, then seeded random ones
     center_seed = 0
@@ -89,11 +91,16 @@ class StudySpec:
     size_ratio: float = 1.4
     tol: float = 1e-12
     jamming_tol: float = 1e-7
-    protocol: str = "compress"
+    protocols: tuple[str, ...] = ("compress",)
     format: str = "npz"
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def protocol(self) -> str:
+        """The first protocol: the baseline of the analysis when a study has both."""
+        return self.protocols[0]
 
     def measurement(self, name: str) -> MeasureSpec | None:
         """The :class:`MeasureSpec` called ``name``, or None when the study does not take it."""
@@ -140,11 +147,24 @@ def _dphis(key: str, value: Any) -> tuple[float, ...]:
 
 
 def _sizes(key: str, value: Any) -> str | tuple[float, ...]:
-    if value == "all":
-        return "all"
+    if value in ("all", "events"):
+        return value
     if not isinstance(value, list) or not value:
-        _fail(key, f'expected "all" or a non-empty list of sizes, got {show(value)}')
+        _fail(key, f'expected "all", "events" or a non-empty list of sizes, got {show(value)}')
     return tuple(sorted({_positive(key, v) for v in value}))
+
+
+PROTOCOLS = ("compress", "decompress")
+
+
+def _protocols(value: Any) -> tuple[str, ...]:
+    """``"compress"``, ``"decompress"`` or a list of both (each trajectory seed runs under
+    every protocol listed; the first is the analysis baseline)."""
+    items = value if isinstance(value, list) else [value]
+    if not items or any(v not in PROTOCOLS for v in items) or len(set(items)) != len(items):
+        _fail("packings.protocol", f'must be "compress", "decompress" or a list of distinct '
+              f'ones, got {show(value)}')
+    return tuple(items)
 
 
 def _fraction(key: str, value: Any) -> float:
@@ -182,6 +202,10 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
     sizes = _sizes(f"{where}.sizes", sel["sizes"]) if "sizes" in sel else base["sizes"]
     if sizes == "all" and base["step"] != 1.0:
         sizes = {"step": base["step"]}
+    if sizes == "events" and name != "nullity":
+        # one region per grain entry: affordable for rank sweeps, not for sampling or terms
+        _fail(f"{where}.sizes", '"events" is for [measure.nullity] only; give this '
+              'measurement its own sizes ("all", a step or a list)')
     return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi)
 
 
@@ -218,9 +242,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     fmt = pk.get("format", "npz")
     if fmt not in ("npz", "gsd"):
         _fail("packings.format", f'must be "npz" or "gsd", got {fmt!r}')
-    protocol = pk.get("protocol", "compress")
-    if protocol not in ("compress", "decompress"):
-        _fail("packings.protocol", f'must be "compress" or "decompress", got {protocol!r}')
+    protocols = _protocols(pk.get("protocol", "compress"))
     bd = data.get("boundaries", {})
     if not isinstance(bd, dict):
         _fail("boundaries", "must be a table")
@@ -254,7 +276,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         size_ratio=_positive("packings.size_ratio", pk.get("size_ratio", 1.4)),
         tol=_positive("packings.tol", pk.get("tol", 1e-12)),
         jamming_tol=_positive("packings.jamming_tol", pk.get("jamming_tol", 1e-7)),
-        protocol=protocol,
+        protocols=protocols,
         format=fmt,
         measurements=measurements,
         description=str(data.get("description", "")),
@@ -305,7 +327,10 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
         "packings": {"n": list(spec.n), "seeds": list(spec.seeds),
                      "large_fraction": spec.large_fraction, "dphi": list(spec.dphi),
                      "size_ratio": spec.size_ratio, "tol": spec.tol,
-                     "jamming_tol": spec.jamming_tol, "protocol": spec.protocol,
+                     "jamming_tol": spec.jamming_tol,
+                     # one protocol stays a string: studies written before lists compare equal
+                     "protocol": (spec.protocol if len(spec.protocols) == 1
+                                  else list(spec.protocols)),
                      "format": spec.format},
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},

@@ -59,7 +59,7 @@ class Task:
         """Short human-readable description."""
         i = self.inputs
         if self.kind == "packing":
-            return f"packing N={i['n']} seed={i['seed']}"
+            return f"packing N={i['n']} seed={i['seed']} {i['protocol']}"
         return (f"{self.kind} N={i['n']} seed={i['seed']} dphi={i['dphi']:g} "
                 f"centre {i['center_index']}")
 
@@ -124,12 +124,13 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
     out = []
     for seed in spec.seeds:
         for n in spec.n:
-            inputs = {"kind": "packing", "schema": PACKING_SCHEMA, "n": n, "seed": seed,
-                      "large_fraction": spec.large_fraction, "size_ratio": spec.size_ratio,
-                      "dphis": list(spec.dphi), "tol": spec.tol,
-                      "jamming_tol": spec.jamming_tol, "protocol": spec.protocol,
-                      "format": spec.format}
-            out.append(Task(task_id(inputs), "packing", inputs))
+            for protocol in spec.protocols:
+                inputs = {"kind": "packing", "schema": PACKING_SCHEMA, "n": n, "seed": seed,
+                          "large_fraction": spec.large_fraction,
+                          "size_ratio": spec.size_ratio, "dphis": list(spec.dphi),
+                          "tol": spec.tol, "jamming_tol": spec.jamming_tol,
+                          "protocol": protocol, "format": spec.format}
+                out.append(Task(task_id(inputs), "packing", inputs))
     return out
 
 
@@ -173,9 +174,11 @@ def expand(spec: StudySpec) -> tuple[list[Task], list[Task]]:
     return packs, [t for p in packs for t in measure_tasks(spec, p)]
 
 
-def resolve_sizes(sizes: str | dict[str, float] | list[float], box: Any) -> list[float]:
+def resolve_sizes(sizes: str | dict[str, float] | list[float], box: Any
+                  ) -> list[float] | str:
     """``"all"``: every integer size below ``min(L)``, then the whole system ``max(L)``;
-    ``{"step": h}``: every multiple of ``h`` below ``min(L)``, then ``max(L)``.
+    ``{"step": h}``: every multiple of ``h`` below ``min(L)``, then ``max(L)``;
+    ``"events"`` stays ``"events"`` (a nullity sweep over the entry sizes).
 
     Examples
     --------
@@ -183,9 +186,13 @@ def resolve_sizes(sizes: str | dict[str, float] | list[float], box: Any) -> list
     ([1.0, 2.0, 3.0, 4.0, 4.5], [2.0, 3.0])
     >>> resolve_sizes({"step": 1.5}, [4.5, 4.5])
     [1.5, 3.0, 4.5]
+    >>> resolve_sizes("events", [4.5, 4.5])   # the sweep finds the entry sizes itself
+    'events'
     """
     from rigidpts.region import grid_sizes
 
+    if sizes == "events":
+        return "events"
     if sizes == "all":
         return grid_sizes(box).tolist()
     if isinstance(sizes, dict):

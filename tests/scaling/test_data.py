@@ -98,3 +98,28 @@ def test_measure_nullity_thresholds_are_the_events_thresholds():
         assert ev.R0 <= grid_r0 <= ev.R0 + 1.0  # the grid rounds R0 up, by at most 1
     numeric = measure_nullity(net, [4.0, 6.0], center, {"method": "numeric"}, 0)
     assert all(np.isnan(r["R0_exact"]) for r in numeric)
+
+
+@pytest.mark.parametrize("step", [1.0, 0.5])
+def test_event_rows_on_a_grid_equal_the_grid_sweep(step):
+    from rigidpts.data import jammed_network
+    from rigidpts.region import grid_sizes
+    from rigidpts.study.measurements import measure_nullity
+
+    net = jammed_network(100, 0.02, seed=3)
+    box = net.packing.box
+    cols = ["size", "n_contacts", "n_grains", "n_interior", "nominal_nullity", "nullity",
+            "wraps", "whole"]
+    for k, center in enumerate(np.random.default_rng(1).uniform(0, 1, (3, 2)) * box):
+        common = {"n": 100, "seed": 1, "dphi": 0.02, "center_index": k,
+                  "box_max": float(box.max())}
+        ev = pd.DataFrame([common | r for r in measure_nullity(net, "events", center,
+                                                               {"method": "auto"}, 0)])
+        ev["events"] = True
+        grid = pd.DataFrame([common | r for r in measure_nullity(
+            net, grid_sizes(box, step).tolist(), center, {"method": "auto"}, 0)])
+        converted = D.events_on_grid(ev, step).sort_values("size").reset_index(drop=True)
+        pd.testing.assert_frame_equal(converted[cols], grid[cols], check_dtype=False)
+        # the exact thresholds and R0 read from either table agree
+        a, b = D.sweep_lengths(converted).iloc[0], D.sweep_lengths(grid).iloc[0]
+        assert a.R0 == b.R0 and a.R0_grid == b.R0_grid and a.R0_nominal == b.R0_nominal

@@ -48,3 +48,14 @@ def test_report_json_file_is_valid_json(tmp_path):
     data = json.loads(paths[0].read_text())  # no NaN / Infinity tokens
     assert [q["value"] for q in data["quantities"]] == [None, None]
     assert "How rigidpts fits" in paths[1].read_text()
+
+
+def test_correlation_table_averages_over_packings():
+    C = np.array([[[1.0, 0.8, 0.6]], [[1.0, 0.6, np.nan]]])  # 2 packings, 1 dphi, 3 sizes
+    c = {"dphis": np.array([0.01]), "sizes": np.array([2.0, 4.0, 10.3]), "whole": True,
+         "P": np.array([[1e-3], [3e-3]]), "C": C, "eta_bar2": 1 - C}
+    t = report.correlation_table(c, 30)
+    assert t["size"].tolist() == [2.0, 4.0, 10.3] and t["whole"].tolist() == [False, False, True]
+    assert t["C"].tolist() == [1.0, 0.7, 0.6] and t["packings"].tolist() == [2, 2, 1]
+    assert t["C_se"].iloc[1] == np.std([0.8, 0.6], ddof=1) / np.sqrt(2)
+    assert np.isnan(t["C_se"].iloc[2]) and t["pressure"].iloc[0] == 2e-3

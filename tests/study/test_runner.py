@@ -139,6 +139,14 @@ def test_cli_run_status_report(tiny_store, tiny_file, tmp_path, capsys):
     assert main(["study", "run", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
     assert main(["study", "run", str(tiny_file), "--out", str(out), "--workers", "0"]) == 2
     assert main(["study", "report", str(tiny_store), "--boot", "1"]) == 2
+    # analysis choices: in the JSON; a protocol the study lacks is a one-line error
+    assert main(["study", "report", str(tiny_store), "--json", "--boot", "20", "--r0", "grid",
+                 "--average", "states", "--mu-sizes", "1", "L", "--no-systematics"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["choices"]["r0"] == "grid" and rep["choices"]["average"] == "states"
+    assert rep["choices"]["mu_sizes"] == [1.0, None] and rep["systematics"] == []
+    assert main(["study", "report", str(tiny_store), "--choices", "paper"]) == 2
+    assert "decompress" in capsys.readouterr().err
     assert os.path.exists(out / "runs.jsonl")
 
 

@@ -73,6 +73,14 @@ def test_measurement_overrides():
     ({**base(), "measure": {"terms": {"check": 1}}}, "measure.terms.check"),
     ({**base(), "measure": {"correlation": {"seconds": -1}}}, "measure.correlation.seconds"),
     ({**base(), "extra": 1}, "top level"),
+    (base(protocol="shear"), "packings.protocol"),
+    (base(protocol=[]), "packings.protocol"),
+    (base(protocol=["compress", "compress"]), "packings.protocol"),
+    ({**base(), "boundaries": {"sizes": "events"}, "measure": {"terms": {}}},
+     "measure.terms.sizes"),
+    ({**base(), "measure": {"correlation": {"sizes": "events", "seconds": 1}}},
+     "measure.correlation.sizes"),
+    ({**base(), "boundaries": {"sizes": "events", "step": 0.5}}, "boundaries.step"),
 ])
 def test_bad_values_name_their_key(data, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
@@ -110,3 +118,31 @@ def test_boundaries_step_sets_the_grid_of_every_measurement():
         parse_spec({**base(), "boundaries": {"step": 0.5, "sizes": [2, 3]}})
     with pytest.raises(ValueError, match=r"boundaries\.step"):
         parse_spec({**base(), "boundaries": {"step": -1}})
+
+
+def test_both_protocols_share_the_compress_tasks():
+    one = parse_spec({**base(), "measure": {"nullity": {}}})
+    both = parse_spec({**base(protocol=["compress", "decompress"]),
+                       "measure": {"nullity": {}}})
+    assert one.protocols == ("compress",) and both.protocol == "compress"
+    p1, m1 = expand(one)
+    p2, m2 = expand(both)
+    assert len(p2) == 2 * len(p1) and len(m2) == 2 * len(m1)
+    assert {t.id for t in p1} < {t.id for t in p2} and {t.id for t in m1} < {t.id for t in m2}
+    assert {t.inputs["protocol"] for t in p2} == {"compress", "decompress"}
+    from rigidpts.study.spec import canonical_study
+
+    # one protocol is still written as a string: older stores compare equal
+    assert canonical_study(one)["packings"]["protocol"] == "compress"
+    assert canonical_study(both)["packings"]["protocol"] == ["compress", "decompress"]
+
+
+def test_events_sizes_for_nullity_with_other_measurements_on_their_own_sizes():
+    from rigidpts.study.tasks import resolve_sizes
+
+    spec = parse_spec({**base(), "boundaries": {"sizes": "events"},
+                       "measure": {"nullity": {}, "terms": {"sizes": [3, 4]}}})
+    assert spec.measurement("nullity").sizes == "events"
+    _, tasks = expand(spec)
+    null = next(t for t in tasks if t.kind == "nullity")
+    assert resolve_sizes(null.inputs["sizes"], [5.0, 5.0]) == "events"
