@@ -3,7 +3,8 @@
 Reads the ``report.json`` of one or more ``rigidpts study report --figures DIR`` runs (by
 default the ones committed in docs/reproduction/), collects ``nu[N=...]`` and
 ``nu_nominal[N=...]`` with their 95 % bootstrap intervals per protocol, prints the table,
-fits the drift ``nu(N) = a + s ln N`` (weighted by the intervals) and draws the figure.
+fits the drift ``nu(N) = a + s ln N`` (weighted by the intervals; N >= 120 and fits through
+at least 5 dphi) and draws the figure.
 The paper's question: does the apparent nu approach the mean-field 1/2 as N grows?
 
     python examples/nu_vs_n.py                                   # the committed reports
@@ -77,8 +78,9 @@ def main() -> None:
     print()
     for q in ("nu", "nu_nominal"):
         for p in sorted({r["protocol"] for r in rows}):
+            # a fit through fewer than 5 dphi says little: left out of the drift
             sel = [r for r in rows if r["quantity"] == q and r["protocol"] == p
-                   and r["N"] >= 120]
+                   and r["N"] >= 120 and r["n_points"] >= 5]
             d = drift(sel)
             if d:
                 print(f"{q} ({p}, N >= 120): d nu / d ln N = {d['slope']:.4f} "

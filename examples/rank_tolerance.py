@@ -3,7 +3,8 @@
 For every packing of one N (box centre only), R0 on the integer grid is found by bisection
 over the sizes (dn(R) never decreases below the whole system), once with the exact rank
 and once per numeric tolerance (a singular value below ``tol * sigma_1`` counts as zero;
-``default`` is LAPACK's ``max(m, n) eps``). It prints, per tolerance, how many sweeps have
+``default`` is LAPACK's ``max(m, n) eps``; one SVD per size serves every tolerance, so the
+``seconds`` of the first tolerance include the SVDs). It prints, per tolerance, how many sweeps have
 an R0 different from the exact one, and nu fitted under the baseline choices with
 ``r0 = "grid"`` and the box centre only (compare the "box centre only" and "R0 the first
 integer size" rows of the systematics table).
@@ -32,28 +33,75 @@ from rigidpts.study.tasks import packing_tasks
 from rigidpts.system import build_system
 
 
-def grid_r0(net: ContactNetwork, method: str, tol: float | None) -> tuple[float, bool, int]:
-    """(R0 on the integer grid, set by the system size, rank evaluations)."""
+def grid_r0(net: ContactNetwork, method: str, tol: float | None,
+            cache: dict | None = None) -> tuple[float, bool, int]:
+    """(R0 on the integer grid, set by the system size, rank evaluations).
+
+    ``method`` is ``"exact"`` or ``"numeric"`` (singular values below ``tol * sigma_1``
+    count as zero; ``tol = None``: ``max(m, n) eps``). The numeric singular values of each
+    size are kept in ``cache`` so that several tolerances share one SVD per size.
+    """
+    from scipy.linalg import svdvals
+
     box = net.packing.box
     sizes = grid_sizes(box)[:-1]  # below the whole system
     center = box / 2
-    cache: dict[int, object] = {}
+    cache = {} if cache is None else cache
+    calls = 0
 
-    def rec(k: int):
-        if k not in cache:
-            cache[k] = nullity(build_system(net, float(sizes[k]), center), method, tol=tol)
-        return cache[k]
+    def dn(k: int) -> tuple[int, bool]:
+        nonlocal calls
+        calls += 1
+        key = (method, k)
+        if key not in cache:
+            system = build_system(net, float(sizes[k]), center)
+            if method == "exact":
+                rec = nullity(system, "exact")
+                cache[key] = (rec.nullity, None, rec.wraps)
+            else:
+                a = system.A.toarray() if hasattr(system.A, "toarray") else system.A
+                sv = svdvals(a) if a.size else np.zeros(0)
+                cache[key] = (a.shape, sv, system.wraps)
+        entry = cache[key]
+        if method == "exact":
+            return entry[0], entry[2]
+        (m, n), sv, wraps = entry
+        if not len(sv) or sv[0] == 0:
+            return n, wraps
+        cut = sv[0] * (max(m, n) * np.finfo(float).eps if tol is None else tol)
+        return n - int(np.sum(sv > cut)), wraps
 
     lo, hi = -1, len(sizes)  # dn(sizes[lo]) = 0 (or none), dn(sizes[hi]) > 0 (or none)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if rec(mid).nullity > 0:
+        if dn(mid)[0] > 0:
             hi = mid
         else:
             lo = mid
     if hi == len(sizes):
-        return float(box.max()), True, len(cache)
-    return float(sizes[hi]), bool(rec(hi).wraps), len(cache)
+        return float(box.max()), True, calls
+    return float(sizes[hi]), bool(dn(hi)[1]), calls
+
+
+def _trajectory_rows(store: str, fmt: str, dphis: tuple, n: int, tols: dict,
+                     task: tuple[str, int]) -> tuple[list[dict], dict[str, float]]:
+    """R0 of every state of one trajectory under the exact rank and each tolerance."""
+    task_id, seed = task
+    rows, seconds = [], {"exact": 0.0} | dict.fromkeys(tols, 0.0)
+    for frame, packing in enumerate(load_trajectory(store, task_id, fmt)):
+        net = ContactNetwork.from_packing(packing)
+        if not net.n_contacts:
+            continue
+        row = {"n": n, "seed": seed, "dphi": dphis[frame], "pressure": net.pressure}
+        cache: dict = {}
+        for name, method, tol in [("exact", "exact", None)] + \
+                [(k, "numeric", v) for k, v in tols.items()]:
+            t0 = time.perf_counter()
+            r0, at, _ = grid_r0(net, method, tol, cache)
+            seconds[name] += time.perf_counter() - t0
+            row[f"R0_{name}"], row[f"at_{name}"] = r0, float(at)
+        rows.append(row)
+    return rows, seconds
 
 
 def main() -> None:
@@ -64,6 +112,7 @@ def main() -> None:
     ap.add_argument("--tols", nargs="+", default=["default", "1e-9", "1e-6"])
     ap.add_argument("--seeds", type=int, default=None, help="the first K seeds only")
     ap.add_argument("--boot", type=int, default=1000)
+    ap.add_argument("--workers", type=int, default=2, help="processes (one trajectory each)")
     ap.add_argument("--json", type=Path, help="write the result here")
     args = ap.parse_args()
 
@@ -75,21 +124,16 @@ def main() -> None:
     done = set(read_frame(args.store, "packing")["packing_id"])
     tasks = [t for t in tasks if t.id in done]
     tols = {t: (None if t == "default" else float(t)) for t in args.tols}
+    from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
+
+    job = partial(_trajectory_rows, str(args.store), spec.format, spec.dphi, args.n, tols)
     rows, seconds = [], {"exact": 0.0} | dict.fromkeys(tols, 0.0)
-    for task in tasks:
-        for frame, packing in enumerate(load_trajectory(args.store, task.id, spec.format)):
-            net = ContactNetwork.from_packing(packing)
-            if not net.n_contacts:
-                continue
-            row = {"n": args.n, "seed": task.inputs["seed"], "dphi": spec.dphi[frame],
-                   "pressure": net.pressure}
-            for name, method, tol in [("exact", "exact", None)] + \
-                    [(k, "numeric", v) for k, v in tols.items()]:
-                t0 = time.perf_counter()
-                r0, at, _ = grid_r0(net, method, tol)
-                seconds[name] += time.perf_counter() - t0
-                row[f"R0_{name}"], row[f"at_{name}"] = r0, float(at)
-            rows.append(row)
+    with ProcessPoolExecutor(args.workers) as pool:
+        for part, secs in pool.map(job, [(t.id, t.inputs["seed"]) for t in tasks]):
+            rows += part
+            for k, v in secs.items():
+                seconds[k] += v
     df = pd.DataFrame(rows)
     # cross-check: the exact bisection against the store's own full sweeps at the centre
     from rigidpts.scaling.data import load_tables, sweep_lengths

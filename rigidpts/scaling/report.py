@@ -319,7 +319,9 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
         return
     n = int(corr["n"].max())
     c = D.correlation_points(corr, n)
-    an.correlation[n] = c
+    an.correlation[n] = c  # first: the figures and fits use the largest sampled N
+    for m in sorted(set(corr["n"]) - {n}):  # the other sampled sizes: their tables only
+        an.correlation[int(m)] = D.correlation_points(corr, int(m))
     # sub-regions only: the whole system carries the stress rows, another ensemble
     sub = np.isfinite(c["keys"])
     sqP = np.sqrt(c["P"])[:, :, None]
