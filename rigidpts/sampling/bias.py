@@ -1,0 +1,216 @@
+"""Biased force network ensembles: the non-flat measures on the force polytope as the
+terms of a log-concave density.
+
+The flat ensemble is uniform on ``{f >= 0 : A f = b}``. A biased one has the density
+
+    p(f) ∝ exp(-g·f - sum_c q_c (f_c - h_c)^2)        on the same polytope,
+
+with per-contact ``g`` (linear), ``q >= 0`` (quadratic) and ``h`` (its centre), all
+fixed by the region before sampling. Every such density is log-concave, so on a chord
+``f + t v`` it is a truncated exponential (``q = 0``) or a truncated normal in ``t``, which
+:mod:`rigidpts.sampling.truncated` draws exactly. ``fbar`` is the mean of ``f0`` over the
+region's variable contacts, and sets the force scale:
+
+============  =================================================  ===========================
+measure       density                                            physics
+============  =================================================  ===========================
+``flat``      1                                                  the paper's ensemble
+``tilt:B``    ``exp(-B sum_c f_c / fbar)``                       a force "temperature"
+                                                                 ``fbar / B`` (B < 0 favours
+                                                                 large forces)
+``gauss:B``   ``exp(-B sum_c (f_c - f0_c)^2 / fbar^2)``, B >= 0  elastic-energy-like pull
+                                                                 toward the packing's own
+                                                                 network
+``shear:B``   ``exp(B Sxy / (fbar V))``                          a small imposed shear
+                                                                 stress, either sign
+============  =================================================  ===========================
+
+``Sxy = sum_c f_c r_c^x n_c^y`` runs over the variable contacts with both ends interior
+(each once; ``r_c`` the centre-to-centre vector and ``n_c`` its unit normal, so the product
+does not depend on the contact's orientation) and ``V`` is the region's volume: ``R^d`` for
+a square region, the box volume for the whole system. ``B = 0`` is the flat measure for
+every kind.
+
+This module builds the terms and evaluates the density and its gradient; the walks that
+sample it are the next step (issue 14).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rigidpts.errors import ParameterError, show
+
+__all__ = ["KINDS", "Bias", "BiasTerms", "parse_bias", "bias_terms", "shear_moment"]
+
+KINDS = ("flat", "tilt", "gauss", "shear")
+
+
+@dataclass(frozen=True)
+class Bias:
+    """A measure: its ``kind`` (:data:`KINDS`) and strength ``beta``.
+
+    Examples
+    --------
+    >>> str(Bias("tilt", 1.5)), Bias("gauss", 0.0).is_flat, str(Bias())
+    ('tilt:1.5', True, 'flat')
+    """
+
+    kind: str = "flat"
+    beta: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ParameterError(f"bias must be one of {', '.join(KINDS)}, got "
+                                 f"{show(self.kind)}")
+        if isinstance(self.beta, bool) or not isinstance(self.beta, int | float) \
+                or not math.isfinite(self.beta):
+            raise ParameterError(f"bias strength must be a finite number, got "
+                                 f"{show(self.beta)}")
+        if self.kind == "flat" and self.beta != 0:
+            raise ParameterError("the flat measure has no strength")
+        if self.kind == "gauss" and self.beta < 0:
+            raise ParameterError(f"gauss:BETA needs BETA >= 0 (a negative one is not "
+                                 f"log-concave), got {show(self.beta)}")
+        object.__setattr__(self, "beta", float(self.beta))
+
+    @property
+    def is_flat(self) -> bool:
+        """True for the flat measure (any kind at ``beta = 0``)."""
+        return self.beta == 0.0
+
+    def __str__(self) -> str:
+        return "flat" if self.kind == "flat" else f"{self.kind}:{self.beta:g}"
+
+
+def parse_bias(text: str | Bias | None) -> Bias:
+    """``"flat"``, ``"tilt:BETA"``, ``"gauss:BETA"``, ``"shear:BETA"`` (or a :class:`Bias`,
+    or None for flat).
+
+    Examples
+    --------
+    >>> parse_bias("shear:-0.5"), parse_bias(None)
+    (Bias(kind='shear', beta=-0.5), Bias(kind='flat', beta=0.0))
+    >>> parse_bias("tilt")
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: bias 'tilt' needs a strength: tilt:BETA
+    """
+    if text is None:
+        return Bias()
+    if isinstance(text, Bias):
+        return text
+    if not isinstance(text, str):
+        raise ParameterError(f"bias must be a string such as 'tilt:1.5', got {show(text)}")
+    kind, sep, value = text.strip().partition(":")
+    if kind == "flat" and not sep:
+        return Bias()
+    if not sep:
+        raise ParameterError(f"bias {text!r} needs a strength: {kind}:BETA")
+    try:
+        beta = float(value)
+    except ValueError:
+        raise ParameterError(f"bias {text!r}: the strength {value!r} is not a number"
+                             ) from None
+    return Bias(kind, beta)
+
+
+@dataclass(frozen=True)
+class BiasTerms:
+    """``log p(f) = -linear·f - sum quadratic (f - center)^2 + const`` for one region's
+    variable contacts (arrays of length ``n``), with the force scale ``fbar`` and the
+    region volume ``volume``."""
+
+    bias: Bias
+    linear: NDArray[np.float64]
+    quadratic: NDArray[np.float64]
+    center: NDArray[np.float64]
+    fbar: float
+    volume: float
+
+    def log_density(self, f: ArrayLike) -> NDArray[np.float64] | float:
+        """Unnormalised ``log p`` of one network ``f`` (shape ``(n,)``) or of many
+        (``(k, n)``)."""
+        f = np.asarray(f, float)
+        return -(f @ self.linear) - ((f - self.center) ** 2) @ self.quadratic
+
+    def gradient(self, f: ArrayLike) -> NDArray[np.float64]:
+        """``d log p / d f``."""
+        f = np.asarray(f, float)
+        return -self.linear - 2.0 * self.quadratic * (f - self.center)
+
+
+def _interior_pairs(system: Any) -> NDArray[np.bool_]:
+    """Per variable contact: are both ends interior?"""
+    net = system.network
+    inside = np.zeros(net.packing.n, dtype=bool)
+    inside[system.region.interior] = True
+    c = system.contacts
+    return inside[net.i[c]] & inside[net.j[c]]
+
+
+def _volume(system: Any) -> float:
+    box = system.network.packing.box
+    if system.is_whole:
+        return float(np.prod(box))
+    return float(system.region.boundary.size) ** system.dim
+
+
+def shear_moment(system: Any, f: ArrayLike) -> NDArray[np.float64] | float:
+    """``Sxy = sum_c f_c r_c^x n_c^y`` over the variable contacts with both ends interior
+    (for the whole system and ``f = f0``, ``V sigma_xy``).
+
+    Examples
+    --------
+    >>> from rigidpts.data import jammed_network
+    >>> from rigidpts.system import build_system
+    >>> net = jammed_network(60, 0.05, seed=1)
+    >>> s = build_system(net, net.packing.box.max(), net.packing.box / 2)
+    >>> xy = float(shear_moment(s, s.f0)) / float(net.packing.box.prod())
+    >>> bool(abs(xy - net.stress[0, 1]) < 1e-12)      # the whole system: V sigma_xy
+    True
+    """
+    net = system.network
+    c = system.contacts
+    weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
+    return np.asarray(f, float) @ weight
+
+
+def bias_terms(bias: str | Bias | None, system: Any) -> BiasTerms:
+    """The density terms of ``bias`` on the region of ``system``
+    (a :class:`~rigidpts.system.ForceBalanceSystem`); see the module docstring.
+
+    Examples
+    --------
+    >>> from rigidpts.data import jammed_network
+    >>> from rigidpts.system import build_system
+    >>> net = jammed_network(60, 0.05, seed=1)
+    >>> s = build_system(net, 5.0, net.packing.box / 2)
+    >>> t = bias_terms("tilt:2", s)
+    >>> bool(np.allclose(t.linear, 2 / s.f0.mean())), float(t.quadratic.max())
+    (True, 0.0)
+    """
+    bias = parse_bias(bias)
+    n = system.n_contacts
+    if n == 0:
+        raise ParameterError("the region has no variable contact: no force network to bias")
+    fbar = float(np.mean(system.f0))
+    zero = np.zeros(n)
+    linear, quadratic, center = zero.copy(), zero.copy(), zero.copy()
+    volume = _volume(system)
+    if bias.kind == "tilt":
+        linear[:] = bias.beta / fbar
+    elif bias.kind == "gauss":
+        quadratic[:] = bias.beta / fbar**2
+        center = np.asarray(system.f0, float).copy()
+    elif bias.kind == "shear":
+        net = system.network
+        c = system.contacts
+        weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
+        linear = -bias.beta * weight / (fbar * volume)  # log p = +beta Sxy / (fbar V)
+    return BiasTerms(bias, linear, quadratic, center, fbar, volume)
