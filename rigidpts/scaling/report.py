@@ -191,7 +191,7 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
         from rigidpts.scaling.systematics import systematics as table
 
         an.systematics = table(out, n=an.headline_n, base=choices, n_boot=n_boot,
-                               seed=seed)
+                               seed=seed, loaded={(protocol, choices.centers): tables})
         an.mu_windows = mu_windows(null, an.headline_n, choices, n_boot=n_boot, seed=seed)
     return an
 

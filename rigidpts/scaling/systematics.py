@@ -64,9 +64,10 @@ def variants(base: Choices, protocols: tuple[str, ...]) -> list[tuple[str, Choic
 class _Cache:
     """Tables per (protocol, centres) and per-packing R0 tables, each read once."""
 
-    def __init__(self, out: str | Path) -> None:
+    def __init__(self, out: str | Path, loaded: dict[tuple, dict[str, Any]] | None = None
+                 ) -> None:
         self.out = out
-        self._tables: dict[tuple, dict[str, Any]] = {}
+        self._tables: dict[tuple, dict[str, Any]] = dict(loaded or {})
         self._avg: dict[tuple, Any] = {}
 
     def tables(self, ch: Choices) -> dict[str, Any]:
@@ -95,17 +96,20 @@ def _fit_entry(fit: Any) -> dict[str, Any]:
 
 
 def systematics(out: str | Path, *, n: int | None = None, base: Choices = BASELINE,
-                n_boot: int = 1000, seed: int = 0) -> list[dict[str, Any]]:
+                n_boot: int = 1000, seed: int = 0,
+                loaded: dict[tuple, dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """One row per choice: ``choice`` (label), ``changed`` (from the baseline), ``N``,
     ``protocol``, and ``nu``, ``nu_nominal``, ``mu``, each ``{value, ci_low, ci_high,
     n_points}``; a row that cannot be computed has ``reason``.
 
-    ``n`` is the system size (default the largest with nullity sweeps).
+    ``n`` is the system size (default the largest with nullity sweeps). ``loaded`` maps
+    ``(protocol, centers)`` to tables already read and selected (e.g. by
+    :func:`~rigidpts.scaling.report.analyze`), which are then not read again.
     """
     from rigidpts.study.runner import load_study
 
     spec = load_study(out)
-    cache = _Cache(out)
+    cache = _Cache(out, loaded)
     rows = []
     for label, ch, reason in variants(base, spec.protocols):
         row: dict[str, Any] = {"choice": label, "changed": "" if ch is None else
@@ -142,16 +146,17 @@ def mu_windows(nullity: Any, n: int, base: Choices = BASELINE, *, n_boot: int = 
     windows = [("all sizes", (lo_r, None)), ("R in [2, L/4]", (lo_r, L / 4)),
                ("R in [L/4, L/2]", (L / 4, L / 2)), ("R in [L/2, L]", (L / 2, None))]
     out = []
+    pressures = None
     for label, win in windows:
         row = {"window": label, "sizes": [win[0], win[1] if win[1] else L],
                "pressure": [None, None]}
         if win[1] is not None and win[1] <= win[0]:  # a small box: the window is empty
             out.append(row | {"mu": _fit_entry(None), "reason": "empty window"})
             continue
-        fit, _ = mu_exponent(sub, n, base.changed(mu_sizes=win), n_boot=n_boot, seed=seed)
+        fit, g = mu_exponent(sub, n, base.changed(mu_sizes=win), n_boot=n_boot, seed=seed)
+        pressures = g["P"] if pressures is None else pressures  # the same in every window
         out.append(row | {"mu": _fit_entry(fit)})
-    _, g = mu_exponent(sub, n, base, n_boot=2, seed=seed)
-    p = geometry_average(g["P"])
+    p = geometry_average(pressures) if pressures is not None else np.zeros(0)
     if np.isfinite(p).sum() >= 4:
         mid = float(np.nanmedian(p))
         for label, pr in (("P below the median", (None, mid)),

@@ -20,8 +20,8 @@ from scipy import special, stats
 
 from rigidpts.errors import ParameterError
 from rigidpts.sampling import truncated as T
+from rigidpts.sampling.normal_mass import LOG_SQRT_2PI, log_normal_mass
 from rigidpts.sampling.truncated import (
-    log_normal_mass,
     seed,
     truncated_exponential,
     truncated_exponential_reference,
@@ -369,10 +369,10 @@ def expected_trials(a, b):
     w = b - a
     if a < 0.0 < b:
         return min(w, math.sqrt(2 * math.pi)) / math.exp(log_normal_mass(0.0, 1.0, a, b)
-                                                         + T.LOG_SQRT_2PI)
+                                                         + LOG_SQRT_2PI)
     c = a if a >= 0 else -b
     _, log_area, _ = T._tail_plan(c, w)
-    return math.exp(log_area - log_normal_mass(0.0, 1.0, a, b) - T.LOG_SQRT_2PI - 0.5 * c * c)
+    return math.exp(log_area - log_normal_mass(0.0, 1.0, a, b) - LOG_SQRT_2PI - 0.5 * c * c)
 
 
 def test_expected_trials_are_bounded_on_a_grid():
@@ -472,5 +472,5 @@ def test_log_normal_mass_edges():
     # the log-mass is what the sampler is normalised by: a sharp check of the far tail,
     # log P(Z > a) = -a^2/2 - log(a sqrt(2 pi)) - 1/a^2 + ...
     a = 1e4
-    expected = -a * a / 2 - math.log(a) - T.LOG_SQRT_2PI - 1 / a**2
+    expected = -a * a / 2 - math.log(a) - LOG_SQRT_2PI - 1 / a**2
     assert log_normal_mass(0.0, 1.0, a, INF) == pytest.approx(expected, rel=1e-15)
