@@ -70,13 +70,14 @@ def run(args: argparse.Namespace) -> int:
                           method=args.method, chains=args.chains, seconds=seconds,
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,
-                          parallel=args.parallel)
+                          parallel=args.parallel, bias=args.bias)
     out = {"file": args.file, "packings": len(networks), **sweep.to_dict(),
            "wall_seconds": time.perf_counter() - t0}
     if args.json:
         print_json(out)
         return 0
-    print(f"# {args.file}: {len(networks)} packing(s), method {args.method},"
+    print(f"# {args.file}: {len(networks)} packing(s), method {args.method}, measure"
+          f" {sweep.bias},"
           f" {out['wall_seconds']:.1f} s; q0 = {q0_text(sweep.q0)}")
     print_table(sweep.summary, COLUMNS)
     return 0

@@ -60,6 +60,11 @@ def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> Non
     p.add_argument("--force", action="store_true",
                    help="sample even when preparing the polytope is expected to take longer"
                    " than the time budget")
+    p.add_argument("--bias", default="flat", metavar="MEASURE",
+                   help="the measure on the force polytope: flat (default, the paper's),"
+                   " tilt:BETA (exp(-BETA sum f / fbar)), gauss:BETA (exp(-BETA |f - f0|^2"
+                   " / fbar^2), BETA >= 0) or shear:BETA (exp(BETA Sxy / (fbar V)));"
+                   " see docs/biased.md")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -93,6 +98,15 @@ def check_sampler_args(args: argparse.Namespace,
     check_count("--chains", args.chains, what="K")
     check_budget_flags(args.seconds, args.steps, args.target_se)
     check_seed("--seed", args.seed)
+    from rigidpts.sampling.bias import parse_bias
+
+    try:
+        bias = parse_bias(args.bias)
+    except ParameterError as exc:
+        raise ParameterError(f"--bias: {exc}") from None
+    if args.method == "billiard" and not bias.is_flat:
+        raise ParameterError(f"--bias {bias}: the billiard walk samples the flat measure only;"
+                             " use --method chr, hit-and-run or random-walk")
     seconds = args.seconds
     if seconds is None and args.target_se is None and args.steps is None:
         seconds = default_seconds
@@ -116,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     center = resolve_center(args.center, packing.box)
     system = build_system(network, args.size, center)
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
-                                  force=args.force, parallel=args.parallel,
+                                  force=args.force, parallel=args.parallel, bias=args.bias,
                                   **({} if args.step is None else {"step": args.step}))
     with cli_names():
         result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
@@ -129,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     C, eta = result.C, result.eta
     print(f"# {args.file}: R = {out['size']:g} at ({out['center'][0]:.4g},"
           f" {out['center'][1]:.4g}), n = {system.n_contacts}, m = {system.n_grains},"
-          f" dn = {result.nullity}, method {result.method}, {args.chains} chains")
+          f" dn = {result.nullity}, method {result.method}, {args.chains} chains,"
+          f" measure {result.bias}")
     if result.exact:
         print("dn = 0: the region has one force network; C = 1 and eta = 0 exactly"
               " (nothing to sample; try a larger --size, see `rigidpts nullity`)")

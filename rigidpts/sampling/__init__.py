@@ -1,11 +1,13 @@
 """Force network ensemble sampling: ``C(R)`` and ``eta(R)`` with honest error bars.
 
 The ensemble of a region is the polytope ``{f >= 0 : A(R) f = b(R)}`` with the flat
-measure. :class:`Sampler` runs one of three samplers on it (``"chr"``: coordinate
-hit-and-run after rounding, exactly uniform; ``"hit-and-run"``; ``"random-walk"``: the
-paper's method) and reports every estimate with its standard error, ESS, split R-hat, run
-time and a trace of error against time. :func:`correlate` sweeps sizes, centres and packings
-for ``<<C(R)>>``, the connected function, ``eta_bar^2`` and the counting model.
+measure, or a biased one (``bias="tilt:1"``, ``"gauss:B"``, ``"shear:B"``:
+:mod:`rigidpts.sampling.bias`, docs/biased.md). :class:`Sampler` runs one of four walks
+on it (``"billiard"``, flat only; ``"chr"``: coordinate hit-and-run after rounding;
+``"hit-and-run"``; ``"random-walk"``: the paper's method) and reports every estimate with
+its standard error, ESS, split R-hat, run time and a trace of error against time.
+:func:`correlate` sweeps sizes, centres and packings for ``<<C(R)>>``, the connected
+function, ``eta_bar^2`` and the counting model.
 :func:`check_budget` validates every budget (``seconds``, ``steps``, ``target_se``) and
 :mod:`rigidpts.sampling.budget` estimates the set-up cost so that a time budget is kept or
 refused up front. See docs/sampling.md.
@@ -13,6 +15,7 @@ refused up front. See docs/sampling.md.
 Numba kernels compile on first use (cached on disk afterwards).
 """
 
+from rigidpts.sampling.bias import Bias, BiasTerms, bias_terms, parse_bias
 from rigidpts.sampling.budget import (
     Budget,
     BudgetWarning,
@@ -27,6 +30,8 @@ from rigidpts.sampling.sampler import METHODS, Sampler, SampleResult
 
 __all__ = [
     "METHODS",
+    "Bias",
+    "BiasTerms",
     "Budget",
     "BudgetWarning",
     "CorrelationSweep",
@@ -37,8 +42,10 @@ __all__ = [
     "SampleResult",
     "Sampler",
     "SetupEstimate",
+    "bias_terms",
     "check_budget",
     "correlate",
     "estimate_setup",
+    "parse_bias",
     "prepare_polytope",
 ]

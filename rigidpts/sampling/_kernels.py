@@ -27,8 +27,9 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import ConsistencyError
 from rigidpts.sampling.polytope import Polytope, Rounding
+from rigidpts.sampling.truncated import truncated_exponential, truncated_normal
 
-__all__ = ["OBSERVABLES", "Blocks", "Engine"]
+__all__ = ["OBSERVABLES", "Blocks", "Engine", "FaceBias"]
 
 OBSERVABLES = ("C", "eta", "eta2", "mean_force")
 N_OBS = len(OBSERVABLES)
@@ -143,6 +144,23 @@ def _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, no
     return refreshed
 
 
+@njit(cache=True)
+def _biased_step(lo, hi, lin, quad, u):
+    """An exact draw of ``t`` on ``[lo, hi]`` with density ``∝ exp(-lin t - quad t^2)``.
+
+    The conditional of a biased measure on a chord (``quad >= 0``): a truncated exponential
+    drawn from the uniform ``u``, or for ``quad > 0`` a truncated normal with mean
+    ``-lin / (2 quad)`` and sd ``1 / sqrt(2 quad)`` (its proposals come from numba's
+    generator, seeded per chain and call by :meth:`Engine.chain_seeds`). A ``quad`` so
+    small that the sd overflows changes the log density by less than ``1e-300 (hi-lo)^2``
+    on the chord: it is dropped."""
+    if quad > 0.0:
+        sd = 1.0 / np.sqrt(2.0 * quad)
+        if np.isfinite(sd):
+            return truncated_normal(-lin / (2.0 * quad), sd, lo, hi)
+    return truncated_exponential(lin, lo, hi, u)
+
+
 def observe_reference(f: NDArray, poly: Polytope) -> NDArray:
     """Plain NumPy observables of a face network ``f`` (reference for tests)."""
     full = poly.full(f)
@@ -150,6 +168,17 @@ def observe_reference(f: NDArray, poly: Polytope) -> NDArray:
     c = f0 @ full / (np.linalg.norm(f0) * np.linalg.norm(full))
     e2 = np.sum((full - f0) ** 2)
     return np.array([c, np.sqrt(e2), e2, full.sum() / poly.n])
+
+
+@dataclass(frozen=True)
+class FaceBias:
+    """A biased measure on the face coordinates: ``log p(f) = -linear.f - quadratic
+    |f - center|^2`` (a scalar ``quadratic >= 0``; arrays of length ``n_free``), from
+    :func:`rigidpts.sampling.bias.face_bias`."""
+
+    linear: NDArray[np.float64]
+    quadratic: float
+    center: NDArray[np.float64]
 
 
 @dataclass
@@ -172,8 +201,11 @@ class Engine:
 
     name = "engine"
 
+    supports_bias = True
+
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list,
-                 *, refresh: int | None = None, parallel: bool = False):
+                 *, refresh: int | None = None, parallel: bool = False,
+                 bias: FaceBias | None = None):
         if poly.dn == 0:
             raise ValueError("nothing to sample: the polytope is a single point (dn = 0)")
         self.poly = poly
@@ -197,6 +229,13 @@ class Engine:
             np.linalg.norm(poly.reference),
             float(np.sum(poly.reference[poly.zero] ** 2) + np.sum((xf - f0f) ** 2)),
             float(poly.n), float(f0f @ xf), float(xf @ xf), float(xf.sum())])
+        if bias is not None and not self.supports_bias:
+            raise ValueError(f"{self.name} samples the flat measure only")
+        # the bias on the moving contacts (the fixed ones only add a constant to log p)
+        self.biased = bias is not None
+        self.g = np.zeros(len(self.act)) if bias is None else bias.linear[self.act].copy()
+        self.h = np.zeros(len(self.act)) if bias is None else bias.center[self.act].copy()
+        self.qc = 0.0 if bias is None else float(bias.quadratic)
         self.Y = np.array(np.broadcast_to(y0, (self.K, dn)), dtype=float)
         self.F = np.zeros((self.K, len(self.act)))
         self.acc = np.zeros((self.K, 4))
@@ -214,6 +253,15 @@ class Engine:
     def _draw(self, n_steps: int) -> NDArray[np.float64]:
         r = self.randoms_per_step
         return np.stack([g.random((n_steps, r)) for g in self.rngs])
+
+    def chain_seeds(self) -> NDArray[np.int64]:
+        """Per chain, a seed for numba's generator for this kernel call, drawn from the
+        chain's own generator (so a chain's path still depends only on its seed), or -1
+        where nothing is drawn there: only the truncated normal of a quadratic bias uses
+        it, and the flat walks keep their streams unchanged."""
+        if self.qc <= 0.0:
+            return np.full(self.K, -1, dtype=np.int64)
+        return np.array([g.integers(0, 2**32) for g in self.rngs], dtype=np.int64)
 
     def _draw_directions(self, n_steps: int) -> NDArray[np.float64]:
         """Per step ``dn`` standard normals (an isotropic direction) and one uniform: the

@@ -31,8 +31,9 @@ does not depend on the contact's orientation) and ``V`` is the region's volume: 
 a square region, the box volume for the whole system. ``B = 0`` is the flat measure for
 every kind.
 
-This module builds the terms and evaluates the density and its gradient; the walks that
-sample it are the next step (issue 14).
+This module builds the terms and evaluates the density and its gradient;
+:func:`face_bias` hands them to the walks (``chr``, ``hit-and-run``: the exact chord
+conditional; ``random-walk``: a Metropolis test), through ``Sampler(..., bias=...)``.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ParameterError, show
 
-__all__ = ["KINDS", "Bias", "BiasTerms", "parse_bias", "bias_terms", "shear_moment"]
+__all__ = ["KINDS", "Bias", "BiasTerms", "parse_bias", "bias_terms", "reference_terms",
+           "shear_moment", "face_bias"]
 
 KINDS = ("flat", "tilt", "gauss", "shear")
 
@@ -181,6 +183,64 @@ def shear_moment(system: Any, f: ArrayLike) -> NDArray[np.float64] | float:
     return np.asarray(f, float) @ weight
 
 
+def reference_terms(bias: str | Bias | None, f0: ArrayLike, volume: float = 1.0) -> BiasTerms:
+    """The terms of a ``flat``, ``tilt`` or ``gauss`` measure from the reference network
+    ``f0`` alone (``fbar = mean f0``); ``shear`` needs the region's geometry
+    (:func:`bias_terms`).
+
+    Examples
+    --------
+    >>> t = reference_terms("gauss:2", [1.0, 3.0])
+    >>> t.fbar, t.quadratic.tolist(), t.center.tolist()
+    (2.0, [0.5, 0.5], [1.0, 3.0])
+    """
+    bias = parse_bias(bias)
+    f0 = np.asarray(f0, float)
+    if f0.ndim != 1 or f0.size == 0 or not np.all(np.isfinite(f0)):
+        raise ParameterError("a bias needs a finite reference network f0 with one force per"
+                             " variable contact")
+    if bias.kind == "shear":
+        raise ParameterError("shear:BETA needs the region's geometry: build the sampler with"
+                             " Sampler.from_system (or pass BiasTerms from bias_terms)")
+    fbar = float(np.mean(f0))
+    if not fbar > 0:
+        raise ParameterError(f"the reference network's mean force must be > 0, got {fbar:g}")
+    n = f0.size
+    linear, quadratic, center = np.zeros(n), np.zeros(n), np.zeros(n)
+    if bias.kind == "tilt":
+        linear[:] = bias.beta / fbar
+    elif bias.kind == "gauss":
+        quadratic[:] = bias.beta / fbar**2
+        center = f0.copy()
+    return BiasTerms(bias, linear, quadratic, center, fbar, float(volume))
+
+
+def face_bias(terms: BiasTerms, poly: Any) -> Any:
+    """The terms on the face coordinates of a prepared polytope (what the kernels take).
+
+    The contacts that are zero in every network only add a constant to ``log p``. The
+    kernels take one quadratic strength for all contacts (every measure here has one).
+
+    Raises
+    ------
+    ParameterError
+        Terms of the wrong length, or a quadratic strength that differs between contacts.
+    """
+    from rigidpts.sampling._kernels import FaceBias
+
+    if terms.linear.shape != (poly.n,) or terms.quadratic.shape != (poly.n,) \
+            or terms.center.shape != (poly.n,):
+        raise ParameterError(f"bias terms have {terms.linear.shape[0]} contacts, the"
+                             f" polytope {poly.n}")
+    q = terms.quadratic[poly.free]
+    if q.size and (np.ptp(q) > 1e-12 * abs(q).max() or q.min() < 0):
+        raise ParameterError("the walks take one quadratic bias strength >= 0 for every"
+                             " contact")
+    return FaceBias(np.ascontiguousarray(terms.linear[poly.free]),
+                    float(q[0]) if q.size else 0.0,
+                    np.ascontiguousarray(terms.center[poly.free]))
+
+
 def bias_terms(bias: str | Bias | None, system: Any) -> BiasTerms:
     """The density terms of ``bias`` on the region of ``system``
     (a :class:`~rigidpts.system.ForceBalanceSystem`); see the module docstring.
@@ -196,21 +256,15 @@ def bias_terms(bias: str | Bias | None, system: Any) -> BiasTerms:
     (True, 0.0)
     """
     bias = parse_bias(bias)
-    n = system.n_contacts
-    if n == 0:
+    if system.n_contacts == 0:
         raise ParameterError("the region has no variable contact: no force network to bias")
-    fbar = float(np.mean(system.f0))
-    zero = np.zeros(n)
-    linear, quadratic, center = zero.copy(), zero.copy(), zero.copy()
     volume = _volume(system)
-    if bias.kind == "tilt":
-        linear[:] = bias.beta / fbar
-    elif bias.kind == "gauss":
-        quadratic[:] = bias.beta / fbar**2
-        center = np.asarray(system.f0, float).copy()
-    elif bias.kind == "shear":
-        net = system.network
-        c = system.contacts
-        weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
-        linear = -bias.beta * weight / (fbar * volume)  # log p = +beta Sxy / (fbar V)
-    return BiasTerms(bias, linear, quadratic, center, fbar, volume)
+    if bias.kind != "shear":
+        return reference_terms(bias, system.f0, volume)
+    fbar = float(np.mean(system.f0))
+    net = system.network
+    c = system.contacts
+    weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
+    linear = -bias.beta * weight / (fbar * volume)  # log p = +beta Sxy / (fbar V)
+    zero = np.zeros(system.n_contacts)
+    return BiasTerms(bias, linear, zero, zero.copy(), fbar, volume)

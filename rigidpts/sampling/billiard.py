@@ -283,6 +283,8 @@ class BilliardWalk(Engine):
     ((1, 100, 4), True, 0)
     """
 
+    supports_bias = False  # a linear or quadratic potential bends the free flights
+
     name = "billiard"
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, *,

@@ -319,17 +319,20 @@ chr / billiard = 4.2 at dn = 1, 1.6 at dn = 2, 1.05 at dn = 5, 0.66 at dn = 8, 0
 dn = 18; and 0.03 on the whole ``N = 900`` system (dn = 144)."""
 
 
-def resolve_method(method: str, nullity: int) -> str:
-    """The walk that ``method`` means for a polytope of dimension ``nullity``.
+def resolve_method(method: str, nullity: int, biased: bool = False) -> str:
+    """The walk that ``method`` means for a polytope of dimension ``nullity`` (``biased``:
+    under a non-flat measure, which the billiard walk does not sample: ``chr``).
 
     Examples
     --------
     >>> resolve_method("auto", 3), resolve_method("auto", 150), resolve_method("chr", 150)
     ('chr', 'billiard', 'chr')
+    >>> resolve_method("auto", 150, biased=True)
+    'chr'
     """
     if method != "auto":
         return method
-    return "billiard" if nullity >= AUTO_BILLIARD_FROM else "chr"
+    return "billiard" if nullity >= AUTO_BILLIARD_FROM and not biased else "chr"
 ROUNDINGS = ("dikin", "pilot", "none")
 WINDOWS = ("sokal", "geyer")
 

@@ -34,6 +34,7 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _biased_step,
     _close_step,
     _move_sums,
     _observe,
@@ -95,10 +96,13 @@ def _project_q(f, Wt, q):
 
 @njit(cache=True)
 def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w, wsum,
-               consts, refresh, block_len, u, out_mean, out_sq, snap_y, snap_f):
+               consts, refresh, block_len, u, out_mean, out_sq, snap_y, snap_f, gw, hw, qc,
+               biased, seed):
     n = f.shape[0]
     dn = Wt.shape[0]
     obs = np.zeros(N_OBS)
+    if seed >= 0:
+        np.random.seed(seed)  # noqa: NPY002 (numba's generator: the truncated normal)
     _observe(acc, consts, obs)
     for s in range(u.shape[0]):
         k = int(u[s, 0] * dn)
@@ -109,7 +113,11 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
             return ERR_UNBOUNDED
         if hi < lo:  # the point sits on a face to round-off: do not move
             hi = lo
-        t = lo + u[s, 1] * (hi - lo)
+        if biased:  # log p(f + t w_k) = -t (g.w_k + 2 qc (f - h).w_k) - t^2 qc |w_k|^2
+            t = _biased_step(lo, hi, gw[k] + 2.0 * qc * (q[k] - hw[k]), qc * M[k, k],
+                             u[s, 1])
+        else:
+            t = lo + u[s, 1] * (hi - lo)
         for i in range(n):
             v = f[i] + t * Wt[k, i]
             f[i] = v if v > 0.0 else 0.0
@@ -125,25 +133,28 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
 
 @njit(cache=True)
 def _chr_serial(F, Y, Q, ACC, SINCE, BACC, BPOS, NOUT, Wt, ninv, W, M, x, f0, f0w, wsum,
-                consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+                consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc,
+                biased, SEEDS):
     err = 0
     for c in range(F.shape[0]):
         e = _chr_chain(F[c], Y[c], Q[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                        NOUT[c:c + 1], Wt, ninv, W, M, x, f0, f0w, wsum, consts, refresh,
-                       block_len, U[c], OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c])
+                       block_len, U[c], OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw,
+                       qc, biased, SEEDS[c])
         err = max(err, e)
     return err
 
 
 @njit(cache=True, parallel=True)
 def _chr_parallel(F, Y, Q, ACC, SINCE, BACC, BPOS, NOUT, Wt, ninv, W, M, x, f0, f0w, wsum,
-                  consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+                  consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc,
+                  biased, SEEDS):
     errs = np.zeros(F.shape[0], dtype=np.int64)
     for c in prange(F.shape[0]):
         errs[c] = _chr_chain(F[c], Y[c], Q[c], ACC[c], SINCE[c:c + 1], BACC[c],
                              BPOS[c:c + 1], NOUT[c:c + 1], Wt, ninv, W, M, x, f0, f0w, wsum,
                              consts, refresh, block_len, U[c], OUT_MEAN[c], OUT_SQ[c],
-                             SNAP_Y[c], SNAP_F[c])
+                             SNAP_Y[c], SNAP_F[c], gw, hw, qc, biased, SEEDS[c])
     return errs.max()
 
 
@@ -168,13 +179,16 @@ class CoordinateHitAndRun(Engine):
         self.f0w = self.Wt @ self.f0
         self.wsum = self.Wt.sum(axis=1)
         self.Q = np.ascontiguousarray(self.F @ self.W)
+        self.gw = self.Wt @ self.g  # the bias along each rounded direction
+        self.hw = self.Wt @ self.h
 
     def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
         fn = _chr_parallel if self.parallel else _chr_serial
         return int(fn(self.F, self.Y, self.Q, self.acc, self.since, self.bacc, self.bpos, nout,
                       self.Wt, self.ninv, self.W, self.M, self.x, self.f0, self.f0w,
                       self.wsum, self.consts, self.refresh, block_len, u, out_mean, out_sq,
-                      snap_y, snap_f))
+                      snap_y, snap_f, self.gw, self.hw, self.qc, self.biased,
+                      self.chain_seeds()))
 
 
 def chr_reference(poly: Polytope, W: NDArray, y: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:

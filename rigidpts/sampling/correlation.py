@@ -52,6 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 from rigidpts.errors import ParameterError, UnboundedEnsembleError, show
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
+from rigidpts.sampling.bias import Bias, parse_bias
 from rigidpts.sampling.budget import Budget, check_budget, estimate_setup
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
@@ -121,10 +122,12 @@ class CorrelationSweep:
     method: str
     seconds: float
     summary: list[dict] = field(default_factory=list)
+    bias: str = "flat"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: ``summary`` (one row per size), ``q0``, ``records``."""
-        return {"method": self.method, "sizes": self.sizes.tolist(), "seconds": self.seconds,
+        return {"method": self.method, "bias": self.bias, "sizes": self.sizes.tolist(),
+                "seconds": self.seconds,
                 "q0": self.q0, "summary": self.summary,
                 "records": [r.to_dict() for r in self.records]}
 
@@ -396,6 +399,7 @@ def correlate(
     force: bool = False,
     warm_start: bool = True,
     parallel: bool = False,
+    bias: str | Bias | None = None,
 ) -> CorrelationSweep:
     """Sample ``C(R)`` and ``eta(R)`` for every size, centre and packing, and average.
 
@@ -430,6 +434,10 @@ def correlate(
         starts at its analytic centre.
     parallel : bool
         Run each region's chains in numba threads (see :class:`Sampler`).
+    bias : str or Bias, optional
+        The measure of every region's ensemble (:mod:`rigidpts.sampling.bias`), built on
+        each region (``fbar`` and, for ``shear``, ``Sxy`` and ``V`` are the region's own);
+        default flat. ``q0`` is sampled under the same measure.
 
     Returns
     -------
@@ -456,6 +464,9 @@ def correlate(
     """
     budget = check_budget(seconds, steps, target_se, required=True)
     check_options(method, chains, DEFAULT_STEP, "dikin", 0.1, "sokal", "C")
+    bias = parse_bias(bias)
+    if method == "billiard" and not bias.is_flat:
+        raise ParameterError(f"the billiard walk samples the flat measure only, not {bias}")
     if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
             centers_random, numbers.Integral) or centers_random < 1):
         raise ParameterError("centers_random must be an integer >= 1, got"
@@ -465,11 +476,13 @@ def correlate(
     regions = _plan(nets, sizes, centers, centers_random, seed, q0)
     _check_costs(regions, budget.time_limit, method, force)
     t_start = time.perf_counter()
-    options = {"method": method, "chains": chains, "force": force, "parallel": parallel}
+    options = {"method": method, "chains": chains, "force": force, "parallel": parallel,
+               "bias": None if bias.is_flat else str(bias)}
     records, q0_rows = _run_regions(regions, options, seed, budget, progress, warm_start)
     if not q0:  # no whole-system run: no q0, and so no reliable connected value
         q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan"), "reliable": False}
                    for g, net in enumerate(nets) if net.n_contacts]
-    out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start)
+    out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start,
+                           bias=str(bias))
     out.summary = _summarize(sizes, records, q0_rows)
     return out

@@ -18,6 +18,7 @@ from rigidpts.sampling._kernels import (
     ERR_UNBOUNDED,
     N_OBS,
     Engine,
+    _biased_step,
     _close_step,
     _move_sums,
     _observe,
@@ -30,10 +31,12 @@ __all__ = ["HitAndRun", "hit_and_run_reference"]
 
 @njit(cache=True)
 def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh, block_len, u,
-              out_mean, out_sq, snap_y, snap_f):
+              out_mean, out_sq, snap_y, snap_f, gw, hw, qc, biased, seed):
     dn, n = Wt.shape
     obs = np.zeros(N_OBS)
     v = np.zeros(n)
+    if seed >= 0:
+        np.random.seed(seed)  # noqa: NPY002 (numba's generator: the truncated normal)
     _observe(acc, consts, obs)
     for s in range(u.shape[0]):
         v[:] = 0.0
@@ -65,7 +68,15 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
             return ERR_UNBOUNDED
         if hi < lo:
             hi = lo
-        t = lo + u[s, dn] * (hi - lo)
+        if biased:  # g.v = z.(W^T g) and (f - h).v = f.v - z.(W^T h): O(dn)
+            gv = 0.0
+            hv = 0.0
+            for k in range(dn):
+                gv += u[s, k] * gw[k]
+                hv += u[s, k] * hw[k]
+            t = _biased_step(lo, hi, gv + 2.0 * qc * (fv - hv), qc * v2, u[s, dn])
+        else:
+            t = lo + u[s, dn] * (hi - lo)
         for i in range(n):
             w = f[i] + t * v[i]
             f[i] = w if w > 0.0 else 0.0
@@ -79,24 +90,26 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
 
 @njit(cache=True)
 def _hr_serial(F, Y, ACC, SINCE, BACC, BPOS, NOUT, Wt, W, x, f0, consts, refresh, block_len,
-               U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+               U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, SEEDS):
     err = 0
     for c in range(F.shape[0]):
         e = _hr_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                       NOUT[c:c + 1], Wt, W, x, f0, consts, refresh, block_len, U[c],
-                      OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c])
+                      OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw, qc, biased,
+                      SEEDS[c])
         err = max(err, e)
     return err
 
 
 @njit(cache=True, parallel=True)
 def _hr_parallel(F, Y, ACC, SINCE, BACC, BPOS, NOUT, Wt, W, x, f0, consts, refresh,
-                 block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+                 block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, SEEDS):
     errs = np.zeros(F.shape[0], dtype=np.int64)
     for c in prange(F.shape[0]):
         errs[c] = _hr_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                             NOUT[c:c + 1], Wt, W, x, f0, consts, refresh, block_len, U[c],
-                            OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c])
+                            OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw, qc,
+                            biased, SEEDS[c])
     return errs.max()
 
 
@@ -109,6 +122,8 @@ class HitAndRun(Engine):
         super().__init__(poly, rounding, y0, rngs, **kw)
         self.Wt = np.ascontiguousarray(self.W.T)
         self.randoms_per_step = poly.dn + 1
+        self.gw = self.Wt @ self.g
+        self.hw = self.Wt @ self.h
 
     _draw = Engine._draw_directions
 
@@ -116,7 +131,8 @@ class HitAndRun(Engine):
         fn = _hr_parallel if self.parallel else _hr_serial
         return int(fn(self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
                       self.Wt, self.W, self.x, self.f0, self.consts, self.refresh,
-                      block_len, u, out_mean, out_sq, snap_y, snap_f))
+                      block_len, u, out_mean, out_sq, snap_y, snap_f, self.gw, self.hw,
+                      self.qc, self.biased, self.chain_seeds()))
 
 
 def hit_and_run_reference(poly: Polytope, W: NDArray, y: NDArray,

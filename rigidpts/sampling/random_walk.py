@@ -5,6 +5,9 @@ uniform increments in ``[-step, step]`` to *every* coefficient ``c_j`` (``step =
 units of the mean contact force by default); a proposal with any negative force is rejected
 and the current network is counted again. The walk starts at ``f0``.
 
+Under a biased measure (:mod:`rigidpts.sampling.bias`) a proposal inside the polytope is
+accepted with probability ``min(1, p(f') / p(f))`` (Metropolis, one extra uniform per step).
+
 This is a Metropolis random walk with a symmetric proposal, so its stationary measure is the
 uniform one, but every step costs O(n dn) (the product ``G du``) and its steps are tiny
 compared with the polytope: the integrated autocorrelation time of ``C(R)`` is of order
@@ -28,7 +31,7 @@ DEFAULT_STEP = 0.05
 
 @njit(cache=True)
 def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, step, refresh,
-              block_len, u, out_mean, out_sq, snap_y, snap_f):
+              block_len, u, out_mean, out_sq, snap_y, snap_f, g, h, qc, biased):
     n, dn = G.shape
     obs = np.zeros(N_OBS)
     du = np.zeros(dn)
@@ -38,6 +41,7 @@ def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, st
         for j in range(dn):
             du[j] = step * (2.0 * u[s, j] - 1.0)
         ok = True
+        dlog = 0.0  # log p(proposal) - log p(current) of a biased measure
         for i in range(n):
             v = f[i]
             for j in range(dn):
@@ -46,6 +50,12 @@ def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, st
                 ok = False  # rejected: stop computing, the current state counts again
                 break
             prop[i] = v
+            if biased:
+                a = v - h[i]
+                b = f[i] - h[i]
+                dlog -= g[i] * (v - f[i]) + qc * (a * a - b * b)
+        if ok and biased and dlog < 0.0:
+            ok = np.log(u[s, dn]) < dlog  # Metropolis: accept with probability p'/p
         if ok:
             accepted[0] += 1
             f[:] = prop
@@ -60,21 +70,21 @@ def _rw_chain(f, y, acc, since, bacc, bpos, nout, accepted, G, x, f0, consts, st
 
 @njit(cache=True)
 def _rw_serial(F, Y, ACC, SINCE, BACC, BPOS, NOUT, ACCEPTED, G, x, f0, consts, step, refresh,
-               block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+               block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, g, h, qc, biased):
     for c in range(F.shape[0]):
         _rw_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1], NOUT[c:c + 1],
                   ACCEPTED[c:c + 1], G, x, f0, consts, step, refresh, block_len, U[c],
-                  OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c])
+                  OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], g, h, qc, biased)
     return 0
 
 
 @njit(cache=True, parallel=True)
 def _rw_parallel(F, Y, ACC, SINCE, BACC, BPOS, NOUT, ACCEPTED, G, x, f0, consts, step,
-                 refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F):
+                 refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, g, h, qc, biased):
     for c in prange(F.shape[0]):
         _rw_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1], NOUT[c:c + 1],
                   ACCEPTED[c:c + 1], G, x, f0, consts, step, refresh, block_len, U[c],
-                  OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c])
+                  OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], g, h, qc, biased)
     return 0
 
 
@@ -90,13 +100,13 @@ class RandomWalk(Engine):
             raise ValueError(f"step must be a positive number, got {step}")
         self.step = float(step)
         self.abs_step = self.step * poly.scale
-        self.randoms_per_step = poly.dn
+        self.randoms_per_step = poly.dn + (1 if self.biased else 0)  # + the Metropolis test
 
     def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
         fn = _rw_parallel if self.parallel else _rw_serial
         fn(self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout, self.accepted,
            self.W, self.x, self.f0, self.consts, self.abs_step, self.refresh, block_len, u,
-           out_mean, out_sq, snap_y, snap_f)
+           out_mean, out_sq, snap_y, snap_f, self.g, self.h, self.qc, self.biased)
         return 0
 
 

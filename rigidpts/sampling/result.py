@@ -38,6 +38,7 @@ class SampleResult:
     forces_mean: NDArray[np.float64] | None = None
     forces_se: NDArray[np.float64] | None = None
     requested_method: str | None = None
+    bias: str = "flat"
 
     @property
     def C(self) -> Estimate:
@@ -65,6 +66,7 @@ class SampleResult:
             "nullity": self.nullity,
             "method": self.method,
             "method_requested": self.requested_method or self.method,
+            "bias": self.bias,
             "C": short(self.C),
             "eta": short(self.eta),
             "rhat": self.C.rhat,

@@ -24,16 +24,15 @@ records is discarded at every evaluation) are those of
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
 from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
+from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
 from rigidpts.sampling.billiard import BilliardWalk
 from rigidpts.sampling.budget import (
     METHODS,
@@ -58,6 +57,7 @@ from rigidpts.sampling.polytope import (
     rounding_from_samples,
     validate_problem,
 )
+from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
 from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
@@ -74,25 +74,8 @@ DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pi
 SNAPSHOTS_PER_SWEEP = 8
 
 
-@dataclass(frozen=True)
-class _Problem:
-    """``{f >= 0 : A f = b}`` validated but not prepared yet (prepared by the first run)."""
-
-    A: sp.csr_matrix
-    b: NDArray[np.float64]
-    f0: NDArray[np.float64] | None
-    face: str
-    pivots: Any = None  # () -> (rows, cols) of a non-singular block of A, for the sparse basis
-    check_bounded: bool = False  # a wrapped region: its polytope may be unbounded
-
-    @property
-    def nullity_bound(self) -> int:
-        """``n - m <= dn``: a lower bound on the dimension, known before any factorisation."""
-        return max(self.A.shape[1] - self.A.shape[0], 0)
-
-
 class Sampler:
-    """``K`` chains of ``method`` on ``{f >= 0 : A f = b}`` with the flat measure.
+    """``K`` chains of ``method`` on ``{f >= 0 : A f = b}`` with the flat or a biased measure.
 
     Parameters
     ----------
@@ -103,7 +86,14 @@ class Sampler:
         ``"auto"`` (the default) picks the walk from the dimension once the polytope is
         prepared (:func:`~rigidpts.sampling.budget.resolve_method`: ``chr`` below
         ``dn = 6``, ``billiard`` from there); :attr:`method` then names the walk that
-        ran, :attr:`requested_method` what was asked for.
+        ran, :attr:`requested_method` what was asked for. Under a bias ``"auto"`` is
+        ``chr`` at every dimension (the billiard walk samples the flat measure only).
+    bias : str, Bias or BiasTerms, optional
+        The measure (:mod:`rigidpts.sampling.bias`): ``"flat"`` (default), ``"tilt:BETA"``,
+        ``"gauss:BETA"`` or ``"shear:BETA"`` (this one needs the region:
+        :meth:`from_system`), or explicit :class:`~rigidpts.sampling.bias.BiasTerms`.
+        ``chr`` and ``hit-and-run`` draw each chord's conditional exactly; ``random-walk``
+        adds a Metropolis test; ``billiard`` refuses a bias.
     chains : int
     seed : int, optional
         Seeds every chain (``numpy.random.SeedSequence(seed).spawn(chains)``).
@@ -145,21 +135,27 @@ class Sampler:
     True
     """
 
-    def __init__(self, polytope: Polytope | _Problem, method: str = "auto", *, chains: int = 4,
+    def __init__(self, polytope: Polytope | Problem, method: str = "auto", *, chains: int = 4,
                  seed: int | None = None, step: float = DEFAULT_STEP, rounding: str = "dikin",
                  pilot: tuple[int, ...] = DEFAULT_PILOT, burn_fraction: float = 0.1,
                  refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
                  window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
-                 observable: str = "C", force: bool = False, start: ArrayLike | None = None):
+                 observable: str = "C", force: bool = False, start: ArrayLike | None = None,
+                 bias: Any = None):
         check_options(method, chains, step, rounding, burn_fraction, window, observable)
         prepared = isinstance(polytope, Polytope)
+        self.bias, self._terms = resolve_bias(bias, polytope.n if prepared
+                                              else polytope.A.shape[1])
+        if method == "billiard" and not self.bias.is_flat:
+            raise ParameterError(f"the billiard walk samples the flat measure only, not"
+                                 f" {self.bias}: use chr or hit-and-run")
         self._poly: Polytope | None = polytope if prepared else None
-        self._problem: _Problem | None = None if prepared else polytope
+        self._problem: Problem | None = None if prepared else polytope
         self.force = bool(force)
         self.requested_method = method
         self.method = method  # the walk; "auto" is resolved once the dimension is known
         if prepared:
-            self.method = resolve_method(method, polytope.dn)
+            self.method = resolve_method(method, polytope.dn, biased=not self.bias.is_flat)
         self.K = int(chains)
         self.seed = seed
         self.rngs = [np.random.default_rng(s) for s in
@@ -196,7 +192,7 @@ class Sampler:
         ValueError
             Shapes that do not match, non-finite entries, a bad keyword (see the class).
         """
-        return cls(_Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded),
+        return cls(Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded),
                    method, **kw)
 
     @classmethod
@@ -207,8 +203,13 @@ class Sampler:
         one exact frontal pass (:func:`rigidpts.rank.exact.exact_basis`), computed in the
         set-up. A region that wraps around the periodic box (not the whole system) is
         checked for boundedness by one LP in the set-up, and an unbounded one raises
-        :class:`~rigidpts.errors.UnboundedEnsembleError` before any step.
+        :class:`~rigidpts.errors.UnboundedEnsembleError` before any step. A ``bias`` is
+        built on the region (:func:`~rigidpts.sampling.bias.bias_terms`).
         """
+        bias = kw.get("bias")
+        if bias is not None and not isinstance(bias, BiasTerms) and not parse_bias(bias).is_flat:
+            kw["bias"] = bias_terms(bias, system)
+
         def pivots() -> tuple[NDArray, NDArray]:
             from rigidpts.rank.exact import exact_basis
 
@@ -306,6 +307,9 @@ class Sampler:
     # -- pilot and rounding ---------------------------------------------------------------
     def _make_engine(self, rounding: Rounding, y0: NDArray) -> Engine:
         kw: dict[str, Any] = {"refresh": self.refresh, "parallel": self.parallel}
+        if not self.bias.is_flat:
+            terms = self._terms or reference_terms(self.bias, self.poly.reference)
+            kw["bias"] = face_bias(terms, self.poly)
         if self.method == "random-walk":
             kw["step"] = self.step
         return ENGINES[self.method](self.poly, rounding, y0, self.rngs, **kw)
@@ -331,25 +335,10 @@ class Sampler:
                 y = solve_triangular(new.T, eng.coefficients.T, lower=True).T
                 rounding = new
         if self.start is not None:
-            y = self._warm_coordinates(rounding)
+            y = warm_coordinates(self.start, self.poly, rounding, self.K)
         self.rounding = rounding
         self.engine = self._make_engine(rounding, y)
         self.setup_seconds += time.perf_counter() - t0
-
-    def _warm_coordinates(self, rounding: Rounding) -> NDArray:
-        """Rounded coordinates of the ``start`` networks (checked: on ``A f = b``, inside)."""
-        p = self.poly
-        if self.start.shape[1] != p.n or len(self.start) not in (1, self.K):
-            raise ParameterError(f"start must have shape ({self.K}, {p.n}) or ({p.n},), got"
-                                 f" {self.start.shape}")
-        f = np.broadcast_to(self.start, (self.K, p.n))
-        if np.any(f[:, p.zero] != 0) or not np.all(f[:, p.free] > 0):
-            raise ParameterError("start networks must be strictly positive on the face")
-        worst = max(p.residual(row) for row in f)
-        if not worst <= 1e-8:
-            raise ParameterError(f"start networks miss A f = b by {worst:.3g} (relative)")
-        c = (f[:, p.free] - p.x) @ p.G  # G is orthonormal: exact coefficients
-        return solve_triangular(rounding.T, c.T, lower=True).T
 
     # -- running --------------------------------------------------------------------------
     def run(self, seconds: float | None = None, target_se: float | None = None,
@@ -399,7 +388,8 @@ class Sampler:
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
-        for walk in ("chr", "billiard") if self.method == "auto" else (self.method,):
+        walks = ("chr", "billiard") if self.bias.is_flat else ("chr",)
+        for walk in walks if self.method == "auto" else (self.method,):
             load_kernels(walk, self.rounding_mode)  # not timed: like an import
         if self._poly is None:
             t0 = time.perf_counter()
@@ -411,7 +401,7 @@ class Sampler:
                             " (its Gram spectrum is not clean) and the rounding")
 
             self._prepare(before_svd if limit is not None else None)
-        self.method = resolve_method(self.method, self._poly.dn)
+        self.method = resolve_method(self.method, self._poly.dn, biased=not self.bias.is_flat)
         if self._poly.dn > 0:
             self._start()
             self.records.block_len = self._initial_block()
@@ -473,7 +463,7 @@ class Sampler:
             for i in self.poly.free:  # snapshots are single states: block length 1
                 fse[i] = summarize(full[..., i], 1, None, self.window).se
         return SampleResult(
-            method=self.method, requested_method=self.requested_method,
+            method=self.method, requested_method=self.requested_method, bias=str(self.bias),
             nullity=self.poly.dn, n_contacts=self.poly.n, estimates=est,
             samples=int(eng.steps * self.K), pilot_samples=int(self.pilot_samples),
             seconds=self.seconds, setup_seconds=self.setup_seconds, trace=list(self.trace),
@@ -490,7 +480,7 @@ class Sampler:
         est = {k: Estimate(v, 0.0, 0.0, float("inf"), 0.0, 1.0, 0.0, True)
                for k, v in exact.items()}
         return SampleResult(
-            method=self.method, requested_method=self.requested_method,
+            method=self.method, requested_method=self.requested_method, bias=str(self.bias),
             nullity=0, n_contacts=self.poly.n, estimates=est, samples=0,
             pilot_samples=0, seconds=self.seconds, setup_seconds=self.setup_seconds,
             trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,

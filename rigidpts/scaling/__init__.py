@@ -8,6 +8,8 @@ finite-size scaling collapse, and the report that sets every exponent beside the
 - :mod:`rigidpts.scaling.choices`: the analysis choices (R0 exact or grid, x-axis,
   averaging, saturation rule, window of mu) and the fits under them;
 - :mod:`rigidpts.scaling.systematics`: the table of exponents under each choice;
+- :mod:`rigidpts.scaling.tails`: power law or stretched exponential for the tail of
+  ``C(R) - q0``, by AIC, with the length ``xi`` and its bootstrap interval;
 - :mod:`rigidpts.scaling.report`: :func:`analyze` a store, the JSON / Markdown report;
 - :mod:`rigidpts.scaling.figures`: the figures (PNG and PDF).
 """
@@ -25,6 +27,7 @@ from rigidpts.scaling.fits import (
     stretched_fit,
 )
 from rigidpts.scaling.report import PAPER, Analysis, analyze, report_json, write_report
+from rigidpts.scaling.tails import TailComparison, TailFit, compare_tails, fit_tail
 
 __all__ = [
     "BASELINE",
@@ -37,9 +40,13 @@ __all__ = [
     "ExponentFit",
     "LinearFit",
     "StretchedFit",
+    "TailComparison",
+    "TailFit",
     "analyze",
+    "compare_tails",
     "collapse_quality",
     "exponent_fit",
+    "fit_tail",
     "fss_exponent",
     "geometry_average",
     "linear_fit",

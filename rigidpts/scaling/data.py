@@ -27,7 +27,8 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
 
     Every table gains ``protocol`` (of its trajectory) and the measurement tables
     ``events`` (the rows are entry sizes, ``sizes = "events"``) and, when the packing table
-    is there, ``dphi_realised = phi - phi_J`` (``phi_J`` of the row's own trajectory).
+    is there, ``dphi_realised = phi - phi_J`` (``phi_J`` of the row's own trajectory); the
+    correlation table gains ``bias``, the measure sampled (``"flat"``, ``"tilt:1"``, ...).
     ``protocol`` keeps the tasks of that preparation only (default: every protocol; the
     analysis takes the study's first). Tables with no rows are left out of the dict.
     """
@@ -44,6 +45,8 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
     proto = {t.id: t.inputs["protocol"] for t in packs}
     keep = {t.id for t in packs if protocol is None or proto[t.id] == protocol}
     events = {t.id for t in meas if t.inputs["sizes"] == "events"}
+    bias = {t.id: t.inputs["params"].get("bias", "flat") for t in meas
+            if t.inputs["measurement"] == "correlation"}
     ids: dict[str, set[str]] = {}
     for t in packs + meas:
         if (t.depends or t.id) in keep:
@@ -55,6 +58,8 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
             df["protocol"] = df["packing_id"].map(proto)
             if kind != "packing":
                 df["events"] = df["task_id"].isin(events)
+            if kind == "correlation":
+                df["bias"] = df["task_id"].map(bias)
             tables[kind] = df
     if "packing" in tables:
         phi_j = tables["packing"].groupby("packing_id")["phi_J"].first()

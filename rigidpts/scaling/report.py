@@ -103,6 +103,7 @@ class Analysis:
     collapse: dict[str, Any] = field(default_factory=dict, repr=False)
     gamma: dict[int, dict[str, Any]] = field(default_factory=dict, repr=False)
     correlation: dict[int, dict[str, Any]] = field(default_factory=dict, repr=False)
+    biased: dict[tuple[int, str], dict[str, Any]] = field(default_factory=dict, repr=False)
     model: dict[int, Any] = field(default_factory=dict, repr=False)
     headline_n: int | None = None
     choices: Choices = BASELINE
@@ -185,7 +186,12 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
                             N=int(pk["n"].max())))
         qs += [_quantity(f"dz_exponent[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
                for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "dz"]
-    _correlation(an, tables.get("correlation"), null, n_boot, seed)
+    corr = tables.get("correlation")
+    if corr is not None and "bias" in corr:  # the flat measure feeds the paper's analysis
+        for (n, bias), rows in corr[corr["bias"] != "flat"].groupby(["n", "bias"]):
+            an.biased[(int(n), str(bias))] = D.correlation_points(rows, int(n))
+        corr = corr[corr["bias"] == "flat"]
+    _correlation(an, corr if corr is not None and len(corr) else None, null, n_boot, seed)
     if systematics and null is not None:
         from rigidpts.scaling.systematics import mu_windows
         from rigidpts.scaling.systematics import systematics as table
@@ -409,9 +415,11 @@ def _sem(a: np.ndarray) -> float:
 
 
 def correlation_table(c: dict[str, Any], n: int) -> Any:
-    """Geometry averages of ``C`` and ``eta_bar2`` per (dphi, size) with their standard
-    errors over packings (the compact table of a sampled ensemble; ``whole`` marks the
-    whole system, whose size is the mean box side)."""
+    """Geometry averages of ``C``, the connected ``C - q0`` and ``eta_bar2`` per (dphi,
+    size) with their standard errors over packings (the compact table of a sampled
+    ensemble; ``whole`` marks the whole system, whose size is the mean box side and whose
+    ``C`` is ``q0``; ``connected`` is averaged per packing, so its error keeps the
+    correlation between a packing's ``C(R)`` and its ``q0``)."""
     import pandas as pd
 
     rows = []
@@ -422,18 +430,22 @@ def correlation_table(c: dict[str, Any], n: int) -> Any:
             C, E = c["C"][:, i, k], c["eta_bar2"][:, i, k]
             if not np.isfinite(C).any():
                 continue
+            q = C - c["C"][:, i, last] if c["whole"] else np.full_like(C, np.nan)
             rows.append({"n": int(n), "dphi": float(d), "pressure": float(P[i]),
                          "size": float(R), "whole": bool(c["whole"] and k == last),
                          "packings": int(np.isfinite(C).sum()), "C": float(np.nanmean(C)),
                          "C_se": _sem(C), "eta_bar2": float(np.nanmean(E))
-                         if np.isfinite(E).any() else float("nan"), "eta_bar2_se": _sem(E)})
+                         if np.isfinite(E).any() else float("nan"), "eta_bar2_se": _sem(E),
+                         "connected": float(np.nanmean(q)) if np.isfinite(q).any()
+                         else float("nan"), "connected_se": _sem(q)})
     return pd.DataFrame(rows)
 
 
 def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list[Path]:
     """Write ``report.json``, ``report.md``, per-packing R0 as CSV, the geometry-averaged
-    C(R) per sampled N as CSV (``correlation_N<N>.csv``) and (optionally) the figures into
-    ``outdir``; returns the paths written."""
+    C(R) per sampled N as CSV (``correlation_N<N>.csv``; ``correlation_N<N>_<measure>.csv``
+    for each biased measure, e.g. ``_tilt4``) and (optionally) the figures into ``outdir``;
+    returns the paths written."""
     import json
 
     outdir = Path(outdir)
@@ -448,6 +460,10 @@ def write_report(an: Analysis, outdir: str | Path, figures: bool = True) -> list
     for n, c in an.correlation.items():
         p = outdir / f"correlation_N{n}.csv"
         correlation_table(c, n).to_csv(p, index=False)
+        paths.append(p)
+    for (n, bias), c in an.biased.items():  # e.g. correlation_N900_tilt4.csv
+        p = outdir / f"correlation_N{n}_{bias.replace(':', '')}.csv"
+        correlation_table(c, n).assign(bias=bias).to_csv(p, index=False)
         paths.append(p)
     if figures:
         from rigidpts.scaling.figures import write_figures

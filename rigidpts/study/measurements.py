@@ -268,6 +268,9 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
     number of samples depends on the machine, so rows are reproducible only with ``steps``.
     A study never refuses a region for its set-up cost (``force=True``): a region whose
     set-up alone exceeds ``seconds`` runs past the budget, as its ``setup_seconds`` shows.
+    ``params["bias"]`` (absent: flat) is the measure (``[measure.correlation] bias``; the
+    tables get it as a column from the task inputs, see
+    :func:`rigidpts.scaling.data.load_tables`).
     """
     import warnings
 
@@ -301,7 +304,8 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
         # force: a study never refuses a region; one whose set-up exceeds ``seconds`` runs
         # past its budget and its ``setup_seconds`` and ``seconds`` columns say so
         sampler = Sampler.from_system(system, params["method"], chains=params["chains"],
-                                      seed=seed + k, step=params["step"], force=True)
+                                      seed=seed + k, step=params["step"], force=True,
+                                      bias=params.get("bias"))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BudgetWarning)
             res = sampler.run(seconds=params["seconds"], target_se=params["target_se"],

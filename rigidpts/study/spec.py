@@ -74,6 +74,7 @@ class MeasureSpec:
     centers: int
     n: tuple[int, ...]
     dphi: tuple[float, ...]
+    biases: tuple[str, ...] = ("flat",)  # correlation only: the measures sampled
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,11 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
     if not isinstance(table, dict):
         _fail(where, "must be a table")
     sel = {k: table[k] for k in SELECTION_KEYS if k in table}
-    params = measurement_params(name, {k: v for k, v in table.items() if k not in sel})
+    biases = _biases(where, table["bias"]) if "bias" in table else ("flat",)
+    if "bias" in table and name != "correlation":
+        _fail(f"{where}.bias", "is for [measure.correlation] only (the measure it samples)")
+    params = measurement_params(name, {k: v for k, v in table.items()
+                                       if k not in sel and k != "bias"})
     n = _int_list(f"{where}.n", sel["n"], 2) if "n" in sel else base["n"]
     dphi = _dphis(f"{where}.dphi", sel["dphi"]) if "dphi" in sel else base["dphi"]
     if not set(n) <= set(base["n"]):
@@ -206,7 +211,27 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
         # one region per grain entry: affordable for rank sweeps, not for sampling or terms
         _fail(f"{where}.sizes", '"events" is for [measure.nullity] only; give this '
               'measurement its own sizes ("all", a step or a list)')
-    return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi)
+    return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi, biases)
+
+
+def _biases(where: str, value: Any) -> tuple[str, ...]:
+    """``bias = "tilt:1"`` or a list of measures (:func:`rigidpts.sampling.bias.parse_bias`),
+    normalised (``"tilt:1.0"`` is ``"tilt:1"``), in the order given, without repeats."""
+    from rigidpts.errors import ParameterError
+    from rigidpts.sampling.bias import parse_bias
+
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, list) or not items:
+        _fail(f"{where}.bias", f"expected a measure or a non-empty list of them, got {value!r}")
+    out: list[str] = []
+    for item in items:
+        try:
+            b = str(parse_bias(item))
+        except ParameterError as exc:
+            _fail(f"{where}.bias", str(exc))
+        if b not in out:
+            out.append(b)
+    return tuple(out)
 
 
 def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
@@ -335,7 +360,9 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),
-                             "centers": m.centers, "n": list(m.n), "dphi": list(m.dphi)}
+                             "centers": m.centers, "n": list(m.n), "dphi": list(m.dphi),
+                             # flat alone stays implicit: studies before biases compare equal
+                             **({} if m.biases == ("flat",) else {"bias": list(m.biases)})}
                     for m in spec.measurements},
     }
 

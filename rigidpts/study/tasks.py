@@ -144,17 +144,20 @@ def measure_tasks(spec: StudySpec, packing: Task) -> list[Task]:
         if n not in m.n:
             continue
         centers = center_fractions(spec.center_seed, n, seed, m.centers)
-        for d in m.dphi:
-            for k, c in enumerate(centers):
-                inputs = {"kind": "measure", "measurement": m.name,
-                          "schema": MEASUREMENTS[m.name].schema, "packing": packing.id,
-                          "n": n, "seed": seed, "large_fraction": spec.large_fraction,
-                          "dphi": d, "frame": spec.dphi.index(d), "center_index": k,
-                          "center": c,
-                          "sizes": (m.sizes if isinstance(m.sizes, str | dict)
-                                    else list(m.sizes)),
-                          "params": m.params}
-                out.append(Task(task_id(inputs), m.name, inputs, packing.id))
+        for bias in m.biases:
+            # a flat task's params carry no "bias": its id is the one it had before biases
+            params = m.params if bias == "flat" else {**m.params, "bias": bias}
+            for d in m.dphi:
+                for k, c in enumerate(centers):
+                    inputs = {"kind": "measure", "measurement": m.name,
+                              "schema": MEASUREMENTS[m.name].schema, "packing": packing.id,
+                              "n": n, "seed": seed, "large_fraction": spec.large_fraction,
+                              "dphi": d, "frame": spec.dphi.index(d), "center_index": k,
+                              "center": c,
+                              "sizes": (m.sizes if isinstance(m.sizes, str | dict)
+                                        else list(m.sizes)),
+                              "params": params}
+                    out.append(Task(task_id(inputs), m.name, inputs, packing.id))
     return out
 
 
