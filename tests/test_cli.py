@@ -265,6 +265,26 @@ def test_info_shows_box_and_convergence(traj_file, capsys):
     assert [r["converged"] for r in rows] == [p.metadata["converged"] for p in packings]
 
 
+@pytest.mark.parametrize("ext", ["npz", "gsd"])
+def test_info_json_gives_the_dimension_of_every_frame(tmp_path, traj_file, capsys, ext):
+    from rigidpts.packing import Packing, save_packings
+
+    assert main(["info", str(traj_file), "--json"]) == 0
+    assert [r["dim"] for r in _json(capsys)["packings"]] == [2, 2]
+    rng = np.random.default_rng(0)
+    spheres = Packing(rng.uniform(0, 4.5, (40, 3)), np.full(40, 0.6), [4.5, 4.0, 5.0])
+    disks = dense_random_packing(20, 6.0, seed=0)
+    path = tmp_path / f"mixed.{ext}"
+    save_packings(path, [spheres, disks])
+    assert main(["info", str(path), "--json"]) == 0
+    rows = _json(capsys)["packings"]
+    assert [r["dim"] for r in rows] == [3, 2]
+    assert [list(r)[:2] for r in rows] == [["n", "dim"]] * 2
+    assert rows[0]["n"] == 40 and rows[0]["box"] == [4.5, 4.0, 5.0]
+    assert main(["info", str(path)]) == 0  # the table of a 3D frame prints too
+    assert "4.5 x 4 x 5" in capsys.readouterr().out
+
+
 def test_generate_warns_about_a_state_that_did_not_converge(tmp_path, monkeypatch, capsys):
     import dataclasses
 

@@ -2,7 +2,8 @@
 
 Spheres at random (generic) positions in a periodic cube: every count uses d = 3 (3 rows
 per constraint grain, 6 stress rows, 6 trivial motions per cluster), the four rank methods
-agree, the accounting identity closes, and the stages that are 2D-only say so.
+agree, the accounting identity closes, FIRE minimises and the files hold 3D packings, and
+the stages that are 2D-only (the pictures) say so.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from rigidpts.analysis import RegionAnalysis
 from rigidpts.errors import InvalidPackingError
 from rigidpts.network import ContactNetwork, stress_components
 from rigidpts.nullity import METHODS, sweep_nullity
-from rigidpts.packing import Packing, save_packing
+from rigidpts.packing import Packing, load_packing, save_packing
 from rigidpts.rank.generic import generic_rank
 from rigidpts.system import build_system
 
@@ -38,9 +39,13 @@ def test_packing_geometry_in_3d():
         Packing(p.positions, p.radii, [4.0, 4.0])
 
 
-def test_files_say_they_are_2d(tmp_path):
-    with pytest.raises(InvalidPackingError, match="2D"):
-        save_packing(tmp_path / "p.npz", _spheres(40, 4.0))
+@pytest.mark.parametrize("ext", ["npz", "gsd"])
+def test_files_hold_3d_packings(tmp_path, ext):
+    p = _spheres(40, 4.0)
+    save_packing(tmp_path / f"p.{ext}", p)
+    q = load_packing(tmp_path / f"p.{ext}")
+    assert q.dim == 3 and np.array_equal(q.positions, p.positions)
+    assert np.array_equal(q.box, p.box)
 
 
 def test_network_counts_use_d(net3):
@@ -105,11 +110,18 @@ def test_whole_system_identity_in_3d(net3):
 
 
 def test_two_dimensional_stages_refuse_3d(net3):
-    from rigidpts.generate import energy_and_forces, minimize
     from rigidpts.plotting import draw_packing
 
     with pytest.raises(InvalidPackingError, match="2D"):
         draw_packing(net3, size=2.0, layers=("grains",))
-    for fire in (minimize, energy_and_forces):
-        with pytest.raises(InvalidPackingError, match="2D"):
-            fire(net3.packing)
+
+
+def test_fire_minimises_the_3d_packing(net3):
+    """The generator's minimiser takes the same 3D packing: force balance on every grain."""
+    from rigidpts.generate import minimize
+
+    r = minimize(net3.packing)
+    assert r.converged and r.packing.dim == 3
+    relaxed = ContactNetwork.from_packing(r.packing)
+    assert relaxed.residual <= 1e-12
+    assert np.abs(relaxed.net_force[~relaxed.rattler]).max() <= 1e-12 * relaxed.force.mean()

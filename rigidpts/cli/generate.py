@@ -1,4 +1,8 @@
-"""``rigidpts generate``: jammed packings at several dphi from one quench."""
+"""``rigidpts generate``: jammed packings at several dphi from one quench.
+
+``--dim 3`` makes sphere packings (the 3D mixture: half large, diameter ratio 1.4) through
+the same generator; the file then holds (N, 3) positions and a 3-vector box.
+"""
 
 from __future__ import annotations
 
@@ -32,12 +36,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        " whose force-balance residual stays above --tol is kept and reported"
                        " with a warning (converged = no).")
     p.add_argument("--n", type=int, default=900, help="number of grains (default 900)")
+    p.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                   help="space dimension: 2 (disks, default) or 3 (spheres in a periodic box)")
     p.add_argument("--dphi", type=float, nargs="+", default=[0.01],
                    help="distances to jamming, each in (0, 0.3] (default 0.01)")
     p.add_argument("--seed", type=int, default=1,
                    help="random seed of the initial state, >= 0 (default 1)")
-    p.add_argument("--large-fraction", type=fraction, default=1 / 3,
-                   help="fraction of large grains, e.g. 1/3 (default) or 0.5")
+    p.add_argument("--large-fraction", type=fraction, default=None,
+                   help="fraction of large grains, e.g. 1/3 or 0.5 (default 1/3 in 2D, 1/2 in"
+                   " 3D)")
     p.add_argument("--tol", type=float, default=1e-12,
                    help="force-balance residual target (default 1e-12)")
     p.add_argument("-o", "--output", required=True, help="output file (.npz or .gsd)")
@@ -82,12 +89,13 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
-                                   tol=args.tol, progress=progress)
+                                   tol=args.tol, progress=progress, dim=args.dim)
     finally:
         bar.close()
     save_packings(args.output, traj.packings)
     rows = [summary_row(p, r.seconds) for p, r in zip(traj.packings, traj.results, strict=True)]
-    print(f"# {args.output}: N={args.n} seed={args.seed} phi_J={traj.phi_J:.8f}"
+    print(f"# {args.output}: N={args.n} dim={args.dim} seed={args.seed}"
+          f" phi_J={traj.phi_J:.8f}"
           f" (bisection {traj.jamming.seconds:.2f} s, {traj.jamming.steps} FIRE steps);"
           f" total {time.perf_counter() - t0:.2f} s")
     print_table(rows, INFO_COLUMNS)

@@ -15,7 +15,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        " minimiser converged, and the box side L of every packing (the"
                        " default --center of the other commands is L/2).")
     p.add_argument("file", help="a .npz or .gsd packing file")
-    p.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
+    p.add_argument("--json", action="store_true",
+                   help="print a JSON list instead of a table; each row also gives the"
+                   " packing's dimension dim (2 or 3)")
     p.set_defaults(func=run)
 
 

@@ -1,8 +1,15 @@
 """The generator: FIRE energy minimisation (numba) and jammed packings at a chosen dphi.
 
+Disks (``dim=2``, the default) and spheres (``dim=3``) through one code path: ``dim`` is
+an argument of the entry points that create a packing (:func:`random_packing`,
+:func:`find_jamming`, :func:`generate_trajectory`, :func:`generate_packing`); everything
+downstream reads it from the data. In 3D the mixture defaults to half large grains
+(diameter ratio 1.4, O'Hern et al. 2003); the 2D defaults are unchanged.
+
 It sits above :mod:`rigidpts.network` (the Newton polish of :mod:`~rigidpts.generate.fire`
 uses the contact network), so :mod:`rigidpts.packing` stays the model and its files.
 
+- :mod:`rigidpts.generate.starts`: the mixture per dimension and the random starts;
 - :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish;
 - :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection, dphi trajectories;
 - :mod:`rigidpts.generate.protocols`: the decompression protocol's own jamming point, and

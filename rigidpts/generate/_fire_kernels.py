@@ -5,6 +5,13 @@ Plain-formula counterparts for the tests: :mod:`rigidpts.packing.reference`
 ``[0, L)`` whenever the neighbour list is rebuilt; between rebuilds each listed pair keeps
 its image offset, so the separation is ``x_j + offset - x_i`` with no branch, the same
 arithmetic as :func:`rigidpts.network.find_contacts`.
+
+One code path for disks and spheres. The box arrives as a tuple of d floats
+(:func:`box_tuple`), so the dimension ``d = len(box)`` is a compile-time constant of each
+specialisation: the loops ``for a in range(d)`` unroll, and a 2D run is as fast as the
+former two-component code. Every per-axis sum starts from ``0.0`` and adds the axes in
+order, so a 2D run also rounds exactly as that code did (``0.0 + x*x + y*y`` equals
+``x*x + y*y`` bit for bit).
 """
 
 from __future__ import annotations
@@ -14,39 +21,57 @@ import math
 import numpy as np
 from numba import njit
 
+__all__ = ["box_tuple"]
+
 # Status codes of the numba loop.
 _CONVERGED, _MAX_STEPS, _STAGNATED, _ZERO_ENERGY = 0, 1, 2, 3
+
+
+def box_tuple(box: np.ndarray) -> tuple[float, ...]:
+    """The box as the kernels take it: a tuple, whose length numba knows at compile time.
+
+    Examples
+    --------
+    >>> box_tuple(np.array([3.0, 4.0, 5.0]))
+    (3.0, 4.0, 5.0)
+    """
+    return tuple(float(b) for b in box)
 
 
 # ---------------------------------------------------------------------------------------
 # numba kernels
 # ---------------------------------------------------------------------------------------
 @njit(cache=True)
-def _image_offset(pos, lx, ly, i, j):
-    """Offsets (ox, oy) such that ``x_j + o - x_i`` is the minimum image of wrapped x.
+def _image_offset(r, la):
+    """Offset ``o`` along one axis such that ``r + o`` is the minimum image of ``r``.
 
     Equivalent to ``shift * L`` with ``shift = -round(dx / L)`` as in
     :func:`rigidpts.network.find_contacts` for every pair closer than L/2.
     """
-    rx = pos[j, 0] - pos[i, 0]
-    ry = pos[j, 1] - pos[i, 1]
-    ox = -lx if rx > 0.5 * lx else (lx if rx < -0.5 * lx else 0.0)
-    oy = -ly if ry > 0.5 * ly else (ly if ry < -0.5 * ly else 0.0)
-    return ox, oy
+    return -la if r > 0.5 * la else (la if r < -0.5 * la else 0.0)
 
 
 @njit(cache=True)
-def _try_pair(pos, radii, lx, ly, skin, i, j, count, out_i, out_j, out_o, fill):
-    ox, oy = _image_offset(pos, lx, ly, i, j)
+def _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j, out_o, fill):
+    three = len(box) == 3
+    ox = _image_offset(pos[j, 0] - pos[i, 0], box[0])
+    oy = _image_offset(pos[j, 1] - pos[i, 1], box[1])
+    oz = _image_offset(pos[j, 2] - pos[i, 2], box[2]) if three else 0.0
     vx = (pos[j, 0] + ox) - pos[i, 0]
     vy = (pos[j, 1] + oy) - pos[i, 1]
+    r2 = vx * vx + vy * vy
+    if three:
+        vz = (pos[j, 2] + oz) - pos[i, 2]
+        r2 += vz * vz
     cut = radii[i] + radii[j] + skin
-    if vx * vx + vy * vy < cut * cut:
+    if r2 < cut * cut:
         if fill:
             out_i[count] = i
             out_j[count] = j
             out_o[count, 0] = ox
             out_o[count, 1] = oy
+            if three:
+                out_o[count, 2] = oz
         return count + 1
     return count
 
@@ -55,63 +80,75 @@ def _try_pair(pos, radii, lx, ly, skin, i, j, count, out_i, out_j, out_o, fill):
 def _scan_pairs(pos, radii, box, skin, out_i, out_j, out_o, fill):
     """Count (and if ``fill``, store) pairs with ``r < R_i + R_j + skin``.
 
-    A periodic cell list with cells no smaller than the largest cutoff; boxes with fewer
-    than three cells along an axis fall back to all pairs (the 3x3 stencil would repeat).
+    A periodic cell list with cells no smaller than the largest cutoff: 3x3 neighbour cells
+    in 2D, 27 in 3D, visited in raster order, cell index ``(cx * ncy + cy) * ncz + cz``
+    (``ncz = 1`` in 2D: the (x, y) order it always had). Boxes with fewer than three cells
+    along an axis fall back to all pairs (the stencil would repeat a cell).
     """
     n = pos.shape[0]
-    lx, ly = box[0], box[1]
+    three = len(box) == 3
     rc = 2.0 * radii.max() + skin
-    ncx = int(lx / rc)
-    ncy = int(ly / rc)
+    ncx = int(box[0] / rc)
+    ncy = int(box[1] / rc)
+    ncz = int(box[2] / rc) if three else 1
     count = 0
-    if ncx < 3 or ncy < 3:
+    if ncx < 3 or ncy < 3 or (three and ncz < 3):
         for i in range(n):
             for j in range(i + 1, n):
-                count = _try_pair(pos, radii, lx, ly, skin, i, j, count, out_i, out_j, out_o,
+                count = _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j, out_o,
                                   fill)
         return count
-    head = -np.ones(ncx * ncy, np.int64)
+    head = -np.ones(ncx * ncy * ncz, np.int64)
     nxt = -np.ones(n, np.int64)
     cell_x = np.empty(n, np.int64)
     cell_y = np.empty(n, np.int64)
+    cell_z = np.zeros(n, np.int64)
     for i in range(n):
-        cx = min(int(pos[i, 0] / lx * ncx), ncx - 1)
-        cy = min(int(pos[i, 1] / ly * ncy), ncy - 1)
+        cx = min(int(pos[i, 0] / box[0] * ncx), ncx - 1)
+        cy = min(int(pos[i, 1] / box[1] * ncy), ncy - 1)
+        cz = min(int(pos[i, 2] / box[2] * ncz), ncz - 1) if three else 0
         cell_x[i] = cx
         cell_y[i] = cy
-        c = cx * ncy + cy
+        cell_z[i] = cz
+        c = (cx * ncy + cy) * ncz + cz
         nxt[i] = head[c]
         head[c] = i
+    reach_z = 1 if three else 0
     for i in range(n):
         for dx in range(-1, 2):
             cx = (cell_x[i] + dx) % ncx
             for dy in range(-1, 2):
                 cy = (cell_y[i] + dy) % ncy
-                j = head[cx * ncy + cy]
-                while j >= 0:
-                    if j > i:
-                        count = _try_pair(pos, radii, lx, ly, skin, i, j, count, out_i, out_j,
-                                          out_o, fill)
-                    j = nxt[j]
+                for dz in range(-reach_z, reach_z + 1):
+                    cz = (cell_z[i] + dz) % ncz if three else 0
+                    j = head[(cx * ncy + cy) * ncz + cz]
+                    while j >= 0:
+                        if j > i:
+                            count = _try_pair(pos, radii, box, skin, i, j, count, out_i,
+                                              out_j, out_o, fill)
+                        j = nxt[j]
     return count
 
 
 @njit(cache=True)
 def _neighbor_list(pos, radii, box, skin):
-    """Verlet list of wrapped ``pos``: pair indices and image offsets, fixed until rebuilt."""
+    """Verlet list of wrapped ``pos``: pair indices and image offsets (m, d), fixed until
+    rebuilt."""
+    d = len(box)
     dummy_i = np.empty(0, np.int64)
-    dummy_o = np.empty((0, 2), np.float64)
+    dummy_o = np.empty((0, d), np.float64)
     m = _scan_pairs(pos, radii, box, skin, dummy_i, dummy_i, dummy_o, False)
     pi = np.empty(m, np.int64)
     pj = np.empty(m, np.int64)
-    po = np.empty((m, 2), np.float64)
+    po = np.empty((m, d), np.float64)
     _scan_pairs(pos, radii, box, skin, pi, pj, po, True)
     return pi, pj, po
 
 
 @njit(cache=True)
-def _forces(pos, radii, k, pi, pj, po, out):
+def _forces(pos, radii, box, k, pi, pj, po, out):
     """Fill ``out`` with -dU/dx; return (energy, sum of contact forces, contacts)."""
+    d = len(box)
     out[:] = 0.0
     energy = 0.0
     fsum = 0.0
@@ -119,33 +156,42 @@ def _forces(pos, radii, k, pi, pj, po, out):
     for p in range(pi.shape[0]):
         i = pi[p]
         j = pj[p]
-        vx = (pos[j, 0] + po[p, 0]) - pos[i, 0]
-        vy = (pos[j, 1] + po[p, 1]) - pos[i, 1]
+        r2 = 0.0
+        for a in range(d):
+            va = (pos[j, a] + po[p, a]) - pos[i, a]
+            r2 += va * va
         s = radii[i] + radii[j]
-        r2 = vx * vx + vy * vy
         if r2 >= s * s:
             continue
         r = math.sqrt(r2)
-        d = 1.0 - r / s
-        f = (k / s) * d
-        energy += 0.5 * k * d * d
+        dd = 1.0 - r / s
+        f = (k / s) * dd
+        energy += 0.5 * k * dd * dd
         fsum += f
         nc += 1
         w = f / r  # same rounding as reference.grain_forces: (f / r) * vec
-        px = w * vx
-        py = w * vy
-        out[j, 0] += px
-        out[j, 1] += py
-        out[i, 0] -= px
-        out[i, 1] -= py
+        for a in range(d):
+            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+            out[j, a] += pa
+            out[i, a] -= pa
     return energy, fsum, nc
 
 
 @njit(cache=True)
-def _max_norm(a):
+def _dot_row(x, y, i, d):
+    """``x[i] . y[i]`` over ``d`` axes, summed from 0.0 (the rounding of ``ax bx + ay by``)."""
+    s = 0.0
+    for a in range(d):
+        s += x[i, a] * y[i, a]
+    return s
+
+
+@njit(cache=True)
+def _max_norm(x, box):
+    d = len(box)
     m = 0.0
-    for i in range(a.shape[0]):
-        v = a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1]
+    for i in range(x.shape[0]):
+        v = _dot_row(x, x, i, d)
         if v > m:
             m = v
     return math.sqrt(m)
@@ -155,7 +201,7 @@ def _max_norm(a):
 def _wrap_inplace(pos, box):
     """Keep coordinates in [0, L) the way :func:`~rigidpts.packing.model.wrap_positions` does."""
     for i in range(pos.shape[0]):
-        for a in range(2):
+        for a in range(len(box)):
             x = pos[i, a]
             if x >= box[a] or x < 0.0:
                 x = x % box[a]
@@ -165,17 +211,17 @@ def _wrap_inplace(pos, box):
 
 
 @njit(cache=True)
-def _eval(pos, radii, k, pi, pj, po, frc, mobile):
+def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
     """Forces with the immobile grains' zeroed; returns (energy, residual, mean force)."""
-    energy, fsum, nc = _forces(pos, radii, k, pi, pj, po, frc)
+    energy, fsum, nc = _forces(pos, radii, box, k, pi, pj, po, frc)
     for i in range(pos.shape[0]):
         if not mobile[i]:
-            frc[i, 0] = 0.0
-            frc[i, 1] = 0.0
+            for a in range(len(box)):
+                frc[i, a] = 0.0
     if nc == 0:
         return energy, 0.0, 0.0
     mean_f = fsum / nc
-    return energy, _max_norm(frc) / mean_f, mean_f
+    return energy, _max_norm(frc, box) / mean_f, mean_f
 
 
 @njit(cache=True)
@@ -188,12 +234,13 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
     f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
     dt_min = 0.02 * dt_max
     n = pos.shape[0]
+    d = len(box)
     vel = np.zeros_like(pos)
     frc = np.zeros_like(pos)
     disp = np.zeros_like(pos)
     _wrap_inplace(pos, box)
     pi, pj, po = _neighbor_list(pos, radii, box, skin)
-    energy, res, mean_f = _eval(pos, radii, k, pi, pj, po, frc, mobile)
+    energy, res, mean_f = _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
     best[:, :] = pos
     if mean_f == 0.0 or energy <= energy_floor * n:
         return _ZERO_ENERGY, 0, 0.0
@@ -211,7 +258,7 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
     for step in range(1, max_steps + 1):
         power = 0.0
         for i in range(n):
-            power += frc[i, 0] * vel[i, 0] + frc[i, 1] * vel[i, 1]
+            power += _dot_row(frc, vel, i, d)
         if power > 0.0:
             n_pos += 1
             if n_pos > n_delay:
@@ -223,32 +270,32 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
                 dt = max(dt * f_dec, dt_min)
                 alpha = alpha0
             for i in range(n):  # half a step back uphill, then stop
-                for a in range(2):
+                for a in range(d):
                     pos[i, a] -= 0.5 * dt * vel[i, a]
                     disp[i, a] -= 0.5 * dt * vel[i, a]
                     vel[i, a] = 0.0
         vnorm2 = 0.0
         fnorm2 = 0.0
         for i in range(n):
-            for a in range(2):
+            for a in range(d):
                 vel[i, a] += dt * frc[i, a]  # semi-implicit Euler, m = 1
                 vnorm2 += vel[i, a] * vel[i, a]
                 fnorm2 += frc[i, a] * frc[i, a]
         mix = alpha * math.sqrt(vnorm2 / fnorm2) if fnorm2 > 0.0 else 0.0
         maxd2 = 0.0
         for i in range(n):
-            for a in range(2):
+            for a in range(d):
                 vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a]
                 pos[i, a] += dt * vel[i, a]
                 disp[i, a] += dt * vel[i, a]
-            d2 = disp[i, 0] * disp[i, 0] + disp[i, 1] * disp[i, 1]
+            d2 = _dot_row(disp, disp, i, d)
             if d2 > maxd2:
                 maxd2 = d2
         if maxd2 > half_skin2:  # someone moved half a skin: new pairs may be in range
             _wrap_inplace(pos, box)  # between rebuilds the list's image offsets stay valid
             pi, pj, po = _neighbor_list(pos, radii, box, skin)
             disp[:, :] = 0.0
-        energy, res, mean_f = _eval(pos, radii, k, pi, pj, po, frc, mobile)
+        energy, res, mean_f = _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
         if mean_f == 0.0 or energy <= energy_floor * n:
             best[:, :] = pos
             return _ZERO_ENERGY, step, 0.0

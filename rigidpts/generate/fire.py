@@ -1,4 +1,8 @@
-"""Energy minimisation of a disk packing: FIRE 2.0 in numba, then a sparse Newton polish.
+"""Energy minimisation of a disk or sphere packing: FIRE 2.0 in numba, then a Newton polish.
+
+The dimension is the packing's (``packing.dim``, 2 or 3): the kernels, the cell lists (9
+neighbour cells in 2D, 27 in 3D) and the Hessian of the Newton polish are written once
+for any d.
 
 The numba kernels (:mod:`rigidpts.generate._fire_kernels`) are the fast path;
 :mod:`rigidpts.packing.reference` holds the plain O(N^2) formulas the tests compare them
@@ -38,9 +42,10 @@ from rigidpts.generate._fire_kernels import (
     _fire,
     _forces,
     _neighbor_list,
+    box_tuple,
 )
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import Packing, require_dim
+from rigidpts.packing.model import Packing
 
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
 
@@ -63,12 +68,18 @@ def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArr
     >>> e, f = energy_and_forces(p)
     >>> round(e, 6), f.round(6).tolist()
     (0.005, [[-0.1, 0.0], [0.1, 0.0]])
+
+    Spheres (d = 3) the same way:
+
+    >>> q = Packing([[0.5, 0.5, 0.5], [0.5, 0.5, 1.4]], [0.5, 0.5], [3.0, 3.0, 3.0])
+    >>> energy_and_forces(q)[1].round(6).tolist()
+    [[0.0, 0.0, -0.1], [0.0, 0.0, 0.1]]
     """
-    require_dim(packing, 2, "the FIRE kernels")
     pos = np.ascontiguousarray(packing.positions)
-    pi, pj, po = _neighbor_list(pos, packing.radii, packing.box, _safe_skin(packing, skin))
+    box = box_tuple(packing.box)
+    pi, pj, po = _neighbor_list(pos, packing.radii, box, _safe_skin(packing, skin))
     out = np.zeros_like(pos)
-    energy, _, _ = _forces(pos, packing.radii, packing.k, pi, pj, po, out)
+    energy, _, _ = _forces(pos, packing.radii, box, packing.k, pi, pj, po, out)
     return float(energy), out
 
 
@@ -129,17 +140,18 @@ def _hessian(net: ContactNetwork) -> tuple[sp.csc_matrix, NDArray[np.int64]]:
     stiff = net.packing.k / s**2
     tens = f / r
     nn = n[:, :, None] * n[:, None, :]
-    kc = (stiff + tens)[:, None, None] * nn - tens[:, None, None] * np.eye(2)[None]
+    d = net.dim
+    kc = (stiff + tens)[:, None, None] * nn - tens[:, None, None] * np.eye(d)[None]
     li, lj = local[net.i], local[net.j]
     rows, cols, vals = [], [], []
-    for a in range(2):
-        for b in range(2):
+    for a in range(d):
+        for b in range(d):
             kab = kc[:, a, b]
             for p, q, sign in ((li, li, 1.0), (lj, lj, 1.0), (li, lj, -1.0), (lj, li, -1.0)):
-                rows.append(2 * p + a)
-                cols.append(2 * q + b)
+                rows.append(d * p + a)
+                cols.append(d * q + b)
                 vals.append(sign * kab)
-    m = 2 * len(idx)
+    m = d * len(idx)
     h = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(m, m))
     return h.tocsc(), idx
@@ -159,6 +171,7 @@ def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing
     """Newton steps on the network forces while they lower the residual and not the
     energy merit; returns the best state, its residual and the accepted step count."""
     net = ContactNetwork.from_packing(packing)
+    d = packing.dim
     best, best_res, accepted = packing, net.residual, 0
     best_energy = energy_and_forces(packing)[0]
     for _ in range(max_iter):
@@ -171,15 +184,15 @@ def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", spla.MatrixRankWarning)
-                dx = spla.splu(h[2:, 2:]).solve(rhs[2:])
+                dx = spla.splu(h[d:, d:]).solve(rhs[d:])
         except (RuntimeError, spla.MatrixRankWarning):
             break
         # Reject non-finite, ascent, or large steps (a wrong contact set far from the
         # minimum): FIRE then takes over again.
-        if not np.all(np.isfinite(dx)) or rhs[2:] @ dx <= 0 or np.abs(dx).max() > 0.05:
+        if not np.all(np.isfinite(dx)) or rhs[d:] @ dx <= 0 or np.abs(dx).max() > 0.05:
             break
         pos = np.array(best.positions)
-        pos[idx[1:]] += dx.reshape(-1, 2)
+        pos[idx[1:]] += dx.reshape(-1, d)
         trial = best.with_positions(pos)
         tnet = ContactNetwork.from_packing(trial)
         t_energy = energy_and_forces(trial)[0]
@@ -215,7 +228,7 @@ def minimize(
     Parameters
     ----------
     packing : Packing
-        Start state (radii and box are kept).
+        Start state (radii and box are kept), 2D or 3D.
     tol : float
         Target force-balance residual, ``ContactNetwork.residual``.
     max_steps : int
@@ -260,15 +273,20 @@ def minimize(
     >>> r = minimize(p)
     >>> r.converged, r.status, r.energy
     (True, 'zero_energy', 0.0)
+
+    The same call minimises spheres: a 3D packing is one with (N, 3) positions.
+
+    >>> q = Packing([[1.0, 1.5, 1.5], [1.8, 1.5, 1.5]], [0.5, 0.5], [4.0, 3.0, 3.0])
+    >>> minimize(q).status
+    'zero_energy'
     """
-    require_dim(packing, 2, "FIRE minimisation")
     if not (tol > 0 and dt_max > 0 and max_steps > 0):
         raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
                          f" {max_steps}")
     start = time.perf_counter()
     pos = np.array(packing.positions, dtype=np.float64, order="C")
     best = np.empty_like(pos)
-    radii, box, k = packing.radii, packing.box, packing.k
+    radii, box, k = packing.radii, box_tuple(packing.box), packing.k
     floor_abs = _floor_force(packing)
     skin = _safe_skin(packing, skin)
     everyone = np.ones(packing.n, dtype=np.bool_)
@@ -341,7 +359,7 @@ def _relax_rattlers(packing: Packing, tol: float, budget: int, dt_max: float, al
     pos = np.array(packing.positions, dtype=np.float64, order="C")
     best = np.empty_like(pos)
     mobile = np.ascontiguousarray(net.rattler)
-    _, taken, _ = _fire(pos, packing.radii, packing.box, packing.k, mobile, tol,
+    _, taken, _ = _fire(pos, packing.radii, box_tuple(packing.box), packing.k, mobile, tol,
                         min(budget, 20_000),
                         dt_max, alpha0, n_delay, skin, 1_000, 0.0, floor_abs, best)
     relaxed = packing.with_positions(best)

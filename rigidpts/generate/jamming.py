@@ -1,9 +1,13 @@
-"""Jammed bidisperse disk packings: random start, phi_J by bisection, dphi trajectories.
+"""Jammed bidisperse packings: random start, phi_J by bisection, dphi trajectories.
 
-Protocol (details and measured numbers in ``docs/generation.md``):
+Disks (``dim=2``, the default) or spheres (``dim=3``) through the same code: the dimension
+is chosen once, by :func:`random_packing`, and read from the data (``packing.dim``) after
+that. The mixture and the start densities per dimension are in
+:mod:`rigidpts.generate.starts`. Protocol (details and measured 2D numbers in
+``docs/generation.md``):
 
-1. :func:`random_packing` places N disks uniformly at random in a periodic box at
-   ``phi_start`` (0.9, well above jamming).
+1. :func:`random_packing` places N grains uniformly at random in a periodic box at
+   ``phi_start`` (0.9 in 2D, 0.72 in 3D, well above jamming).
 2. :func:`find_jamming` minimises that state (a quench: jammed), then bisects on phi. Each
    trial rescales the current jammed state affinely to the midpoint and minimises it; the
    trial is *jammed* if FIRE reaches force balance (residual <= ``decision_tol``) with
@@ -29,10 +33,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from rigidpts.errors import ConvergenceError, InvalidPackingError, ParameterError, show
+from rigidpts.errors import ConvergenceError, show
 from rigidpts.generate.fire import MinimizeResult, minimize
+from rigidpts.generate.starts import (
+    PHI_LOW,
+    PHI_START,
+    GenerateParameterError,
+    check_dim,
+    random_packing,
+    resolve_large_fraction,
+)
+from rigidpts.generate.starts import check_common as _check_common
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
@@ -46,7 +57,6 @@ __all__ = [
     "random_packing",
 ]
 
-SMALL_RADIUS = 0.5
 DPHI_MAX = 0.3
 
 PROTOCOLS = ("compress", "decompress")
@@ -54,74 +64,11 @@ PROTOCOLS = ("compress", "decompress")
 ProgressCallback = Callable[[int, int, dict[str, Any]], None]
 
 
-class GenerateParameterError(ParameterError, InvalidPackingError):
-    """A generation argument (``dphis``, ``tol``, ``jamming_tol``, ``protocol``) outside its
-    documented domain: a :class:`~rigidpts.errors.ParameterError`, and also an
-    :class:`~rigidpts.errors.InvalidPackingError`, which is what these checks raised before."""
-
-
-def _check_common(n: int, large_fraction: float, size_ratio: float, aspect: float) -> None:
-    if isinstance(n, bool) or not isinstance(n, int | np.integer):
-        raise InvalidPackingError(f"n must be an integer, got {n!r}")
-    if n < 2:
-        raise InvalidPackingError(f"a packing needs at least 2 grains, got n={n}")
-    if not (math.isfinite(large_fraction) and 0.0 <= large_fraction <= 1.0):
-        raise InvalidPackingError(f"large_fraction must lie in [0, 1], got {large_fraction!r}")
-    if not (math.isfinite(size_ratio) and size_ratio >= 1.0):
-        raise InvalidPackingError(f"size_ratio must be >= 1, got {size_ratio!r}")
-    if not (math.isfinite(aspect) and aspect > 0.0):
-        raise InvalidPackingError(f"aspect ratio Lx/Ly must be positive, got {aspect!r}")
-
-
 def _check_dphi(dphi: float) -> float:
     d = float(dphi)
     if not (math.isfinite(d) and 0.0 < d <= DPHI_MAX):
         raise GenerateParameterError(f"dphi must lie in (0, {DPHI_MAX}], got {show(dphi)}")
     return d
-
-
-def random_packing(
-    n: int,
-    phi: float,
-    seed: int,
-    large_fraction: float = 1 / 3,
-    size_ratio: float = 1.4,
-    aspect: float = 1.0,
-) -> Packing:
-    """N bidisperse disks at uniformly random positions (overlapping, not minimised).
-
-    ``round(n * large_fraction)`` grains (Python rounding) have radius ``0.5 * size_ratio``
-    and are the last indices; the rest have radius 0.5. The box has area
-    ``pi sum R^2 / phi`` and ``Lx / Ly = aspect``. Positions come from
-    ``numpy.random.default_rng(seed)``, so a seed gives the same packing bit for bit.
-
-    Raises
-    ------
-    InvalidPackingError
-        ``n < 2``, ``phi`` not in (0, 2), ``large_fraction`` outside [0, 1],
-        ``size_ratio < 1``, ``aspect <= 0``, or a box too small for the grains.
-
-    Examples
-    --------
-    >>> p = random_packing(16, 0.84, seed=1)
-    >>> p.n, int((p.radii > 0.5).sum()), round(p.phi, 12)
-    (16, 5, 0.84)
-    """
-    _check_common(n, large_fraction, size_ratio, aspect)
-    if not (math.isfinite(phi) and 0.0 < phi < 2.0):
-        raise InvalidPackingError(f"phi must lie in (0, 2), got {phi!r}")
-    n = int(n)
-    n_large = round(n * large_fraction)
-    radii = np.full(n, SMALL_RADIUS)
-    radii[n - n_large:] = SMALL_RADIUS * size_ratio
-    area = math.pi * float(np.sum(radii**2)) / phi
-    ly = math.sqrt(area / aspect)
-    box = np.array([aspect * ly, ly])
-    rng = np.random.default_rng(seed)
-    pos = rng.random((n, 2)) * box
-    meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
-            "size_ratio": float(size_ratio), "aspect": float(aspect)}
-    return Packing(pos, radii, box, 1.0, meta)
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,30 +113,34 @@ def _is_jammed(result: MinimizeResult, decision_tol: float) -> bool:
 def find_jamming(
     n: int,
     seed: int,
-    large_fraction: float = 1 / 3,
+    large_fraction: float | None = None,
     *,
     tol: float = 1e-7,
     size_ratio: float = 1.4,
     aspect: float = 1.0,
-    phi_start: float = 0.9,
-    phi_low: float = 0.8,
+    phi_start: float | None = None,
+    phi_low: float | None = None,
     decision_tol: float = 1e-6,
     energy_floor: float = 1e-20,
     final_tol: float = 1e-12,
     max_steps: int = 1_000_000,
+    dim: int = 2,
 ) -> JammingResult:
     """Jamming density of one random quench, by bisection on phi with warm starts.
 
     Parameters
     ----------
-    n, seed, large_fraction, size_ratio, aspect
-        As in :func:`random_packing`.
+    n, seed, large_fraction, size_ratio, aspect, dim
+        As in :func:`random_packing` (``large_fraction`` defaults to 1/3 in 2D and 1/2 in
+        3D; ``dim=3`` makes a sphere packing in a periodic box).
     tol : float
         Stop when ``phi_hi - phi_lo <= tol``.
-    phi_start : float
+    phi_start : float, optional
         Density of the initial random quench; must be jammed (raised by 0.05 if not).
-    phi_low : float
-        First lower trial; lowered by 0.05 until a trial unjams.
+        Default 0.9 in 2D, 0.72 in 3D.
+    phi_low : float, optional
+        First lower trial; lowered by 0.05 until a trial unjams. Default 0.8 in 2D, 0.6 in
+        3D.
     decision_tol : float
         A trial is jammed if its force-balance residual reaches this with energy per grain
         above ``energy_floor``.
@@ -213,7 +164,14 @@ def find_jamming(
     >>> res = find_jamming(16, seed=3, tol=1e-4)
     >>> 0.7 < res.phi_J < 0.9, res.phi_hi - res.phi_lo <= 1e-4
     (True, True)
+    >>> res3 = find_jamming(64, seed=3, tol=1e-4, dim=3)
+    >>> res3.packing.dim, 0.55 < res3.phi_J < 0.7
+    (3, True)
     """
+    dim = check_dim(dim)
+    large_fraction = resolve_large_fraction(large_fraction, dim)
+    phi_start = PHI_START[dim] if phi_start is None else phi_start
+    phi_low = PHI_LOW[dim] if phi_low is None else phi_low
     _check_common(n, large_fraction, size_ratio, aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
         raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
@@ -223,8 +181,8 @@ def find_jamming(
     trials = 0
     phi_hi = phi_start
     while True:  # initial quench: must be jammed
-        quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio, aspect),
-                          tol=decision_tol, **opts)
+        quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio, aspect,
+                                         dim=dim), tol=decision_tol, **opts)
         steps += quench.steps
         if _is_jammed(quench, decision_tol):
             break
@@ -325,7 +283,7 @@ def generate_trajectory(
     n: int,
     dphis: Sequence[float],
     seed: int,
-    large_fraction: float = 1 / 3,
+    large_fraction: float | None = None,
     *,
     tol: float = 1e-12,
     progress: ProgressCallback | None = None,
@@ -334,6 +292,7 @@ def generate_trajectory(
     jamming_tol: float = 1e-7,
     max_steps: int = 1_000_000,
     protocol: str = "compress",
+    dim: int = 2,
 ) -> Trajectory:
     """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
 
@@ -352,7 +311,8 @@ def generate_trajectory(
     Parameters
     ----------
     n, seed, large_fraction, size_ratio, aspect
-        As in :func:`random_packing`.
+        As in :func:`random_packing`; ``large_fraction`` defaults to 1/3 in 2D and 1/2 in
+        3D (the O'Hern et al. 2003 mixture, diameter ratio 1.4, half large).
     dphis : sequence of float
         Distances to jamming, each in (0, 0.3]; any order, duplicates allowed.
     tol : float
@@ -370,6 +330,9 @@ def generate_trajectory(
         FIRE budget per state.
     protocol : {"compress", "decompress"}
         Order in which the states are visited, and which jamming point they refer to.
+    dim : {2, 3}
+        Space dimension: disks in a periodic rectangle (2) or spheres in a periodic box (3).
+        The packings then have (N, dim) positions; nothing else changes.
 
     Returns
     -------
@@ -379,7 +342,7 @@ def generate_trajectory(
         ``"compress"``), ``dphi`` (nominal), ``dphi_realised`` (``phi - phi_J``),
         ``protocol``, ``seed``, ``k``, ``large_fraction``, ``size_ratio``, ``aspect``,
         ``residual``, ``fire_steps``, ``converged``, ``pressure`` and ``jammed`` (``P > 0``,
-        ``n_contacts >= 2(N'-1)+1`` and energy left; if False a warning is issued too).
+        ``n_contacts >= d(N'-1)+1`` and energy left; if False a warning is issued too).
 
     Raises
     ------
@@ -399,13 +362,22 @@ def generate_trajectory(
     [0.01, 0.1]
     >>> t.results[0].converged and t.results[1].converged
     True
+
+    Spheres: the same call with ``dim=3``.
+
+    >>> t3 = generate_trajectory(64, [0.01], seed=2, jamming_tol=1e-4, dim=3)
+    >>> t3.packings[0].positions.shape, t3.packings[0].metadata["jammed"]
+    ((64, 3), True)
     """
+    dim = check_dim(dim)
+    large_fraction = resolve_large_fraction(large_fraction, dim)
     _check_common(n, large_fraction, size_ratio, aspect)
     dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
     unique = sorted(set(dlist), reverse=protocol == "decompress")
     total = len(unique) + 1
     first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
-                               size_ratio=size_ratio, aspect=aspect, max_steps=max_steps)
+                               size_ratio=size_ratio, aspect=aspect, max_steps=max_steps,
+                               dim=dim)
     state = first.packing
     if protocol == "decompress":
         from rigidpts.generate.protocols import branch_source, refind_jamming
@@ -454,18 +426,24 @@ def generate_packing(
     n: int,
     dphi: float,
     seed: int,
-    large_fraction: float = 1 / 3,
+    large_fraction: float | None = None,
     *,
     tol: float = 1e-12,
     **kwargs: Any,
 ) -> Packing:
     """One jammed packing at ``phi_J + dphi``: ``generate_trajectory(n, [dphi], ...)``.
 
+    Keyword arguments (``dim``, ``protocol``, ``jamming_tol``, ...) go to
+    :func:`generate_trajectory`; ``dim=3`` gives spheres.
+
     Examples
     --------
     >>> p = generate_packing(16, 0.05, seed=4, jamming_tol=1e-4)
     >>> p.metadata["residual"] <= 1e-12, p.metadata["pressure"] > 0
     (True, True)
+    >>> q = generate_packing(64, 0.05, seed=4, jamming_tol=1e-4, dim=3)
+    >>> q.dim, q.metadata["residual"] <= 1e-12, q.metadata["large_fraction"]
+    (3, True, 0.5)
     """
     _check_dphi(dphi)
     return generate_trajectory(n, [dphi], seed, large_fraction, tol=tol, **kwargs).packings[0]

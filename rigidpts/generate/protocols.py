@@ -34,9 +34,11 @@ from rigidpts.packing.model import Packing
 
 __all__ = ["branch_source", "format_report", "protocol_report", "refind_jamming"]
 
-#: ``P / dphi`` near jamming (0.29 for one third large grains, 0.25 for one half): the
-#: distance estimate ``P / P_SLOPE`` that sets the decompression step of refind_jamming.
+#: ``P / dphi`` near jamming (2D: 0.29 for one third large grains, 0.25 for one half; 3D,
+#: half large: 0.18-0.19 at dphi <= 1e-3): the distance estimate ``P / P_SLOPE`` that sets
+#: the decompression step of refind_jamming.
 P_SLOPE = 0.3
+P_SLOPES = {2: P_SLOPE, 3: 0.18}
 
 
 def refind_jamming(
@@ -59,9 +61,10 @@ def refind_jamming(
     jammed, by the rule of :func:`~rigidpts.generate.jamming.find_jamming`, if it is
     force-balanced (residual ``<= decision_tol`` or the float64 floor) with
     ``U/N > energy_floor``; a jammed trial becomes the new upper state. The trial density
-    is ``phi_hi - max(step_fraction * P / 0.3, tol)`` (``P / 0.3`` estimates the distance
-    to jamming, since ``P ~ 0.3 dphi``), and once an unjammed trial has set ``phi_lo``, the
-    larger of that and the midpoint ``(phi_lo + phi_hi) / 2``. So no jump removes more than
+    is ``phi_hi - max(step_fraction * P / c, tol)`` (``P / c`` estimates the distance
+    to jamming, since ``P ~ c dphi``; ``c = 0.3`` for disks, 0.18 for spheres), and once
+    an unjammed trial has set ``phi_lo``, the larger of that and the midpoint
+    ``(phi_lo + phi_hi) / 2``. So no jump removes more than
     about half of the remaining distance while the state is far from jamming, and the
     bracket still halves near it. Stops when ``phi_hi - phi_lo <= tol``.
 
@@ -109,7 +112,8 @@ def refind_jamming(
     chain = [state]
     steps, trials = check.steps, 0
     phi_lo: float | None = None
-    distance = ContactNetwork.from_packing(state).pressure / P_SLOPE
+    slope = P_SLOPES[packing.dim]
+    distance = ContactNetwork.from_packing(state).pressure / slope
     while phi_lo is None or phi_hi - phi_lo > tol:
         phi = phi_hi - max(step_fraction * distance, tol)
         if phi_lo is not None:
@@ -126,7 +130,7 @@ def refind_jamming(
         if _is_jammed(trial, decision_tol):
             state, phi_hi = trial.packing, phi
             chain.append(state)
-            distance = ContactNetwork.from_packing(state).pressure / P_SLOPE
+            distance = ContactNetwork.from_packing(state).pressure / slope
         else:
             phi_lo = phi
     return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
@@ -188,7 +192,7 @@ def protocol_report(trajectories: Any) -> list[dict[str, Any]]:
     ``metadata["dphi"]`` (as :func:`generate_trajectory` writes it); ``pressure`` and
     ``jammed`` are read from the metadata when present, else computed from the
     :class:`~rigidpts.network.ContactNetwork` (jammed: ``P > 0`` and
-    ``n_contacts >= 2(N'-1)+1``).
+    ``n_contacts >= d(N'-1)+1``).
 
     Returns
     -------

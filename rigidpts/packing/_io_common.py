@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rigidpts.errors import InvalidPackingError, PackingFormatError
-from rigidpts.packing.model import Packing
+from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
     "FORMAT_VERSION",
@@ -172,7 +172,19 @@ def make_packing(
     k: Any,
     metadata: dict[str, Any],
 ) -> Packing:
-    """Build a :class:`Packing` from file data; errors name ``where`` (file and frame)."""
+    """Build a :class:`Packing` from file data; errors name ``where`` (file and frame).
+
+    2D or 3D: the positions' width must match the number of box lengths, else
+    :class:`~rigidpts.errors.InvalidPackingError`.
+
+    Examples
+    --------
+    >>> pos = [[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]
+    >>> make_packing("p.npz", pos, [0.5, 0.5], [3.0, 3.0], None, {})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.InvalidPackingError: p.npz: the positions are 3D (shape (2, 3)) but ...
+    """
     for name, arr in (("positions", positions), ("radii", radii), ("box", box)):
         if isinstance(arr, np.ndarray) and arr.dtype.kind == "f" and arr.dtype.itemsize > 8:
             raise InvalidPackingError(
@@ -188,10 +200,15 @@ def make_packing(
                 f"{where}: k must be a real scalar, got dtype {k_arr.dtype} shape {k_arr.shape}"
             )
         k_value = float(k_arr)
-    pos_shape = np.shape(positions)
-    if len(pos_shape) == 2 and pos_shape[1] != 2:
-        # the file formats are two-dimensional so far (dimensions = 2 in GSD)
-        raise InvalidPackingError(f"{where}: positions must have shape (N, 2), got {pos_shape}")
+    pos_shape, box_shape = np.shape(positions), np.shape(box)
+    if len(pos_shape) == 2 and pos_shape[1] not in DIMENSIONS:
+        raise InvalidPackingError(
+            f"{where}: positions must have shape (N, 2) or (N, 3), got {pos_shape}")
+    if len(pos_shape) == 2 and len(box_shape) == 1 and box_shape[0] != pos_shape[1]:
+        raise InvalidPackingError(
+            f"{where}: the positions are {pos_shape[1]}D (shape {pos_shape}) but the box has"
+            f" {box_shape[0]} lengths; a {pos_shape[1]}D packing needs a box of"
+            f" {pos_shape[1]}")
     try:
         return Packing(positions, radii, box, k_value, metadata)
     except InvalidPackingError as exc:

@@ -4,6 +4,10 @@
 - ``.gsd``: HOOMD-blue trajectories with the float64 state in extra chunks
   (:mod:`rigidpts.packing.io_gsd`).
 
+Both formats hold disk (2D) and sphere (3D) packings: the dimension is read from the
+file (the positions' width, which must match the number of box lengths; GSD also records
+``configuration/dimensions``).
+
 A file holds one packing or a trajectory of several (frames). :func:`load_packings` always
 returns a list; :func:`load_packing` returns one packing and needs ``frame=`` when the file
 holds more than one (it raises :class:`~rigidpts.errors.PackingFormatError` listing the frames
@@ -12,7 +16,8 @@ otherwise). Writes are atomic: a temporary file in the target directory is renam
 Errors
 ------
 - :class:`~rigidpts.errors.InvalidPackingError`: the data does not describe a valid packing
-  (NaN/inf, wrong shape or dtype, non-positive radii/box/k, N < 2, coincident centres).
+  (NaN/inf, wrong shape or dtype, positions of dimension d with a box of another length,
+  non-positive radii/box/k, N < 2, coincident centres).
 - :class:`~rigidpts.errors.PackingFormatError`: not a packing file rigidpts can read (unknown
   extension, missing keys, unknown ``format_version``, corrupted or foreign bytes), a frame
   index out of range, or metadata that cannot be stored (non-scalars, reserved keys).
@@ -56,7 +61,7 @@ from rigidpts.packing.io_npz import (
     save_npz_packing,
     save_npz_packings,
 )
-from rigidpts.packing.model import Packing, require_dim
+from rigidpts.packing.model import Packing
 
 __all__ = [
     "PrecisionWarning",
@@ -139,9 +144,6 @@ def save_packings(path: str | os.PathLike[str], packings: Sequence[Packing]) -> 
     ``.gsd`` file gets one frame per packing.
     """
     fmt = file_format(path)
-    for p in packings if isinstance(packings, list | tuple) else ():
-        if isinstance(p, Packing):
-            require_dim(p, 2, "writing .npz/.gsd files (3D files are not supported yet)")
     if fmt == "npz":
         save_npz_packings(path, packings)
     else:
@@ -151,8 +153,6 @@ def save_packings(path: str | os.PathLike[str], packings: Sequence[Packing]) -> 
 def save_packing(path: str | os.PathLike[str], packing: Packing) -> None:
     """Write one packing, atomically (``.npz``: the single-packing layout)."""
     fmt = file_format(path)
-    if isinstance(packing, Packing):
-        require_dim(packing, 2, "writing .npz/.gsd files (3D files are not supported yet)")
     if fmt == "npz":
         save_npz_packing(path, packing)
     else:

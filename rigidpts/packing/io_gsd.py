@@ -1,7 +1,8 @@
 """GSD trajectories (HOOMD-blue schema), one frame per packing, float64 kept losslessly.
 
-The standard HOOMD chunks are written for other tools (box-centred float32 positions, Lz = 0,
-``dimensions = 2``, ``diameter = 2 R``, types ``A`` small / ``B`` large). Because float32
+The standard HOOMD chunks are written for other tools (box-centred float32 positions,
+``diameter = 2 R``, types ``A`` small / ``B`` large; disks with Lz = 0, ``dimensions = 2``
+and z = 0, spheres with ``dimensions = 3`` and the box ``Lx, Ly, Lz``). Because float32
 destroys mechanical equilibrium near jamming, every frame also carries the exact float64
 state in ``log/rigidpts/*`` chunks, which the reader prefers. Frames without them (files from
 HOOMD) are read from the float32 chunks with a :class:`PrecisionWarning`. See ``docs/files.md``.
@@ -70,11 +71,12 @@ def box_centred_float32(positions: NDArray, box: NDArray) -> NDArray[np.float32]
 def _frame(p: Packing, step: int) -> gsd.hoomd.Frame:
     frame = gsd.hoomd.Frame()
     frame.configuration.step = step
-    frame.configuration.dimensions = 2
-    frame.configuration.box = [p.box[0], p.box[1], 0.0, 0.0, 0.0, 0.0]
+    frame.configuration.dimensions = p.dim
+    lz = p.box[2] if p.dim == 3 else 0.0
+    frame.configuration.box = [p.box[0], p.box[1], lz, 0.0, 0.0, 0.0]
     frame.particles.N = p.n
     position = np.zeros((p.n, 3), dtype=np.float32)
-    position[:, :2] = box_centred_float32(p.positions, p.box)
+    position[:, :p.dim] = box_centred_float32(p.positions, p.box)
     frame.particles.position = position
     frame.particles.diameter = (2.0 * p.radii).astype(np.float32)
     sizes = np.unique(p.radii)
@@ -215,30 +217,40 @@ class _Trajectory:
         box6 = np.array([1, 1, 1, 0, 0, 0] if box is None else box, dtype=np.float64)
         if box6.shape != (6,):
             raise PackingFormatError(f"{where}: configuration/box must have 6 entries")
-        dimensions = self._scalar(index, "configuration/dimensions", 3)  # schema default 3
-        if dimensions != 2:
+        dim = self._scalar(index, "configuration/dimensions", 3)  # schema default 3
+        if dim not in (2, 3):
             raise PackingFormatError(
-                f"{where}: configuration/dimensions is {dimensions}; rigidpts reads 2D"
-                " packings only"
+                f"{where}: configuration/dimensions is {dim}; rigidpts reads 2D and 3D"
+                " packings"
             )
-        if box6[3] != 0.0:
-            raise PackingFormatError(f"{where}: tilted box (xy = {box6[3]}) is not supported")
+        if dim == 3 and not box6[2] > 0.0:
+            raise PackingFormatError(
+                f"{where}: configuration/dimensions is 3 but Lz = {box6[2]:g}; a 2D frame"
+                " needs dimensions = 2, a 3D one Lz > 0"
+            )
+        tilts = box6[3:] if dim == 3 else box6[3:4]  # xz, yz act on z only
+        if np.any(tilts != 0.0):
+            raise PackingFormatError(
+                f"{where}: tilted box (xy, xz, yz = {box6[3:].tolist()}) is not supported")
         n = self._n(index)
         position = self._standard(index, "particles/position", n)
         position = np.zeros((n, 3), np.float32) if position is None else position
-        if position.shape != (n, 3) or np.any(position[:, 2] != 0):
-            raise PackingFormatError(f"{where}: particles/position must be (N, 3) with z = 0")
+        if position.shape != (n, 3):
+            raise PackingFormatError(f"{where}: particles/position must be (N, 3)")
+        if dim == 2 and np.any(position[:, 2] != 0):
+            raise PackingFormatError(
+                f"{where}: particles/position must have z = 0 in a 2D frame")
         diameter = self._standard(index, "particles/diameter", n)
         diameter = np.ones(n, np.float32) if diameter is None else diameter
         if diameter.shape != (n,):
             raise PackingFormatError(f"{where}: particles/diameter must have N = {n} entries")
         if self._has(index, "format_version") or self._has(index, "positions"):
-            return self._exact(index, where, box6[:2], position, diameter)
+            return self._exact(index, where, box6[:dim], position, diameter)
         self.imprecise.append(index)
-        box = box6[:2]
+        box = box6[:dim]
         return make_packing(
             where,
-            position[:, :2].astype(np.float64) + box / 2.0,
+            position[:, :dim].astype(np.float64) + box / 2.0,
             diameter.astype(np.float64) / 2.0,
             box,
             None,
@@ -312,11 +324,17 @@ class _Trajectory:
     ) -> None:
         """The float64 state must describe the same packing as the standard chunks."""
         diameter = diameter.astype(np.float64)
+        if p.dim != len(box32):
+            raise PackingFormatError(
+                f"{where}: the float64 state {_NS}* is {p.dim}D but configuration/dimensions"
+                f" says {len(box32)}D; the frame was modified by another program after"
+                " rigidpts wrote it"
+            )
         ok = position.shape[0] == p.n and diameter.shape == (p.n,)
         ok = ok and bool(np.all(np.abs(box32 - p.box) <= _POSITION_TOL * p.box))
         ok = ok and bool(np.all(np.abs(diameter - 2 * p.radii) <= _POSITION_TOL * 2 * p.radii))
         if ok:
-            delta = position[:, :2].astype(np.float64) + p.box / 2.0 - p.positions
+            delta = position[:, :p.dim].astype(np.float64) + p.box / 2.0 - p.positions
             delta -= np.round(delta / p.box) * p.box
             ok = bool(np.all(np.abs(delta) <= _POSITION_TOL * p.box.max()))
         if not ok:
@@ -355,6 +373,15 @@ def load_gsd_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> 
     ...     back = load_gsd_packings(os.path.join(d, "t.gsd"))
     >>> [np.array_equal(q.box, f.box) for q, f in zip(back, frames)]
     [True, True]
+
+    Spheres: a 3D frame (``configuration/dimensions = 3``) comes back 3D, bit for bit.
+
+    >>> s = Packing([[0.5, 0.5, 0.5], [1.5, 0.5, 2.5]], [0.5, 0.7], [3.0, 3.0, 4.0])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_gsd_packings(os.path.join(d, "s.gsd"), [s])
+    ...     (back3,) = load_gsd_packings(os.path.join(d, "s.gsd"))
+    >>> back3.dim, np.array_equal(back3.positions, s.positions), back3.box.tolist()
+    (3, True, [3.0, 3.0, 4.0])
     """
     with _Trajectory(path) as traj:
         packings = [traj.packing(i) for i in range(len(traj))]

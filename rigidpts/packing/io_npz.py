@@ -1,10 +1,12 @@
 """The native ``.npz`` packing format (lossless float64), single packings and trajectories.
 
-A **single packing** is an archive with the keys ``positions`` (N, 2), ``radii`` (N,),
-``box`` (2,), ``k`` (0-d) and ``format_version`` (0-d, = 1), plus one 0-d array per metadata
-entry. A **trajectory** holds ``n_frames`` (0-d) and ``format_version`` at the top level and
-the same keys per frame under the prefix ``frame{k}/`` (``frame0/positions``, ...), so frames
-may differ in box, N and metadata. See ``docs/files.md``.
+A **single packing** is an archive with the keys ``positions`` (N, d), ``radii`` (N,),
+``box`` (d,), ``k`` (0-d) and ``format_version`` (0-d, = 1), plus one 0-d array per
+metadata entry; d = 2 for disks, 3 for spheres (the dimension is the data's, and a box
+whose length differs from the positions' width is refused on loading). A **trajectory**
+holds ``n_frames`` (0-d) and ``format_version`` at the top level and the same keys per
+frame under the prefix ``frame{k}/`` (``frame0/positions``, ...), so frames may differ in
+box, N, dimension and metadata. See ``docs/files.md``.
 """
 
 from __future__ import annotations

@@ -2,12 +2,12 @@
 
 The dimension is a property of the data: ``positions`` has shape (N, d) and ``box`` shape
 (d,). Every stage reads ``packing.dim``: the network, regions, ``A(R)``, the rank methods,
-the nullity sweeps and the cluster analysis work in 2D and 3D; the generator (FIRE), the
-pebble game, the pictures and the files are two-dimensional so far and say so when given
-d = 3 (:func:`require_dim`). Lengths are in units of the small-grain diameter ``1``. The
-pair energy is harmonic, ``U_ij = (k/2) (1 - r_ij/s_ij)^2`` for ``r_ij < s_ij = R_i + R_j``,
-so the contact force magnitude is ``f_ij = (k/s_ij) (1 - r_ij/s_ij) >= 0`` along the unit
-normal.
+the nullity sweeps, the cluster analysis, the generator (FIRE, phi_J, trajectories) and
+the files (npz, GSD) work in 2D and 3D; the pebble game and the pictures are
+two-dimensional so far and say so when given d = 3 (:func:`require_dim`). Lengths are in
+units of the small-grain diameter ``1``. The pair energy is harmonic,
+``U_ij = (k/2) (1 - r_ij/s_ij)^2`` for ``r_ij < s_ij = R_i + R_j``, so the contact force
+magnitude is ``f_ij = (k/s_ij) (1 - r_ij/s_ij) >= 0`` along the unit normal.
 """
 
 from __future__ import annotations

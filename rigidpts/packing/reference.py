@@ -1,5 +1,7 @@
 """Plain NumPy reference routines: all-pairs contacts, energy and forces, O(N^2).
 
+Any dimension: positions (N, d) and a box of d lengths.
+
 They exist to test the fast paths (the cKDTree contact search, the numba FIRE kernels)
 against a formula a reader can check by eye. Do not use them for large N.
 """
@@ -10,6 +12,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["bruteforce_contacts", "energy", "grain_forces"]
+
+
+def _norm(vec: NDArray) -> NDArray:
+    """Row lengths by ``hypot`` axis after axis (in 2D exactly ``np.hypot(x, y)``)."""
+    return np.hypot.reduce(vec, axis=1)
 
 
 def bruteforce_contacts(
@@ -25,7 +32,7 @@ def bruteforce_contacts(
     raw = positions[jj] - positions[ii]
     shift = -np.round(raw / box).astype(np.int64)
     vec = raw + shift * box
-    dist = np.hypot(vec[:, 0], vec[:, 1])
+    dist = _norm(vec)
     touching = dist < radii[ii] + radii[jj]
     return ii[touching], jj[touching], shift[touching], vec[touching]
 
@@ -34,15 +41,15 @@ def energy(positions: NDArray, radii: NDArray, box: NDArray, k: float = 1.0) -> 
     """Total harmonic energy ``sum (k/2)(1 - r/s)^2`` over overlapping pairs."""
     i, j, _, vec = bruteforce_contacts(positions, radii, box)
     s = radii[i] + radii[j]
-    r = np.hypot(vec[:, 0], vec[:, 1])
+    r = _norm(vec)
     return float(0.5 * k * np.sum((1.0 - r / s) ** 2))
 
 
 def grain_forces(positions: NDArray, radii: NDArray, box: NDArray, k: float = 1.0) -> NDArray:
-    """Force on every grain, ``-dU/dx_i``, shape (N, 2)."""
+    """Force on every grain, ``-dU/dx_i``, shape (N, d)."""
     i, j, _, vec = bruteforce_contacts(positions, radii, box)
     s = radii[i] + radii[j]
-    r = np.hypot(vec[:, 0], vec[:, 1])
+    r = _norm(vec)
     f = (k / s) * (1.0 - r / s)
     push = (f / r)[:, None] * vec  # force on j, along +n_ij; i gets the opposite
     out = np.zeros_like(positions)

@@ -348,8 +348,8 @@ def test_bad_rigidpts_gsd_chunks(tmp_path, name, value, error, match):
     ("edit", "error", "match"),
     [
         (lambda f: setattr(f.configuration, "dimensions", 3), PackingFormatError, "2D"),
-        (lambda f: vars(f.configuration).update(dimensions=3, _box=[5, 4, 3, 0, 0, 0]),
-         PackingFormatError, "dimensions is 3"),  # a 3D box: the default 3 is not written
+        (lambda f: setattr(f.configuration, "dimensions", 4), PackingFormatError,
+         "dimensions is 4"),  # (a 3D frame is a sphere packing: tests/packing/test_io_3d.py)
         (lambda f: setattr(f.configuration, "box", [5, 4, 0, 0.1, 0, 0]), PackingFormatError,
          "tilted"),
         (lambda f: f.particles.position.__setitem__((0, 2), 0.5), PackingFormatError, "z = 0"),
@@ -403,9 +403,14 @@ BAD_NPZ = {
             InvalidPackingError, "positions contains NaN"),
     "inf": (_with(radii=np.array([0.5, np.inf, 0.5, 0.5])), InvalidPackingError,
             "radii contains NaN or inf"),
-    "shape": (_with(positions=np.zeros((4, 3))), InvalidPackingError, r"shape \(N, 2\)"),
+    "shape": (_with(positions=np.zeros((4, 4))), InvalidPackingError,
+              r"shape \(N, 2\) or \(N, 3\)"),
+    "dim-vs-box": (_with(positions=np.zeros((4, 3))), InvalidPackingError,
+                   "positions are 3D .* box has 2 lengths"),
     "radii-length": (_with(radii=np.full(3, 0.5)), InvalidPackingError, "3 entries"),
-    "box-shape": (_with(box=np.array([5.0, 4.0, 1.0])), InvalidPackingError, "box must have"),
+    "box-shape": (_with(box=np.array([5.0, 4.0, 1.0])), InvalidPackingError,
+                  "positions are 2D .* box has 3 lengths"),
+    "box-2d-array": (_with(box=np.array([[5.0, 4.0]])), InvalidPackingError, "box must have"),
     "str-dtype": (_with(positions=np.array([["a", "b"]] * 4)), InvalidPackingError,
                   "positions must be a real numeric array"),
     "complex-dtype": (_with(radii=np.full(4, 0.5 + 0j)), InvalidPackingError,

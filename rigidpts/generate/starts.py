@@ -1,0 +1,165 @@
+"""The bidisperse mixture per dimension and the random starts of the generator.
+
+The space dimension ``dim`` (2: disks, 3: spheres) is the one setting the generator takes
+beyond the mixture itself; every later stage reads it from the data (``packing.dim``). The
+defaults that depend on it:
+
+========================  ======================  ==========================================
+quantity                  d = 2                   d = 3
+========================  ======================  ==========================================
+``large_fraction``        1/3                     1/2 (O'Hern et al. 2003, the usual 3D mix)
+``size_ratio``            1.4                     1.4
+``phi_start`` (quench)    0.9                     0.72
+``phi_low`` (first low)   0.8                     0.6
+phi_J (measured)          ~0.84                   ~0.64-0.65
+========================  ======================  ==========================================
+
+The 2D values are those the generator always had, so a 2D call gives the same packing bit
+for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rigidpts.errors import InvalidPackingError, ParameterError, show
+from rigidpts.packing.model import DIMENSIONS, Packing
+
+__all__ = [
+    "DEFAULT_LARGE_FRACTION",
+    "GenerateParameterError",
+    "PHI_LOW",
+    "PHI_START",
+    "check_dim",
+    "random_packing",
+    "resolve_large_fraction",
+]
+
+SMALL_RADIUS = 0.5
+
+DEFAULT_LARGE_FRACTION = {2: 1 / 3, 3: 1 / 2}
+"""Fraction of large grains when ``large_fraction`` is not given, per dimension."""
+
+PHI_START = {2: 0.9, 3: 0.72}
+"""Density of the initial random quench of :func:`~rigidpts.generate.find_jamming`."""
+
+PHI_LOW = {2: 0.8, 3: 0.6}
+"""First lower trial of the phi_J bisection."""
+
+
+class GenerateParameterError(ParameterError, InvalidPackingError):
+    """A generation argument (``dphis``, ``tol``, ``jamming_tol``, ``protocol``, ``dim``)
+    outside its documented domain: a :class:`~rigidpts.errors.ParameterError`, and also an
+    :class:`~rigidpts.errors.InvalidPackingError`, which is what these checks raised before."""
+
+
+def check_dim(dim: object) -> int:
+    """``dim`` if it is a supported space dimension (2 or 3), else raise.
+
+    Raises
+    ------
+    GenerateParameterError
+        Anything but the integers 2 and 3.
+
+    Examples
+    --------
+    >>> check_dim(3)
+    3
+    >>> check_dim(4)
+    Traceback (most recent call last):
+    ...
+    rigidpts.generate.starts.GenerateParameterError: dim must be 2 or 3, got 4
+    """
+    if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim not in DIMENSIONS:
+        raise GenerateParameterError(f"dim must be 2 or 3, got {show(dim)}")
+    return int(dim)
+
+
+def resolve_large_fraction(large_fraction: float | None, dim: int) -> float:
+    """``large_fraction``, or the default of ``dim`` (1/3 in 2D, 1/2 in 3D) if None.
+
+    Examples
+    --------
+    >>> resolve_large_fraction(None, 2), resolve_large_fraction(None, 3)
+    (0.3333333333333333, 0.5)
+    >>> resolve_large_fraction(0.25, 3)
+    0.25
+    """
+    return DEFAULT_LARGE_FRACTION[check_dim(dim)] if large_fraction is None else large_fraction
+
+
+def check_common(n: int, large_fraction: float, size_ratio: float, aspect: float) -> None:
+    """The checks every generator entry point makes on the mixture and the box shape."""
+    if isinstance(n, bool) or not isinstance(n, int | np.integer):
+        raise InvalidPackingError(f"n must be an integer, got {n!r}")
+    if n < 2:
+        raise InvalidPackingError(f"a packing needs at least 2 grains, got n={n}")
+    if not (math.isfinite(large_fraction) and 0.0 <= large_fraction <= 1.0):
+        raise InvalidPackingError(f"large_fraction must lie in [0, 1], got {large_fraction!r}")
+    if not (math.isfinite(size_ratio) and size_ratio >= 1.0):
+        raise InvalidPackingError(f"size_ratio must be >= 1, got {size_ratio!r}")
+    if not (math.isfinite(aspect) and aspect > 0.0):
+        raise InvalidPackingError(f"aspect ratio Lx/Ly must be positive, got {aspect!r}")
+
+
+def random_packing(
+    n: int,
+    phi: float,
+    seed: int,
+    large_fraction: float | None = None,
+    size_ratio: float = 1.4,
+    aspect: float = 1.0,
+    *,
+    dim: int = 2,
+) -> Packing:
+    """N bidisperse disks (``dim=2``) or spheres (``dim=3``) at uniformly random positions
+    (overlapping, not minimised).
+
+    ``round(n * large_fraction)`` grains (Python rounding) have radius ``0.5 * size_ratio``
+    and are the last indices; the rest have radius 0.5. ``large_fraction`` defaults to 1/3
+    in 2D and 1/2 in 3D. The box has area ``pi sum R^2 / phi`` (2D) or volume
+    ``(4 pi / 3) sum R^3 / phi`` (3D), ``Lx / Ly = aspect`` and, in 3D, ``Lz = Ly``.
+    Positions come from ``numpy.random.default_rng(seed)``, so a seed gives the same packing
+    bit for bit.
+
+    Raises
+    ------
+    InvalidPackingError
+        ``n < 2``, ``phi`` not in (0, 2), ``large_fraction`` outside [0, 1],
+        ``size_ratio < 1``, ``aspect <= 0``, or a box too small for the grains.
+    GenerateParameterError
+        ``dim`` not 2 or 3 (also an ``InvalidPackingError``).
+
+    Examples
+    --------
+    >>> p = random_packing(16, 0.84, seed=1)
+    >>> p.n, int((p.radii > 0.5).sum()), round(p.phi, 12)
+    (16, 5, 0.84)
+    >>> q = random_packing(64, 0.64, seed=1, dim=3)
+    >>> q.dim, int((q.radii > 0.5).sum()), round(q.phi, 12), q.box.shape
+    (3, 32, 0.64, (3,))
+    """
+    dim = check_dim(dim)
+    large_fraction = resolve_large_fraction(large_fraction, dim)
+    check_common(n, large_fraction, size_ratio, aspect)
+    if not (math.isfinite(phi) and 0.0 < phi < 2.0):
+        raise InvalidPackingError(f"phi must lie in (0, 2), got {phi!r}")
+    n = int(n)
+    n_large = round(n * large_fraction)
+    radii = np.full(n, SMALL_RADIUS)
+    radii[n - n_large:] = SMALL_RADIUS * size_ratio
+    if dim == 2:
+        area = math.pi * float(np.sum(radii**2)) / phi
+        ly = math.sqrt(area / aspect)
+        box = np.array([aspect * ly, ly])
+    else:
+        volume = 4.0 / 3.0 * math.pi * float(np.sum(radii**3)) / phi
+        ly = math.cbrt(volume / aspect)
+        box = np.array([aspect * ly, ly, ly])
+    rng = np.random.default_rng(seed)
+    pos = rng.random((n, dim)) * box
+    meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
+            "size_ratio": float(size_ratio), "aspect": float(aspect)}
+    return Packing(pos, radii, box, 1.0, meta)
