@@ -54,3 +54,53 @@ def test_rank_tolerance_bisection_is_the_grid_threshold():
             assert r0 == expected and calls <= math.ceil(math.log2(len(sweep.records))) + 1
             assert at == (not below or below[0].wraps)
     assert np.isfinite(expected)
+
+
+def _tail_table(n, dphi, bias, sizes, y, se, q0=0.9):
+    import pandas as pd
+
+    rows = [{"n": n, "dphi": dphi, "pressure": 0.01, "size": float(R), "whole": False,
+             "packings": 8, "C": q0 + v, "C_se": s, "eta_bar2": 0.1, "eta_bar2_se": 0.01,
+             "connected": v, "connected_se": s}
+            for R, v, s in zip(sizes, y, se, strict=True)]
+    rows.append({"n": n, "dphi": dphi, "pressure": 0.01, "size": 40.0, "whole": True,
+                 "packings": 8, "C": q0, "C_se": 1e-3, "eta_bar2": 0.1, "eta_bar2_se": 0.01,
+                 "connected": 0.0, "connected_se": 0.0})
+    df = pd.DataFrame(rows)
+    if bias != "flat":
+        df["bias"] = bias
+    return df
+
+
+def test_biased_tails_tells_a_power_law_from_a_length(tmp_path):
+    import pandas as pd
+
+    bt = load("biased_tails")
+    rng = np.random.default_rng(3)
+    R = np.arange(2.0, 34.0, 2.0)
+    se = np.full(R.size, 2e-4)
+    power = 0.05 * R**-0.8 + rng.normal(0, 2e-4, R.size)
+    length = 0.05 * np.exp(-((R / 6.0) ** 0.9)) + rng.normal(0, 2e-4, R.size)
+    plateau = np.where(R < 8, 0.0, 0.05 * R**-0.8)  # below R0 = 8: C = 1, se 0: left out
+    _tail_table(900, 0.01, "flat", R, power, se).to_csv(tmp_path / "correlation_N900.csv",
+                                                        index=False)
+    _tail_table(900, 0.01, "tilt:4", R, length, se).to_csv(
+        tmp_path / "correlation_N900_tilt4.csv", index=False)
+    _tail_table(900, 0.01, "gauss:1", R, plateau, np.where(R < 8, 0.0, 2e-4)).to_csv(
+        tmp_path / "correlation_N900_gauss1.csv", index=False)
+    pd.DataFrame({"n": [900, 900], "seed": [1, 2], "dphi": [0.01, 0.01],
+                  "R0": [1.5, 2.5]}).to_csv(tmp_path / "r0_per_packing.csv", index=False)
+    corr, r0 = bt.load(tmp_path)
+    rows = {r["bias"]: r for r in bt.analyse(corr, r0, n_boot=60)}
+    assert rows["flat"]["length"] is False and rows["flat"]["delta_aic"] < 0
+    assert abs(rows["flat"]["a"] - 0.8) < 4 * rows["flat"]["a_se"]
+    assert rows["tilt:4"]["length"] is True
+    lo, hi = rows["tilt:4"]["xi_ci"]
+    assert lo < 6.0 < hi
+    assert rows["gauss:1"]["points"] == int(np.sum(R >= 8))  # the se = 0 plateau is dropped
+    assert rows["flat"]["R0"] == 2.0 and rows["flat"]["q0"] == 0.9
+    assert rows["tilt:4"]["inside"] is True and rows["flat"]["inside"] is False  # 6 < L/2
+    text = bt.markdown(list(rows.values()))
+    assert text.count("\n") == 2 + 3 and "| 900 | 0.01 | tilt:4 | tail |" in text
+    inner = {r["bias"]: r for r in bt.analyse(corr, r0, n_boot=20, window="inner")}
+    assert inner["flat"]["r_max"] <= 20.0 and inner["flat"]["points"] == int(np.sum(R <= 20))

@@ -104,9 +104,9 @@ def check_sampler_args(args: argparse.Namespace,
         bias = parse_bias(args.bias)
     except ParameterError as exc:
         raise ParameterError(f"--bias: {exc}") from None
-    if args.method == "billiard" and not bias.is_flat:
-        raise ParameterError(f"--bias {bias}: the billiard walk samples the flat measure only;"
-                             " use --method chr, hit-and-run or random-walk")
+    if args.method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
+        raise ParameterError(f"--bias {bias}: the billiard walk takes a linear bias (tilt,"
+                             " shear) only; use --method chr, hit-and-run or random-walk")
     seconds = args.seconds
     if seconds is None and args.target_se is None and args.steps is None:
         seconds = default_seconds

@@ -28,6 +28,11 @@ walk towards the boundary; so would stopping short of the facet (volesti's ``0.9
 factor), which this implementation does not do. Paths through a point where two facets meet
 have probability zero.
 
+*Under a bias.* A linear measure (``tilt``, ``shear``) turns the walk into reflective
+Hamiltonian Monte Carlo with exact parabolic flights and Gaussian momenta
+(:mod:`rigidpts.sampling.hmc`), exact for the same reasons; a quadratic one (``gauss``) is
+refused.
+
 *Cost.* Drawing ``w = W v`` is O(n dn) per step; each reflection is O(n): the force-space
 Gram column ``W a_i`` is a row of ``M = W W^T`` (precomputed when ``n_active <=``
 ``GRAM_MAX``, once, O(n^2 dn): 0.07 s at n = 1909, dn = 144; above that it is computed on
@@ -133,10 +138,36 @@ def _move_reflect_scan(f, w, g, t, c, f0, r):
 
 
 @njit(cache=True)
+def _gram_row(M, W, i, gbuf):
+    """Row ``i`` of ``W W^T`` (the force-space image of facet ``i``'s normal): from the
+    precomputed Gram matrix, or computed into ``gbuf`` in O(n dn) when there is none."""
+    if M.shape[0] > 0:
+        return M[i]
+    for j in range(W.shape[0]):
+        gj = 0.0
+        for k in range(W.shape[1]):
+            gj += W[j, k] * W[i, k]
+        gbuf[j] = gj
+    return gbuf
+
+
+@njit(cache=True)
+def _end_step(ok, nref, f, y, acc, f_old, y_old, acc_old, accepted, stats):
+    """Count the reflections; keep the new state, or restore the old one (a rejection)."""
+    stats[0] += nref
+    if ok:
+        accepted[0] += 1
+    else:
+        f[:] = f_old
+        y[:] = y_old
+        acc[:] = acc_old
+        stats[1] += 1
+
+
+@njit(cache=True)
 def _bw_chain(f, y, acc, since, bacc, bpos, nout, accepted, stats, Wt, W, M, diag, x, f0,
               consts, tau, max_refl, refresh, block_len, u, out_mean, out_sq, snap_y, snap_f):
     dn, n = Wt.shape
-    gram = M.shape[0] > 0
     obs = np.zeros(N_OBS)
     w = np.zeros(n)
     gbuf = np.zeros(n)
@@ -182,25 +213,10 @@ def _bw_chain(f, y, acc, since, bacc, bpos, nout, accepted, stats, Wt, W, M, dia
             c = 2.0 * w[i] / diag[i]
             for k in range(dn):
                 v[k] -= c * W[i, k]
-            if gram:
-                g = M[i]
-            else:
-                for j in range(n):
-                    gj = 0.0
-                    for k in range(dn):
-                        gj += W[j, k] * W[i, k]
-                    gbuf[j] = gj
-                g = gbuf
+            g = _gram_row(M, W, i, gbuf)
             fw, f0w, ww, ws, t, i = _move_reflect_scan(f, w, g, t, c, f0, r)
             nref += 1
-        stats[0] += nref
-        if ok:
-            accepted[0] += 1
-        else:
-            f[:] = f_old
-            y[:] = y_old
-            acc[:] = acc_old
-            stats[1] += 1
+        _end_step(ok, nref, f, y, acc, f_old, y_old, acc_old, accepted, stats)
         _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, nout,
                     block_len, out_mean, out_sq, snap_y, snap_f)
     return 0
@@ -283,8 +299,6 @@ class BilliardWalk(Engine):
     ((1, 100, 4), True, 0)
     """
 
-    supports_bias = False  # a linear or quadratic potential bends the free flights
-
     name = "billiard"
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, *,
@@ -307,6 +321,13 @@ class BilliardWalk(Engine):
         self.M = np.ascontiguousarray(self.W @ self.W.T) if self.gram else np.zeros((0, 0))
         self.stats = np.zeros((self.K, 2), dtype=np.int64)
         self.randoms_per_step = dn + 1
+        if self.qc > 0:
+            raise ValueError("the billiard walk takes a linear bias (tilt, shear) only; a"
+                             " quadratic one (gauss) needs chr or hit-and-run")
+        # a linear bias: reflective HMC with exact parabolic flights (rigidpts.sampling.hmc)
+        self.gamma = self.Wt @ self.g
+        self.ug = np.ascontiguousarray(self.W @ self.gamma)
+        self.flight_time = self.tau / np.sqrt(dn)
 
     @property
     def reflections(self) -> NDArray[np.int64]:
@@ -326,11 +347,18 @@ class BilliardWalk(Engine):
     _draw = Engine._draw_directions
 
     def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
+        args = (self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
+                self.accepted, self.stats, self.Wt, self.W, self.M, self.diag, self.x,
+                self.f0, self.consts)
+        rest = (self.max_reflections, self.refresh, block_len, u, out_mean, out_sq, snap_y,
+                snap_f)
+        if self.biased:
+            from rigidpts.sampling.hmc import hmc_parallel, hmc_serial
+
+            fn = hmc_parallel if self.parallel else hmc_serial
+            return int(fn(*args, self.flight_time, *rest, self.gamma, self.ug))
         fn = _bw_parallel if self.parallel else _bw_serial
-        return int(fn(self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
-                      self.accepted, self.stats, self.Wt, self.W, self.M, self.diag, self.x,
-                      self.f0, self.consts, self.tau, self.max_reflections, self.refresh,
-                      block_len, u, out_mean, out_sq, snap_y, snap_f))
+        return int(fn(*args, self.tau, *rest))
 
 
 def billiard_reference(poly: Polytope, W: NDArray, y: NDArray, u_dir: NDArray, u_len: NDArray,

@@ -321,7 +321,7 @@ dn = 18; and 0.03 on the whole ``N = 900`` system (dn = 144)."""
 
 def resolve_method(method: str, nullity: int, biased: bool = False) -> str:
     """The walk that ``method`` means for a polytope of dimension ``nullity`` (``biased``:
-    under a non-flat measure, which the billiard walk does not sample: ``chr``).
+    under a measure the billiard walk does not sample, a quadratic ``gauss``: ``chr``).
 
     Examples
     --------

@@ -465,8 +465,9 @@ def correlate(
     budget = check_budget(seconds, steps, target_se, required=True)
     check_options(method, chains, DEFAULT_STEP, "dikin", 0.1, "sokal", "C")
     bias = parse_bias(bias)
-    if method == "billiard" and not bias.is_flat:
-        raise ParameterError(f"the billiard walk samples the flat measure only, not {bias}")
+    if method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
+        raise ParameterError(f"the billiard walk takes a linear bias (tilt, shear) only, not"
+                             f" {bias}")
     if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
             centers_random, numbers.Integral) or centers_random < 1):
         raise ParameterError("centers_random must be an integer >= 1, got"

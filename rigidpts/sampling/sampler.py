@@ -86,14 +86,15 @@ class Sampler:
         ``"auto"`` (the default) picks the walk from the dimension once the polytope is
         prepared (:func:`~rigidpts.sampling.budget.resolve_method`: ``chr`` below
         ``dn = 6``, ``billiard`` from there); :attr:`method` then names the walk that
-        ran, :attr:`requested_method` what was asked for. Under a bias ``"auto"`` is
-        ``chr`` at every dimension (the billiard walk samples the flat measure only).
+        ran, :attr:`requested_method` what was asked for. Under ``gauss`` ``"auto"`` is
+        ``chr`` at every dimension (the billiard walk takes linear biases only).
     bias : str, Bias or BiasTerms, optional
         The measure (:mod:`rigidpts.sampling.bias`): ``"flat"`` (default), ``"tilt:BETA"``,
         ``"gauss:BETA"`` or ``"shear:BETA"`` (this one needs the region:
         :meth:`from_system`), or explicit :class:`~rigidpts.sampling.bias.BiasTerms`.
         ``chr`` and ``hit-and-run`` draw each chord's conditional exactly; ``random-walk``
-        adds a Metropolis test; ``billiard`` refuses a bias.
+        adds a Metropolis test; ``billiard`` becomes reflective HMC with exact parabolic
+        flights under ``tilt`` and ``shear`` and refuses ``gauss``.
     chains : int
     seed : int, optional
         Seeds every chain (``numpy.random.SeedSequence(seed).spawn(chains)``).
@@ -146,16 +147,19 @@ class Sampler:
         prepared = isinstance(polytope, Polytope)
         self.bias, self._terms = resolve_bias(bias, polytope.n if prepared
                                               else polytope.A.shape[1])
-        if method == "billiard" and not self.bias.is_flat:
-            raise ParameterError(f"the billiard walk samples the flat measure only, not"
-                                 f" {self.bias}: use chr or hit-and-run")
+        self._quadratic = not self.bias.is_flat and (
+            bool(np.any(self._terms.quadratic)) if self._terms is not None
+            else self.bias.kind == "gauss")
+        if method == "billiard" and self._quadratic:
+            raise ParameterError(f"the billiard walk takes a linear bias (tilt, shear) only,"
+                                 f" not {self.bias}: use chr or hit-and-run")
         self._poly: Polytope | None = polytope if prepared else None
         self._problem: Problem | None = None if prepared else polytope
         self.force = bool(force)
         self.requested_method = method
         self.method = method  # the walk; "auto" is resolved once the dimension is known
         if prepared:
-            self.method = resolve_method(method, polytope.dn, biased=not self.bias.is_flat)
+            self.method = resolve_method(method, polytope.dn, biased=self._quadratic)
         self.K = int(chains)
         self.seed = seed
         self.rngs = [np.random.default_rng(s) for s in
@@ -388,9 +392,9 @@ class Sampler:
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
-        walks = ("chr", "billiard") if self.bias.is_flat else ("chr",)
+        walks = ("chr",) if self._quadratic else ("chr", "billiard")
         for walk in walks if self.method == "auto" else (self.method,):
-            load_kernels(walk, self.rounding_mode)  # not timed: like an import
+            load_kernels(walk, self.rounding_mode, biased=not self.bias.is_flat)  # untimed
         if self._poly is None:
             t0 = time.perf_counter()
 
@@ -401,7 +405,7 @@ class Sampler:
                             " (its Gram spectrum is not clean) and the rounding")
 
             self._prepare(before_svd if limit is not None else None)
-        self.method = resolve_method(self.method, self._poly.dn, biased=not self.bias.is_flat)
+        self.method = resolve_method(self.method, self._poly.dn, biased=self._quadratic)
         if self._poly.dn > 0:
             self._start()
             self.records.block_len = self._initial_block()

@@ -18,14 +18,15 @@ from rigidpts.cli.main import main
 from rigidpts.data import jammed_network
 from rigidpts.errors import ParameterError
 from rigidpts.sampling import Sampler
-from rigidpts.sampling.bias import Bias, BiasTerms, bias_terms
+from rigidpts.sampling.bias import Bias, BiasTerms, bias_terms, parse_bias
 from rigidpts.sampling.correlation import correlate
 from rigidpts.sampling.diagnostics import summarize
 from rigidpts.system import build_system
 from tests.sampling._polytopes import box, simplex
 
 WALKS = ["chr", "hit-and-run", "random-walk"]
-STEPS = {"chr": 40000, "hit-and-run": 40000, "random-walk": 400000}
+LINEAR = [*WALKS, "billiard"]  # the billiard walk takes linear biases (reflective HMC)
+STEPS = {"chr": 40000, "hit-and-run": 40000, "random-walk": 400000, "billiard": 20000}
 
 
 def terms(linear, quadratic=0.0, center=None):
@@ -48,7 +49,7 @@ def exp_mean(g, a=1.0):
         return 1 / g - a / np.expm1(g * a)
 
 
-@pytest.mark.parametrize("walk", WALKS)
+@pytest.mark.parametrize("walk", LINEAR)
 def test_box_tilt_gives_independent_truncated_exponentials(walk):
     A, b, _, _ = box([1.0, 2.0, 0.5])
     g = np.array([2.0, -1.5, 8.0, 0, 0, 0])  # the slacks are flat
@@ -77,7 +78,7 @@ def test_box_gauss_gives_independent_truncated_normals(walk):
         assert np.allclose(f.var(axis=0), var, rtol=0.1)
 
 
-@pytest.mark.parametrize("walk", WALKS)
+@pytest.mark.parametrize("walk", LINEAR)
 def test_simplex_tilt_on_one_coordinate_has_the_closed_form_marginal(walk):
     # on {f >= 0 : sum f = 1} in n dims the marginal of f1 is ∝ (1 - x)^(n - 2) exp(-g x)
     # (a tilt on the sum is constant on the simplex: it would test nothing)
@@ -95,10 +96,11 @@ def test_simplex_tilt_on_one_coordinate_has_the_closed_form_marginal(walk):
     assert abs(m1 - 1 / n) > 10 * r.forces_se[0]  # the bias is resolved, not a flat result
 
 
+@pytest.mark.parametrize("walk", ["chr", "billiard"])
 @pytest.mark.parametrize("g", [1e3, -1e3, 1e-6])
-def test_extreme_tilt_on_a_box_stays_finite_and_correct(g):
+def test_extreme_tilt_on_a_box_stays_finite_and_correct(g, walk):
     A, b, _, _ = box([1.0])
-    _, r = run(A, b, "chr", 4, terms([g, 0.0]))
+    _, r = run(A, b, walk, 4, terms([g, 0.0]))
     exact = exp_mean(g) if abs(g) > 1e-3 else 0.5 - g / 12  # first order in g
     assert np.isfinite(r.forces_mean).all()
     assert abs(r.forces_mean[0] - exact) < 4 * r.forces_se[0]
@@ -132,8 +134,10 @@ def test_vanishing_beta_follows_the_flat_path(region):
 
 @pytest.mark.parametrize("bias", ["tilt:4", "tilt:-2", "gauss:3", "shear:2", "gauss:1e3",
                                   "tilt:1e3"])
-@pytest.mark.parametrize("walk", ["chr", "hit-and-run"])
+@pytest.mark.parametrize("walk", ["chr", "hit-and-run", "billiard"])
 def test_every_biased_network_solves_the_force_balance(region, bias, walk):
+    if walk == "billiard" and bias.startswith("gauss"):
+        pytest.skip("the billiard walk takes linear biases only")
     s = Sampler.from_system(region, walk, seed=8, bias=bias, keep_forces=True)
     r = s.run(steps=2000)
     f = s.networks().reshape(-1, region.n_contacts)
@@ -187,7 +191,7 @@ def test_the_mean_force_second_moment_matches_its_error(region):
 
 def test_bad_biases_are_refused(region):
     with pytest.raises(ParameterError, match="billiard"):
-        Sampler.from_system(region, "billiard", bias="tilt:1")
+        Sampler.from_system(region, "billiard", bias="gauss:1")
     with pytest.raises(ParameterError, match="geometry"):
         Sampler.from_arrays(np.ones((1, 3)), [1.0], bias="shear:1")
     with pytest.raises(ParameterError, match="contacts"):
@@ -195,13 +199,51 @@ def test_bad_biases_are_refused(region):
     with pytest.raises(ParameterError, match="BETA >= 0"):
         Sampler.from_system(region, bias="gauss:-1")
     with pytest.raises(ParameterError, match="billiard"):
-        correlate(region.network, [5.0], method="billiard", bias="tilt:1", steps=10)
+        correlate(region.network, [5.0], method="billiard", bias="gauss:1", steps=10)
     assert Sampler.from_system(region, bias="tilt:0").bias.is_flat
 
 
-def test_auto_is_chr_under_a_bias(region):
-    r = Sampler.from_system(region, seed=1, bias="tilt:1").run(steps=200)
-    assert r.method == "chr" and r.requested_method == "auto"
+def test_auto_under_a_bias_is_the_flat_choice_or_chr_for_gauss():
+    net = jammed_network(120, 0.05, seed=3)
+    whole = build_system(net, net.packing.box.max(), net.packing.box / 2)  # dn >= 6
+    tilt = Sampler.from_system(whole, seed=1, bias="tilt:1").run(steps=50)
+    gauss = Sampler.from_system(whole, seed=1, bias="gauss:1").run(steps=50)
+    assert tilt.nullity >= 6 and tilt.method == "billiard" and gauss.method == "chr"
+    assert gauss.requested_method == "auto"
+
+
+@pytest.mark.parametrize(("bias", "size", "dn", "chr_steps"), [
+    ("tilt:3", 10.0, 16, 300_000), ("shear:3e4", 10.0, 16, 300_000),
+    pytest.param("tilt:3", 14.0, 46, 1_500_000, marks=pytest.mark.slow),
+    pytest.param("shear:3e4", 14.0, 46, 1_500_000, marks=pytest.mark.slow)])
+def test_reflective_hmc_agrees_with_chr_on_a_packing(bias, size, dn, chr_steps):
+    # two exact samplers of one biased measure on one region: the same C and mean force,
+    # both moved away from the flat values by the bias
+    net = jammed_network(300, 0.05, seed=3)
+    region = build_system(net, size, net.packing.box / 2)
+    b = Sampler.from_system(region, "billiard", seed=2, bias=bias).run(steps=6000)
+    c = Sampler.from_system(region, "chr", seed=2, bias=bias).run(steps=chr_steps)
+    flat = Sampler.from_system(region, "billiard", seed=2).run(steps=6000)
+    assert b.method == "billiard" and b.nullity == dn and b.reliable and c.reliable
+    assert b.bias == str(parse_bias(bias)) and flat.bias == "flat"
+    for name in ("C", "mean_force"):
+        eb, ec, e0 = b.estimates[name], c.estimates[name], flat.estimates[name]
+        assert abs(eb.mean - ec.mean) < 4 * np.hypot(eb.se, ec.se), (name, eb, ec)
+        assert abs(eb.mean - e0.mean) > 4 * np.hypot(eb.se, e0.se), (name, eb, e0)
+
+
+def test_hmc_hit_time_is_the_first_root():
+    from rigidpts.sampling.hmc import hit_time
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        f, w, u = rng.random() * 2, rng.normal(), rng.normal() * rng.choice([0.0, 1e-8, 1.0])
+        t = hit_time(f, w, u)
+        ts = np.linspace(0, min(t, 50.0), 2001)[1:-1]
+        path = f + w * ts - 0.5 * u * ts**2
+        assert np.all(path > -1e-9)  # no earlier crossing
+        if t < 1e299:
+            assert abs(f + w * t - 0.5 * u * t * t) < 1e-9 * max(1.0, f, abs(w) * t)
 
 
 def test_correlate_carries_the_measure(region):
@@ -219,7 +261,7 @@ def test_cli_sample_bias_json(tmp_path, capsys):
     assert main(["sample", str(path), "--size", "100", "--steps", "200", "--bias",
                  "tilt:1.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["bias"] == "tilt:1.5" and out["method"] == "chr"
+    assert out["bias"] == "tilt:1.5" and out["method"] == "billiard"  # dn >= 6, linear
     assert main(["sample", str(path), "--size", "100", "--steps", "200", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["bias"] == "flat"
     assert main(["sample", str(path), "--size", "100", "--bias", "wobble:1"]) != 0
