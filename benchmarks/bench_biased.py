@@ -1,12 +1,11 @@
 """Biased measures: what a tilt, gauss or shear bias costs the walks, against the flat chain.
 
 On regions of one 900-grain packing (dphi = 0.01, the box centre) whose nullity is near 10,
-50 and the whole system, ``chr`` and ``hit-and-run`` run for the same wall budget under
-every measure, in one process, one after another. Reported per run: steps per second, the
-ESS per second of C (set-up included), tau, the SE of C and whether it is reliable; and the
-ratio of each biased run's steps/s and ESS/s to the flat run of the same walk. The flat
-``billiard`` run is the reference of ``method="auto"`` for flat ensembles (a biased one
-resolves to ``chr``).
+50 and the whole system, ``billiard`` (reflective HMC under the linear measures), ``chr``
+and ``hit-and-run`` run for the same wall budget under every measure they take, in one
+process, one after another. Reported per run: steps per second, the ESS per second of C
+(set-up included), tau, the SE of C and whether it is reliable; and the ratio of each
+biased run's steps/s and ESS/s to the flat run of the same walk.
 
 Run:  .venv/bin/python benchmarks/bench_biased.py [--seconds 6] [--quick]
 Writes benchmarks/results/bench_biased.json.
@@ -73,10 +72,11 @@ def main(argv=None) -> int:
     rows = []
     for R in sizes:
         system = build_system(net, R, net.packing.box / 2)
-        rows.append({"R": R, "n": system.n_contacts, **one(system, "billiard", None, seconds)})
-        for walk in ("chr", "hit-and-run"):
+        for walk in ("billiard", "chr", "hit-and-run"):
             flat = None
             for bias in MEASURES:
+                if walk == "billiard" and bias.startswith("gauss"):
+                    continue  # a quadratic bias: chr or hit-and-run
                 row = {"R": R, "n": system.n_contacts, **one(system, walk, bias, seconds)}
                 if bias == "flat":
                     flat = row

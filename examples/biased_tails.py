@@ -15,7 +15,8 @@ a stretched exponential with ``xi`` of order ``L`` is the box, not a length of t
 ensemble. A fit counts as a length *inside* the system (``inside``) only if
 ``compare_tails`` finds a length and the upper end of its ``xi`` interval is below ``L/2``.
 
-Prints the table, writes ``tails.json`` and ``tails.md``, and draws C(R), C - q0 against
+Prints the table, writes ``tails.json``, ``tails.md`` and ``ratio_to_flat.csv`` (each
+measure's connected function over the flat one, per R), and draws C(R), C - q0 against
 R / R0 and eta_bar^2 per measure. With ``--store`` it also writes ``reliability.csv``
 from the study store: per (N, measure) the sampled regions, the fraction whose error bar
 is reliable, the largest SE and the CPU time.
@@ -113,6 +114,30 @@ def analyse(corr: pd.DataFrame, r0: pd.DataFrame, n_boot: int = 300, seed: int =
     return out
 
 
+def ratios(corr: pd.DataFrame, r0: pd.DataFrame) -> pd.DataFrame:
+    """Per (n, dphi, measure, R >= R0, R < L): the ratio of the measure's connected function
+    to the flat one, ``(C - q0)_bias / (C - q0)_flat``, with its error (the two errors in
+    quadrature: the measures were sampled in independent runs). A bias that only rescales
+    the tail gives a ratio independent of R; a new length would make it drift with R."""
+    flat = corr[corr["bias"] == "flat"].set_index(["n", "dphi", "size"])
+    R0 = r0.set_index(["n", "dphi"])["R0"]
+    out = []
+    for (n, dphi, bias), rows in corr[corr["bias"] != "flat"].groupby(["n", "dphi", "bias"]):
+        for rec in rows[~rows["whole"]].itertuples(index=False):
+            key = (n, dphi, rec.size)
+            if key not in flat.index or rec.size < R0.get((n, dphi), math.inf):
+                continue
+            f = flat.loc[key]
+            if not f["connected"] > 0:
+                continue
+            q = rec.connected / f["connected"]
+            se = abs(q) * math.hypot(rec.connected_se / rec.connected if rec.connected else 0,
+                                     f["connected_se"] / f["connected"])
+            out.append({"n": int(n), "dphi": float(dphi), "bias": bias, "size": rec.size,
+                        "ratio": q, "ratio_se": se})
+    return pd.DataFrame(out)
+
+
 def markdown(rows: list[dict]) -> str:
     """The table of every fit: one line per (N, dphi, measure)."""
     head = ("| N | dphi | measure | window | R0 | L | q0 | points | dAIC | power a |"
@@ -151,12 +176,15 @@ def figure(corr: pd.DataFrame, r0: pd.DataFrame, n: int, dphi: float, path: Path
     for bias, rows in sub.groupby("bias", sort=False):
         rows = rows[~rows["whole"]].sort_values("size")
         kw = {"marker": "o", "ms": 3, "capsize": 2, "label": bias}
+        if bias == "flat":  # the reference: black, drawn over the measures that match it
+            kw |= {"color": "black", "lw": 2.2, "zorder": 5, "ms": 4}
         ax[0].errorbar(rows["size"], rows["C"], rows["C_se"], **kw)
         ax[1].errorbar(rows["size"] / r0v, rows["connected"], rows["connected_se"], **kw)
         ax[2].errorbar(rows["size"], rows["eta_bar2"], rows["eta_bar2_se"], **kw)
     ax[0].set(xlabel="R", ylabel="<<C(R)>>_g", title=f"N = {n}, dphi = {dphi:g}")
     ax[1].set(xlabel="R / R0", ylabel="C - q0", xscale="log", yscale="log",
               title=f"connected (R0 = {r0v:.3g})")
+    ax[1].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax[2].set(xlabel="R", ylabel="eta_bar^2", yscale="log", title="eta_bar^2")
     ax[0].legend(fontsize=7)
     fig.savefig(path, dpi=130)
@@ -192,6 +220,10 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(rows)
     (out / "tails.md").write_text(table)
     print(table)
+    rat = ratios(corr, r0)
+    rat.to_csv(out / "ratio_to_flat.csv", index=False)
+    spread = rat.groupby(["n", "dphi", "bias"])["ratio"].agg(["min", "max", "count"])
+    print(spread.round(3).to_string())
     if args.store:
         rel = reliability(args.store)
         rel.to_csv(out / "reliability.csv", index=False)
