@@ -184,7 +184,7 @@ def test_region_arguments_are_one_helper():
     for name, size in REGION_COMMANDS.items():
         acts = {a.dest: a for a in subs[name]._actions}
         assert acts["file"].help and acts["frame"].type is int, name
-        assert acts["center"].nargs == 2 and acts["center"].metavar == ("X", "Y"), name
+        assert acts["center"].nargs == "+" and "X Y Z" in acts["center"].help, name
         assert acts[size].metavar == "R" and acts[size].help, name
         assert (acts[size].nargs == "+") == (size == "sizes"), name
     assert {a.dest: a for a in subs["clusters"]._actions}["size"].required
@@ -362,3 +362,22 @@ def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path,
     assert rows and all(r[col] == "no" for r in rows)
     assert figure.stat().st_size > 0 and "R0 + 2" in text
     assert titles and "{" not in titles[0] and "R0 + 2" in titles[0]
+
+
+@pytest.mark.parametrize("command", [["nullity", "--sizes", "3"], ["correlate", "--sizes", "3",
+                                                                  "--steps", "10"],
+                                     ["sample", "--size", "3", "--steps", "10"],
+                                     ["clusters", "--size", "3"]])
+def test_center_must_match_the_packing_dimension(tmp_path, capsys, command):
+    from rigidpts.cli.main import main
+    from rigidpts.generate import generate_packing
+    from rigidpts.packing.io import save_packing
+
+    path = tmp_path / "spheres.npz"
+    save_packing(path, generate_packing(64, 0.05, seed=1, dim=3))
+    # a 2-number centre on a 3D file: one clear line, exit code 2
+    assert main([command[0], str(path), "--center", "2", "2", *command[1:]]) == 2
+    assert "--center needs 3 numbers for this 3D packing" in capsys.readouterr().err
+    assert main([command[0], str(path), "--center", "2", "2", "2", "2", *command[1:]]) == 2
+    assert "two (2D) or three (3D)" in capsys.readouterr().err
+    assert main([command[0], str(path), "--center", "2.5", "2.5", "2.5", *command[1:]]) == 0

@@ -194,7 +194,8 @@ def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
     parser.add_argument("file", help=file_help)
     parser.add_argument("--frame", type=int, help=frame_help)
     where: Any = parser.add_mutually_exclusive_group() if centers_random else parser
-    where.add_argument("--center", type=float, nargs=2, metavar=("X", "Y"), help=center_help)
+    where.add_argument("--center", type=float, nargs="+", metavar="X",
+                       help=center_help + " (X Y for disks, X Y Z for spheres)")
     if centers_random:
         where.add_argument("--centers-random", type=int, metavar="K",
                            help="K >= 1 uniformly random centres per packing instead of"
@@ -245,9 +246,10 @@ def check_region_args(args: argparse.Namespace) -> None:
             raise RegionError(f"--{name}: every size R must be a positive finite number,"
                               f" got {', '.join(map(show, bad))}")
     center = getattr(args, "center", None)
-    if center is not None and not all(math.isfinite(c) for c in center):
-        raise RegionError(f"--center must be two finite numbers, got"
-                          f" ({show(center[0])}, {show(center[1])})")
+    if center is not None and (len(center) not in (2, 3)
+                               or not all(math.isfinite(c) for c in center)):
+        raise RegionError(f"--center must be two (2D) or three (3D) finite numbers, got"
+                          f" ({', '.join(map(show, center))})")
     k = getattr(args, "centers_random", None)
     if k is not None:
         check_count("--centers-random", k, what="K")
@@ -259,18 +261,27 @@ def resolve_center(center: Sequence[float] | None, box: ArrayLike) -> NDArray[np
     Raises
     ------
     RegionError
-        A centre that is not two finite numbers.
+        A centre that is not one finite number per dimension of the box.
 
     Examples
     --------
     >>> resolve_center(None, [19.1, 19.1]).tolist(), resolve_center([1, 2], [5, 5]).tolist()
     ([9.55, 9.55], [1.0, 2.0])
+    >>> resolve_center([1, 2], [5, 5, 5])
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.RegionError: --center needs 3 numbers for this 3D packing (X Y Z), got 2
     """
+    box = np.asarray(box, dtype=float)
     if center is None:
-        return np.asarray(box, dtype=float) / 2
+        return box / 2
     c = np.asarray(center, dtype=float).ravel()
-    if c.shape != (2,) or not np.all(np.isfinite(c)):
-        raise RegionError("--center must be two finite numbers, got "
+    if c.shape != box.shape:
+        names = " ".join("XYZ"[: len(box)])
+        raise RegionError(f"--center needs {len(box)} numbers for this {len(box)}D packing"
+                          f" ({names}), got {c.size}")
+    if not np.all(np.isfinite(c)):
+        raise RegionError("--center must be finite numbers, got "
                           f"({', '.join(map(show, c))})")
     return c
 

@@ -7,7 +7,13 @@ import time
 
 import numpy as np
 
-from rigidpts.cli.common import add_region_args, check_region_args, print_json, print_table
+from rigidpts.cli.common import (
+    add_region_args,
+    check_region_args,
+    print_json,
+    print_table,
+    resolve_center,
+)
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
 from rigidpts.region import integer_sizes
 
@@ -66,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     # the grid stops below the smallest box; the last size is the whole system of every frame
     sizes = args.sizes or integer_sizes(np.concatenate([p.box for p in packings]), 2).tolist()
     with cli_names():
-        sweep = correlate(networks, sizes, args.center, centers_random=args.centers_random,
+        center = None if args.center is None else resolve_center(args.center, packings[0].box)
+        sweep = correlate(networks, sizes, center, centers_random=args.centers_random,
                           method=args.method, chains=args.chains, seconds=seconds,
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,

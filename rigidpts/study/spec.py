@@ -12,8 +12,9 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     n = [30, 60, 120]            # system sizes N
     seeds = 4                    # packings per N: seeds seed_start .. seed_start + 3
     seed_start = 1               # (or seeds = [1, 5, 9], an explicit list)
-    large_fraction = "1/3"       # a float or a fraction string
+    large_fraction = "1/3"       # a float or a fraction string (default 1/3; 1/2 in 3D)
     dphi = [0.001, 0.01, 0.1]
+    # dim = 2                    # 3: sphere packings (periodic cube, cubic regions)
     # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
     # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
 
@@ -55,7 +56,7 @@ SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 """Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
-                 "jamming_tol", "format", "protocol"}
+                 "jamming_tol", "format", "protocol", "dim"}
 _BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
 
@@ -94,6 +95,7 @@ class StudySpec:
     jamming_tol: float = 1e-7
     protocols: tuple[str, ...] = ("compress",)
     format: str = "npz"
+    dim: int = 2
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
@@ -268,6 +270,9 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     if fmt not in ("npz", "gsd"):
         _fail("packings.format", f'must be "npz" or "gsd", got {fmt!r}')
     protocols = _protocols(pk.get("protocol", "compress"))
+    dim = pk.get("dim", 2)
+    if dim not in (2, 3) or isinstance(dim, bool):
+        _fail("packings.dim", f"must be 2 (disks) or 3 (spheres), got {dim!r}")
     bd = data.get("boundaries", {})
     if not isinstance(bd, dict):
         _fail("boundaries", "must be a table")
@@ -292,7 +297,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         name=name,
         n=n,
         seeds=seeds,
-        large_fraction=_fraction("packings.large_fraction", pk.get("large_fraction", "1/3")),
+        large_fraction=_fraction("packings.large_fraction",
+                                 pk.get("large_fraction", "1/3" if dim == 2 else "1/2")),
         dphi=base["dphi"],
         sizes=({"step": base["step"]} if base["sizes"] == "all" and base["step"] != 1.0
                else base["sizes"]),
@@ -303,6 +309,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         jamming_tol=_positive("packings.jamming_tol", pk.get("jamming_tol", 1e-7)),
         protocols=protocols,
         format=fmt,
+        dim=dim,
         measurements=measurements,
         description=str(data.get("description", "")),
         source=data,
@@ -356,7 +363,9 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
                      # one protocol stays a string: studies written before lists compare equal
                      "protocol": (spec.protocol if len(spec.protocols) == 1
                                   else list(spec.protocols)),
-                     "format": spec.format},
+                     "format": spec.format,
+                     # 2D stays implicit: studies written before dim compare equal
+                     **({} if spec.dim == 2 else {"dim": spec.dim})},
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),

@@ -99,8 +99,10 @@ def task_id(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def center_fractions(center_seed: int, n: int, seed: int, count: int) -> list[list[float]]:
-    """Centres in box units: ``(0.5, 0.5)`` first, then uniform random ones.
+def center_fractions(center_seed: int, n: int, seed: int, count: int,
+                     dim: int = 2) -> list[list[float]]:
+    """Centres in box units: the box centre first, then uniform random ones (``dim``
+    coordinates each).
 
     The random ones come from ``numpy.random.default_rng([center_seed, n, seed])`` drawn in
     order, so raising ``count`` keeps the earlier centres (and their task ids).
@@ -114,8 +116,8 @@ def center_fractions(center_seed: int, n: int, seed: int, count: int) -> list[li
     import numpy as np
 
     rng = np.random.default_rng([center_seed, n, seed])
-    rest = rng.random((max(count - 1, 0), 2))
-    return [[0.5, 0.5]] + [[float(u), float(v)] for u, v in rest]
+    rest = rng.random((max(count - 1, 0), dim))
+    return [[0.5] * dim] + [[float(u) for u in row] for row in rest]
 
 
 def packing_tasks(spec: StudySpec) -> list[Task]:
@@ -129,7 +131,9 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
                           "large_fraction": spec.large_fraction,
                           "size_ratio": spec.size_ratio, "dphis": list(spec.dphi),
                           "tol": spec.tol, "jamming_tol": spec.jamming_tol,
-                          "protocol": protocol, "format": spec.format}
+                          "protocol": protocol, "format": spec.format,
+                          # 2D tasks carry no dim: their ids are those they always had
+                          **({} if spec.dim == 2 else {"dim": spec.dim})}
                 out.append(Task(task_id(inputs), "packing", inputs))
     return out
 
@@ -143,7 +147,7 @@ def measure_tasks(spec: StudySpec, packing: Task) -> list[Task]:
     for m in spec.measurements:
         if n not in m.n:
             continue
-        centers = center_fractions(spec.center_seed, n, seed, m.centers)
+        centers = center_fractions(spec.center_seed, n, seed, m.centers, spec.dim)
         for bias in m.biases:
             # a flat task's params carry no "bias": its id is the one it had before biases
             params = m.params if bias == "flat" else {**m.params, "bias": bias}
@@ -233,6 +237,7 @@ def _run_packing(task: Task) -> TaskResult:
     t0 = time.perf_counter()
     inp = task.inputs
     traj = generate_trajectory(inp["n"], inp["dphis"], inp["seed"], inp["large_fraction"],
+                               dim=inp.get("dim", 2),
                                tol=inp["tol"], size_ratio=inp["size_ratio"],
                                jamming_tol=inp["jamming_tol"], protocol=inp["protocol"])
     packings = [p.with_positions(p.positions, packing_id=task.id) for p in traj.packings]
