@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from rigidpts.analysis import RegionAnalysis
-from rigidpts.errors import InvalidPackingError
+from rigidpts.errors import InvalidPackingError, RegionError
 from rigidpts.network import ContactNetwork, stress_components
 from rigidpts.nullity import METHODS, sweep_nullity
 from rigidpts.packing import Packing, load_packing, save_packing
@@ -125,3 +127,48 @@ def test_fire_minimises_the_3d_packing(net3):
     relaxed = ContactNetwork.from_packing(r.packing)
     assert relaxed.residual <= 1e-12
     assert np.abs(relaxed.net_force[~relaxed.rattler]).max() <= 1e-12 * relaxed.force.mean()
+
+
+# -- jammed sphere packings (the generator's own 3D states) -----------------------------------
+
+@pytest.fixture(scope="module")
+def jammed3():
+    from rigidpts.generate import generate_packing
+
+    return ContactNetwork.from_packing(generate_packing(160, 0.02, seed=3, dim=3))
+
+
+def test_methods_agree_on_a_jammed_3d_packing(jammed3):
+    rng = np.random.default_rng(2)
+    box = jammed3.packing.box
+    sizes = [2.0, 3.0, 4.0, 5.0, 5.5, box.max()]
+    for center in [box / 2, *rng.uniform(0, 1, (2, 3)) * box]:
+        sweeps = {m: sweep_nullity(jammed3, sizes, center, m) for m in METHODS}
+        ref = sweeps["exact"].nullities
+        assert all(np.array_equal(s.nullities, ref) for s in sweeps.values()), center
+    # the whole jammed system: the stress rows and the 3 translations
+    whole = sweeps["exact"].records[-1]
+    assert whole.whole and whole.nullity - whole.nominal_nullity == 3
+
+
+def test_jammed_3d_network_is_in_equilibrium_and_hyperstatic(jammed3):
+    n_prime = jammed3.packing.n - int(jammed3.rattler.sum())
+    assert jammed3.z_iso == pytest.approx(2 * (3 * (n_prime - 1) + 1) / n_prime)
+    assert jammed3.z > jammed3.z_iso  # above jamming: more contacts than the isostatic count
+    assert jammed3.residual < 1e-10
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(size=st.floats(1.0, 5.8), fx=st.floats(0, 1), fy=st.floats(0, 1), fz=st.floats(0, 1))
+def test_accounting_identity_on_random_jammed_3d_regions(jammed3, size, fx, fy, fz):
+    """dn - dn_nom = local + isostatic + 6 k + glue + special on any cube of a jammed
+    sphere packing, each term from its own algorithm."""
+    a = RegionAnalysis(jammed3, size, np.array([fx, fy, fz]) * jammed3.packing.box)
+    try:
+        assume(a.region.n_interior > 0)
+    except RegionError:  # no grain centre inside: nothing to account for
+        assume(False)
+    a.check()
+    assert a.identity_residual == 0
+    assert a.terms["clusters"] == 6 * a.k

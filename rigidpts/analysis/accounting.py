@@ -147,7 +147,8 @@ class RegionAnalysis:
         """The grains and contacts inside the boundary (raises on an empty region)."""
         region = Region(self.network, self.boundary)
         if region.n_interior == 0:
-            raise RegionError(f"the square of side {self.boundary.size:g} at"
+            shape = "square" if len(self.boundary.center) == 2 else "cube"
+            raise RegionError(f"the {shape} of side {self.boundary.size:g} at"
                               f" {self.boundary.center} contains no non-rattler grain centre")
         return region
 
