@@ -172,3 +172,18 @@ def test_accounting_identity_on_random_jammed_3d_regions(jammed3, size, fx, fy, 
     a.check()
     assert a.identity_residual == 0
     assert a.terms["clusters"] == 6 * a.k
+
+
+def test_two_exact_samplers_agree_on_a_jammed_3d_system(jammed3):
+    """The force network ensemble of a whole jammed sphere packing (6 stress rows): the
+    billiard walk and chr give the same C, and every network solves A f = b."""
+    from rigidpts.sampling import Sampler
+
+    whole = build_system(jammed3, jammed3.packing.box.max(), jammed3.packing.box / 2)
+    b = Sampler.from_system(whole, "billiard", seed=1, keep_forces=True)
+    rb = b.run(steps=2000)
+    rc = Sampler.from_system(whole, "chr", seed=1).run(steps=300000)
+    assert rb.nullity == rc.nullity > 0 and rb.reliable and rc.reliable
+    assert abs(rb.C.mean - rc.C.mean) < 4 * np.hypot(rb.C.se, rc.C.se)
+    f = b.networks().reshape(-1, whole.n_contacts)
+    assert np.abs(whole.A @ f.T - whole.b[:, None]).max() < 1e-10 and f.min() >= 0
