@@ -156,6 +156,13 @@ def _interior_pairs(system: Any) -> NDArray[np.bool_]:
     return inside[net.i[c]] & inside[net.j[c]]
 
 
+def _shear_weights(system: Any) -> NDArray[np.float64]:
+    """Per variable contact, ``r^x n^y`` if both ends are interior, else 0: ``Sxy = w.f``."""
+    net = system.network
+    c = system.contacts
+    return net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
+
+
 def _volume(system: Any) -> float:
     box = system.network.packing.box
     if system.is_whole:
@@ -177,10 +184,7 @@ def shear_moment(system: Any, f: ArrayLike) -> NDArray[np.float64] | float:
     >>> bool(abs(xy - net.stress[0, 1]) < 1e-12)      # the whole system: V sigma_xy
     True
     """
-    net = system.network
-    c = system.contacts
-    weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
-    return np.asarray(f, float) @ weight
+    return np.asarray(f, float) @ _shear_weights(system)
 
 
 def reference_terms(bias: str | Bias | None, f0: ArrayLike, volume: float = 1.0) -> BiasTerms:
@@ -262,9 +266,6 @@ def bias_terms(bias: str | Bias | None, system: Any) -> BiasTerms:
     if bias.kind != "shear":
         return reference_terms(bias, system.f0, volume)
     fbar = float(np.mean(system.f0))
-    net = system.network
-    c = system.contacts
-    weight = net.vector[c, 0] * net.normal[c, 1] * _interior_pairs(system)
-    linear = -bias.beta * weight / (fbar * volume)  # log p = +beta Sxy / (fbar V)
+    linear = -bias.beta * _shear_weights(system) / (fbar * volume)  # log p = +beta Sxy / (fbar V)
     zero = np.zeros(system.n_contacts)
     return BiasTerms(bias, linear, zero, zero.copy(), fbar, volume)
