@@ -167,6 +167,21 @@ def _floor_force(packing: Packing) -> float:
     return 1.5 * float(np.spacing(0.5 * packing.box.max())) * packing.k / s_min**2
 
 
+def _factor(h: sp.spmatrix, dim: int) -> spla.SuperLU:
+    """LU of the pinned Hessian; in 3D with a symmetric fill-reducing ordering.
+
+    3D contact graphs fill in much more: at N = 2048 spheres the minimum-degree ordering
+    of ``H + H^T`` with diagonal pivots preferred gives 4.8e6 factor entries against 8.8e6
+    under SuperLU's default COLAMD, and factorises 2.5 times faster (docs/generation.md).
+    In 2D it gains nothing measurable, and COLAMD keeps 2D packings bit-identical to the
+    ones every committed 2D result was computed from.
+    """
+    if dim == 2:
+        return spla.splu(h.tocsc())
+    return spla.splu(h.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.01,
+                     options={"SymmetricMode": True})
+
+
 def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing, float, int]:
     """Newton steps on the network forces while they lower the residual and not the
     energy merit; returns the best state, its residual and the accepted step count."""
@@ -184,7 +199,7 @@ def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", spla.MatrixRankWarning)
-                dx = spla.splu(h[d:, d:]).solve(rhs[d:])
+                dx = _factor(h[d:, d:], d).solve(rhs[d:])
         except (RuntimeError, spla.MatrixRankWarning):
             break
         # Reject non-finite, ascent, or large steps (a wrong contact set far from the
