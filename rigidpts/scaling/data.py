@@ -22,6 +22,16 @@ KEYS = ["n", "seed", "dphi"]
 """A packing state: system size, trajectory seed, distance to jamming."""
 
 
+def table_dim(table: Any) -> int:
+    """The dimension of a table's rows: its ``dim`` column, 2 where there is none."""
+    if "dim" not in table or not len(table):
+        return 2
+    dims = set(table["dim"].unique())
+    if len(dims) != 1:
+        raise ValueError(f"a table mixes dimensions {sorted(dims)}")
+    return int(dims.pop())
+
+
 def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict[str, Any]]:
     """The study spec of a store and its tables as DataFrames (this study's tasks only).
 
@@ -29,6 +39,7 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
     ``events`` (the rows are entry sizes, ``sizes = "events"``) and, when the packing table
     is there, ``dphi_realised = phi - phi_J`` (``phi_J`` of the row's own trajectory); the
     correlation table gains ``bias``, the measure sampled (``"flat"``, ``"tilt:1"``, ...).
+    Every table gains ``dim``, the study's dimension.
     ``protocol`` keeps the tasks of that preparation only (default: every protocol; the
     analysis takes the study's first). Tables with no rows are left out of the dict.
     """
@@ -61,6 +72,8 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
             if kind == "correlation":
                 df["bias"] = df["task_id"].map(bias)
             tables[kind] = df
+    for df in tables.values():
+        df["dim"] = spec.dim  # of the study, not stored per row: the schema is fixed
     if "packing" in tables:
         phi_j = tables["packing"].groupby("packing_id")["phi_J"].first()
         for kind, df in tables.items():
@@ -216,7 +229,10 @@ def packing_observable(packing: Any, n: int, column: str) -> tuple[NDArray, NDAr
 
 def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0,
                  r_max: float | None = None) -> dict[str, Any]:
-    """Net correction ``gamma(R) = dn - dn_nom`` and its linear slope in ``R`` per packing.
+    """Net correction ``gamma(R) = dn - dn_nom`` and its slope in ``R^(d-1)`` per packing.
+
+    ``gamma`` is a surface term, so in 2D the slope is in ``R`` and in 3D (a ``dim``
+    column of 3, as :func:`load_tables` gives) in the face area ``R^2``.
 
     Per packing state, ``gamma`` is averaged over centres at each size below the box; the
     slope is the least-squares slope over the sizes ``r_min <= R <= r_max`` (no upper
@@ -253,7 +269,8 @@ def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0,
             gamma[si[rec.seed], di[rec.dphi], ri[rec.size]] = rec.gamma
     slope = np.full(P.shape, np.nan)
     if len(sizes) >= 2:
-        x = sizes - sizes.mean()
+        surface = sizes ** (table_dim(nullity) - 1)
+        x = surface - surface.mean()
         w = x / np.sum(x * x)
         full = np.all(np.isfinite(gamma), axis=2)
         slope[full] = np.einsum("sdk,k->sd", np.nan_to_num(gamma), w)[full]
@@ -298,11 +315,12 @@ def correlation_points(corr: Any, n: int) -> dict[str, Any]:
 
 def counting_model(nullity: Any, n: int) -> Any:
     """The counting model ``C = (1 + rank/n)/2 = 1 - dn/(2n)`` (true rank) and its nominal
-    form ``(1 + 2m/n)/2`` capped at 1, geometry averaged per (dphi, size); the whole
+    form ``(1 + d m/n)/2`` capped at 1, geometry averaged per (dphi, size); the whole
     system is one point (``key = inf``, ``size`` the mean box side)."""
     sub = nullity[(nullity["n"] == n) & (nullity["n_contacts"] > 0)].copy()
     sub["C_model"] = 1.0 - sub["nullity"] / (2.0 * sub["n_contacts"])
-    sub["C_model_nominal"] = np.minimum(1.0, 0.5 * (1 + 2.0 * sub["n_grains"]
+    d = table_dim(nullity)  # nominal rank: d rows per constraint grain
+    sub["C_model_nominal"] = np.minimum(1.0, 0.5 * (1 + d * sub["n_grains"]
                                                     / sub["n_contacts"]))
     sub["key"] = np.where(sub["whole"], np.inf, sub["size"])  # as in correlation_points
     per = sub.groupby([*KEYS, "key"]).agg(C_model=("C_model", "mean"),

@@ -71,14 +71,14 @@ OURS: dict[str, str] = {
     "nu_fss": "minimum of the collapse measure Q(nu) of <R0>_g, every N and dphi",
     "nu_nominal_fss": "minimum of the collapse measure Q(nu) of <R0_nom>_g, every N and dphi",
     "dz_exponent": "slope of ln <dz>_g against ln <P>_g at one N",
-    "mu": "<gamma>_g = <dn - dn_nom>_g: its slope in R (R >= 2, no wrapped region) fitted"
-          " as <P>_g^-mu",
+    "mu": "<gamma>_g = <dn - dn_nom>_g: its slope in R^(d-1) (R >= 2, no wrapped region)"
+          " fitted as <P>_g^-mu",
     "G0": "P^1/2 eta_bar^2 = G0 exp(-(b/y)^alpha), y = R P^1/2, over the sampled"
           " sub-regions (whole system left out)",
     "b": "as G0",
     "alpha": "as G0",
-    "dn_nominal_a": "least squares P^1/2 dn_nom = a y^2 - b y, y = R P^1/2, over the regions"
-                    " that do not wrap",
+    "dn_nominal_a": "least squares P^((d-1)/2) dn_nom = a y^d - b y^(d-1), y = R P^1/2,"
+                    " over the regions that do not wrap",
     "dn_nominal_b": "as dn_nominal_a",
     "counting_model_rmsd": "RMS over (dphi, R) of (1 + rank/n)/2 minus <<C(R)>>_g",
 }
@@ -95,6 +95,7 @@ class Analysis:
     rows: int
     tasks_done: int
     tasks_total: int
+    dim: int = 2
     quantities: list[dict[str, Any]] = field(default_factory=list)
     tables: dict[str, Any] = field(default_factory=dict, repr=False)
     lengths: Any = None
@@ -159,7 +160,8 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
     spec, tables = D.load_tables(out, protocol)
     tables = select_tables(tables, choices)
     an = Analysis(spec.name, str(out), status["rows"], status["tasks_done"],
-                  status["tasks_total"], tables=tables, choices=choices, protocol=protocol)
+                  status["tasks_total"], dim=spec.dim, tables=tables, choices=choices,
+                  protocol=protocol)
     qs = an.quantities
     pk = tables.get("packing")
     null = tables.get("nullity")
@@ -282,8 +284,10 @@ def _gamma(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> No
 
 
 def _dn_quadratic(an: Analysis, null: Any, n_boot: int, seed: int) -> None:
-    """``P^(1/2) dn_nom = a y^2 - b y`` at the headline N, bootstrap over packings."""
+    """``P^((d-1)/2) dn_nom = a y^d - b y^(d-1)`` at the headline N (bulk minus surface:
+    ``dn_nom = a R^d P^(1/2) - b R^(d-1)``), bootstrap over packings."""
     n = an.headline_n
+    d = D.table_dim(null)
     # regions that wrap round the box have another count (n - 2m + 2): not the bulk-surface form
     sub = null[(null["n"] == n) & ~null["whole"] & ~null["wraps"]]
     per = sub.groupby([*D.KEYS, "size"]).agg(dn=("nominal_nullity", "mean"),
@@ -300,8 +304,8 @@ def _dn_quadratic(an: Analysis, null: Any, n_boot: int, seed: int) -> None:
         P = (m["wP"] / m["w"]).to_numpy()
         dn = (m["wdn"] / m["w"]).to_numpy()
         R = m.index.get_level_values("size").to_numpy(float)
-        y, Y = R * np.sqrt(P), np.sqrt(P) * dn
-        A = np.column_stack([y * y, -y])
+        y, Y = R * np.sqrt(P), np.sqrt(P) ** (d - 1) * dn
+        A = np.column_stack([y**d, -y ** (d - 1)])
         coef, *_ = np.linalg.lstsq(A, Y, rcond=None)
         return float(coef[0]), float(coef[1])
 
@@ -363,7 +367,7 @@ def report_json(an: Analysis) -> dict[str, Any]:
     from dataclasses import asdict
 
     return {"study": an.study, "rows": an.rows, "tasks_done": an.tasks_done,
-            "tasks_total": an.tasks_total, "headline_n": an.headline_n,
+            "tasks_total": an.tasks_total, "dim": an.dim, "headline_n": an.headline_n,
             "quantities": an.quantities,
             "choices": asdict(an.choices) | {"protocol": an.protocol},
             "systematics": an.systematics, "mu_windows": an.mu_windows}
@@ -380,7 +384,10 @@ def _fmt(v: Any, digits: int = 3) -> str:
 def report_markdown(an: Analysis) -> str:
     """The table of every quantity beside the paper's value, as Markdown."""
     lines = [f"# Study `{an.study}`: {an.tasks_done}/{an.tasks_total} tasks, {an.rows} rows",
-             "", "| quantity | value | 95% CI | paper | points | this fit | paper's |",
+             ""]
+    if an.dim != 2:  # the paper is 2D: its values are the 2D ones to compare with
+        lines += [f"Dimension {an.dim}; the paper column holds the paper's 2D values.", ""]
+    lines += ["| quantity | value | 95% CI | paper | points | this fit | paper's |",
              "|---|---|---|---|---|---|---|"]
     for q in an.quantities:
         ci = ("-" if q["ci_low"] is None else f"[{_fmt(q['ci_low'])}, {_fmt(q['ci_high'])}]")

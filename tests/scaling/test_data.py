@@ -123,3 +123,32 @@ def test_event_rows_on_a_grid_equal_the_grid_sweep(step):
         # the exact thresholds and R0 read from either table agree
         a, b = D.sweep_lengths(converted).iloc[0], D.sweep_lengths(grid).iloc[0]
         assert a.R0 == b.R0 and a.R0_grid == b.R0_grid and a.R0_nominal == b.R0_nominal
+
+
+def test_gamma_slopes_in_3d_are_slopes_in_the_face_area():
+    """In 3D gamma is a surface term, ~ R^2: the slope is in R^2, and the same rows read as
+    2D would give a slope in R that grows with the sizes used."""
+    rows = []
+    for dphi, P in ((0.01, 2e-3), (0.1, 3e-2)):
+        c = 0.5 * P**-0.1
+        R = np.arange(1, 10, dtype=float)
+        rows.append(sweep_rows(2048, 1, dphi, P, np.append(c * R**2 + 7, 99),
+                               np.append(np.zeros(R.size), 0), L=14.4))
+    df = pd.concat(rows).assign(dim=3)
+    g = D.gamma_slopes(df, 2048)
+    assert np.allclose(g["slope"][0], [0.5 * 3e-2**-0.1, 0.5 * 2e-3**-0.1][::-1])
+    flat = D.gamma_slopes(df.assign(dim=2), 2048)["slope"][0]
+    assert np.allclose(flat / g["slope"][0], 2 * 5.5)  # d(R^2)/dR at the mean size
+
+
+def test_nominal_counting_model_has_d_rows_per_grain():
+    df = pd.DataFrame({"n": 512, "seed": 1, "dphi": 0.01, "size": [4.0, 6.0],
+                       "whole": False, "n_contacts": [100, 400], "n_grains": [30, 90],
+                       "nullity": [0, 40], "box_max": 9.1})
+    two = D.counting_model(df.assign(dim=2), 512)
+    three = D.counting_model(df.assign(dim=3), 512)
+    assert np.allclose(two["C_model_nominal"], [0.5 * (1 + 60 / 100), 0.5 * (1 + 180 / 400)])
+    assert np.allclose(three["C_model_nominal"], [0.5 * (1 + 90 / 100), 0.5 * (1 + 270 / 400)])
+    assert np.allclose(three["C_model"], [1.0, 1 - 40 / 800])  # from the true rank: any d
+    with pytest.raises(ValueError, match="mixes dimensions"):
+        D.table_dim(pd.concat([df.assign(dim=2), df.assign(dim=3)]))

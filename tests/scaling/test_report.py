@@ -6,6 +6,7 @@ import ast
 import inspect
 
 import numpy as np
+import pytest
 
 import rigidpts.scaling.figures as figures
 import rigidpts.scaling.report as report
@@ -59,3 +60,23 @@ def test_correlation_table_averages_over_packings():
     assert t["C"].tolist() == [1.0, 0.7, 0.6] and t["packings"].tolist() == [2, 2, 1]
     assert t["C_se"].iloc[1] == np.std([0.8, 0.6], ddof=1) / np.sqrt(2)
     assert np.isnan(t["C_se"].iloc[2]) and t["pressure"].iloc[0] == 2e-3
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_nominal_count_fit_recovers_bulk_and_surface_coefficients(dim):
+    """dn_nom = a R^d P^1/2 - b R^(d-1) exactly: the fit returns a and b in either d."""
+    import pandas as pd
+
+    from rigidpts.scaling.report import _dn_quadratic
+
+    rows = []
+    for seed in (1, 2, 3):
+        for P in (1e-3, 4e-3, 2e-2):
+            for R in (2.0, 3.0, 5.0, 8.0):
+                rows.append({"n": 900, "seed": seed, "dphi": P / 0.3, "size": R,
+                             "pressure": P, "whole": False, "wraps": False, "dim": dim,
+                             "nominal_nullity": 40 * R**dim * P**0.5 - 7 * R ** (dim - 1)})
+    an = Analysis("s", "o", 0, 0, 0, dim=dim)
+    an.headline_n = 900
+    _dn_quadratic(an, pd.DataFrame(rows), n_boot=100, seed=0)
+    assert an.fits["dn_nominal"] == pytest.approx((40.0, 7.0), rel=1e-9)
