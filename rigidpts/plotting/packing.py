@@ -33,9 +33,8 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.patches import Circle, Patch, Rectangle
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, RegionError
+from rigidpts.errors import InvalidPackingError, ParameterError, RegionError
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import require_dim
 
 if TYPE_CHECKING:
     from rigidpts.analysis import RegionAnalysis
@@ -83,7 +82,15 @@ def _check_layers(layers: Sequence[str]) -> None:
 def _window(network: ContactNetwork, size: float | None, center, view: str,
             margin: float) -> tuple[float, float, float, float]:
     box = network.packing.box
-    if view == "box" or size is None or size >= box.max():
+    return _plane_window(box[:2], float(box.max()), size, center, view, margin)
+
+
+def _plane_window(box: NDArray, box_max: float, size: float | None, center, view: str,
+                  margin: float) -> tuple[float, float, float, float]:
+    """The drawn window ``(x0, x1, y0, y1)`` of a plane with periodic sides ``box``: the
+    whole plane for ``view="box"``, no size or the whole system (``size >= box_max``), else
+    the square around ``center`` plus ``margin``."""
+    if view == "box" or size is None or size >= box_max:
         return 0.0, float(box[0]), 0.0, float(box[1])
     if view != "region":
         raise ParameterError(f"view must be 'region' or 'box', got {view!r}")
@@ -181,6 +188,30 @@ def _region_of(network: ContactNetwork, size: float | None, center: ArrayLike | 
     return analysis.size, a_center
 
 
+def _draw_squares(ax: Axes, center: NDArray, size: float, box: NDArray, win: tuple) -> None:
+    """The boundary square of side ``size`` (in the plane of ``box``) at every periodic image
+    meeting the window: a square across the box edge shows wrapped."""
+    corner = np.asarray(center, dtype=float) - size / 2
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            c = corner + np.array([sx, sy]) * box
+            if c[0] < win[1] and c[0] + size > win[0] and c[1] < win[3] \
+                    and c[1] + size > win[2]:
+                ax.add_patch(Rectangle(tuple(c), size, size, fill=False,
+                                       edgecolor=LINE["boundary"], linewidth=2.0,
+                                       zorder=3))
+
+
+def _add_legend(ax: Axes, legend_items: dict[str, str], dashed: bool) -> None:
+    """The legend: one patch per class drawn, and the dashed boundary-grain outline."""
+    handles = [Patch(facecolor=c, edgecolor="#555555", label=k)
+               for k, c in legend_items.items()]
+    if dashed:
+        handles.append(Patch(facecolor="none", edgecolor="#555555", linestyle="--",
+                             label="boundary grain"))
+    ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+
+
 def draw_packing(
     network: ContactNetwork,
     *,
@@ -232,7 +263,11 @@ def draw_packing(
     import matplotlib.pyplot as plt
 
     _check_layers(layers)
-    require_dim(network.packing, 2, "draw_packing")
+    if network.packing.dim != 2:
+        raise InvalidPackingError(
+            f"draw_packing needs a 2D packing; this one is {network.packing.dim}D: draw a"
+            " sphere packing with rigidpts.plotting.three_d.draw_slab (grains cut by a"
+            " plane) or draw_scatter (a 3D scatter view)")
     box = network.packing.box
     size, center = _region_of(network, size, center, analysis)
     needs = required_analysis(layers)
@@ -266,28 +301,14 @@ def draw_packing(
                                          linewidths=np.clip(widths, 0.15, 5.0), zorder=2,
                                          capstyle="round"))
     if "boundary" in layers and size is not None and size < box.max():
-        corner = center - size / 2
-        # draw at every image meeting the view: a square across the box edge shows wrapped
-        for sx in (-1, 0, 1):
-            for sy in (-1, 0, 1):
-                c = corner + np.array([sx, sy]) * box
-                if c[0] < win[1] and c[0] + size > win[0] and c[1] < win[3] \
-                        and c[1] + size > win[2]:
-                    ax.add_patch(Rectangle(tuple(c), size, size, fill=False,
-                                           edgecolor=LINE["boundary"], linewidth=2.0,
-                                           zorder=3))
+        _draw_squares(ax, center, size, box, win)
     ax.set_xlim(win[0], win[1])
     ax.set_ylim(win[2], win[3])
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
     if legend and legend_items:
-        handles = [Patch(facecolor=c, edgecolor="#555555", label=k)
-                   for k, c in legend_items.items()]
-        if dashed.any():
-            handles.append(Patch(facecolor="none", edgecolor="#555555", linestyle="--",
-                                 label="boundary grain"))
-        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+        _add_legend(ax, legend_items, bool(dashed.any()))
     if title:
         ax.set_title(title)
     return ax
