@@ -381,3 +381,25 @@ def test_center_must_match_the_packing_dimension(tmp_path, capsys, command):
     assert main([command[0], str(path), "--center", "2", "2", "2", "2", *command[1:]]) == 2
     assert "two (2D) or three (3D)" in capsys.readouterr().err
     assert main([command[0], str(path), "--center", "2.5", "2.5", "2.5", *command[1:]]) == 0
+
+
+@pytest.fixture(scope="module")
+def sphere_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("spheres") / "s.npz"
+    assert main(["generate", "--dim", "3", "--n", "64", "--dphi", "0.1", "--seed", "2",
+                 "-o", str(path)]) == 0
+    return path
+
+
+@pytest.mark.parametrize("command", [
+    ["nullity", "--sizes", "2", "3"],
+    ["nullity", "--sizes", "2", "3", "--centers-random", "2"],
+    ["sample", "--size", "3", "--steps", "20"],
+    ["correlate", "--sizes", "3", "--steps", "20", "--no-q0"],
+    ["clusters", "--size", "3"],
+])
+def test_every_region_json_says_its_dimension(command, traj_file, sphere_file, capsys):
+    for path, dim in ((sphere_file, 3), (traj_file, 2)):
+        frame = [] if dim == 3 else ["--frame", "0"]
+        assert main([command[0], str(path), *frame, *command[1:], "--json"]) == 0
+        assert _json(capsys)["dim"] == dim, (command, dim)

@@ -161,10 +161,10 @@ def run(args: argparse.Namespace) -> int:
                                 args.method, tol=args.tol)]
     seconds = time.perf_counter() - t0
     if not args.centers_random:
-        out = {"file": args.file, "method": args.method, **_sweep_json(sweeps[0]),
-               "seconds": seconds}
+        out = {"file": args.file, "dim": packing.dim, "method": args.method,
+               **_sweep_json(sweeps[0]), "seconds": seconds}
     else:
-        out = {"file": args.file, "method": args.method,
+        out = {"file": args.file, "dim": packing.dim, "method": args.method,
                "center": [list(s.center) for s in sweeps],
                "R0": sweeps.R0, "R0_nominal": sweeps.R0_nominal,
                "saturated": all(s.saturated for s in sweeps), "seconds": seconds,
