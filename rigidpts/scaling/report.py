@@ -367,8 +367,8 @@ def report_json(an: Analysis) -> dict[str, Any]:
     from dataclasses import asdict
 
     return {"study": an.study, "rows": an.rows, "tasks_done": an.tasks_done,
-            "tasks_total": an.tasks_total, "dim": an.dim, "headline_n": an.headline_n,
-            "quantities": an.quantities,
+            "tasks_total": an.tasks_total, "headline_n": an.headline_n,
+            "quantities": an.quantities, "dim": an.dim,
             "choices": asdict(an.choices) | {"protocol": an.protocol},
             "systematics": an.systematics, "mu_windows": an.mu_windows}
 

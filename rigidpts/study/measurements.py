@@ -25,7 +25,7 @@ from rigidpts.errors import StudyError, show
 from rigidpts.sampling.budget import METHODS
 
 __all__ = ["MEASUREMENTS", "Measurement", "available", "measurement_params", "resolve",
-           "measure_nullity", "measure_terms", "measure_correlation"]
+           "measure_nullity", "measure_terms", "measure_correlation", "grid_from_events"]
 
 
 @dataclass(frozen=True)
@@ -177,9 +177,11 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
     """One nullity sweep: a row per size (exact methods have ``error = 0``), and the exact
     ``R0`` of the centre.
 
-    ``R0_exact`` and ``R0_nominal_exact`` come from a second frontal pass over every *entry
-    size* (:func:`rigidpts.nullity.sweep_nullity` with ``sizes="events"``): the thresholds
-    themselves, floats with no grid, whatever sizes the rows use. ``*_at_system`` says that
+    ``R0_exact`` and ``R0_nominal_exact`` come from a frontal pass over every *entry size*
+    (:func:`rigidpts.nullity.sweep_nullity` with ``sizes="events"``): the thresholds
+    themselves, floats with no grid, whatever sizes the rows use. With ``method = "auto"``
+    the rows are read off that same pass (:func:`grid_from_events`, exact), so the sweep
+    costs one pass, not two. ``*_at_system`` says that
     the region just above the threshold already wraps around the box, or that ``dn`` never
     turns positive below the whole system (``R0`` set by ``L``). They repeat on every row of
     the sweep. With ``method = "numeric"`` or ``"generic"`` they are NaN (not exact: R0
@@ -205,15 +207,22 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
 
     method = params["method"]
     events = isinstance(sizes, str) and sizes == "events"
-    sweep = sweep_nullity(network, sizes, center, method, tol=params.get("tol"))
     box_max = float(network.packing.box.max())
-    if method not in ("auto", "exact"):
-        exact = dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \
-            dict.fromkeys(("R0_exact_at_system", "R0_nominal_exact_at_system"), False)
-    else:  # an events sweep is its own exact pass
-        exact = _exact_thresholds(network, center, sweep if events else None)
+    if method == "auto" and not events:
+        # one frontal pass over the entry sizes gives both the thresholds and the grid
+        ev = sweep_nullity(network, "events", center, "auto")
+        records = grid_from_events(network, sizes, center, ev)
+        exact = _exact_thresholds(network, center, ev)
+    else:
+        sweep = sweep_nullity(network, sizes, center, method, tol=params.get("tol"))
+        records = sweep.records
+        if method not in ("auto", "exact"):
+            exact = dict.fromkeys(("R0_exact", "R0_nominal_exact"), float("nan")) | \
+                dict.fromkeys(("R0_exact_at_system", "R0_nominal_exact_at_system"), False)
+        else:  # an events sweep is its own exact pass
+            exact = _exact_thresholds(network, center, sweep if events else None)
     rows = []
-    for r in sweep.records:
+    for r in records:
         # exact arithmetic: no error; an ambiguous numeric rank has no honest point error
         error = float("nan") if r.ambiguous else 0.0
         rows.append({"size": r.size, "method": method, "seconds": r.seconds, "error": error,
@@ -222,6 +231,57 @@ def measure_nullity(network: Any, sizes: Any, center: Any, params: dict[str, Any
                      "nullity": r.nullity, "wraps": r.wraps, "whole": r.size >= box_max,
                      "gap": r.gap, "ambiguous": r.ambiguous, **exact})
     return rows
+
+
+def grid_from_events(network: Any, sizes: Any, center: Any, ev: Any) -> list[Any]:
+    """The records of the ``"auto"`` sweep over ``sizes``, read off the events sweep ``ev``
+    of the same centre: exact, and one frontal pass instead of two.
+
+    The region of a size ``R`` holds the contacts whose entry size is below ``R``: a prefix
+    of the entry order, which changes only where a grain enters. So every region of the grid
+    is the region of some event (or empty), and its rank is that event's. The counts come
+    from :func:`~rigidpts.region.region_counts`, as in the sweep itself; the pass's time is
+    shared out evenly over the rows.
+
+    Examples
+    --------
+    >>> from rigidpts.data import jammed_network
+    >>> from rigidpts.nullity import sweep_nullity
+    >>> net = jammed_network(100, 0.01, 1)
+    >>> sizes = [2.0, 5.0, 8.0, 11.0, float(net.packing.box.max())]
+    >>> ev = sweep_nullity(net, "events", net.packing.box / 2)
+    >>> grid = sweep_nullity(net, sizes, net.packing.box / 2)
+    >>> [r.nullity for r in grid_from_events(net, sizes, net.packing.box / 2, ev)]
+    [0, 0, 0, 18, 15]
+    >>> [r.nullity for r in grid.records]
+    [0, 0, 0, 18, 15]
+    """
+    from rigidpts.nullity import NullityRecord, validate_sizes
+    from rigidpts.region import region_counts, resolve_sizes
+
+    sizes, _ = resolve_sizes(network, sizes, center)  # "all" or numbers: evaluated as given
+    validate_sizes(network, sizes)
+    counts = region_counts(network, center, sizes)
+    rank_of = {0: 0} | {r.n_contacts: r.n_contacts - r.nullity for r in ev.records
+                        if not r.whole}
+    whole_rank = [r.n_contacts - r.nullity for r in ev.records if r.whole]
+    share = ev.seconds / max(len(sizes), 1)
+    out = []
+    for k, R in enumerate(sizes):
+        n_c = int(counts.n_contacts[k])
+        if counts.whole[k]:
+            rank = whole_rank[0]
+        elif n_c in rank_of:
+            rank = rank_of[n_c]
+        else:
+            raise AssertionError(f"no event region has the {n_c} contacts of size {R}")
+        out.append(NullityRecord(
+            size=float(R), n_contacts=n_c, n_grains=int(counts.n_grains[k]),
+            n_interior=int(counts.n_interior[k]),
+            nominal_nullity=int(counts.nominal_nullity[k]), nullity=n_c - rank, gap=None,
+            ambiguous=False, wraps=bool(counts.wraps[k]), seconds=share,
+            whole=bool(counts.whole[k])))
+    return out
 
 
 def _exact_thresholds(network: Any, center: Any, ev: Any = None) -> dict[str, Any]:
