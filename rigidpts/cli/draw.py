@@ -117,6 +117,17 @@ def run(args: argparse.Namespace) -> int:
         draw_packing(network, size=args.size, center=center, layers=layers, ax=ax,
                      view=args.view, title=title,
                      analysis=analysis if required_analysis(layers) else None)
+    except BaseException:
+        plt.close(fig)
+        raise
+    return _save(args, fig, network, analysis)
+
+
+def _save(args: argparse.Namespace, fig: Any, network: Any, analysis: Any) -> int:
+    """Write the picture and, with ``--gsd-classes``, the class export; print both names."""
+    import matplotlib.pyplot as plt
+
+    try:
         fig.savefig(args.output, dpi=args.dpi, bbox_inches="tight")
     finally:
         plt.close(fig)
@@ -153,9 +164,9 @@ def _run_3d(args: argparse.Namespace, packing: Any, center: list[float]) -> int:
         raise ParameterError("--slab-axis and --slab-position draw a slab; --view scatter"
                              " draws none")
     position = args.slab_position
+    cut = center[axis] % packing.box[axis] if position is None else position
     if not scatter:  # refuse a plane outside the box before the analysis runs
-        slab_section(packing, axis, center[axis] % packing.box[axis] if position is None
-                     else position)
+        slab_section(packing, axis, cut)
     layers = args.layers or list(SCATTER_LAYERS if scatter else LAYERS)
     network = ContactNetwork.from_packing(packing)
     analysis = None
@@ -171,7 +182,6 @@ def _run_3d(args: argparse.Namespace, packing: Any, center: list[float]) -> int:
         title = None if args.size is None else f"R = {args.size:g} at {where}"
     else:
         fig, ax = plt.subplots(figsize=(7, 7))
-        cut = center[axis] % packing.box[axis] if position is None else position
         title = (f"{SLAB_AXES[axis]} = {cut:.3g}" if args.size is None
                  else f"R = {args.size:g} at {where}, slab {SLAB_AXES[axis]} = {cut:.3g}")
     try:
@@ -182,9 +192,7 @@ def _run_3d(args: argparse.Namespace, packing: Any, center: list[float]) -> int:
         else:
             draw_slab(network, args.size, center, axis=axis, position=position,
                       layers=layers, ax=ax, analysis=use, view=args.view, title=title)
-        fig.savefig(args.output, dpi=args.dpi, bbox_inches="tight")
-    finally:
+    except BaseException:
         plt.close(fig)
-    print(args.output)
-    _export(args, network, analysis)
-    return 0
+        raise
+    return _save(args, fig, network, analysis)
