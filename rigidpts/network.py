@@ -9,6 +9,14 @@ Rattlers are grains with fewer than ``d + 1`` contacts (three in 2D, four in 3D)
 recursively (removing one can turn a neighbour into a rattler). They keep their indices;
 only their contacts leave the network, so every network array speaks of the same grains as
 the file.
+
+Ellipses (``packing.shape == "ellipse"``) touch where the Perram-Wertheim contact function
+is below 1 (:mod:`rigidpts.packing.ellipse`); their normal is the common normal of the
+touching scaled ellipses, which need not be along the centre line, and each contact has a
+contact point whose lever arms give the torque rows of ``A`` (:attr:`ContactNetwork.lever_arms`).
+Their rattlers are grains with fewer than 3 contacts, as for disks: three forces can balance
+a force and a torque when their lines of action meet in one point, which energy minima of
+hypostatic packings do produce.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from rigidpts.packing.ellipse import EllipseContacts, cross, shape_matrices
 from rigidpts.packing.model import Packing
 
 __all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "stress_components", "summarize"]
@@ -65,7 +74,7 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     >>> i.tolist(), j.tolist(), shift.tolist(), vector.round(6).tolist()
     ([0], [1], [[-1, 0]], [[-0.2, 0.0]])
     """
-    pos, radii, box = packing.positions, packing.radii, packing.box
+    pos, radii, box = packing.positions, packing.reach, packing.box
     tree = cKDTree(pos, boxsize=box)
     pairs = tree.query_pairs(2.0 * radii.max(), output_type="ndarray")
     if len(pairs) == 0:
@@ -79,8 +88,17 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     vector = pos[j] + shift * box - pos[i]
     touching = _norms(vector) < radii[i] + radii[j]
     i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
+    if packing.shape == "ellipse":  # bounding circles overlap; do the ellipses?
+        touching = _ellipse_geometry(packing, i, j, vector).F < 1.0
+        i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
     order = np.lexsort((j, i))
     return i[order], j[order], shift[order], vector[order]
+
+
+def _ellipse_geometry(packing: Packing, i: NDArray, j: NDArray,
+                      vector: NDArray) -> EllipseContacts:
+    m = shape_matrices(*packing.semi_axes.T, packing.angles)
+    return EllipseContacts.compute(m[i], m[j], vector)
 
 
 def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDArray[np.bool_]:
@@ -157,6 +175,16 @@ class ContactNetwork:
         """Space dimension d of the packing."""
         return self.packing.dim
 
+    @property
+    def shape(self) -> str:
+        """Grain shape of the packing: ``"disk"``, ``"sphere"`` or ``"ellipse"``."""
+        return self.packing.shape
+
+    @property
+    def rows_per_grain(self) -> int:
+        """Force-balance rows per grain: ``d`` for central forces, 3 for ellipses."""
+        return self.packing.rows_per_grain
+
     # -- per-contact geometry -------------------------------------------------------------
     @property
     def n_contacts(self) -> int:
@@ -169,14 +197,61 @@ class ContactNetwork:
         return _norms(self.vector)
 
     @cached_property
+    def ellipse_geometry(self) -> EllipseContacts | None:
+        """Perram-Wertheim contact function, contact points and normals (ellipses only)."""
+        if self.shape != "ellipse":
+            return None
+        return _ellipse_geometry(self.packing, self.i, self.j, self.vector)
+
+    @cached_property
     def normal(self) -> NDArray[np.float64]:
-        """Unit normal from ``i`` to ``j``, shape (n, d)."""
-        return self.vector / self.distance[:, None]
+        """Unit normal from ``i`` to ``j``, shape (n, d): along the centre line for disks
+        and spheres, the common normal of the scaled ellipses at their contact point for
+        ellipses."""
+        central = self.vector / self.distance[:, None]
+        if self.ellipse_geometry is None:
+            return central
+        both = self._round_ends.all(axis=1)[:, None]  # two circles: the disk normal
+        return np.where(both, central, self.ellipse_geometry.normal)
+
+    @cached_property
+    def _round_ends(self) -> NDArray[np.bool_]:
+        """Per contact: is end i, end j a circle (aspect ratio exactly 1)? Shape (n, 2)."""
+        round_ = self.packing.aspect_ratios == 1.0
+        return np.column_stack([round_[self.i], round_[self.j]])
+
+    @cached_property
+    def lever_arms(self) -> NDArray[np.float64]:
+        """Torque per unit force at each end, shape (n, 2): ``(a - x_i) x n`` and
+        ``(a - x_j) x n`` with ``a`` a point of the line of action (ellipses; zeros for
+        disks, whose forces pass through the centres; absent in 3D).
+
+        ``a`` is the centre of a circular end if the contact has one (so its lever arm is
+        exactly 0), else the Perram-Wertheim contact point; any point of the line gives the
+        same torques, and one point per contact keeps rigid rotations exact
+        (:mod:`rigidpts.rank.integer`)."""
+        if self.dim != 2:
+            raise AttributeError("lever arms are defined for 2D grains")
+        if self.ellipse_geometry is None:
+            return np.zeros((self.n_contacts, 2))
+        anchor = self.ellipse_geometry.point.copy()
+        ri, rj = self._round_ends.T
+        anchor[rj] = self.vector[rj]
+        anchor[ri] = 0.0
+        lever = np.column_stack([cross(anchor, self.normal),
+                                 cross(anchor - self.vector, self.normal)])
+        lever[self._round_ends] = 0.0  # exactly, not to round-off
+        return lever
 
     @cached_property
     def contact_distance(self) -> NDArray[np.float64]:
-        """``s = R_i + R_j``."""
-        return self.packing.radii[self.i] + self.packing.radii[self.j]
+        """``s = R_i + R_j``; for ellipses ``r / sqrt(F)``, the centre distance at which
+        the pair would touch with its orientations and direction kept."""
+        s = self.packing.radii[self.i] + self.packing.radii[self.j]
+        if self.ellipse_geometry is None:
+            return s
+        both = self._round_ends.all(axis=1)
+        return np.where(both, s, self.distance / np.sqrt(self.ellipse_geometry.F))
 
     @cached_property
     def overlap(self) -> NDArray[np.float64]:
@@ -185,9 +260,27 @@ class ContactNetwork:
 
     @cached_property
     def force(self) -> NDArray[np.float64]:
-        """Spring force magnitudes ``f0 = (k/s)(1 - r/s)``."""
-        s = self.contact_distance
-        return (self.packing.k / s) * (1.0 - self.distance / s)
+        """Spring force magnitudes ``f0 = (k/s)(1 - r/s)``; for ellipses
+        ``k (1 - sqrt(F)) lam (1 - lam) |u| / sqrt(F)`` (:mod:`rigidpts.packing.ellipse`)."""
+        s = self.packing.radii[self.i] + self.packing.radii[self.j]
+        central = (self.packing.k / s) * (1.0 - self.distance / s)
+        g = self.ellipse_geometry
+        if g is None:
+            return central
+        both = self._round_ends.all(axis=1)  # two circles: the disk force, bit for bit
+        return np.where(both, central, self.packing.k * (1.0 - np.sqrt(g.F)) * g.scale)
+
+    def row_entries(self, contacts: NDArray[np.int64] | None = None
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The entries of each contact's column of ``A`` on the rows of its end ``i`` and
+        of its end ``j``, shape (n, rows_per_grain) each: ``-n`` and ``+n``, followed for
+        ellipses by the torque entries ``-(p - x_i) x n`` and ``+(p - x_j) x n``."""
+        sel = slice(None) if contacts is None else contacts
+        nrm = self.normal[sel]
+        if self.shape != "ellipse":
+            return -nrm, nrm
+        lev = self.lever_arms[sel]
+        return (np.column_stack([-nrm, -lev[:, 0]]), np.column_stack([nrm, lev[:, 1]]))
 
     # -- per-grain structure --------------------------------------------------------------
     @property
@@ -219,13 +312,31 @@ class ContactNetwork:
         np.add.at(out, self.i, -push)
         return out
 
+    @cached_property
+    def net_torque(self) -> NDArray[np.float64]:
+        """Sum of network contact torques on each grain, shape (N,) (2D; zero for disks)."""
+        out = np.zeros(self.packing.n)
+        lev = self.lever_arms
+        np.add.at(out, self.j, self.force * lev[:, 1])
+        np.add.at(out, self.i, -self.force * lev[:, 0])
+        return out
+
     # -- observables ----------------------------------------------------------------------
     @cached_property
     def stress(self) -> NDArray[np.float64]:
-        """``sigma_ab = (1/V) sum_c f_c r^a r^b / r``, shape (d, d)."""
+        """``sigma_ab = (1/V) sum_c f_c r^a r^b / r``, shape (d, d); for ellipses the
+        symmetric part of ``(1/V) sum_c f_c n^a r^b`` (its antisymmetric part is the sum
+        of the torques, zero in equilibrium)."""
         w = (self.force / self.distance)[:, None, None]
         outer = self.vector[:, :, None] * self.vector[:, None, :]
-        return np.sum(w * outer, axis=0) / self.packing.volume
+        terms = w * outer
+        if self.shape == "ellipse":
+            fn = self.force[:, None] * self.normal
+            t = fn[:, :, None] * self.vector[:, None, :]
+            t = 0.5 * (t + np.swapaxes(t, 1, 2))
+            both = self._round_ends.all(axis=1)[:, None, None]  # circles: the disk terms
+            terms = np.where(both, terms, t)
+        return np.sum(terms, axis=0) / self.packing.volume
 
     @property
     def pressure(self) -> float:
@@ -247,21 +358,28 @@ class ContactNetwork:
         """Minimal contact count of a stable periodic packing in a fixed box, ``d(N'-1)+1``.
 
         ``d N'`` force-balance equations lose ``d`` to global translations; a positive
-        pressure needs one contact more (Goodrich, Liu & Nagel 2012).
+        pressure needs one contact more (Goodrich, Liu & Nagel 2012). For ellipses the
+        count is ``3 N' - 2 + 1`` (3 rows per grain, 2 translations): ``z_iso`` near 6, which
+        jammed ellipse packings stay below (they are hypostatic).
         """
-        return self.dim * (self.n_nonrattlers - 1) + 1
+        return self.rows_per_grain * self.n_nonrattlers - self.dim + 1
 
     @property
     def z_iso(self) -> float:
-        """``2 (d(N'-1)+1) / N'``: ``4 - 2/N'`` in 2D."""
+        """``2 (d(N'-1)+1) / N'``: ``4 - 2/N'`` in 2D (``6 - 2/N'`` for ellipses)."""
         return 2.0 * self.n_contacts_isostatic / self.n_nonrattlers if self.n_nonrattlers else 0.0
 
     @property
     def residual(self) -> float:
-        """Force-balance residual ``max_i |sum_j f_ij n_ij| / mean(f)`` over non-rattlers."""
+        """Force-balance residual ``max_i |sum_j f_ij n_ij| / mean(f)`` over non-rattlers;
+        for ellipses ``max_i |(F_i, tau_i / a_i)| / mean(f)``, the torque over the
+        semi-major axis ``a_i`` counting as a force."""
         if self.n_contacts == 0:
             return 0.0
         net = self.net_force[~self.rattler]
+        if self.shape == "ellipse":
+            tau = self.net_torque / self.packing.reach
+            net = np.column_stack([net, tau[~self.rattler]])
         return float(np.max(_norms(net)) / np.mean(self.force))
 
     def to_networkx(self) -> nx.Graph:

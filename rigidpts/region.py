@@ -216,6 +216,11 @@ class Region:
         return self.network.dim
 
     @property
+    def rows_per_grain(self) -> int:
+        """Rows of ``A`` per constraint grain: ``d``, or 3 for ellipses (force and torque)."""
+        return self.network.rows_per_grain
+
+    @property
     def is_whole(self) -> bool:
         """True when ``R >= max(L)``: every non-rattler interior, plus stress rows."""
         return bool(self.boundary.size >= self.network.packing.box.max())
@@ -288,8 +293,8 @@ class Region:
     @property
     def nominal_nullity(self) -> int:
         """``n - d m`` (whole system: ``n - (d m + d(d+1)/2)``; ``n - 2m`` and ``n - 2m - 3``
-        in 2D)."""
-        return self.n_contacts - (self.dim * self.n_grains + self.n_stress_rows)
+        in 2D; ``n - 3m`` for ellipses)."""
+        return self.n_contacts - (self.rows_per_grain * self.n_grains + self.n_stress_rows)
 
 
 @dataclass(frozen=True)
@@ -341,7 +346,7 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
                    np.searchsorted(srt["t"], sizes, side="left"))
-    nominal = n_c - d * n_g - np.where(whole, d * (d + 1) // 2, 0)
+    nominal = n_c - network.rows_per_grain * n_g - np.where(whole, d * (d + 1) // 2, 0)
     wraps = whole | (sizes > first_wrap)
     return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
 

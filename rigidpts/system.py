@@ -2,7 +2,10 @@
 
 Rows: ``d`` (x, y[, z]) per constraint grain, in ascending grain index; for the whole system
 ``d(d+1)/2`` more rows fix the stress, ``sum_c f_c r^a r^b / r = V sigma_ab`` for
-``ab = xx, xy, yy`` in 2D (:func:`rigidpts.network.stress_components`).
+``ab = xx, xy, yy`` in 2D (:func:`rigidpts.network.stress_components`). Ellipses have three
+rows per grain, x, y and the torque, whose entry is the lever arm ``(p - x_g) x n`` of the
+contact point ``p`` (``-`` at end ``i``, ``+`` at end ``j``), and stress rows
+``(n^a r^b + n^b r^a) / 2`` (:meth:`rigidpts.network.ContactNetwork.row_entries`).
 Columns: one per variable contact, in ascending network order. Contact ``(i, j)`` with unit
 normal ``n`` from ``i`` to ``j`` pushes ``i`` along ``-n`` and ``j`` along ``+n``, so grain
 ``i``'s rows get ``-n`` and grain ``j``'s rows get ``+n``.
@@ -40,21 +43,28 @@ def force_matrix(
     Both ends of every contact must be among ``grains``. With ``stress_rows`` the
     ``d(d+1)/2`` rows ``r^a r^b / r`` (xx, xy, yy in 2D) are appended.
     """
-    d = network.dim
+    d, k = network.dim, network.rows_per_grain
     row_of = inverse_index(grains, network.packing.n)
     ri, rj = row_of[network.i[contacts]], row_of[network.j[contacts]]
     if np.any(ri < 0) or np.any(rj < 0):
         raise ValueError("every end of a variable contact must be a constraint grain")
-    nrm = network.normal[contacts]
+    at_i, at_j = network.row_entries(contacts)
     cols = np.arange(len(contacts))
-    rows = [d * ri + a for a in range(d)] + [d * rj + a for a in range(d)]
-    vals = [-nrm[:, a] for a in range(d)] + [nrm[:, a] for a in range(d)]
-    n_rows = d * len(grains)
+    rows = [k * ri + a for a in range(k)] + [k * rj + a for a in range(k)]
+    vals = [at_i[:, a] for a in range(k)] + [at_j[:, a] for a in range(k)]
+    n_rows = k * len(grains)
     if stress_rows:
         vec, r = network.vector[contacts], network.distance[contacts]
+        nrm = network.normal[contacts]
+        both = network._round_ends.all(axis=1)[contacts] if network.shape == "ellipse" \
+            else None
         for a, b in stress_components(d):
             rows.append(np.full_like(cols, n_rows))
-            vals.append(vec[:, a] ** 2 / r if a == b else vec[:, a] * vec[:, b] / r)
+            central = vec[:, a] ** 2 / r if a == b else vec[:, a] * vec[:, b] / r
+            if both is not None:  # (n^a r^b + n^b r^a) / 2, the disk entry for two circles
+                central = np.where(both, central,
+                                   0.5 * (nrm[:, a] * vec[:, b] + nrm[:, b] * vec[:, a]))
+            vals.append(central)
             n_rows += 1
     return sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.tile(cols, len(rows)))),
@@ -145,13 +155,14 @@ class ForceBalanceSystem:
 def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
     """b(R): minus the fixed contact forces on each boundary grain (plus V sigma if whole)."""
     row_of = region.row_of
-    fixed = region.col_of < 0
-    push = network.force[fixed, None] * network.normal[fixed]
-    ext = np.zeros((region.n_grains, network.dim))
-    for ends, sign in ((network.i[fixed], -1.0), (network.j[fixed], 1.0)):
+    fixed = np.flatnonzero(region.col_of < 0)
+    ext = np.zeros((region.n_grains, network.rows_per_grain))
+    f = network.force[fixed, None]
+    for ends, entries in zip((network.i[fixed], network.j[fixed]),
+                             network.row_entries(fixed), strict=True):
         rows = row_of[ends]
         on = rows >= 0
-        np.add.at(ext, rows[on], sign * push[on])
+        np.add.at(ext, rows[on], (f * entries)[on])
     b = -ext.reshape(-1)
     if region.is_whole:
         sig = network.stress * network.packing.volume
@@ -196,8 +207,12 @@ def build_system(
     b = _rhs(network, region)
     mismatch = A @ f0 - b
     scale = float(np.mean(network.force)) if network.n_contacts else 1.0
-    d, n_s = network.dim, region.n_stress_rows
-    per_grain = np.hypot.reduce(mismatch[:d * region.n_grains].reshape(-1, d), axis=1)
+    d, n_s = network.rows_per_grain, region.n_stress_rows
+    per_grain = mismatch[:d * region.n_grains].reshape(-1, d)
+    if network.shape == "ellipse":  # torque over the semi-major axis, as the residual
+        per_grain = per_grain / np.column_stack(
+            [np.ones((region.n_grains, 2)), network.packing.reach[region.grains]])
+    per_grain = np.hypot.reduce(per_grain, axis=1)
     err = float(per_grain.max() / scale) if len(per_grain) else 0.0
     if region.is_whole:
         stress_scale = max(float(np.abs(b[-n_s:]).max()), np.finfo(float).tiny)

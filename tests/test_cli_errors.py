@@ -125,6 +125,16 @@ BAD = [
     ("12", "sample {p} --size 4 --seed -2", "ParameterError", ["--seed"]),
     ("12", "nullity {p} --center nan 1 --sizes 2", "RegionError", ["(nan, 1)"]),
     ("12", "info {neg}", "InvalidPackingError", ["radii", "-0.5"]),
+    # ellipses (issue 15): the shape flags are checked before the bisection starts
+    ("15", "generate --n 16 --aspect 1.5 -o {tmp}/t.npz", "ParameterError", ["--aspect",
+                                                                              "--shape"]),
+    ("15", "generate --n 16 --shape ellipse -o {tmp}/t.npz", "ParameterError", ["--aspect"]),
+    ("15", "generate --n 16 --shape ellipse --aspect 0.5 -o {tmp}/t.npz", "ParameterError",
+     ["--aspect", "0.5"]),
+    ("15", "generate --n 16 --shape ellipse --aspect 1.5 --dim 3 -o {tmp}/t.npz",
+     "ParameterError", ["--dim 2"]),
+    ("15", "generate --n 16 --shape sphere -o {tmp}/t.npz", "ParameterError",
+     ["--shape sphere", "--dim 2"]),
 ]
 
 

@@ -2,7 +2,8 @@
 
 For one region ``A(R)`` (``n`` variable contacts, ``m`` constraint grains) the correction to
 the nominal count splits into five terms, each computed by its own algorithm (written for
-2D; in ``d`` dimensions every ``2`` below is ``d`` and every ``3`` is ``d(d+1)/2``):
+2D; in ``d`` dimensions every ``2`` below is ``d`` and every ``3`` is ``d(d+1)/2``; for
+ellipses every ``2`` is 3, the rows per grain, and the 3 rigid motions stay):
 
     dn - dn_nom = dn_local + dn_isostatic + 3 k + dn_glue + dn_special
 
@@ -337,7 +338,7 @@ class RegionAnalysis:
     @property
     def dn_glue(self) -> int:
         """``sum_k (2 |G_k| - 3 - grank_k)`` (whole system: see the module docstring)."""
-        d, s, green = self.dim, self.n_trivial, self.underdetermined_clusters
+        d, s, green = self.region.rows_per_grain, self.n_trivial, self.underdetermined_clusters
         if self.is_whole:
             n_g = sum(c.n_grains for c in green)
             return d * n_g + s - s * self.k - self.stress_generic_rank

@@ -46,13 +46,13 @@ __all__ = [
 class Cluster:
     """One cluster: grains (packing indices) and contacts (network indices), sorted.
 
-    ``count`` is ``d |grains| - |contacts|`` (an isostatic cluster's share of
-    ``dn_isostatic``).
+    ``count`` is ``k |grains| - |contacts|`` with ``k`` rows per grain (``d``; 3 for
+    ellipses): an isostatic cluster's share of ``dn_isostatic``.
     """
 
     grains: NDArray[np.int64]
     contacts: NDArray[np.int64]
-    dim: int = 2
+    rows_per_grain: int = 2
 
     @property
     def n_grains(self) -> int:
@@ -66,8 +66,8 @@ class Cluster:
 
     @property
     def count(self) -> int:
-        """``d |G| - |contacts|`` (``2 |G| - |contacts|`` in 2D)."""
-        return self.dim * self.n_grains - self.n_contacts
+        """``k |G| - |contacts|`` (``2 |G| - |contacts|`` for disks)."""
+        return self.rows_per_grain * self.n_grains - self.n_contacts
 
 
 def _components(n_nodes: int, u: NDArray, v: NDArray) -> NDArray[np.int64]:
@@ -75,10 +75,10 @@ def _components(n_nodes: int, u: NDArray, v: NDArray) -> NDArray[np.int64]:
     return connected_components(g, directed=False)[1]
 
 
-def _ordered(groups: list[tuple[NDArray, NDArray]], dim: int) -> list[Cluster]:
+def _ordered(groups: list[tuple[NDArray, NDArray]], rows_per_grain: int) -> list[Cluster]:
     groups.sort(key=lambda gc: (-len(gc[1]), int(gc[1][0]) if len(gc[1]) else -1,
                                 int(gc[0][0]) if len(gc[0]) else -1))
-    return [Cluster(np.sort(g), np.sort(c), dim) for g, c in groups]
+    return [Cluster(np.sort(g), np.sort(c), rows_per_grain) for g, c in groups]
 
 
 def grain_classes(region: Region, consumed: NDArray[np.bool_], determined: NDArray[np.bool_]
@@ -142,7 +142,7 @@ def isostatic_clusters(region: Region, consumed: NDArray[np.bool_],
         g = region.grains[yellow[members[members < n_y]]]
         c = contacts[members[members >= n_y] - n_y]
         groups.append((g, c))
-    return _ordered(groups, region.dim)
+    return _ordered(groups, region.rows_per_grain)
 
 
 def underdetermined_clusters(region: Region, determined: NDArray[np.bool_]) -> list[Cluster]:
@@ -173,7 +173,7 @@ def underdetermined_clusters(region: Region, determined: NDArray[np.bool_]) -> l
     for lab in np.unique(clab):
         c = und[clab == lab]
         groups.append((np.union1d(net.i[c], net.j[c]), c))
-    return _ordered(groups, region.dim)
+    return _ordered(groups, region.rows_per_grain)
 
 
 @dataclass(frozen=True, eq=False)

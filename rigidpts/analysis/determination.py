@@ -9,6 +9,7 @@ see :mod:`rigidpts.rank.echelon`), block by block.
 :func:`local_determination` is the paper's recursive algorithm (the red regions): repeatedly
 take a constraint grain with at most ``d`` still-unknown forces (two in 2D), determine them
 from its ``d`` equations (:func:`solve_local`) and mark it consumed, until nothing changes.
+Ellipses have three equations per grain (force and torque), so up to three unknowns.
 It is purely combinatorial plus one exact test: unknowns along linearly dependent
 directions (two parallel contacts in 2D) cannot all be found (only a combination is), which
 is decided from the exact integer separations (:func:`independent_directions`), never from
@@ -28,7 +29,7 @@ from numpy.typing import NDArray
 
 from rigidpts.rank.echelon import echelon_mod_p, fundamental_circuits, sweep_order
 from rigidpts.rank.exact import integer_matrix
-from rigidpts.rank.integer import exact_separations
+from rigidpts.rank.integer import integer_columns
 from rigidpts.rank.numeric import connected_blocks
 from rigidpts.rank.primes import kernel_primes
 from rigidpts.region import Region
@@ -88,13 +89,13 @@ class LocalDetermination:
         """``|G_red|``."""
         return int(np.count_nonzero(self.consumed))
 
-    dim: int = 2
+    rows_per_grain: int = 2
 
     @property
     def dn_local(self) -> int:
-        """``d |G_red| - |D_red|`` (``2 |G_red| - |D_red|`` in 2D): equations of consumed
-        grains minus forces they fixed."""
-        return self.dim * self.n_consumed - self.n_determined
+        """``k |G_red| - |D_red|`` with ``k`` rows per grain (``2 |G_red| - |D_red|`` for
+        disks): equations of consumed grains minus forces they fixed."""
+        return self.rows_per_grain * self.n_consumed - self.n_determined
 
 
 def _csr(n: int, ends: NDArray, items: NDArray) -> tuple[NDArray, NDArray]:
@@ -176,7 +177,7 @@ def local_determination(region: Region) -> LocalDetermination:
     """
     t0 = time.perf_counter()
     net = region.network
-    N, d = net.packing.n, net.dim
+    N, d = net.packing.n, net.rows_per_grain
     grains = region.grains
     n_cols = region.n_contacts
     row_of = region.row_of
@@ -186,9 +187,9 @@ def local_determination(region: Region) -> LocalDetermination:
     ptr, adj = ptr.tolist(), adj.tolist()
     col_list = region.col_of.tolist()
     ci, cj = net.i.tolist(), net.j.tolist()
-    normal = net.normal.tolist()
+    at_i, at_j = (e.tolist() for e in net.row_entries())  # as each contact acts on an end
     f0 = net.force.tolist()
-    D = exact_separations(net)[0] if n_cols else None
+    Ei, Ej = integer_columns(net)[:2] if n_cols else (None, None)
 
     known = [False] * n_cols
     gen = [0] * n_cols
@@ -209,7 +210,7 @@ def local_determination(region: Region) -> LocalDetermination:
             continue
         g = int(grains[r])
         unk = [c for c in adj[ptr[g]:ptr[g + 1]] if col_list[c] >= 0 and not known[col_list[c]]]
-        if not independent_directions([D[c] for c in unk]):
+        if not independent_directions([Ei[c] if ci[c] == g else Ej[c] for c in unk]):
             continue  # only a combination is fixed; re-queued when one of them drops
         consumed[r] = True
         # g's equations: sum over its contacts of sign * n * f = 0, unknowns on the left
@@ -219,10 +220,10 @@ def local_determination(region: Region) -> LocalDetermination:
             if k >= 0 and not known[k]:
                 continue
             f = values[k] if k >= 0 else f0[c]
-            s = -1.0 if ci[c] == g else 1.0
+            entry = at_i[c] if ci[c] == g else at_j[c]
             for a in range(d):
-                rhs[a] -= s * f * normal[c][a]
-        vec = [tuple((-1.0 if ci[c] == g else 1.0) * x for x in normal[c]) for c in unk]
+                rhs[a] -= f * entry[a]
+        vec = [tuple(at_i[c] if ci[c] == g else at_j[c]) for c in unk]
         sol, res = solve_local(vec, tuple(rhs))
         max_res = max(max_res, res / scale)
         for c, f in zip(unk, sol, strict=True):
@@ -245,7 +246,7 @@ def local_determination(region: Region) -> LocalDetermination:
         max_residual=max_res,
         n_parallel=int(n_parallel),
         seconds=time.perf_counter() - t0,
-        dim=d,
+        rows_per_grain=d,
     )
 
 

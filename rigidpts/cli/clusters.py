@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     center = resolve_center(args.center, packing.box).tolist()
     analysis = RegionAnalysis(network, args.size, center)
     analysis.check()
-    out = {"dim": packing.dim, **analysis.to_dict()}
+    out = {"dim": packing.dim, "shape": packing.shape, **analysis.to_dict()}
     if args.json:
         print_json(out)
         return 0

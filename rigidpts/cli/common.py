@@ -73,13 +73,14 @@ def _box_text(box: np.ndarray) -> str:
 def summary_row(packing: Packing, seconds: float | None = None) -> dict[str, Any]:
     """The per-packing summary: ``n``, the dimension ``dim`` (2 or 3), phi_J, phi, P, z,
     rattlers, residual, seconds, then the minimiser's ``converged`` flag (None for a file
-    without it) and ``box`` (``L``, d lengths)."""
+    without it), ``box`` (``L``, d lengths) and the grain ``shape``."""
     summary = summarize(ContactNetwork.from_packing(packing))
     row = {"n": summary.pop("n"), "dim": packing.dim, **summary}
     row["seconds"] = seconds if seconds is not None else packing.metadata.get("seconds")
     converged = packing.metadata.get("converged")
     row["converged"] = None if converged is None else bool(converged)
     row["box"] = [float(b) for b in packing.box]
+    row["shape"] = packing.shape
     return row
 
 

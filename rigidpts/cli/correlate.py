@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,
                           parallel=args.parallel, bias=args.bias)
-    out = {"file": args.file, "dim": packings[0].dim, "packings": len(networks),
+    out = {"file": args.file, "dim": packings[0].dim, "shape": packings[0].shape,
+           "packings": len(networks),
            **sweep.to_dict(),
            "wall_seconds": time.perf_counter() - t0}
     if args.json:

@@ -2,11 +2,14 @@
 
 ``--dim 3`` makes sphere packings (the 3D mixture: half large, diameter ratio 1.4) through
 the same generator; the file then holds (N, 3) positions and a 3-vector box.
+``--shape ellipse --aspect A`` makes 2D ellipse packings (semi-major over semi-minor axis
+``A >= 1``, semi-minor axes of the disk mixture), minimised over positions and angles.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -22,6 +25,7 @@ from rigidpts.cli.common import (
     summary_row,
     warn,
 )
+from rigidpts.errors import ParameterError
 
 __all__ = ["PACKING_SUFFIXES", "add_parser", "run", "warn_unconverged"]
 
@@ -38,6 +42,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=900, help="number of grains (default 900)")
     p.add_argument("--dim", type=int, choices=(2, 3), default=2,
                    help="space dimension: 2 (disks, default) or 3 (spheres in a periodic box)")
+    p.add_argument("--shape", choices=("disk", "sphere", "ellipse"), default=None,
+                   help="grain shape: disk (the --dim 2 default), sphere (--dim 3) or ellipse"
+                   " (2D, with --aspect)")
+    p.add_argument("--aspect", type=float, default=None,
+                   help="ellipse aspect ratio, semi-major over semi-minor axis, >= 1 (needs"
+                   " --shape ellipse)")
     p.add_argument("--dphi", type=float, nargs="+", default=[0.01],
                    help="distances to jamming, each in (0, 0.3] (default 0.01)")
     p.add_argument("--seed", type=int, default=1,
@@ -67,7 +77,28 @@ def warn_unconverged(packings: list, results: list, tol: float) -> None:
              " kept, with converged = no")
 
 
+def _ellipse_aspect(args: argparse.Namespace) -> float | None:
+    """The ellipse aspect ratio asked for (None for round grains), or ParameterError."""
+    shape = args.shape or ("disk" if args.dim == 2 else "sphere")
+    if shape == "ellipse":
+        if args.dim != 2:
+            raise ParameterError("--shape ellipse is two-dimensional: use it with --dim 2")
+        if args.aspect is None:
+            raise ParameterError("--shape ellipse needs --aspect A (semi-major over semi-minor"
+                                 " axis, >= 1)")
+        if not (math.isfinite(args.aspect) and args.aspect >= 1.0):
+            raise ParameterError(f"--aspect must be a finite number >= 1, got {args.aspect!r}")
+        return float(args.aspect)
+    if (shape == "disk") != (args.dim == 2):
+        raise ParameterError(f"--shape {shape} does not go with --dim {args.dim}: disks are"
+                             " 2D, spheres 3D")
+    if args.aspect is not None:
+        raise ParameterError("--aspect is the ellipse aspect ratio: it needs --shape ellipse")
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
+    ellipse_aspect = _ellipse_aspect(args)
     check_count("--n", args.n, minimum=2, what="N")
     check_seed("--seed", args.seed)
     check_dphi("--dphi", args.dphi)
@@ -89,12 +120,15 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
-                                   tol=args.tol, progress=progress, dim=args.dim)
+                                   tol=args.tol, progress=progress, dim=args.dim,
+                                   **({} if ellipse_aspect is None
+                                      else {"ellipse_aspect": ellipse_aspect}))
     finally:
         bar.close()
     save_packings(args.output, traj.packings)
     rows = [summary_row(p, r.seconds) for p, r in zip(traj.packings, traj.results, strict=True)]
-    print(f"# {args.output}: N={args.n} dim={args.dim} seed={args.seed}"
+    shape = "" if ellipse_aspect is None else f" ellipses aspect={ellipse_aspect:g}"
+    print(f"# {args.output}: N={args.n} dim={args.dim}{shape} seed={args.seed}"
           f" phi_J={traj.phi_J:.8f}"
           f" (bisection {traj.jamming.seconds:.2f} s, {traj.jamming.steps} FIRE steps);"
           f" total {time.perf_counter() - t0:.2f} s")

@@ -161,11 +161,11 @@ def run(args: argparse.Namespace) -> int:
                                 args.method, tol=args.tol)]
     seconds = time.perf_counter() - t0
     if not args.centers_random:
-        out = {"file": args.file, "dim": packing.dim, "method": args.method,
-               **_sweep_json(sweeps[0]), "seconds": seconds}
+        out = {"file": args.file, "dim": packing.dim, "shape": packing.shape,
+               "method": args.method, **_sweep_json(sweeps[0]), "seconds": seconds}
     else:
-        out = {"file": args.file, "dim": packing.dim, "method": args.method,
-               "center": [list(s.center) for s in sweeps],
+        out = {"file": args.file, "dim": packing.dim, "shape": packing.shape,
+               "method": args.method, "center": [list(s.center) for s in sweeps],
                "R0": sweeps.R0, "R0_nominal": sweeps.R0_nominal,
                "saturated": all(s.saturated for s in sweeps), "seconds": seconds,
                "n_saturated": sweeps.n_saturated,
@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     if len(sweeps) == 1:
         print(f"# {r0_text('R0', out['R0'], out['saturated'], L)}")
         nominal = r0_text("R0_nominal", out["R0_nominal"], out["saturated_nominal"], L,
-                          "n - 2m")
+                          f"n - {packing.rows_per_grain}m")
         print(f"# {nominal}")
     else:
         k = len(sweeps)

@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     with cli_names():
         result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
     out = {"size": float(system.region.boundary.size), **result.to_dict(),
-           "file": args.file, "dim": packing.dim,
+           "file": args.file, "dim": packing.dim, "shape": packing.shape,
            "center": list(system.region.boundary.center),
            "n_grains": system.n_grains, "wall_seconds": time.perf_counter() - t0}
     if args.json:

@@ -169,7 +169,10 @@ def report_cmd(args: argparse.Namespace) -> int:
     check_seed("--seed", args.seed)
     if args.figures:
         check_output(args.figures, "--figures", directory=True)
-    an = analyze(args.dir, choices=_choices(args), n_boot=args.boot, seed=args.seed,
+    choices = _choices(args)  # every flag is checked before the store is read
+    if _is_ellipse_study(args.dir):
+        return _phase_report(args)
+    an = analyze(args.dir, choices=choices, n_boot=args.boot, seed=args.seed,
                  systematics=not args.no_systematics)
     if args.figures:
         paths = write_report(an, args.figures)
@@ -179,6 +182,36 @@ def report_cmd(args: argparse.Namespace) -> int:
         print_json(report_json(an))
     else:
         sys.stdout.write(report_markdown(an))
+    return 0
+
+
+def _is_ellipse_study(out: str) -> bool:
+    from rigidpts.study.runner import load_study
+
+    return load_study(out).ellipse_aspect is not None
+
+
+def _phase_report(args: argparse.Namespace) -> int:
+    """An ellipse study's report: the phase diagram (z, whole-system nullity, R0), not the
+    R0-against-P scaling analysis of disks and spheres."""
+    from rigidpts.scaling.ellipses import (
+        claim_check,
+        phase_markdown,
+        phase_states,
+        write_phase_report,
+    )
+    from rigidpts.study.runner import load_study
+
+    if args.figures:
+        paths = write_phase_report(args.dir, args.figures)
+        if not args.json:
+            print(f"# wrote {len(paths)} files to {args.figures}", file=sys.stderr)
+    states = phase_states(args.dir)
+    if args.json:
+        print_json({"study": load_study(args.dir).name, "kind": "ellipse phase diagram",
+                    **claim_check(states)})
+    else:
+        sys.stdout.write(phase_markdown(states, load_study(args.dir).name))
     return 0
 
 

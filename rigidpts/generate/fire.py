@@ -294,7 +294,17 @@ def minimize(
     >>> q = Packing([[1.0, 1.5, 1.5], [1.8, 1.5, 1.5]], [0.5, 0.5], [4.0, 3.0, 3.0])
     >>> minimize(q).status
     'zero_energy'
+
+    Ellipse packings (``packing.shape == "ellipse"``) go to
+    :func:`rigidpts.generate.ellipse.minimize_ellipses`, over positions and angles.
     """
+    if packing.shape == "ellipse":  # positions and angles: rigidpts.generate.ellipse
+        from rigidpts.generate.ellipse import minimize_ellipses
+
+        return minimize_ellipses(
+            packing, tol=tol, max_steps=max_steps, dt_max=dt_max, alpha0=alpha0,
+            n_delay=n_delay, patience=patience, energy_floor=energy_floor, newton=newton,
+            newton_switch=newton_switch, skin=skin, strict=strict)
     if not (tol > 0 and dt_max > 0 and max_steps > 0):
         raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
                          f" {max_steps}")

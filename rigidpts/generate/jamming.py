@@ -37,9 +37,12 @@ from rigidpts.errors import ConvergenceError, show
 from rigidpts.generate.fire import MinimizeResult, minimize
 from rigidpts.generate.starts import (
     PHI_LOW,
+    PHI_LOW_ELLIPSE,
     PHI_START,
+    PHI_START_ELLIPSE,
     GenerateParameterError,
     check_dim,
+    check_ellipse_aspect,
     random_packing,
     resolve_large_fraction,
 )
@@ -125,22 +128,24 @@ def find_jamming(
     final_tol: float = 1e-12,
     max_steps: int = 1_000_000,
     dim: int = 2,
+    ellipse_aspect: float | None = None,
 ) -> JammingResult:
     """Jamming density of one random quench, by bisection on phi with warm starts.
 
     Parameters
     ----------
-    n, seed, large_fraction, size_ratio, aspect, dim
+    n, seed, large_fraction, size_ratio, aspect, dim, ellipse_aspect
         As in :func:`random_packing` (``large_fraction`` defaults to 1/3 in 2D and 1/2 in
-        3D; ``dim=3`` makes a sphere packing in a periodic box).
+        3D; ``dim=3`` makes a sphere packing in a periodic box; ``ellipse_aspect=A`` an
+        ellipse packing, minimised over positions and angles).
     tol : float
         Stop when ``phi_hi - phi_lo <= tol``.
     phi_start : float, optional
         Density of the initial random quench; must be jammed (raised by 0.05 if not).
-        Default 0.9 in 2D, 0.72 in 3D.
+        Default 0.9 in 2D, 0.72 in 3D, 0.95 for ellipses.
     phi_low : float, optional
         First lower trial; lowered by 0.05 until a trial unjams. Default 0.8 in 2D, 0.6 in
-        3D.
+        3D, 0.8 for ellipses.
     decision_tol : float
         A trial is jammed if its force-balance residual reaches this with energy per grain
         above ``energy_floor``.
@@ -169,9 +174,13 @@ def find_jamming(
     (3, True)
     """
     dim = check_dim(dim)
+    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
     large_fraction = resolve_large_fraction(large_fraction, dim)
-    phi_start = PHI_START[dim] if phi_start is None else phi_start
-    phi_low = PHI_LOW[dim] if phi_low is None else phi_low
+    ellipses = ellipse_aspect is not None
+    if phi_start is None:
+        phi_start = PHI_START_ELLIPSE if ellipses else PHI_START[dim]
+    if phi_low is None:
+        phi_low = PHI_LOW_ELLIPSE if ellipses else PHI_LOW[dim]
     _check_common(n, large_fraction, size_ratio, aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
         raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
@@ -182,7 +191,8 @@ def find_jamming(
     phi_hi = phi_start
     while True:  # initial quench: must be jammed
         quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio, aspect,
-                                         dim=dim), tol=decision_tol, **opts)
+                                         dim=dim, ellipse_aspect=ellipse_aspect),
+                          tol=decision_tol, **opts)
         steps += quench.steps
         if _is_jammed(quench, decision_tol):
             break
@@ -293,6 +303,7 @@ def generate_trajectory(
     max_steps: int = 1_000_000,
     protocol: str = "compress",
     dim: int = 2,
+    ellipse_aspect: float | None = None,
 ) -> Trajectory:
     """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
 
@@ -333,6 +344,9 @@ def generate_trajectory(
     dim : {2, 3}
         Space dimension: disks in a periodic rectangle (2) or spheres in a periodic box (3).
         The packings then have (N, dim) positions; nothing else changes.
+    ellipse_aspect : float, optional
+        Ellipses of this aspect ratio (>= 1, ``dim=2`` only) instead of disks; None (the
+        default) keeps disks and spheres.
 
     Returns
     -------
@@ -370,6 +384,7 @@ def generate_trajectory(
     ((64, 3), True)
     """
     dim = check_dim(dim)
+    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
     large_fraction = resolve_large_fraction(large_fraction, dim)
     _check_common(n, large_fraction, size_ratio, aspect)
     dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
@@ -377,7 +392,7 @@ def generate_trajectory(
     total = len(unique) + 1
     first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
                                size_ratio=size_ratio, aspect=aspect, max_steps=max_steps,
-                               dim=dim)
+                               dim=dim, ellipse_aspect=ellipse_aspect)
     state = first.packing
     if protocol == "decompress":
         from rigidpts.generate.protocols import branch_source, refind_jamming
@@ -398,8 +413,9 @@ def generate_trajectory(
         res = minimize(state.scaled_to_phi(phi_j + d), tol=tol, max_steps=max_steps)
         net = ContactNetwork.from_packing(res.packing)
         pressure = net.pressure
-        jammed = (not res.zero_energy) and net.n_contacts >= net.n_contacts_isostatic \
-            and pressure > 0
+        # ellipse packings jam hypostatic (z < 6, stabilised at quartic order): no count
+        counted = net.shape == "ellipse" or net.n_contacts >= net.n_contacts_isostatic
+        jammed = (not res.zero_energy) and counted and pressure > 0
         if not jammed:
             warnings.warn(f"state at dphi={d:g} (n={n}, seed={seed}, {protocol}) is not "
                           f"jammed: P={pressure:.3g}, {net.n_contacts} contacts",
@@ -433,8 +449,8 @@ def generate_packing(
 ) -> Packing:
     """One jammed packing at ``phi_J + dphi``: ``generate_trajectory(n, [dphi], ...)``.
 
-    Keyword arguments (``dim``, ``protocol``, ``jamming_tol``, ...) go to
-    :func:`generate_trajectory`; ``dim=3`` gives spheres.
+    Keyword arguments (``dim``, ``protocol``, ``jamming_tol``, ``ellipse_aspect``, ...) go
+    to :func:`generate_trajectory`; ``dim=3`` gives spheres, ``ellipse_aspect=A`` ellipses.
 
     Examples
     --------

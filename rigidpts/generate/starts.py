@@ -16,6 +16,12 @@ phi_J (measured)          ~0.84                   ~0.64-0.65
 
 The 2D values are those the generator always had, so a 2D call gives the same packing bit
 for bit.
+
+Ellipses (``ellipse_aspect=A``, 2D only): the same mixture, with ``radii`` the semi-minor
+axes (0.5 and 0.7) and every semi-major axis ``A`` times that. Their phi_J rises from ~0.84
+(A = 1) to ~0.90 near A = 1.5 and stays near there up to A = 2, so the quench starts at
+:data:`PHI_START_ELLIPSE` = 0.95 (above every phi_J of that range) and the bisection's first
+low trial is :data:`PHI_LOW_ELLIPSE` = 0.8 (below all of them; lowered by 0.05 if jammed).
 """
 
 from __future__ import annotations
@@ -31,8 +37,11 @@ __all__ = [
     "DEFAULT_LARGE_FRACTION",
     "GenerateParameterError",
     "PHI_LOW",
+    "PHI_LOW_ELLIPSE",
     "PHI_START",
+    "PHI_START_ELLIPSE",
     "check_dim",
+    "check_ellipse_aspect",
     "random_packing",
     "resolve_large_fraction",
 ]
@@ -47,6 +56,12 @@ PHI_START = {2: 0.9, 3: 0.72}
 
 PHI_LOW = {2: 0.8, 3: 0.6}
 """First lower trial of the phi_J bisection."""
+
+PHI_START_ELLIPSE = 0.95
+"""Density of the initial quench of an ellipse packing (phi_J <~ 0.91 for A <= 2)."""
+
+PHI_LOW_ELLIPSE = 0.8
+"""First lower trial of the phi_J bisection of an ellipse packing."""
 
 
 class GenerateParameterError(ParameterError, InvalidPackingError):
@@ -75,6 +90,36 @@ def check_dim(dim: object) -> int:
     if isinstance(dim, bool) or not isinstance(dim, int | np.integer) or dim not in DIMENSIONS:
         raise GenerateParameterError(f"dim must be 2 or 3, got {show(dim)}")
     return int(dim)
+
+
+def check_ellipse_aspect(ellipse_aspect: float | None, dim: int) -> float | None:
+    """``ellipse_aspect`` as a float (None stays None) if it is finite and >= 1 with
+    ``dim == 2``, else raise :class:`GenerateParameterError`.
+
+    Examples
+    --------
+    >>> check_ellipse_aspect(None, 3), check_ellipse_aspect(1.5, 2)
+    (None, 1.5)
+    >>> check_ellipse_aspect(1.5, 3)
+    Traceback (most recent call last):
+    ...
+    rigidpts.generate.starts.GenerateParameterError: ellipse_aspect needs dim=2, got dim=3
+    """
+    if ellipse_aspect is None:
+        return None
+    if isinstance(ellipse_aspect, bool) or not isinstance(ellipse_aspect,
+                                                          int | float | np.integer
+                                                          | np.floating):
+        raise GenerateParameterError(
+            f"ellipse_aspect must be a number >= 1, got {show(ellipse_aspect)}")
+    value = float(ellipse_aspect)
+    if not (math.isfinite(value) and value >= 1.0):
+        raise GenerateParameterError(
+            f"ellipse_aspect must be finite and >= 1, got {show(ellipse_aspect)}")
+    if dim != 2:
+        raise GenerateParameterError(
+            f"ellipse_aspect needs dim=2, got dim={dim}")
+    return value
 
 
 def resolve_large_fraction(large_fraction: float | None, dim: int) -> float:
@@ -113,9 +158,10 @@ def random_packing(
     aspect: float = 1.0,
     *,
     dim: int = 2,
+    ellipse_aspect: float | None = None,
 ) -> Packing:
     """N bidisperse disks (``dim=2``) or spheres (``dim=3``) at uniformly random positions
-    (overlapping, not minimised).
+    (overlapping, not minimised); ellipses with ``ellipse_aspect``.
 
     ``round(n * large_fraction)`` grains (Python rounding) have radius ``0.5 * size_ratio``
     and are the last indices; the rest have radius 0.5. ``large_fraction`` defaults to 1/3
@@ -124,13 +170,19 @@ def random_packing(
     Positions come from ``numpy.random.default_rng(seed)``, so a seed gives the same packing
     bit for bit.
 
+    With ``ellipse_aspect=A`` (2D only) the grains are ellipses: ``radii`` are the semi-minor
+    axes (as above), every aspect ratio is ``A``, the box has area ``pi sum(a b) / phi``,
+    and the angles are uniform in ``[0, pi)``, drawn from the same generator after the
+    positions (so the positions are the disk start's, in units of the box).
+
     Raises
     ------
     InvalidPackingError
         ``n < 2``, ``phi`` not in (0, 2), ``large_fraction`` outside [0, 1],
         ``size_ratio < 1``, ``aspect <= 0``, or a box too small for the grains.
     GenerateParameterError
-        ``dim`` not 2 or 3 (also an ``InvalidPackingError``).
+        ``dim`` not 2 or 3, or ``ellipse_aspect`` not finite and >= 1 or with ``dim=3``
+        (also an ``InvalidPackingError``).
 
     Examples
     --------
@@ -140,8 +192,12 @@ def random_packing(
     >>> q = random_packing(64, 0.64, seed=1, dim=3)
     >>> q.dim, int((q.radii > 0.5).sum()), round(q.phi, 12), q.box.shape
     (3, 32, 0.64, (3,))
+    >>> e = random_packing(16, 0.9, seed=1, ellipse_aspect=1.5)
+    >>> e.shape, float(e.aspect_ratios[0]), round(e.phi, 12)
+    ('ellipse', 1.5, 0.9)
     """
     dim = check_dim(dim)
+    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
     large_fraction = resolve_large_fraction(large_fraction, dim)
     check_common(n, large_fraction, size_ratio, aspect)
     if not (math.isfinite(phi) and 0.0 < phi < 2.0):
@@ -150,7 +206,11 @@ def random_packing(
     n_large = round(n * large_fraction)
     radii = np.full(n, SMALL_RADIUS)
     radii[n - n_large:] = SMALL_RADIUS * size_ratio
-    if dim == 2:
+    if ellipse_aspect is not None:
+        area = math.pi * float(np.sum(radii * (radii * ellipse_aspect))) / phi
+        ly = math.sqrt(area / aspect)
+        box = np.array([aspect * ly, ly])
+    elif dim == 2:
         area = math.pi * float(np.sum(radii**2)) / phi
         ly = math.sqrt(area / aspect)
         box = np.array([aspect * ly, ly])
@@ -162,4 +222,8 @@ def random_packing(
     pos = rng.random((n, dim)) * box
     meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
             "size_ratio": float(size_ratio), "aspect": float(aspect)}
-    return Packing(pos, radii, box, 1.0, meta)
+    if ellipse_aspect is None:
+        return Packing(pos, radii, box, 1.0, meta)
+    angles = rng.random(n) * math.pi
+    meta["ellipse_aspect"] = ellipse_aspect
+    return Packing(pos, radii, box, 1.0, meta, np.full(n, ellipse_aspect), angles)

@@ -22,6 +22,7 @@ from rigidpts.errors import InvalidPackingError, PackingFormatError
 from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
+    "ELLIPSE_KEYS",
     "FORMAT_VERSION",
     "STRUCTURAL_KEYS",
     "PrecisionWarning",
@@ -38,7 +39,12 @@ __all__ = [
 FORMAT_VERSION = 1
 """The rigidpts file-format version written to every file."""
 
-STRUCTURAL_KEYS = frozenset({"positions", "radii", "box", "k", "format_version", "n_frames"})
+ELLIPSE_KEYS = ("aspect_ratios", "angles")
+"""The per-grain arrays stored for ellipse packings only (both or neither)."""
+
+STRUCTURAL_KEYS = frozenset(
+    {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS}
+)
 """Names that carry the packing itself and cannot be used as metadata keys."""
 
 _INT64 = np.iinfo(np.int64)
@@ -57,7 +63,7 @@ def check_metadata_key(key: object) -> str:
     """Return ``key`` if it can name a metadata entry, else raise :class:`PackingFormatError`.
 
     Keys are non-empty strings of letters, digits and ``_ . + -``, other than the structural
-    names ``positions, radii, box, k, format_version, n_frames``.
+    names ``positions, radii, box, k, format_version, n_frames, aspect_ratios, angles``.
 
     Examples
     --------
@@ -171,11 +177,16 @@ def make_packing(
     box: Any,
     k: Any,
     metadata: dict[str, Any],
+    aspect_ratios: Any = None,
+    angles: Any = None,
 ) -> Packing:
     """Build a :class:`Packing` from file data; errors name ``where`` (file and frame).
 
     2D or 3D: the positions' width must match the number of box lengths, else
-    :class:`~rigidpts.errors.InvalidPackingError`.
+    :class:`~rigidpts.errors.InvalidPackingError`. Ellipses: ``aspect_ratios`` and
+    ``angles`` both given (one without the other is a :class:`PackingFormatError`, a
+    malformed file rather than an invalid packing); their lengths, values and the
+    dimension are checked by :class:`Packing` (:class:`~rigidpts.errors.InvalidPackingError`).
 
     Examples
     --------
@@ -185,7 +196,15 @@ def make_packing(
     ...
     rigidpts.errors.InvalidPackingError: p.npz: the positions are 3D (shape (2, 3)) but ...
     """
-    for name, arr in (("positions", positions), ("radii", radii), ("box", box)):
+    if (aspect_ratios is None) != (angles is None):
+        present, absent = ELLIPSE_KEYS if angles is None else ELLIPSE_KEYS[::-1]
+        raise PackingFormatError(
+            f"{where}: an ellipse packing needs both {ELLIPSE_KEYS[0]} and {ELLIPSE_KEYS[1]};"
+            f" the file has {present} but no {absent}"
+        )
+    arrays = [("positions", positions), ("radii", radii), ("box", box)]
+    arrays += [("aspect_ratios", aspect_ratios), ("angles", angles)]
+    for name, arr in arrays:
         if isinstance(arr, np.ndarray) and arr.dtype.kind == "f" and arr.dtype.itemsize > 8:
             raise InvalidPackingError(
                 f"{where}: {name} has dtype {arr.dtype}; rigidpts works in float64 and will not"
@@ -210,7 +229,7 @@ def make_packing(
             f" {box_shape[0]} lengths; a {pos_shape[1]}D packing needs a box of"
             f" {pos_shape[1]}")
     try:
-        return Packing(positions, radii, box, k_value, metadata)
+        return Packing(positions, radii, box, k_value, metadata, aspect_ratios, angles)
     except InvalidPackingError as exc:
         raise InvalidPackingError(f"{where}: {exc}") from exc
 

@@ -7,6 +7,9 @@
 Both formats hold disk (2D) and sphere (3D) packings: the dimension is read from the
 file (the positions' width, which must match the number of box lengths; GSD also records
 ``configuration/dimensions``).
+Ellipse packings (2D) add ``aspect_ratios`` and ``angles``, stored exactly in both formats
+(GSD also writes quaternions and ``Ellipsoid`` type shapes for viewers); disk and sphere
+files are unchanged. See ``docs/files.md``, section "Ellipses".
 
 A file holds one packing or a trajectory of several (frames). :func:`load_packings` always
 returns a list; :func:`load_packing` returns one packing and needs ``frame=`` when the file

@@ -5,7 +5,12 @@ The standard HOOMD chunks are written for other tools (box-centred float32 posit
 and z = 0, spheres with ``dimensions = 3`` and the box ``Lx, Ly, Lz``). Because float32
 destroys mechanical equilibrium near jamming, every frame also carries the exact float64
 state in ``log/rigidpts/*`` chunks, which the reader prefers. Frames without them (files from
-HOOMD) are read from the float32 chunks with a :class:`PrecisionWarning`. See ``docs/files.md``.
+HOOMD) are read from the float32 chunks with a :class:`PrecisionWarning`.
+
+**Ellipses** (2D) add float32 quaternions, ``Ellipsoid`` type shapes and the float64
+``log/rigidpts/aspect_ratios`` and ``angles``; that part of the format lives in
+:mod:`rigidpts.packing.io_gsd_ellipse`. Disk and sphere frames are written exactly as before.
+See ``docs/files.md``.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import json
 import os
 import warnings
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +30,7 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
+    ELLIPSE_KEYS,
     FORMAT_VERSION,
     PrecisionWarning,
     atomic_write,
@@ -34,11 +41,20 @@ from rigidpts.packing._io_common import (
     resolve_frame,
     storable_metadata,
 )
+from rigidpts.packing.io_gsd_ellipse import (
+    clear_ellipse_types,
+    ellipse_log,
+    ellipse_shapes,
+    ellipses_agree,
+    set_ellipse_types,
+    z_rotation_quaternions,
+)
 from rigidpts.packing.model import Packing
 
 __all__ = [
     "PrecisionWarning",
     "box_centred_float32",
+    "z_rotation_quaternions",
     "load_gsd_packing",
     "load_gsd_packings",
     "save_gsd_packing",
@@ -68,7 +84,9 @@ def box_centred_float32(positions: NDArray, box: NDArray) -> NDArray[np.float32]
     return np.where(c32 < -half, c32 + box32, c32).astype(np.float32)
 
 
-def _frame(p: Packing, step: int) -> gsd.hoomd.Frame:
+def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Frame:
+    """The GSD frame of ``p``; ``after_ellipse``: frame 0 of the file is an ellipse frame, so
+    a round frame states its (absent) shapes and orientations instead of inheriting them."""
     frame = gsd.hoomd.Frame()
     frame.configuration.step = step
     frame.configuration.dimensions = p.dim
@@ -78,21 +96,27 @@ def _frame(p: Packing, step: int) -> gsd.hoomd.Frame:
     position = np.zeros((p.n, 3), dtype=np.float32)
     position[:, :p.dim] = box_centred_float32(p.positions, p.box)
     frame.particles.position = position
-    frame.particles.diameter = (2.0 * p.radii).astype(np.float32)
+    frame.particles.diameter = (2.0 * p.reach).astype(np.float32)  # 2 R for disks, spheres
     sizes = np.unique(p.radii)
-    if len(sizes) <= 2:
+    if p.shape == "ellipse":
+        set_ellipse_types(frame, p)
+    elif len(sizes) <= 2:
         frame.particles.types = ["A", "B"][: len(sizes)]
         frame.particles.typeid = np.searchsorted(sizes, p.radii).astype(np.uint32)
     else:  # polydisperse: one type, the sizes live in the diameters
         frame.particles.types = ["A"]
         frame.particles.typeid = np.zeros(p.n, dtype=np.uint32)
+    if after_ellipse and p.shape != "ellipse":  # the schema would fall back to frame 0's
+        clear_ellipse_types(frame, p.n)
     log: dict[str, NDArray] = {
         "rigidpts/format_version": np.array([FORMAT_VERSION], dtype=np.int64),
         "rigidpts/positions": np.ascontiguousarray(p.positions, dtype=np.float64),
         "rigidpts/radii": np.ascontiguousarray(p.radii, dtype=np.float64),
         "rigidpts/box": np.ascontiguousarray(p.box, dtype=np.float64),
-        "rigidpts/k": np.array([p.k], dtype=np.float64),
     }
+    if p.shape == "ellipse":
+        log.update(ellipse_log(p))
+    log["rigidpts/k"] = np.array([p.k], dtype=np.float64)
     types: dict[str, str] = {}
     for key, value in storable_metadata(p).items():
         arr = encode_scalar(key, value)
@@ -122,7 +146,9 @@ def save_gsd_packings(path: str | os.PathLike[str], packings: Sequence[Packing])
     ...         len(t), t[0].particles.types, t[0].log["rigidpts/meta/dphi"].tolist()
     (2, ['A', 'B'], [0.001])
     """
-    frames = [_frame(p, i) for i, p in enumerate(check_packings(packings))]
+    packings = check_packings(packings)
+    after_ellipse = packings[0].shape == "ellipse"
+    frames = [_frame(p, i, after_ellipse and i > 0) for i, p in enumerate(packings)]
 
     def write(tmp: Path) -> None:
         with gsd.hoomd.open(os.fspath(tmp), mode="w") as traj:
@@ -244,21 +270,21 @@ class _Trajectory:
         diameter = np.ones(n, np.float32) if diameter is None else diameter
         if diameter.shape != (n,):
             raise PackingFormatError(f"{where}: particles/diameter must have N = {n} entries")
+        shapes = ellipse_shapes(partial(self._standard, index), where, n, dim, diameter)
         if self._has(index, "format_version") or self._has(index, "positions"):
-            return self._exact(index, where, box6[:dim], position, diameter)
+            return self._exact(index, where, box6[:dim], position, diameter, shapes)
         self.imprecise.append(index)
         box = box6[:dim]
-        return make_packing(
-            where,
-            position[:, :dim].astype(np.float64) + box / 2.0,
-            diameter.astype(np.float64) / 2.0,
-            box,
-            None,
-            {},
-        )
+        positions = position[:, :dim].astype(np.float64) + box / 2.0
+        if shapes is None:
+            return make_packing(where, positions, diameter.astype(np.float64) / 2.0, box, None,
+                                {})
+        major, minor, angles = shapes
+        return make_packing(where, positions, minor, box, None, {}, major / minor, angles)
 
     def _exact(
-        self, index: int, where: str, box32: NDArray, position: NDArray, diameter: NDArray
+        self, index: int, where: str, box32: NDArray, position: NDArray, diameter: NDArray,
+        shapes: tuple[NDArray, NDArray, NDArray] | None,
     ) -> Packing:
         required = ("format_version", "positions", "radii", "box")
         missing = [name for name in required if not self._has(index, name)]
@@ -275,6 +301,7 @@ class _Trajectory:
         k = self._chunk(index, "k") if self._has(index, "k") else None
         if k is not None:
             k = k.reshape(()) if k.shape == (1,) else k
+        extra = [self._chunk(index, n) if self._has(index, n) else None for n in ELLIPSE_KEYS]
         packing = make_packing(
             where,
             self._chunk(index, "positions"),
@@ -282,8 +309,9 @@ class _Trajectory:
             self._chunk(index, "box"),
             k,
             self._metadata(index, where),
+            *extra,
         )
-        self._check_agreement(where, packing, box32, position, diameter)
+        self._check_agreement(where, packing, box32, position, diameter, shapes)
         return packing
 
     def _metadata(self, index: int, where: str) -> dict[str, Any]:
@@ -320,7 +348,8 @@ class _Trajectory:
 
     @staticmethod
     def _check_agreement(
-        where: str, p: Packing, box32: NDArray, position: NDArray, diameter: NDArray
+        where: str, p: Packing, box32: NDArray, position: NDArray, diameter: NDArray,
+        shapes: tuple[NDArray, NDArray, NDArray] | None,
     ) -> None:
         """The float64 state must describe the same packing as the standard chunks."""
         diameter = diameter.astype(np.float64)
@@ -332,7 +361,8 @@ class _Trajectory:
             )
         ok = position.shape[0] == p.n and diameter.shape == (p.n,)
         ok = ok and bool(np.all(np.abs(box32 - p.box) <= _POSITION_TOL * p.box))
-        ok = ok and bool(np.all(np.abs(diameter - 2 * p.radii) <= _POSITION_TOL * 2 * p.radii))
+        ok = ok and bool(np.all(np.abs(diameter - 2 * p.reach) <= _POSITION_TOL * 2 * p.reach))
+        ok = ok and ellipses_agree(p, shapes, _POSITION_TOL)
         if ok:
             delta = position[:, :p.dim].astype(np.float64) + p.box / 2.0 - p.positions
             delta -= np.round(delta / p.box) * p.box
@@ -340,7 +370,8 @@ class _Trajectory:
         if not ok:
             raise PackingFormatError(
                 f"{where}: the float64 chunks {_NS}* disagree with the standard particle chunks"
-                " (N, box, diameter or position); the frame was modified by another program"
+                " (N, box, diameter, position or the ellipses' type shapes and orientations);"
+                " the frame was modified by another program"
                 " after rigidpts wrote it"
             )
 

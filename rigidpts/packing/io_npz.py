@@ -6,7 +6,9 @@ metadata entry; d = 2 for disks, 3 for spheres (the dimension is the data's, and
 whose length differs from the positions' width is refused on loading). A **trajectory**
 holds ``n_frames`` (0-d) and ``format_version`` at the top level and the same keys per
 frame under the prefix ``frame{k}/`` (``frame0/positions``, ...), so frames may differ in
-box, N, dimension and metadata. See ``docs/files.md``.
+box, N, dimension and metadata. **Ellipse** packings (2D) add two float64 (N,) arrays,
+``aspect_ratios`` and ``angles`` (``frame{k}/aspect_ratios``, ... in a trajectory); disk and
+sphere packings have neither, so their files are unchanged. See ``docs/files.md``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
+    ELLIPSE_KEYS,
     FORMAT_VERSION,
     STRUCTURAL_KEYS,
     atomic_write,
@@ -45,8 +48,11 @@ def _packing_arrays(p: Packing, prefix: str) -> dict[str, np.ndarray]:
         prefix + "positions": np.asarray(p.positions, dtype=np.float64),
         prefix + "radii": np.asarray(p.radii, dtype=np.float64),
         prefix + "box": np.asarray(p.box, dtype=np.float64),
-        prefix + "k": np.array(p.k, dtype=np.float64),
     }
+    if p.shape == "ellipse":  # disks and spheres: no extra arrays, files as before
+        arrays[prefix + "aspect_ratios"] = np.asarray(p.aspect_ratios, dtype=np.float64)
+        arrays[prefix + "angles"] = np.asarray(p.angles, dtype=np.float64)
+    arrays[prefix + "k"] = np.array(p.k, dtype=np.float64)
     for key, value in storable_metadata(p).items():
         arrays[prefix + key] = encode_scalar(key, value)
     return arrays
@@ -211,7 +217,7 @@ class _Archive:
             )
         metadata: dict[str, Any] = {}
         for name in names:
-            if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, "k"):
+            if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k"):
                 raise PackingFormatError(f"{where}: key {name!r} is not allowed inside a frame")
             if name not in STRUCTURAL_KEYS:
                 if "/" in name:
@@ -219,7 +225,10 @@ class _Archive:
                 metadata[name] = decode_scalar(where, name, self.get(prefix + name))
         data = {name: self.get(prefix + name) for name in _REQUIRED}
         k = self.get(prefix + "k") if "k" in names else None
-        return make_packing(where, data["positions"], data["radii"], data["box"], k, metadata)
+        extra = [self.get(prefix + name) if name in names else None for name in ELLIPSE_KEYS]
+        return make_packing(
+            where, data["positions"], data["radii"], data["box"], k, metadata, *extra
+        )
 
 
 def load_npz_packings(path: str | os.PathLike[str]) -> list[Packing]:

@@ -1,4 +1,4 @@
-"""The packing model: disks (d = 2) or spheres (d = 3) in a periodic rectangular box.
+"""The packing model: disks (d = 2), spheres (d = 3) or ellipses (d = 2) in a periodic box.
 
 The dimension is a property of the data: ``positions`` has shape (N, d) and ``box`` shape
 (d,). Every stage reads ``packing.dim``: the network, regions, ``A(R)``, the rank methods,
@@ -8,6 +8,14 @@ two-dimensional so far and say so when given d = 3 (:func:`require_dim`). Length
 units of the small-grain diameter ``1``. The pair energy is harmonic,
 ``U_ij = (k/2) (1 - r_ij/s_ij)^2`` for ``r_ij < s_ij = R_i + R_j``, so the contact force
 magnitude is ``f_ij = (k/s_ij) (1 - r_ij/s_ij) >= 0`` along the unit normal.
+
+Ellipses are the same data plus two per-grain arrays: ``aspect_ratios`` (semi-major over
+semi-minor axis, >= 1) and ``angles`` (of the major axis from x, radians). ``radii`` then
+holds the semi-minor axes, so an ellipse packing with every aspect ratio 1 has exactly the
+radii of the disk packing it equals. Their pair energy is ``(k/2) (1 - sqrt(F_ij))^2`` with
+``F_ij`` the Perram-Wertheim contact function (:mod:`rigidpts.packing.ellipse`), which for
+two disks is ``(r_ij/s_ij)^2``: the disk energy. ``packing.shape`` says which model a
+packing uses; the force-balance rows follow from it (:attr:`rows_per_grain`).
 """
 
 from __future__ import annotations
@@ -21,10 +29,14 @@ from scipy.spatial import cKDTree
 
 from rigidpts.errors import InvalidPackingError
 
-__all__ = ["Packing", "wrap_positions", "DIMENSIONS", "require_dim"]
+__all__ = ["Packing", "wrap_positions", "DIMENSIONS", "SHAPES", "require_dim", "require_shape"]
 
 DIMENSIONS = (2, 3)
 """The space dimensions a :class:`Packing` can have."""
+
+SHAPES = ("disk", "sphere", "ellipse")
+"""The grain shapes: disks (2D) and spheres (3D) with central forces, ellipses (2D) with
+forces and torques."""
 
 
 def _as_real_array(name: str, value: ArrayLike, ndim: int) -> NDArray[np.float64]:
@@ -75,19 +87,31 @@ class Packing:
         Spring constant of the harmonic repulsion.
     metadata : dict
         Free-form information carried along (``phi_J``, ``dphi``, ``seed``, ...).
+    aspect_ratios : array_like, shape (N,), optional
+        Ellipses only: semi-major over semi-minor axis, each >= 1 (``radii`` are then the
+        semi-minor axes). Given together with ``angles`` or not at all.
+    angles : array_like, shape (N,), optional
+        Ellipses only: orientation of each major axis from the x axis, in radians (any real
+        value; an ellipse is symmetric under ``angle + pi``, nothing is wrapped).
 
     Raises
     ------
     InvalidPackingError
         NaN/inf, wrong shape or dtype, non-positive radii or box, ``N < 2``, coincident
         centres, or a box shorter than twice the largest contact distance (then a pair could
-        touch through two periodic images, which the minimum-image contact model excludes).
+        touch through two periodic images, which the minimum-image contact model excludes);
+        ellipse arrays given alone, of the wrong length, with aspect ratios below 1, or with
+        3D positions.
 
     Examples
     --------
     >>> p = Packing([[0.5, 0.5], [1.4, 0.5]], [0.5, 0.5], [3.0, 3.0])
     >>> p.n, round(p.phi, 4)
     (2, 0.1745)
+    >>> e = Packing([[0.5, 0.5], [2.0, 0.5]], [0.5, 0.5], [4.0, 4.0],
+    ...             aspect_ratios=[1.5, 1.5], angles=[0.0, 1.0])
+    >>> e.shape, e.rows_per_grain, round(e.phi, 4)
+    ('ellipse', 3, 0.1473)
     """
 
     positions: NDArray[np.float64]
@@ -95,6 +119,8 @@ class Packing:
     box: NDArray[np.float64]
     k: float = 1.0
     metadata: dict[str, Any] = field(default_factory=dict)
+    aspect_ratios: NDArray[np.float64] | None = None
+    angles: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         pos = _as_real_array("positions", self.positions, 2)
@@ -119,10 +145,12 @@ class Packing:
             raise InvalidPackingError(f"box lengths must be positive, got {box.tolist()}")
         if not (np.isfinite(self.k) and self.k > 0):
             raise InvalidPackingError(f"spring constant k must be positive, got {self.k!r}")
-        if box.min() <= 4.0 * radii.max():
+        extra = _ellipse_arrays(self.aspect_ratios, self.angles, pos.shape)
+        reach = radii * extra[0] if extra else radii
+        if box.min() <= 4.0 * reach.max():
             raise InvalidPackingError(
                 f"box {box.tolist()} is too small: min(L) must exceed twice the largest contact"
-                f" distance ({4.0 * radii.max():g}) for minimum-image contacts"
+                f" distance ({4.0 * reach.max():g}) for minimum-image contacts"
             )
         pos = wrap_positions(pos, box)
         tree = cKDTree(pos, boxsize=box)
@@ -132,7 +160,10 @@ class Packing:
             raise InvalidPackingError(
                 f"{len(same)} pair(s) of coincident centres, e.g. grains {a} and {b}"
             )
-        for name, arr in (("positions", pos), ("radii", radii), ("box", box)):
+        arrays = [("positions", pos), ("radii", radii), ("box", box)]
+        if extra:
+            arrays += [("aspect_ratios", extra[0]), ("angles", extra[1])]
+        for name, arr in arrays:
             arr = np.ascontiguousarray(arr)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -150,6 +181,32 @@ class Packing:
         return int(self.positions.shape[1])
 
     @property
+    def shape(self) -> str:
+        """``"disk"``, ``"sphere"`` or ``"ellipse"`` (one of :data:`SHAPES`)."""
+        if self.aspect_ratios is not None:
+            return "ellipse"
+        return "disk" if self.dim == 2 else "sphere"
+
+    @property
+    def rows_per_grain(self) -> int:
+        """Force-balance rows of one grain in ``A``: ``d`` (central forces: x, y[, z]) for
+        disks and spheres, 3 (x, y and the torque) for ellipses, even at aspect ratio 1,
+        where the torque row is identically zero."""
+        return 3 if self.shape == "ellipse" else self.dim
+
+    @property
+    def semi_axes(self) -> NDArray[np.float64]:
+        """Semi-major and semi-minor axis of each grain, shape (N, 2); ``(R, R)`` for
+        disks and spheres."""
+        major = self.radii * self.aspect_ratios if self.shape == "ellipse" else self.radii
+        return np.column_stack([major, self.radii])
+
+    @property
+    def reach(self) -> NDArray[np.float64]:
+        """Radius of the circle (sphere) that bounds each grain: the semi-major axis."""
+        return self.semi_axes[:, 0]
+
+    @property
     def volume(self) -> float:
         """Box volume: the area ``Lx * Ly`` in 2D, ``Lx * Ly * Lz`` in 3D."""
         return float(np.prod(self.box))
@@ -158,12 +215,19 @@ class Packing:
     def phi(self) -> float:
         """Packing fraction: total grain area (volume) over box area (volume)."""
         if self.dim == 2:
-            return float(np.pi * np.sum(self.radii**2) / self.volume)
+            return float(np.pi * np.sum(np.prod(self.semi_axes, axis=1)) / self.volume)
         return float(4.0 / 3.0 * np.pi * np.sum(self.radii**3) / self.volume)
 
     def with_positions(self, positions: ArrayLike, **metadata: Any) -> Packing:
         """A packing with the same radii and box, new positions and updated metadata."""
-        return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata})
+        return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata},
+                       self.aspect_ratios, self.angles)
+
+    def with_state(self, positions: ArrayLike, angles: ArrayLike | None,
+                   **metadata: Any) -> Packing:
+        """A packing with the same grains and box, new positions and (ellipses) angles."""
+        return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata},
+                       self.aspect_ratios, angles)
 
     def scaled_to_phi(self, phi: float, **metadata: Any) -> Packing:
         """Affinely rescale positions and box (radii fixed) to packing fraction ``phi``."""
@@ -173,7 +237,7 @@ class Packing:
         factor = np.sqrt(ratio) if self.dim == 2 else np.cbrt(ratio)
         return Packing(
             self.positions * factor, self.radii, self.box * factor, self.k,
-            {**self.metadata, **metadata},
+            {**self.metadata, **metadata}, self.aspect_ratios, self.angles,
         )
 
 
@@ -194,3 +258,43 @@ def require_dim(packing: Packing, dim: int, what: str) -> None:
     """
     if packing.dim != dim:
         raise InvalidPackingError(f"{what} needs a {dim}D packing; this one is {packing.dim}D")
+
+
+def require_shape(packing: Packing, shapes: tuple[str, ...], what: str) -> None:
+    """Raise :class:`InvalidPackingError` unless ``packing.shape`` is one of ``shapes``.
+
+    For the stages that exist for some grain shapes only (``what`` names the stage).
+
+    Examples
+    --------
+    >>> e = Packing([[0.5, 0.5], [2.0, 0.5]], [0.5, 0.5], [4.0, 4.0],
+    ...             aspect_ratios=[1.5, 1.5], angles=[0.0, 1.0])
+    >>> require_shape(e, ("disk",), "the pebble game")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.InvalidPackingError: the pebble game needs disk grains; this packing has...
+    """
+    if packing.shape not in shapes:
+        raise InvalidPackingError(f"{what} needs {' or '.join(shapes)} grains; this packing"
+                                  f" has {packing.shape} grains")
+
+
+def _ellipse_arrays(aspect_ratios: ArrayLike | None, angles: ArrayLike | None,
+                    shape: tuple[int, int]) -> tuple[NDArray, NDArray] | None:
+    """Validated ``(aspect_ratios, angles)`` of an ellipse packing, or None for round grains."""
+    if aspect_ratios is None and angles is None:
+        return None
+    if aspect_ratios is None or angles is None:
+        raise InvalidPackingError("ellipses need both aspect_ratios and angles (or neither)")
+    if shape[1] != 2:
+        raise InvalidPackingError(f"ellipses are two-dimensional; positions have shape {shape}")
+    asp = _as_real_array("aspect_ratios", aspect_ratios, 1)
+    ang = _as_real_array("angles", angles, 1)
+    for name, arr in (("aspect_ratios", asp), ("angles", ang)):
+        if arr.shape[0] != shape[0]:
+            raise InvalidPackingError(f"{name} has {arr.shape[0]} entries but positions has"
+                                      f" {shape[0]} rows")
+    if np.any(asp < 1.0):
+        raise InvalidPackingError(f"aspect ratios must be >= 1 (semi-major over semi-minor),"
+                                  f" min {float(asp.min()):g}")
+    return asp, ang

@@ -30,11 +30,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PatchCollection
-from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.patches import Circle, Ellipse, Patch, Rectangle
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import InvalidPackingError, ParameterError, RegionError
 from rigidpts.network import ContactNetwork
+from rigidpts.packing.model import Packing
 
 if TYPE_CHECKING:
     from rigidpts.analysis import RegionAnalysis
@@ -212,6 +213,16 @@ def _add_legend(ax: Axes, legend_items: dict[str, str], dashed: bool) -> None:
     ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
 
 
+def _grain_patches(packing: Packing, idx: NDArray, pos: NDArray) -> list[Patch]:
+    """Circles, or ellipses at their orientation, for grains ``idx`` drawn at ``pos``."""
+    if packing.shape != "ellipse":
+        return [Circle(p, r) for p, r in zip(pos, packing.radii[idx], strict=True)]
+    axes = packing.semi_axes[idx]
+    degrees = np.degrees(packing.angles[idx])
+    return [Ellipse(p, 2 * a, 2 * b, angle=t)
+            for p, (a, b), t in zip(pos, axes, degrees, strict=True)]
+
+
 def draw_packing(
     network: ContactNetwork,
     *,
@@ -281,13 +292,13 @@ def draw_packing(
         _, ax = plt.subplots(figsize=(6, 6))
     win = _window(network, size, center, view, margin)
     fill, dashed, line, legend_items = _colours(network, analysis if needs else None, layers)
-    radii = network.packing.radii
+    packing = network.packing
     if "grains" in layers or needs:
-        idx, pos = _images(network.packing.positions, box, win, 2 * radii.max())
+        idx, pos = _images(packing.positions, box, win, 2 * packing.reach.max())
         for style, sel in (("solid", ~dashed[idx]), ("dashed", dashed[idx])):
             if not sel.any():
                 continue
-            patches = [Circle(p, r) for p, r in zip(pos[sel], radii[idx[sel]], strict=True)]
+            patches = _grain_patches(packing, idx[sel], pos[sel])
             ax.add_collection(PatchCollection(
                 patches, facecolors=list(fill[idx[sel]]), edgecolors="#555555",
                 linewidths=0.5, linestyles=style, zorder=1))

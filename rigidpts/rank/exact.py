@@ -33,12 +33,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.network import ContactNetwork
+from rigidpts.packing.model import require_shape
 from rigidpts.rank.echelon import sweep_order
 from rigidpts.rank.frontal import basis_pivots_mod_p, rank_mod_p_frontal
 from rigidpts.rank.integer import (
     IntegerMatrix,
     exact_integer_state,
-    exact_separations,
+    integer_columns,
+    integer_matrix_from_entries,
     integer_matrix_from_separations,
     separations_from_positions,
 )
@@ -160,9 +162,10 @@ def integer_matrix(
     if positions_override is None:
         if box_override is not None:
             raise ValueError("box_override needs positions_override")
-        D, _ = exact_separations(network)
-        return integer_matrix_from_separations(D, network.i, network.j, contacts, grains,
-                                               network.packing.n, stress_rows)
+        Ei, Ej, S = integer_columns(network)
+        return integer_matrix_from_entries(Ei, Ej, S, network.i, network.j, contacts, grains,
+                                           network.packing.n, stress_rows)
+    require_shape(network.packing, ("disk", "sphere"), "a positions override")
     if callable(positions_override):
         pos, box, _ = exact_integer_state(network.packing)
         pos = positions_override(pos, box)

@@ -2,7 +2,8 @@
 
 The columns are those of the integer matrix of :mod:`rigidpts.rank.integer` (exact
 separations of the configuration as stored, so the rank is that of ``A(R)``), on global
-rows: grain ``g`` owns rows ``d g .. d g + d - 1``, the stress rows follow all grains.
+rows: grain ``g`` owns rows ``k g .. k g + k - 1`` (``k = d``, or 3 for ellipses), the stress
+rows follow all grains.
 """
 
 from __future__ import annotations
@@ -21,11 +22,7 @@ from rigidpts.rank.frontal import (
     columns_mod_p,
     run_frontal,
 )
-from rigidpts.rank.integer import (
-    exact_separations,
-    integer_matrix_from_separations,
-    random_separations,
-)
+from rigidpts.rank.integer import integer_columns, integer_matrix_from_entries
 from rigidpts.rank.primes import (
     DEFAULT_SEED,
     KERNEL_BITS,
@@ -38,15 +35,18 @@ from rigidpts.region import contact_entry_sizes, entry_sizes
 __all__ = ["IncrementalRanks", "incremental_ranks"]
 
 
-def _global_columns(network: ContactNetwork, stress_rows: bool, p: int, D: NDArray | None
+def _global_columns(network: ContactNetwork, stress_rows: bool, p: int, generic_seed: int | None
                     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """CSC arrays (ptr, rows, values mod p) of every contact's column on global rows, from
-    separations ``D`` (the exact ones by default)."""
-    if D is None:
-        D, _ = exact_separations(network)
+    """CSC arrays (ptr, rows, values mod p) of every contact's column on global rows: the
+    exact integer columns, or random ones (``generic_seed``, modulo ``p``)."""
+    if generic_seed is None:
+        Ei, Ej, S = integer_columns(network)
+    else:
+        Ei, Ej, S = integer_columns(network, generic_prime=p, seed=generic_seed)
     N = network.packing.n
-    rows, cols, vals, _ = integer_matrix_from_separations(
-        D, network.i, network.j, np.arange(network.n_contacts), np.arange(N), N, stress_rows)
+    rows, cols, vals, _ = integer_matrix_from_entries(
+        Ei, Ej, S, network.i, network.j, np.arange(network.n_contacts), np.arange(N), N,
+        stress_rows)
     return columns_mod_p(rows, cols, vals, network.n_contacts, p)
 
 
@@ -90,8 +90,8 @@ def incremental_ranks(
     whole-system matrix once every contact is in (pass a size above ``max(L)``, which
     inserts every contact). The prime is drawn uniformly from the primes in
     ``[2^49, 2^50)`` with ``seed`` (reproducible by default), unless given. With
-    ``generic`` the columns use :func:`~rigidpts.rank.integer.random_separations` (same
-    seed): the generic rank.
+    ``generic`` the columns use random geometry
+    (:func:`~rigidpts.rank.integer.integer_columns`, same seed): the generic rank.
 
     Examples
     --------
@@ -121,21 +121,20 @@ def incremental_ranks(
     rec_thr = np.where(whole, np.inf, sizes)[order_sizes]
     # records first, then inserts, then closes at equal thresholds (regions use R > entry);
     # records are emitted in ascending size, record k belonging to sizes[order_sizes[k]]
-    d = network.dim
-    thr = np.concatenate([rec_thr, c_entry[ins]] + [g_entry[closing]] * d)
+    d, k = network.dim, network.rows_per_grain
+    thr = np.concatenate([rec_thr, c_entry[ins]] + [g_entry[closing]] * k)
     kind = np.concatenate([
         np.full(len(sizes), EVENT_RECORD), np.full(len(ins), EVENT_INSERT),
-        np.full(d * len(closing), EVENT_CLOSE),
+        np.full(k * len(closing), EVENT_CLOSE),
     ]).astype(np.int64)
     index = np.concatenate([np.arange(len(sizes)), ins]
-                           + [d * closing + a for a in range(d)])
+                           + [k * closing + a for a in range(k)])
     order = np.lexsort((kind, thr))
     ev_type, ev_index = kind[order], index[order]
     n_stress = d * (d + 1) // 2 if stress_rows else 0
-    n_rows = d * network.packing.n + n_stress
-    D = random_separations(network, prime, DEFAULT_SEED if seed is None else seed) \
-        if generic else None
-    col_ptr, col_rows, col_vals = _global_columns(network, stress_rows, prime, D)
+    n_rows = k * network.packing.n + n_stress
+    generic_seed = (DEFAULT_SEED if seed is None else seed) if generic else None
+    col_ptr, col_rows, col_vals = _global_columns(network, stress_rows, prime, generic_seed)
     capacity = _front_capacity(network, ev_type, ev_index) + n_stress + 2
     rec_n, rec_rank, independent, peak, _ = run_frontal(
         col_ptr, col_rows, col_vals, n_rows, ev_type, ev_index, np.int64(prime), capacity
@@ -159,7 +158,7 @@ def _front_capacity(network: ContactNetwork, ev_type: NDArray, ev_index: NDArray
     c, at = ev_index[ins], pos[ins]
     np.minimum.at(first, network.i[c], at)
     np.minimum.at(first, network.j[c], at)
-    d = network.dim
+    d = network.rows_per_grain
     close = np.full(n, big)
     cl = ev_type == EVENT_CLOSE
     close[ev_index[cl] // d] = pos[cl]

@@ -13,8 +13,24 @@ matroid, nor which null-vector entries vanish), and gives the integer matrix
 free of square roots (:func:`integer_matrix_from_separations`). Replacing ``D`` by the
 separations of random integer positions and a random lattice
 (:func:`random_separations`) gives, with the same combinatorics and periodic shifts, the
-matrix of generic geometry. Rows come in blocks of ``d`` per constraint grain (grain
-``grains[k]`` owns rows ``d k .. d k + d - 1``), then the stress rows in the order of
+matrix of generic geometry.
+
+**Ellipses** (three rows per grain). A contact is a line of action: a direction ``n`` and an
+anchor point ``a`` on it, stored relative to ``x_i``. Its column has force entries ``-/+ n``
+and torque entries ``-(a x n)`` at ``i`` and ``+((a - d) x n)`` at ``j``. "Exact" means the
+exact rank of this matrix for the geometry as stored: the float normal and contact point
+converted to rationals, the separation ``d`` exact from the positions as above. The anchor is
+the centre of a circular end when there is one (aspect ratio exactly 1: its torque entry is
+then exactly 0, and a pair of circles has ``n = d / |d|``, the disk column), else the stored
+Perram-Wertheim contact point. One anchor per contact keeps the rigid rotations of a region
+exact left null vectors. Integer form: ``X, B, A = 2**K (x, L, a)`` with one ``K`` for all
+lengths and ``N = 2**J n`` (a column factor); force rows ``-/+ N``, torque rows
+``-(A x N)``, ``+((A - D) x N)``, stress rows ``(N^a D^b + N^b D^a) / 2`` times 2 (an integer;
+all stress rows scaled alike) (:func:`integer_columns`). Random integer positions, lattice,
+normals and anchors give the generic rank of the same body-bar framework.
+
+Rows come in blocks of ``k`` per constraint grain (``k = d``, or 3 for ellipses; grain
+``grains[m]`` owns rows ``k m .. k m + k - 1``), then the stress rows in the order of
 :func:`rigidpts.network.stress_components`; entries are listed column by column.
 """
 
@@ -37,6 +53,8 @@ __all__ = [
     "random_separations",
     "separations_from_positions",
     "integer_matrix_from_separations",
+    "integer_matrix_from_entries",
+    "integer_columns",
 ]
 
 IntegerMatrix = tuple[NDArray[np.int64], NDArray[np.int64], list, tuple[int, int]]
@@ -179,11 +197,38 @@ def integer_matrix_from_separations(
     ((6, 3), 10, [-2, 2, -1, -2])
     """
     D = np.asarray(D, dtype=object)
+    if D.ndim != 2:
+        raise ValueError("D must have shape (n, d)")
+    S = np.empty((len(D), D.shape[1] * (D.shape[1] + 1) // 2), dtype=object)
+    for k, (a, b) in enumerate(stress_components(D.shape[1])):
+        S[:, k] = D[:, a] * D[:, b]
+    return integer_matrix_from_entries(-D, D, S, i, j, contacts, grains, n_grains, stress_rows)
+
+
+def integer_matrix_from_entries(
+    Ei: ArrayLike, Ej: ArrayLike, S: ArrayLike, i: ArrayLike, j: ArrayLike,
+    contacts: ArrayLike, grains: ArrayLike, n_grains: int, stress_rows: bool = False,
+) -> IntegerMatrix:
+    """The matrix of ``A(R)`` from every contact's entries on the rows of its end ``i``
+    (``Ei``, shape (n_all, k)), of its end ``j`` (``Ej``) and on the stress rows (``S``,
+    shape (n_all, s)); ``k`` rows per grain (``d``, or 3 for ellipses). Arguments and
+    return value otherwise as :func:`integer_matrix_from_separations`, which is this with
+    ``Ei = -D``, ``Ej = D``, ``S = D^a D^b``.
+
+    Examples
+    --------
+    >>> r, c, v, shape = integer_matrix_from_entries(
+    ...     [[-1, 0, 0]], [[1, 0, 2]], [[1, 0, 0]], [0], [1], [0], [0, 1], 2, True)
+    >>> shape, r.tolist(), v
+    ((9, 1), [0, 3, 5, 6], [-1, 1, 2, 1])
+    """
+    Ei, Ej, S = (np.asarray(x, dtype=object) for x in (Ei, Ej, S))
     i = np.asarray(i, dtype=np.int64).ravel()
     j = np.asarray(j, dtype=np.int64).ravel()
-    if not (D.ndim == 2 and len(D) == len(i) == len(j)):
-        raise ValueError("D, i and j must describe the same number of contacts")
-    d = D.shape[1]
+    if not (Ei.ndim == 2 and Ei.shape == Ej.shape and len(Ei) == len(i) == len(j)
+            and S.ndim == 2 and len(S) == len(i)):
+        raise ValueError("the entries, i and j must describe the same number of contacts")
+    d = Ei.shape[1]
     contacts = np.asarray(contacts, dtype=np.int64).ravel()
     grains = np.asarray(grains, dtype=np.int64).ravel()
     if len(contacts) and (contacts.min() < 0 or contacts.max() >= len(i)):
@@ -193,24 +238,25 @@ def integer_matrix_from_separations(
     if len(np.unique(grains)) != len(grains):
         raise ValueError("grains must be distinct")
     row_of = inverse_index(grains, n_grains)
-    Dc, ii, jj = D[contacts], i[contacts], j[contacts]
+    ii, jj = i[contacts], j[contacts]
     col = np.arange(len(contacts), dtype=np.int64)
     force = ii != jj  # a contact with its own image exerts no net force on its grain
     rows, cols, vals = [], [], []
-    for end, sign in ((ii, -1), (jj, 1)):
+    for end, E in ((ii, Ei[contacts]), (jj, Ej[contacts])):
         r = row_of[end]
         has = (r >= 0) & force
         for a in range(d):
             rows.append(d * r[has] + a)
             cols.append(col[has])
-            vals.append(sign * Dc[has, a])
+            vals.append(E[has, a])
     s0 = d * len(grains)
     if stress_rows:
-        for k, (a, b) in enumerate(stress_components(d)):
+        Sc = S[contacts]
+        for k in range(S.shape[1]):
             rows.append(np.full(len(col), s0 + k, dtype=np.int64))
             cols.append(col)
-            vals.append(Dc[:, a] * Dc[:, b])
-    shape = (s0 + (d * (d + 1) // 2 if stress_rows else 0), len(contacts))
+            vals.append(Sc[:, k])
+    shape = (s0 + (S.shape[1] if stress_rows else 0), len(contacts))
     if not rows:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), [], shape
     rows_a = np.concatenate(rows).astype(np.int64)
@@ -219,3 +265,89 @@ def integer_matrix_from_separations(
     keep = np.flatnonzero((vals_a != 0).astype(bool))
     order = keep[np.argsort(cols_a[keep], kind="stable")]  # column by column
     return rows_a[order], cols_a[order], vals_a[order].tolist(), shape
+
+
+def _ints(values: NDArray[np.float64], k: int | None = None) -> tuple[NDArray, int]:
+    """Floats as exact integers ``2**K v`` (``K`` the smallest that works, or at least
+    ``k``)."""
+    flat = [_float_to_ratio(v) for v in np.asarray(values, float).ravel().tolist()]
+    K = max([e for _, e in flat] + [0 if k is None else k])
+    out = np.empty(len(flat), dtype=object)
+    out[:] = [num << (K - e) for num, e in flat]
+    return out.reshape(np.shape(values)), K
+
+
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+def _ellipse_columns(network: ContactNetwork, X: NDArray, B: NDArray, N: NDArray,
+                     anchor: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Entries of ellipse columns from integer positions ``X``, lattice ``B``, normals ``N``
+    and non-circular anchors ``anchor`` (relative to ``x_i``), all integer arrays."""
+    i, j = network.i, network.j
+    D = separations_from_positions(i, j, network.shift, X, B)
+    round_ = network.packing.aspect_ratios == 1.0
+    ci, cj = round_[i], round_[j]
+    N = N.copy()
+    N[ci & cj] = D[ci & cj]  # two circles: the disk column
+    A = anchor.copy()
+    A[cj] = D[cj]
+    A[ci] = 0
+    zero = np.zeros(len(i), dtype=object)
+    ti, tj = _cross(A, N), _cross(A - D, N)
+    ti[ci], tj[cj] = zero[ci], zero[cj]
+    Ei = np.column_stack([-N[:, 0], -N[:, 1], -ti]).astype(object)
+    Ej = np.column_stack([N[:, 0], N[:, 1], tj]).astype(object)
+    S = np.column_stack([2 * N[:, 0] * D[:, 0], N[:, 0] * D[:, 1] + N[:, 1] * D[:, 0],
+                         2 * N[:, 1] * D[:, 1]]).astype(object)
+    return Ei, Ej, S
+
+
+def integer_columns(network: ContactNetwork, *, generic_prime: int | None = None,
+                    seed: int | None = 0) -> tuple[NDArray, NDArray, NDArray]:
+    """Exact integer entries ``(Ei, Ej, S)`` of every network contact's column (see the
+    module docstring): at end ``i``, at end ``j``, on the stress rows.
+
+    With ``generic_prime`` the geometry is random modulo that prime (positions, lattice
+    and, for ellipses, normals and anchors), seeded by ``seed``: the generic matrix.
+
+    Examples
+    --------
+    >>> Ei, Ej, S = integer_columns(ContactNetwork(k4_packing()))
+    >>> Ei[0].tolist(), Ej[0].tolist(), S[0].tolist()
+    ([-3, 0], [3, 0], [9, 0, 0])
+    """
+    if network.shape != "ellipse":
+        if generic_prime is None:
+            D, _ = exact_separations(network)
+        else:
+            D = random_separations(network, generic_prime, seed)
+        d = D.shape[1]
+        S = np.empty((len(D), d * (d + 1) // 2), dtype=object)
+        for k, (a, b) in enumerate(stress_components(d)):
+            S[:, k] = D[:, a] * D[:, b]
+        return -D, D, S
+    if generic_prime is None:
+        cached = _ELLIPSE_COLUMNS.get(network)
+        if cached is None:
+            g = network.ellipse_geometry
+            _, K = _ints(np.concatenate([network.packing.positions.ravel(),
+                                         network.packing.box, g.point.ravel()]))
+            X, _ = _ints(network.packing.positions, K)
+            B, _ = _ints(network.packing.box, K)
+            A, _ = _ints(g.point, K)
+            N, _ = _ints(network.normal)
+            cached = _ellipse_columns(network, X, B, N, A)
+            _ELLIPSE_COLUMNS[network] = cached
+        return cached
+    rng = np.random.default_rng(seed)
+    p, n = generic_prime, network.n_contacts
+    X = rng.integers(0, p, size=(network.packing.n, 2)).astype(object)
+    B = rng.integers(0, p, size=2).astype(object)
+    N = rng.integers(0, p, size=(n, 2)).astype(object)
+    A = rng.integers(0, p, size=(n, 2)).astype(object)
+    return _ellipse_columns(network, X, B, N, A)
+
+
+_ELLIPSE_COLUMNS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -15,6 +15,7 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     large_fraction = "1/3"       # a float or a fraction string (default 1/3; 1/2 in 3D)
     dphi = [0.001, 0.01, 0.1]
     # dim = 2                    # 3: sphere packings (periodic cube, cubic regions)
+    # aspect = [1.2, 1.5, 2.0]   # ellipses (2D) of these aspect ratios (semi-major/minor)
     # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
     # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
 
@@ -56,7 +57,7 @@ SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 """Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
-                 "jamming_tol", "format", "protocol", "dim"}
+                 "jamming_tol", "format", "protocol", "dim", "aspect"}
 _BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
 
@@ -96,6 +97,7 @@ class StudySpec:
     protocols: tuple[str, ...] = ("compress",)
     format: str = "npz"
     dim: int = 2
+    ellipse_aspect: tuple[float, ...] | None = None
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
@@ -273,6 +275,17 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     dim = pk.get("dim", 2)
     if dim not in (2, 3) or isinstance(dim, bool):
         _fail("packings.dim", f"must be 2 (disks) or 3 (spheres), got {dim!r}")
+    aspect = pk.get("aspect")
+    if aspect is not None:
+        values = aspect if isinstance(aspect, list) else [aspect]
+        if not values or len(set(values)) != len(values) or any(
+                isinstance(a, bool) or not isinstance(a, int | float)
+                or not (math.isfinite(a) and a >= 1.0) for a in values):
+            _fail("packings.aspect", "must be an ellipse aspect ratio >= 1 or a list of"
+                  f" distinct ones, got {aspect!r}")
+        if dim != 2:
+            _fail("packings.aspect", "ellipses are two-dimensional: remove dim = 3")
+        aspect = tuple(float(a) for a in values)
     bd = data.get("boundaries", {})
     if not isinstance(bd, dict):
         _fail("boundaries", "must be a table")
@@ -310,6 +323,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         protocols=protocols,
         format=fmt,
         dim=dim,
+        ellipse_aspect=aspect,
         measurements=measurements,
         description=str(data.get("description", "")),
         source=data,
@@ -365,7 +379,9 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
                                   else list(spec.protocols)),
                      "format": spec.format,
                      # 2D stays implicit: studies written before dim compare equal
-                     **({} if spec.dim == 2 else {"dim": spec.dim})},
+                     **({} if spec.dim == 2 else {"dim": spec.dim}),
+                     **({} if spec.ellipse_aspect is None
+                        else {"aspect": list(spec.ellipse_aspect)})},
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),

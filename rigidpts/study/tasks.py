@@ -124,17 +124,20 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
     """One trajectory per (N, seed), seed-major: a run stopped early (``max_seconds``)
     holds the first seeds of every N, a balanced smaller ensemble."""
     out = []
+    shapes = [{}] if spec.ellipse_aspect is None else \
+        [{"ellipse_aspect": a} for a in spec.ellipse_aspect]
     for seed in spec.seeds:
         for n in spec.n:
-            for protocol in spec.protocols:
-                inputs = {"kind": "packing", "schema": PACKING_SCHEMA, "n": n, "seed": seed,
-                          "large_fraction": spec.large_fraction,
-                          "size_ratio": spec.size_ratio, "dphis": list(spec.dphi),
-                          "tol": spec.tol, "jamming_tol": spec.jamming_tol,
-                          "protocol": protocol, "format": spec.format,
-                          # 2D tasks carry no dim: their ids are those they always had
-                          **({} if spec.dim == 2 else {"dim": spec.dim})}
-                out.append(Task(task_id(inputs), "packing", inputs))
+            for shape in shapes:
+                for protocol in spec.protocols:
+                    inputs = {"kind": "packing", "schema": PACKING_SCHEMA, "n": n,
+                              "seed": seed, "large_fraction": spec.large_fraction,
+                              "size_ratio": spec.size_ratio, "dphis": list(spec.dphi),
+                              "tol": spec.tol, "jamming_tol": spec.jamming_tol,
+                              "protocol": protocol, "format": spec.format,
+                              # 2D disk tasks carry no dim: their ids are those they had
+                              **({} if spec.dim == 2 else {"dim": spec.dim}), **shape}
+                    out.append(Task(task_id(inputs), "packing", inputs))
     return out
 
 
@@ -239,7 +242,9 @@ def _run_packing(task: Task) -> TaskResult:
     traj = generate_trajectory(inp["n"], inp["dphis"], inp["seed"], inp["large_fraction"],
                                dim=inp.get("dim", 2),
                                tol=inp["tol"], size_ratio=inp["size_ratio"],
-                               jamming_tol=inp["jamming_tol"], protocol=inp["protocol"])
+                               jamming_tol=inp["jamming_tol"], protocol=inp["protocol"],
+                               **({"ellipse_aspect": inp["ellipse_aspect"]}
+                                  if "ellipse_aspect" in inp else {}))
     packings = [p.with_positions(p.positions, packing_id=task.id) for p in traj.packings]
     return TaskResult(task.id, task.kind, _packing_rows(task, traj),
                       time.perf_counter() - t0, packings)
