@@ -232,8 +232,13 @@ def _rank_numeric(system: ForceBalanceSystem, tol: float | None = None
 
 def _rank_exact(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
     from rigidpts.rank.exact import exact_rank
+    from rigidpts.rank.integer import keeps_equilibrium_stress
 
-    res = exact_rank(system.network, system.contacts, system.grains, stress_rows=system.is_whole)
+    contacts, net = system.contacts, system.network
+    if (not system.is_whole and len(contacts) == net.n_contacts
+            and keeps_equilibrium_stress(net)):
+        contacts = contacts[:-1]  # f0 > 0 makes any column dependent: rigidpts.rank.integer
+    res = exact_rank(net, contacts, system.grains, stress_rows=system.is_whole)
     return res.rank, None, False
 
 

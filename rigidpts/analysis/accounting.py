@@ -63,6 +63,7 @@ from rigidpts.rank.echelon import sweep_order
 from rigidpts.rank.exact import exact_rank
 from rigidpts.rank.generic import generic_rank
 from rigidpts.rank.incremental import incremental_ranks
+from rigidpts.rank.integer import keeps_equilibrium_stress
 from rigidpts.rank.primes import kernel_primes
 from rigidpts.region import Boundary, Region
 
@@ -151,6 +152,15 @@ class RegionAnalysis:
             shape = "square" if len(self.boundary.center) == 2 else "cube"
             raise RegionError(f"the {shape} of side {self.boundary.size:g} at"
                               f" {self.boundary.center} contains no non-rattler grain centre")
+        if (not region.is_whole and region.n_contacts == self.network.n_contacts
+                and keeps_equilibrium_stress(self.network)):
+            raise RegionError(
+                f"the square of side {self.boundary.size:g} holds every contact of this"
+                " force-balanced ellipse packing and has no boundary: its one free force"
+                " scale is the equilibrium self-stress, which the exact cluster algorithms"
+                " cannot see in the stored geometry (docs/ellipses.md); its nullity is"
+                " nullity(build_system(...)); analyse a smaller R or the whole system"
+                " (R >= max(L))")
         return region
 
     @property

@@ -22,7 +22,11 @@ from rigidpts.rank.frontal import (
     columns_mod_p,
     run_frontal,
 )
-from rigidpts.rank.integer import integer_columns, integer_matrix_from_entries
+from rigidpts.rank.integer import (
+    integer_columns,
+    integer_matrix_from_entries,
+    keeps_equilibrium_stress,
+)
 from rigidpts.rank.primes import (
     DEFAULT_SEED,
     KERNEL_BITS,
@@ -141,10 +145,21 @@ def incremental_ranks(
     )
     n_out = np.empty(len(sizes), np.int64)
     r_out = np.empty(len(sizes), np.int64)
+    details = {}
+    if not generic and not stress_rows and keeps_equilibrium_stress(network):
+        # a region with no boundary: f0 is a null vector that rounding lost (see
+        # rigidpts.rank.integer); rank A = rank of the columns before the last one inserted
+        inserted = ev_index[ev_type == EVENT_INSERT]
+        last = int(inserted[-1]) if len(inserted) == network.n_contacts else -1
+        if last >= 0 and independent[last]:
+            rec_rank = np.where(rec_n == network.n_contacts, rec_rank - 1, rec_rank)
+            independent = independent.copy()
+            independent[last] = False
+            details["equilibrium_stress"] = int(np.count_nonzero(rec_n == network.n_contacts))
     n_out[order_sizes] = rec_n
     r_out[order_sizes] = rec_rank
     return IncrementalRanks(sizes, n_out, r_out, independent, int(peak), int(prime),
-                            time.perf_counter() - t0)
+                            time.perf_counter() - t0, details)
 
 
 def _front_capacity(network: ContactNetwork, ev_type: NDArray, ev_index: NDArray) -> int:

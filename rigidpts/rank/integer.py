@@ -29,6 +29,16 @@ lengths and ``N = 2**J n`` (a column factor); force rows ``-/+ N``, torque rows
 all stress rows scaled alike) (:func:`integer_columns`). Random integer positions, lattice,
 normals and anchors give the generic rank of the same body-bar framework.
 
+**The equilibrium self-stress.** In a region with no boundary (every network contact
+variable, no stress rows: ``b = 0``) the packing's own forces ``f0 > 0`` are a null vector of
+``A``: the overall force scale is free. Ellipse packings jam hypostatic, so this null vector
+exists only because the configuration is an energy minimum, and rounding the geometry to the
+stored floats destroys it (the exact rank comes out full). For a force-balanced ellipse
+packing (:func:`keeps_equilibrium_stress`) the exact methods therefore count it: since
+``f0`` has full support, any column ``c*`` is a combination of the others in the true
+geometry, so ``rank A = rank(A without c*)``, which rounding does not change. Disks and
+spheres jam hyperstatic (their generic null space already holds ``f0``) and are not touched.
+
 Rows come in blocks of ``k`` per constraint grain (``k = d``, or 3 for ellipses; grain
 ``grains[m]`` owns rows ``k m .. k m + k - 1``), then the stress rows in the order of
 :func:`rigidpts.network.stress_components`; entries are listed column by column.
@@ -55,7 +65,13 @@ __all__ = [
     "integer_matrix_from_separations",
     "integer_matrix_from_entries",
     "integer_columns",
+    "keeps_equilibrium_stress",
+    "EQUILIBRIUM_RESIDUAL",
 ]
+
+EQUILIBRIUM_RESIDUAL = 1e-6
+"""A packing whose force-balance residual is at most this is in equilibrium (the
+generator's decision tolerance for a jammed state): its ``f0`` solves ``A f0 = b``."""
 
 IntegerMatrix = tuple[NDArray[np.int64], NDArray[np.int64], list, tuple[int, int]]
 """``(rows, cols, values, shape)``: the nonzero entries, values exact Python ints."""
@@ -351,3 +367,17 @@ def integer_columns(network: ContactNetwork, *, generic_prime: int | None = None
 
 
 _ELLIPSE_COLUMNS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def keeps_equilibrium_stress(network: ContactNetwork) -> bool:
+    """True when the exact methods must count the equilibrium self-stress of a region
+    with no boundary (module docstring): a force-balanced ellipse packing.
+
+    Examples
+    --------
+    >>> from rigidpts.data_ellipse import overlapping_ellipse_packing
+    >>> keeps_equilibrium_stress(ContactNetwork(overlapping_ellipse_packing(40, 6.0, 1)))
+    False
+    """
+    return (network.shape == "ellipse" and network.n_contacts > 0
+            and network.residual <= EQUILIBRIUM_RESIDUAL)

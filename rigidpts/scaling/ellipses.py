@@ -69,9 +69,13 @@ def phase_states(out: str | Path) -> Any:
     if pk is None or null is None:
         raise ValueError(f"{out} has no packing or nullity rows yet")
     keys = ["packing_id", "dphi"]
+    methods = set(null["method"].unique())
+    if not methods <= {"auto", "exact"}:
+        raise ValueError(f"the phase diagram needs exact nullities and R0 (method auto or"
+                         f" exact); this store has {sorted(methods)}")
     whole = null[null["whole"]].groupby(keys).agg(
         dn_whole=("nullity", "max"), dn_nom_whole=("nominal_nullity", "max"),
-        dn_whole_min=("nullity", "min"), L=("size", "max"))
+        dn_whole_min=("nullity", "min"), L=("box_max", "first"))
     if (whole["dn_whole"] != whole["dn_whole_min"]).any():  # every centre sees one system
         raise ValueError("the whole system's nullity differs between centres")
     part = null[~null["whole"]]
@@ -130,8 +134,8 @@ def claim_check(states: Any) -> dict[str, Any]:
 
 def phase_figure(states: Any, path: str | Path) -> Path:
     """Two panels: z against aspect ratio for every state, coloured by what the nullity
-    says (whole-system dn > 0; dn = 0 with a region dn > 0; dn = 0 and R0 = L), the line
-    z = 6 drawn; and R0 / L against z - 6."""
+    says (whole-system dn > 0; whole dn = 0 with a non-wrapping square with dn > 0; whole
+    dn = 0 and R0 set by L), the line z = 6 drawn; and R0 / L against z - 6."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,8 +147,8 @@ def phase_figure(states: Any, path: str | Path) -> Path:
     part = ~pos & ~states["R0_is_L"].astype(bool)
     zero = ~pos & ~part
     jitter = rng.uniform(-0.012, 0.012, len(states))
-    for sel, colour, label in ((zero, "#2a9d8f", "dn = 0 everywhere (R0 = L)"),
-                               (part, "#e9c46a", "whole dn = 0, a square has dn > 0"),
+    for sel, colour, label in ((zero, "#2a9d8f", "whole dn = 0, R0 set by L"),
+                               (part, "#e9c46a", "whole dn = 0, a non-wrapping square dn > 0"),
                                (pos, "#e76f51", "whole-system dn > 0")):
         a.scatter(states["aspect"][sel] + jitter[sel], states["z"][sel], s=9, c=colour,
                   label=f"{label} ({int(sel.sum())})", alpha=0.7, lw=0)
@@ -188,7 +192,8 @@ def phase_markdown(states: Any, name: str = "") -> str:
              f" trajectories, and {check['circle_states']} states of circles (aspect 1, the"
              " disk reference).", "",
              f"- z < 6: {check['states_below_6']} states; whole-system dn = 0 in"
-             f" {check['below_6_dn_zero']}, R0 = L in {check['below_6_R0_is_L']}.",
+             f" {check['below_6_dn_zero']}, R0 set by L (no square that does not wrap"
+             f" around the box has dn > 0) in {check['below_6_R0_is_L']}.",
              f"- z > 6: {check['states_above_6']} states; whole-system dn > 0 in"
              f" {check['above_6_dn_positive']}.",
              f"- exceptions to \"z < 6 implies dn = 0 and R0 = L\": {len(check['exceptions'])}",

@@ -110,3 +110,48 @@ def test_turning_an_ellipse_changes_its_torque_row_rank():
         if len(block) >= 3:
             full += np.linalg.matrix_rank(np.array(block).T) == 3
     assert full > 0
+
+
+@pytest.fixture(scope="module")
+def jammed_ellipses():
+    from rigidpts.generate import generate_trajectory
+
+    traj = generate_trajectory(48, [0.001, 0.1], 2, ellipse_aspect=1.5)
+    return [ContactNetwork(p) for p in traj.packings]
+
+
+def test_equilibrium_self_stress_of_a_region_with_no_boundary(jammed_ellipses):
+    """Every contact variable, no stress rows: f0 is a null vector (the free force scale).
+    The packing is hypostatic, so rounding the geometry loses it; the exact methods count
+    it, and agree with the float SVD, whose last singular vector is f0."""
+    from rigidpts.analysis import RegionAnalysis
+    from rigidpts.errors import RegionError
+    from rigidpts.rank.integer import keeps_equilibrium_stress
+
+    for net in jammed_ellipses:
+        assert keeps_equilibrium_stress(net) and net.z <= 6
+        L = float(net.packing.box.max())
+        system = build_system(net, L - 1e-9, net.packing.box / 2)
+        assert system.n_contacts == net.n_contacts and not system.b.any()
+        values = {m: nullity(system, m).nullity for m in METHODS}
+        assert len(set(values.values())) == 1 and values["exact"] >= 1, values
+        _, sv, vt = np.linalg.svd(system.A.toarray())
+        if values["exact"] == 1:  # hypostatic: the force scale is the only null vector
+            null = vt[-1] * np.sign(vt[-1].sum())
+            np.testing.assert_allclose(null, system.f0 / np.linalg.norm(system.f0), atol=1e-8)
+        assert np.abs(system.A @ system.f0).max() < 1e-9 * system.f0.mean()
+        with pytest.raises(RegionError, match="equilibrium self-stress"):
+            RegionAnalysis(net, L - 1e-9, net.packing.box / 2).region  # noqa: B018
+        # a smaller region has a boundary: no correction, the methods still agree
+        small = build_system(net, 0.6 * L, net.packing.box / 2)
+        assert len({nullity(small, m).nullity for m in METHODS}) == 1
+
+
+def test_no_equilibrium_correction_without_equilibrium_or_for_disks():
+    from rigidpts.rank.integer import keeps_equilibrium_stress
+
+    assert not keeps_equilibrium_stress(
+        ContactNetwork(overlapping_ellipse_packing(60, 7.0, seed=1)))
+    from rigidpts.generate import generate_packing
+
+    assert not keeps_equilibrium_stress(ContactNetwork(generate_packing(40, 0.01, seed=1)))
