@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["phase_states", "phase_table", "claim_check", "phase_figure", "phase_markdown",
-           "write_phase_report", "Z_HYPOSTATIC"]
+__all__ = ["phase_states", "phase_table", "claim_check", "onset_table", "phase_figure",
+           "phase_markdown", "write_phase_report", "Z_HYPOSTATIC"]
 
 Z_HYPOSTATIC = 6.0
 """``2 x 3``: twice the rows per ellipse (two forces and a torque), the isostatic z."""
@@ -132,6 +132,25 @@ def claim_check(states: Any) -> dict[str, Any]:
     }
 
 
+def onset_table(states: Any) -> Any:
+    """Per (aspect, N): the smallest dphi at which some state has whole-system ``dn > 0``,
+    and the smallest at which some square that does not wrap has ``dn > 0``, each with the
+    mean z of its states (NaN where it never happens), and the largest dphi measured."""
+    import pandas as pd
+
+    rows = []
+    for (asp, n), g in states.groupby(["aspect", "n"]):
+        row = {"aspect": asp, "n": n, "dphi_max": float(g["dphi"].max())}
+        for name, hit in (("whole", g["dn_whole"] > 0),
+                          ("square", ~g["R0_is_L"].astype(bool))):
+            d = float(g.loc[hit, "dphi"].min()) if hit.any() else float("nan")
+            row[f"dphi_{name}_dn_positive"] = d
+            row[f"z_{name}_dn_positive"] = (float(g.loc[g["dphi"] == d, "z"].mean())
+                                            if hit.any() else float("nan"))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def phase_figure(states: Any, path: str | Path) -> Path:
     """Two panels: z against aspect ratio for every state, coloured by what the nullity
     says (whole-system dn > 0; whole dn = 0 with a non-wrapping square with dn > 0; whole
@@ -203,6 +222,12 @@ def phase_markdown(states: Any, name: str = "") -> str:
 
         ex = pd.DataFrame(check["exceptions"])
         lines += [_md_table(ex, list(ex.columns)), ""]
+    onset = onset_table(states)
+    lines += ["## Where dn first turns positive", "",
+              "The smallest dphi at which some state has whole-system dn > 0, and at which"
+              " some square that does not wrap around the box has dn > 0 (nan: never up to"
+              " dphi_max), with the mean z of the states at that dphi.", "",
+              _md_table(onset, list(onset.columns)), ""]
     lines += ["## Per aspect ratio, N and dphi", "",
               _md_table(table, ["aspect", "n", "dphi", "packings", "z", "z_min", "z_max",
                                 "frac_z_above_6", "frac_dn_positive", "dn_whole_max",
@@ -222,10 +247,11 @@ def write_phase_report(out: str | Path, outdir: str | Path) -> list[Path]:
     states = phase_states(out)
     name = load_study(out).name
     paths = [outdir / "report.md", outdir / "phase.json", outdir / "states.csv",
-             outdir / "phase_table.csv"]
+             outdir / "phase_table.csv", outdir / "onset.csv"]
     paths[0].write_text(phase_markdown(states, name))
     paths[1].write_text(json.dumps(claim_check(states), indent=1) + "\n")
     states.to_csv(paths[2], index=False)
     phase_table(states).to_csv(paths[3], index=False)
+    onset_table(states).to_csv(paths[4], index=False)
     paths.append(phase_figure(states, outdir / "phase_diagram.png"))
     return paths

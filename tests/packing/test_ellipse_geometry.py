@@ -148,3 +148,20 @@ def test_single_ellipse_touched_at_a_known_point(t):
         assert lever_i[0] == pytest.approx(P[0] * nrm[1] - P[1] * nrm[0], abs=tol)
         assert lever_i[0] == pytest.approx(analytic, abs=tol)
         assert abs(lever_j[0]) < tol  # the disk's normal passes through its centre
+
+
+def test_generator_kernel_and_contact_network_agree():
+    """The numba kernel of the generator and the NumPy reference of ContactNetwork are two
+    implementations of the same contacts, forces, normals and lever arms."""
+    from rigidpts.generate.ellipse import ellipse_network, minimize_ellipses
+    from rigidpts.generate.starts import random_packing
+
+    p = minimize_ellipses(random_packing(48, 0.93, seed=7, ellipse_aspect=1.7)).packing
+    fast, ref = ellipse_network(p), ContactNetwork(p)
+    assert np.array_equal(fast.i, ref.i) and np.array_equal(fast.j, ref.j)
+    assert np.array_equal(fast.rattler, ref.rattler)
+    np.testing.assert_allclose(fast.force, ref.force, rtol=1e-10)
+    np.testing.assert_allclose(fast.normal, ref.normal, atol=1e-12)
+    np.testing.assert_allclose(fast.arm_i, ref.lever_arms[:, 0], atol=1e-12)
+    np.testing.assert_allclose(fast.arm_j, ref.lever_arms[:, 1], atol=1e-12)
+    assert abs(fast.residual - ref.residual) < 1e-11 and ref.residual < 1e-10
