@@ -12,6 +12,21 @@ specialisation: the loops ``for a in range(d)`` unroll, and a 2D run is as fast 
 former two-component code. Every per-axis sum starts from ``0.0`` and adds the axes in
 order, so a 2D run also rounds exactly as that code did (``0.0 + x*x + y*y`` equals
 ``x*x + y*y`` bit for bit).
+
+Two force kernels. :func:`_forces` is the serial reference: one loop over the half Verlet
+list (pairs ``i < j``), scattering ``+/-`` pair forces into one array. Disks always use it,
+so 2D minimisations are bit-identical to every committed 2D result.
+:func:`_forces_parallel` (``parallel=True``) cuts the pair list into ``T`` contiguous
+chunks, accumulates each chunk into its own buffer ``buf[c]`` of shape (N, d) in a
+``prange`` over the chunks, then adds the buffers in the fixed order ``buf[0] + buf[1] +
+...`` and the per-chunk energy, force sum and contact count likewise. The chunk boundaries
+depend only on the pair count and ``T``, so the result is deterministic for a given ``T``
+(whatever the thread scheduling), and equals :func:`_forces` bit for bit when ``T = 1``;
+for ``T > 1`` it differs from it by round-off only (summation order). :func:`_fire` takes
+the number of chunks (``chunks=0``: the serial kernel, the default); which runs use which
+is decided in :func:`rigidpts.generate.fire._fire_chunks` (spheres, ``N >= 512``,
+``T = numba.get_num_threads()``), so 3D minimisations are reproducible for a fixed
+``NUMBA_NUM_THREADS`` but not bit-identical to the serial kernel.
 """
 
 from __future__ import annotations
@@ -19,7 +34,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = ["box_tuple"]
 
@@ -178,6 +193,88 @@ def _forces(pos, radii, box, k, pi, pj, po, out):
 
 
 @njit(cache=True)
+def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
+    """:func:`_forces` over the pairs ``lo <= p < hi``, adding into ``out`` (not zeroed).
+
+    The same arithmetic, line for line, as :func:`_forces` (the tests check that one chunk
+    reproduces it bit for bit).
+    """
+    d = len(box)
+    energy = 0.0
+    fsum = 0.0
+    nc = 0
+    for p in range(lo, hi):
+        i = pi[p]
+        j = pj[p]
+        r2 = 0.0
+        for a in range(d):
+            va = (pos[j, a] + po[p, a]) - pos[i, a]
+            r2 += va * va
+        s = radii[i] + radii[j]
+        if r2 >= s * s:
+            continue
+        r = math.sqrt(r2)
+        dd = 1.0 - r / s
+        f = (k / s) * dd
+        energy += 0.5 * k * dd * dd
+        fsum += f
+        nc += 1
+        w = f / r
+        for a in range(d):
+            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+            out[j, a] += pa
+            out[i, a] -= pa
+    return energy, fsum, nc
+
+
+@njit(cache=True, parallel=True)
+def _forces_parallel(pos, radii, box, k, pi, pj, po, out, buf):
+    """:func:`_forces` in ``T = buf.shape[0]`` chunks, run in parallel over numba's
+    threads (T of them in :func:`_fire`); ``buf`` (T, N, d) is scratch.
+
+    Chunk ``c`` takes the pairs ``[m c / T, m (c + 1) / T)`` of the list (m pairs) and
+    accumulates into ``buf[c]``; then ``out = buf[0] + buf[1] + ...`` and the energy, force
+    sum and contact count are summed over the chunks in the same order. Deterministic for
+    a given ``T``; equal to :func:`_forces` up to summation order (bit for bit if T = 1).
+    Only the chunk loop runs in parallel (one parallel region per call); the reduction is
+    a serial O(T N d) pass.
+    """
+    t = buf.shape[0]
+    if t == 0:  # no chunks: the serial kernel
+        return _forces(pos, radii, box, k, pi, pj, po, out)
+    d = len(box)
+    m = pi.shape[0]
+    part_e = np.empty(t, np.float64)
+    part_f = np.empty(t, np.float64)
+    part_n = np.empty(t, np.int64)
+    for c in prange(t):
+        lo = (m * c) // t
+        hi = (m * (c + 1)) // t
+        b = buf[c]
+        for i in range(b.shape[0]):
+            for a in range(d):
+                b[i, a] = 0.0
+        e, f, n_c = _forces_range(pos, radii, box, k, pi, pj, po, b, lo, hi)
+        part_e[c] = e
+        part_f[c] = f
+        part_n[c] = n_c
+    for i in range(out.shape[0]):
+        for a in range(d):
+            acc = buf[0, i, a]
+            for c in range(1, t):
+                acc += buf[c, i, a]
+            out[i, a] = acc
+    energy = part_e[0]
+    fsum = part_f[0]
+    nc = part_n[0]
+    for c in range(1, t):
+        energy += part_e[c]
+        fsum += part_f[c]
+        nc += part_n[c]
+    return energy, fsum, nc
+
+
+@njit(cache=True)
 def _dot_row(x, y, i, d):
     """``x[i] . y[i]`` over ``d`` axes, summed from 0.0 (the rounding of ``ax bx + ay by``)."""
     s = 0.0
@@ -225,11 +322,36 @@ def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
 
 
 @njit(cache=True)
+def _eval_parallel(pos, radii, box, k, pi, pj, po, frc, mobile, buf):
+    """:func:`_eval` with :func:`_forces_parallel` (``buf``: its (T, N, d) scratch)."""
+    energy, fsum, nc = _forces_parallel(pos, radii, box, k, pi, pj, po, frc, buf)
+    for i in range(pos.shape[0]):
+        if not mobile[i]:
+            for a in range(len(box)):
+                frc[i, a] = 0.0
+    if nc == 0:
+        return energy, 0.0, 0.0
+    mean_f = fsum / nc
+    return energy, _max_norm(frc, box) / mean_f, mean_f
+
+
+@njit(cache=True)
+def _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf):
+    """:func:`_eval` if ``buf`` has no chunks (the serial reference), else
+    :func:`_eval_parallel` over ``buf.shape[0]`` chunks."""
+    if buf.shape[0] == 0:
+        return _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
+    return _eval_parallel(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
+
+
+@njit(cache=True)
 def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, skin,
-          patience, energy_floor, floor_abs, best):
+          patience, energy_floor, floor_abs, best, chunks=0):
     """FIRE 2.0 from rest; ``pos`` is the state, ``best`` receives the lowest-residual one.
 
-    Only grains with ``mobile`` set move. Returns (status, steps, best residual).
+    Only grains with ``mobile`` set move. ``chunks = 0`` evaluates the forces with the
+    serial :func:`_forces`, ``chunks = T >= 1`` with :func:`_forces_parallel` over T chunks
+    (the vector updates stay serial either way). Returns (status, steps, best residual).
     """
     f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
     dt_min = 0.02 * dt_max
@@ -238,9 +360,10 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
     vel = np.zeros_like(pos)
     frc = np.zeros_like(pos)
     disp = np.zeros_like(pos)
+    buf = np.empty((max(chunks, 0), n, d), np.float64)  # no chunks: the serial kernel
     _wrap_inplace(pos, box)
     pi, pj, po = _neighbor_list(pos, radii, box, skin)
-    energy, res, mean_f = _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
+    energy, res, mean_f = _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
     best[:, :] = pos
     if mean_f == 0.0 or energy <= energy_floor * n:
         return _ZERO_ENERGY, 0, 0.0
@@ -295,7 +418,7 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
             _wrap_inplace(pos, box)  # between rebuilds the list's image offsets stay valid
             pi, pj, po = _neighbor_list(pos, radii, box, skin)
             disp[:, :] = 0.0
-        energy, res, mean_f = _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
+        energy, res, mean_f = _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
         if mean_f == 0.0 or energy <= energy_floor * n:
             best[:, :] = pos
             return _ZERO_ENERGY, step, 0.0

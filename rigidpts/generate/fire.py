@@ -21,6 +21,21 @@ FIRE converges only linearly, and close to jamming the softest modes make it slo
 residual is small (``newton_switch``) the contact network no longer changes and a few
 Newton steps ``H dx = F`` on the non-rattlers (sparse LU, one grain pinned to remove the
 translations) bring the residual to the float64 floor; see ``docs/generation.md``.
+
+Threads: sphere packings with ``N >= 512`` (:data:`_PARALLEL_MIN_N`) evaluate the forces of
+their FIRE loops (the main rounds and the rattler relaxation) on
+``T = numba.get_num_threads()`` threads (:func:`_fire_chunks`,
+:func:`rigidpts.generate._fire_kernels._forces_parallel`); everything else, disks always,
+runs the serial kernel. The threaded forces add the same pair terms in another order, so
+a 3D minimisation is reproducible bit for bit for a fixed ``NUMBA_NUM_THREADS`` but differs
+from the serial one by round-off (which FIRE can amplify into a slightly different path to
+the same minimum). With ``NUMBA_NUM_THREADS=1`` (as in the study's worker processes) it is
+the serial kernel. :func:`energy_and_forces` and the Newton polish stay serial: they run a
+handful of times per minimisation, not once per FIRE step. The threads meet once per FIRE
+step, so they need cores of their own: with both cores busy elsewhere, numba's OpenMP layer
+(GNU libgomp, spin-waiting by default) was measured at ~7 ms per parallel region against
+~4 us with ``OMP_WAIT_POLICY=passive`` and ~25 us with ``NUMBA_THREADING_LAYER=workqueue``.
+On a shared machine run with ``NUMBA_NUM_THREADS=1`` (or one of those settings).
 """
 
 from __future__ import annotations
@@ -29,6 +44,7 @@ import time
 import warnings
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -48,6 +64,28 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
+
+
+# Smallest sphere packing whose FIRE forces run threaded. One FIRE step of a 3D packing
+# costs about 0.09 us per grain on the serial kernel (375 us at N = 4096), so at N = 512 the
+# force loop is ~45 us, well above the cost of a parallel region (a few us) and of the
+# serial chunk reduction (~1 us); below that the gain shrinks to nothing. Chosen, not yet
+# measured on idle cores: benchmarks/bench_fire_parallel.py --n 512 checks it. Tests set
+# it to 0 to force the threaded path on small systems (or very large to disable it).
+_PARALLEL_MIN_N = 512
+
+
+def _fire_chunks(packing: Packing) -> int:
+    """Chunks (threads) of the FIRE force kernel for ``packing``: 0 means serial.
+
+    Disks never thread (their results stay bit-identical); spheres do from
+    :data:`_PARALLEL_MIN_N` grains, with ``T = numba.get_num_threads()`` chunks, unless
+    that is 1.
+    """
+    if packing.dim != 3 or packing.n < _PARALLEL_MIN_N:
+        return 0
+    t = numba.get_num_threads()
+    return t if t > 1 else 0
 
 
 def _safe_skin(packing: Packing, skin: float) -> float:
@@ -315,13 +353,14 @@ def minimize(
     floor_abs = _floor_force(packing)
     skin = _safe_skin(packing, skin)
     everyone = np.ones(packing.n, dtype=np.bool_)
+    chunks = _fire_chunks(packing)
     current = packing
     steps, newton_steps, code = 0, 0, _MAX_STEPS
     switch = max(tol, newton_switch) if newton else tol
     while steps < max_steps:
         code, taken, _ = _fire(pos, radii, box, k, everyone, switch, max_steps - steps,
                                dt_max, alpha0, n_delay, skin, patience, energy_floor,
-                               floor_abs, best)
+                               floor_abs, best, chunks)
         steps += taken
         current = packing.with_positions(best)
         if code == _ZERO_ENERGY:
@@ -386,7 +425,8 @@ def _relax_rattlers(packing: Packing, tol: float, budget: int, dt_max: float, al
     mobile = np.ascontiguousarray(net.rattler)
     _, taken, _ = _fire(pos, packing.radii, box_tuple(packing.box), packing.k, mobile, tol,
                         min(budget, 20_000),
-                        dt_max, alpha0, n_delay, skin, 1_000, 0.0, floor_abs, best)
+                        dt_max, alpha0, n_delay, skin, 1_000, 0.0, floor_abs, best,
+                        _fire_chunks(packing))
     relaxed = packing.with_positions(best)
     still = ContactNetwork.from_packing(relaxed)
     # Keep the relaxed state only if it leaves the network alone.

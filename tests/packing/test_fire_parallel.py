@@ -1,0 +1,209 @@
+"""The threaded 3D force kernel against the serial one, and the minimiser's choice of them.
+
+:func:`rigidpts.generate._fire_kernels._forces_parallel` splits the half Verlet list into T
+contiguous chunks with one force buffer each and adds the buffers in a fixed order: the
+result depends on T, never on the thread schedule, and differs from the serial
+:func:`~rigidpts.generate._fire_kernels._forces` by round-off only (bit for bit at T = 1).
+
+The minimisations below force the threaded kernel (``chunks = 2``) on small systems but
+run it on one numba thread: the chunks, hence the bits, are the same on any number of
+threads (checked on two threads over a short run), and on a machine whose cores are busy
+every parallel region can cost a scheduler time slice, far too slow for a test.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+import rigidpts.generate.fire as fire
+from rigidpts.generate._fire_kernels import (
+    _fire,
+    _forces,
+    _forces_parallel,
+    _neighbor_list,
+    box_tuple,
+)
+from rigidpts.generate.starts import random_packing
+from rigidpts.network import ContactNetwork
+from rigidpts.packing.model import Packing
+
+
+@pytest.fixture
+def one_thread():
+    """Run the threaded kernel on one numba thread (same chunks, same bits)."""
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(old)
+
+
+def _system(n: int, seed: int, phi: float = 0.72):
+    p = random_packing(n, phi, seed, dim=3)
+    pos = np.ascontiguousarray(p.positions)
+    box = box_tuple(p.box)
+    pi, pj, po = _neighbor_list(pos, p.radii, box, fire._safe_skin(p, 0.3))
+    return p, pos, box, pi, pj, po
+
+
+def _serial(p, pos, box, pi, pj, po):
+    out = np.zeros_like(pos)
+    e, f, nc = _forces(pos, p.radii, box, p.k, pi, pj, po, out)
+    return e, f, nc, out
+
+
+def _threaded(p, pos, box, pi, pj, po, t):
+    out = np.full_like(pos, np.nan)  # every entry must be written
+    buf = np.full((t, *pos.shape), np.nan)  # scratch: zeroed by the kernel
+    e, f, nc = _forces_parallel(pos, p.radii, box, p.k, pi, pj, po, out, buf)
+    return e, f, nc, out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("t", [2, 3, 4, 7])
+def test_parallel_forces_match_serial(seed, t):
+    p, pos, box, pi, pj, po = _system(256, seed)
+    e0, f0, n0, out0 = _serial(p, pos, box, pi, pj, po)
+    e1, f1, n1, out1 = _threaded(p, pos, box, pi, pj, po, t)
+    assert n0 > 500 and n1 == n0  # an overlapping start: many contacts
+    assert e1 == pytest.approx(e0, rel=1e-14, abs=0)
+    assert f1 == pytest.approx(f0, rel=1e-14, abs=0)
+    scale = np.abs(out0).max()
+    assert np.abs(out1 - out0).max() <= 1e-15 * scale
+    assert np.abs(out1.sum(axis=0)).max() <= 1e-13 * scale  # still Newton's third law
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_one_chunk_is_the_serial_kernel_bit_for_bit(seed):
+    p, pos, box, pi, pj, po = _system(256, seed)
+    e0, f0, n0, out0 = _serial(p, pos, box, pi, pj, po)
+    e1, f1, n1, out1 = _threaded(p, pos, box, pi, pj, po, 1)
+    assert (e1, f1, n1) == (e0, f0, n0)
+    np.testing.assert_array_equal(out1, out0)
+
+
+def test_more_chunks_than_pairs_and_empty_list():
+    p, pos, box, pi, pj, po = _system(64, 4)
+    few = slice(0, 3)
+    ref = _serial(p, pos, box, pi[few], pj[few], po[few])
+    got = _threaded(p, pos, box, pi[few], pj[few], po[few], 8)  # five empty chunks
+    assert got[2] == ref[2] and got[0] == pytest.approx(ref[0], rel=1e-15, abs=0)
+    np.testing.assert_allclose(got[3], ref[3], rtol=0, atol=1e-15 * np.abs(ref[3]).max())
+    e, f, nc, out = _threaded(p, pos, box, pi[:0], pj[:0], po[:0], 2)
+    assert (e, f, nc) == (0.0, 0.0, 0) and not out.any()
+
+
+@pytest.mark.parametrize("t", [2, 3])
+def test_parallel_forces_are_deterministic(t):
+    p, pos, box, pi, pj, po = _system(256, 5)
+    first = _threaded(p, pos, box, pi, pj, po, t)
+    for _ in range(5):
+        again = _threaded(p, pos, box, pi, pj, po, t)
+        assert again[:3] == first[:3]
+        np.testing.assert_array_equal(again[3], first[3])
+
+
+def _run_fire(p: Packing, chunks: int, tol: float = 1e-8, max_steps: int = 1_000_000):
+    pos = np.array(p.positions, order="C")
+    best = np.empty_like(pos)
+    code, steps, res = _fire(pos, p.radii, box_tuple(p.box), p.k, np.ones(p.n, np.bool_), tol,
+                             max_steps, 0.4, 0.25, 20, fire._safe_skin(p, 0.3), 20_000, 1e-30,
+                             fire._floor_force(p), best, chunks)
+    return code, steps, res, best
+
+
+def test_fire_threads_do_not_change_the_bits():
+    """The same chunks on 1 and on all numba threads: identical FIRE trajectories."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread")
+    p = random_packing(128, 0.72, 6, dim=3)
+    runs = []
+    old = numba.get_num_threads()
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            runs.append(_run_fire(p, 2, max_steps=40))  # short: cheap even on busy cores
+    finally:
+        numba.set_num_threads(old)
+    (c0, s0, r0, b0), (c1, s1, r1, b1) = runs
+    assert (c0, s0, r0) == (c1, s1, r1) and s0 == 40
+    np.testing.assert_array_equal(b0, b1)
+
+
+def test_fire_one_chunk_is_the_serial_loop(one_thread):
+    p = random_packing(96, 0.72, 7, dim=3)
+    c0, s0, r0, b0 = _run_fire(p, 0)
+    c1, s1, r1, b1 = _run_fire(p, 1)
+    assert (c0, s0, r0) == (c1, s1, r1) and c0 == fire._CONVERGED
+    np.testing.assert_array_equal(b0, b1)
+
+
+def _force_chunks(monkeypatch, chunks: int) -> None:
+    monkeypatch.setattr(fire, "_fire_chunks", lambda q: chunks if q.dim == 3 else 0)
+
+
+def _minimize(monkeypatch, p: Packing, chunks: int, **kw):
+    _force_chunks(monkeypatch, chunks)
+    return fire.minimize(p, **kw)
+
+
+@pytest.mark.parametrize("n, seed", [(64, 0), (128, 2), (200, 3)])
+def test_3d_minimize_threaded_matches_serial(monkeypatch, one_thread, n, seed):
+    p = random_packing(n, 0.72, seed, dim=3)
+    ser = _minimize(monkeypatch, p, 0)
+    par = _minimize(monkeypatch, p, 2)
+    assert ser.status == par.status == "converged"
+    assert par.residual <= 1e-12 and ser.residual <= 1e-12
+    assert par.energy == pytest.approx(ser.energy, rel=1e-10, abs=0)
+    a, b = ContactNetwork.from_packing(ser.packing), ContactNetwork.from_packing(par.packing)
+    np.testing.assert_array_equal(a.i, b.i)
+    np.testing.assert_array_equal(a.j, b.j)
+    np.testing.assert_array_equal(a.rattler, b.rattler)
+    np.testing.assert_allclose(par.packing.positions, ser.packing.positions, rtol=0, atol=1e-8)
+
+
+def test_3d_minimize_threaded_is_reproducible(monkeypatch, one_thread):
+    p = random_packing(128, 0.72, 8, dim=3)
+    r1 = _minimize(monkeypatch, p, 2)
+    r2 = _minimize(monkeypatch, p, 2)
+    assert (r1.steps, r1.residual, r1.energy) == (r2.steps, r2.residual, r2.energy)
+    np.testing.assert_array_equal(r1.packing.positions, r2.packing.positions)
+
+
+def test_2d_minimize_is_the_serial_kernel_bit_for_bit(monkeypatch):
+    """Disks never thread, whatever the threshold; minimize is the serial FIRE loop."""
+    monkeypatch.setattr(fire, "_PARALLEL_MIN_N", 0)
+    a = random_packing(64, 0.95, seed=9)
+    assert fire._fire_chunks(a) == 0
+    r = fire.minimize(a, tol=1e-8, newton=False)
+    code, _, _, best = _run_fire(a, 0)  # the kernel's serial path, chunks given explicitly
+    assert r.status == "converged" and code == fire._CONVERGED
+    net = ContactNetwork.from_packing(r.packing)
+    assert net.n_all_contacts == net.n_contacts  # no rattlers: FIRE alone made the state
+    np.testing.assert_array_equal(r.packing.positions, Packing(best, a.radii, a.box).positions)
+    # The full minimisation (Newton, rattlers) with threading allowed and disabled.
+    b = random_packing(128, 0.9, seed=3)
+    full = fire.minimize(b)
+    monkeypatch.setattr(fire, "_PARALLEL_MIN_N", 10**9)
+    off = fire.minimize(b)
+    assert (full.steps, full.residual, full.energy) == (off.steps, off.residual, off.energy)
+    np.testing.assert_array_equal(full.packing.positions, off.packing.positions)
+
+
+def test_chunk_choice(monkeypatch):
+    disks = random_packing(600, 0.9, 1)
+    small = random_packing(64, 0.72, 1, dim=3)
+    big = random_packing(fire._PARALLEL_MIN_N, 0.72, 1, dim=3)
+    threads = numba.get_num_threads()
+    assert fire._fire_chunks(disks) == 0
+    assert fire._fire_chunks(small) == 0
+    assert fire._fire_chunks(big) == (threads if threads > 1 else 0)
+    monkeypatch.setattr(fire, "_PARALLEL_MIN_N", 0)
+    assert fire._fire_chunks(small) == (threads if threads > 1 else 0)
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        assert fire._fire_chunks(big) == 0  # one thread: the serial kernel
+    finally:
+        numba.set_num_threads(old)
