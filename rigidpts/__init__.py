@@ -35,9 +35,16 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+# The threaded 3D FIRE kernel meets its threads once per step. GNU OpenMP's default
+# spin-waiting costs ~7 ms per meeting when another process holds a core (against ~4 us
+# passive), so waiting threads sleep unless the user chose otherwise. It must be set before
+# numba starts its OpenMP pool, i.e. before any kernel runs: hence here.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 # name -> the public module it lives in
 _HOMES: dict[str, str] = {

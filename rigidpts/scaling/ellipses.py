@@ -40,6 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from rigidpts.rank.integer import EQUILIBRIUM_RESIDUAL
+
 __all__ = ["phase_states", "phase_table", "claim_check", "onset_table", "phase_figure",
            "phase_markdown", "write_phase_report", "Z_HYPOSTATIC"]
 
@@ -111,7 +113,9 @@ def phase_table(states: Any) -> Any:
 def claim_check(states: Any) -> dict[str, Any]:
     """Counts for "``z < 6`` implies whole-system ``dn = 0`` and ``R0 = L``" over the
     ellipse states (aspect ratio > 1), and every one with ``z < 6`` that contradicts it (a
-    list of dicts). ``circle_states`` counts the aspect-1 reference states left out."""
+    list of dicts). ``circle_states`` counts the aspect-1 reference states left out;
+    ``whole_dn_is_count`` the states whose whole-system nullity is the counting value
+    ``max(0, n - 3N' - 1)`` (3 rows per grain and 3 stress rows, less the 2 translations)."""
     circles = states["aspect"] == 1.0
     states = states[~circles]
     below = states[states["z"] < Z_HYPOSTATIC]
@@ -121,12 +125,19 @@ def claim_check(states: Any) -> dict[str, Any]:
         "circle_states": int(circles.sum()),
         "states": int(len(states)),
         "packings": int(states["packing_id"].nunique()) if "packing_id" in states else None,
+        # not force-balanced to 1e-6 (e.g. out of FIRE steps): kept, counted here
+        "not_balanced": int((states["residual"] > EQUILIBRIUM_RESIDUAL).sum()),
         "states_below_6": int(len(below)),
         "below_6_dn_zero": int((below["dn_whole"] == 0).sum()),
         "below_6_R0_is_L": int(below["R0_is_L"].astype(bool).sum()),
+        "states_at_6": int((states["z"] == Z_HYPOSTATIC).sum()),
+        "at_6_dn_zero": int(((states["z"] == Z_HYPOSTATIC) & (states["dn_whole"] == 0)).sum()),
         "states_above_6": int((states["z"] > Z_HYPOSTATIC).sum()),
         "above_6_dn_positive": int(((states["z"] > Z_HYPOSTATIC)
                                     & (states["dn_whole"] > 0)).sum()),
+        # the whole system's counting value: n - 3N' - 3 stress rows + 2 translations
+        "whole_dn_is_count": int((states["dn_whole"]
+                                  == np.maximum(0, states["dn_nom_whole"] + 2)).sum()),
         "exceptions": [{k: (v.item() if hasattr(v, "item") else v) for k, v in r.items()}
                        for r in bad[cols].to_dict("records")],
     }
@@ -213,8 +224,14 @@ def phase_markdown(states: Any, name: str = "") -> str:
              f"- z < 6: {check['states_below_6']} states; whole-system dn = 0 in"
              f" {check['below_6_dn_zero']}, R0 set by L (no square that does not wrap"
              f" around the box has dn > 0) in {check['below_6_R0_is_L']}.",
+             f"- z = 6 exactly: {check['states_at_6']} states; whole-system dn = 0 in"
+             f" {check['at_6_dn_zero']}.",
              f"- z > 6: {check['states_above_6']} states; whole-system dn > 0 in"
              f" {check['above_6_dn_positive']}.",
+             f"- whole-system dn equals the count max(0, n - 3N' - 1) in"
+             f" {check['whole_dn_is_count']} of {check['states']} states.",
+             f"- states not force-balanced to {EQUILIBRIUM_RESIDUAL:g} (kept, exact ranks of"
+             f" their stored geometry): {check['not_balanced']}.",
              f"- exceptions to \"z < 6 implies dn = 0 and R0 = L\": {len(check['exceptions'])}",
              ""]
     if check["exceptions"]:
