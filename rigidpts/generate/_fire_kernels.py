@@ -163,42 +163,15 @@ def _neighbor_list(pos, radii, box, skin):
 @njit(cache=True)
 def _forces(pos, radii, box, k, pi, pj, po, out):
     """Fill ``out`` with -dU/dx; return (energy, sum of contact forces, contacts)."""
-    d = len(box)
     out[:] = 0.0
-    energy = 0.0
-    fsum = 0.0
-    nc = 0
-    for p in range(pi.shape[0]):
-        i = pi[p]
-        j = pj[p]
-        r2 = 0.0
-        for a in range(d):
-            va = (pos[j, a] + po[p, a]) - pos[i, a]
-            r2 += va * va
-        s = radii[i] + radii[j]
-        if r2 >= s * s:
-            continue
-        r = math.sqrt(r2)
-        dd = 1.0 - r / s
-        f = (k / s) * dd
-        energy += 0.5 * k * dd * dd
-        fsum += f
-        nc += 1
-        w = f / r  # same rounding as reference.grain_forces: (f / r) * vec
-        for a in range(d):
-            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
-            out[j, a] += pa
-            out[i, a] -= pa
-    return energy, fsum, nc
+    return _forces_range(pos, radii, box, k, pi, pj, po, out, 0, pi.shape[0])
 
 
 @njit(cache=True)
 def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
-    """:func:`_forces` over the pairs ``lo <= p < hi``, adding into ``out`` (not zeroed).
-
-    The same arithmetic, line for line, as :func:`_forces` (the tests check that one chunk
-    reproduces it bit for bit).
-    """
+    """The pair forces of the pairs ``lo <= p < hi``, added into ``out`` (not zeroed);
+    returns (energy, sum of contact forces, contacts). :func:`_forces` is the whole list,
+    :func:`_forces_parallel` one chunk per thread."""
     d = len(box)
     energy = 0.0
     fsum = 0.0
@@ -219,7 +192,7 @@ def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
         energy += 0.5 * k * dd * dd
         fsum += f
         nc += 1
-        w = f / r
+        w = f / r  # same rounding as reference.grain_forces: (f / r) * vec
         for a in range(d):
             pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
             out[j, a] += pa
