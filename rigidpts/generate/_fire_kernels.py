@@ -281,10 +281,9 @@ def _wrap_inplace(pos, box):
 
 
 @njit(cache=True)
-def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
-    """Forces with the immobile grains' zeroed; returns (energy, residual, mean force)."""
-    energy, fsum, nc = _forces(pos, radii, box, k, pi, pj, po, frc)
-    for i in range(pos.shape[0]):
+def _pinned_residual(frc, mobile, box, energy, fsum, nc):
+    """Zero the immobile grains' forces; returns (energy, residual, mean force)."""
+    for i in range(frc.shape[0]):
         if not mobile[i]:
             for a in range(len(box)):
                 frc[i, a] = 0.0
@@ -295,17 +294,17 @@ def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
 
 
 @njit(cache=True)
+def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
+    """Forces with the immobile grains' zeroed; returns (energy, residual, mean force)."""
+    energy, fsum, nc = _forces(pos, radii, box, k, pi, pj, po, frc)
+    return _pinned_residual(frc, mobile, box, energy, fsum, nc)
+
+
+@njit(cache=True)
 def _eval_parallel(pos, radii, box, k, pi, pj, po, frc, mobile, buf):
     """:func:`_eval` with :func:`_forces_parallel` (``buf``: its (T, N, d) scratch)."""
     energy, fsum, nc = _forces_parallel(pos, radii, box, k, pi, pj, po, frc, buf)
-    for i in range(pos.shape[0]):
-        if not mobile[i]:
-            for a in range(len(box)):
-                frc[i, a] = 0.0
-    if nc == 0:
-        return energy, 0.0, 0.0
-    mean_f = fsum / nc
-    return energy, _max_norm(frc, box) / mean_f, mean_f
+    return _pinned_residual(frc, mobile, box, energy, fsum, nc)
 
 
 @njit(cache=True)
