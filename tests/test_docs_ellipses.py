@@ -9,21 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from ._docs import same_line
+
 DOC = Path(__file__).resolve().parents[1] / "docs" / "ellipses.md"
-
-
-def _tokens(line: str) -> list[str]:
-    return re.findall(r"[-+]?\d[\d.e+-]*|[A-Za-z_]+", line)
-
-
-def _same(a: str, b: str) -> bool:
-    try:
-        x, y = float(a), float(b)
-    except ValueError:
-        return a == b
-    if abs(x) < 1e-9 and abs(y) < 1e-9:  # residuals: at the round-off floor, not a value
-        return True
-    return x == y if x.is_integer() and y.is_integer() else abs(x - y) <= 0.02 * abs(y)
 
 
 def test_worked_example_prints_what_the_page_says():
@@ -36,9 +24,8 @@ def test_worked_example_prints_what_the_page_says():
     printed = out.getvalue().splitlines()
     assert len(printed) == len(expected), printed
     for got, want in zip(printed, expected, strict=True):
-        g, w = _tokens(got), _tokens(want)
-        assert len(g) == len(w) and all(_same(a, b) for a, b in zip(g, w, strict=True)), \
-            (got, want)
+        # residuals below 1e-9 are at the round-off floor, not a value
+        assert same_line(got, want, rel=0.02, floor=1e-9), (got, want)
 
 
 @pytest.mark.parametrize("section", ["## Definitions", "## Exact cases", "## Generation",

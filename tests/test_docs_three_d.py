@@ -9,20 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from ._docs import same_line
+
 DOC = Path(__file__).resolve().parents[1] / "docs" / "three-d.md"
-
-
-def _tokens(line: str) -> list[str]:
-    return re.findall(r"[-+]?\d[\d.e+-]*|[A-Za-z_]+", line)
-
-
-def _same(a: str, b: str) -> bool:
-    try:
-        x, y = float(a), float(b)
-    except ValueError:
-        return a == b
-    # integers (counts, sizes) exactly; floats (phi, P, R0) to the digits the page prints
-    return x == y if x.is_integer() and y.is_integer() else abs(x - y) <= 0.002 * abs(y)
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +31,8 @@ def test_worked_example_prints_what_the_page_says(worked_example):
     got_lines, want_lines, _, _ = worked_example
     assert len(got_lines) == len(want_lines), got_lines
     for got, want in zip(got_lines, want_lines, strict=True):
-        g, w = _tokens(got), _tokens(want)
-        assert len(g) == len(w) and all(_same(a, b) for a, b in zip(g, w, strict=True)), \
-            (got, want)
+        # counts and sizes exactly; phi, P and R0 to the digits the page prints
+        assert same_line(got, want, rel=0.002), (got, want)
 
 
 def test_sweep_table_is_the_sweep(worked_example):
