@@ -361,6 +361,9 @@ def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path,
             and line.split()[0][0].isdigit()]
     assert rows and all(r[col] == "no" for r in rows)
     assert figure.stat().st_size > 0 and "R0 + 2" in text
+    # the picture's path is said in full, wherever the command was run from
+    written = next(line for line in text.splitlines() if "cluster picture" in line)
+    assert written.endswith(f"written to {figure.resolve()}"), written
     assert titles and "{" not in titles[0] and "R0 + 2" in titles[0]
 
 

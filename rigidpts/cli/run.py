@@ -14,6 +14,7 @@ Every argument, and both output paths, are checked before the packing is generat
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -155,7 +156,7 @@ def _clusters(network, sizes, center, sweep, figure: str) -> None:
         fig.savefig(figure, dpi=120, bbox_inches="tight")
     finally:
         plt.close(fig)
-    print(f"cluster picture at R = {size:g} = {how} written to {figure}")
+    print(f"cluster picture at R = {size:g} = {how} written to {os.path.abspath(figure)}")
 
 
 def _correlation(network, sizes, center, sweep, seconds: float, seed: int) -> None:
