@@ -2,28 +2,48 @@
 against, how states are averaged, which points are left out, and the window of ``mu``.
 
 Every fit of :mod:`rigidpts.scaling.report` takes a :class:`Choices`. ``BASELINE`` is
-rigidpts' default and ``PAPER_CHOICES`` the combination the paper describes (Mailman &
-Chakraborty, "Deviation from the Mean-Field Exponent"):
+rigidpts' default and ``PAPER_CHOICES`` what the paper's text says it did (Mailman &
+Chakraborty, "Deviation from the Mean-Field Exponent": "A linear fit of ln<R0>_g as
+function of ln<P>_g establishes an exponent of nu = 0.461 +- 0.012 [...] The lowest
+overcompression, dphi = 0.001, is left out of the fit because nearly all of the
+geometries have R0 = L. The inclusion of dphi = 0.001 changes the exponent to
+nu = 0.45 +- 0.015"):
 
 ========================  ==========================  ===================================
 choice                    baseline                    the paper
 ========================  ==========================  ===================================
 ``r0``                    ``"exact"``: the entry      ``"grid"``: the first integer size
                           size at which dn turns      with dn > 0 ("the value of R at
-                          positive (a float)          which dn(R) is first > 0")
-``x``                     ``"pressure"``: <P>_g       ``"pressure"``
+                          positive (a float)          which dn(R) is first greater than
+                                                      zero")
+``x``                     ``"pressure"``: <P>_g       ``"pressure"`` ("ln<R0>_g as
+                                                      function of ln<P>_g")
 ``average``               ``"dphi"``: geometry        ``"dphi"``
                           averages at fixed nominal
                           dphi
-``max_saturated``         0.5: a point is left out    0.9: left out when "nearly all of
-                          when more than half of its  the geometries have R0 = L"
+``max_saturated``         0.5: a point is left out    1.0: no saturation rule
+                          when more than half of its
                           sweeps have R0 = L
-``protocol``              the study's first           ``"decompress"``
+``exclude_dphi``          none                        ``(0.001,)``: the lowest
+                                                      overcompression, left out by name
+``protocol``              the study's first           ``"decompress"`` ("through
+                                                      decompression")
 ========================  ==========================  ===================================
+
+The paper's second number (``nu = 0.45``, "the inclusion of dphi = 0.001") is
+``PAPER_CHOICES.changed(exclude_dphi=())``: :data:`PAPER_WITH_LOWEST`.
+
+``exclude_dphi`` lists nominal dphis left out of the ``R0`` fits (``nu`` and
+``nu_nominal``) whatever their saturated fraction; the saturation rule is applied on top.
+Both decide per dphi (or per P bin), never per state: a rule applied to each state's own
+``R0`` would select on the outcome (at low dphi it would keep the short ``R0`` and drop
+the long ones).
 
 ``average = "pressure_bins"`` groups the states of one N into ``bins`` logarithmic bins of
 the x-variable (per packing, the mean in each bin; then geometry averages over packings);
-``average = "states"`` fits every (packing, dphi) state as its own point. ``x = "dphi"``
+``average = "states"`` fits every (packing, dphi) state as its own point, over the
+dphis the saturation rule keeps (every state of a kept dphi enters, those at ``R0 = L``
+too, as in the geometry average of that dphi). ``x = "dphi"``
 uses ``phi - phi_J`` of each state's own trajectory (equal to the nominal dphi for
 ``compress``; for ``decompress`` measured from the re-found jamming point).
 
@@ -54,10 +74,11 @@ from rigidpts.scaling.fits import (
     exponent_fit,
     geometry_average,
     linear_fit,
+    too_few_packings,
 )
 
-__all__ = ["Choices", "BASELINE", "PAPER_CHOICES", "R0_MODES", "X_AXES", "AVERAGES",
-           "r0_exponent", "mu_exponent", "states_fit", "binned"]
+__all__ = ["Choices", "BASELINE", "PAPER_CHOICES", "PAPER_WITH_LOWEST", "R0_MODES", "X_AXES",
+           "AVERAGES", "r0_exponent", "mu_exponent", "states_fit", "binned"]
 
 R0_MODES = ("exact", "grid")
 X_AXES = ("pressure", "dphi")
@@ -74,7 +95,7 @@ class Choices:
     >>> Choices().describe()
     'baseline'
     >>> PAPER_CHOICES.describe()
-    'r0 = grid, max_saturated = 0.9, protocol = decompress'
+    'r0 = grid, max_saturated = 1, protocol = decompress, exclude_dphi = [0.001]'
     >>> Choices(average="median")
     Traceback (most recent call last):
     ...
@@ -90,6 +111,7 @@ class Choices:
     mu_sizes: tuple[float, float | None] = (2.0, None)
     mu_pressure: tuple[float | None, float | None] = (None, None)
     protocol: str | None = None
+    exclude_dphi: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         for name, allowed in (("r0", R0_MODES), ("x", X_AXES), ("average", AVERAGES),
@@ -113,6 +135,15 @@ class Choices:
         if self.protocol not in (None, "compress", "decompress"):
             raise ParameterError(f"protocol must be compress, decompress or None, got "
                                  f"{show(self.protocol)}")
+        try:
+            ex = tuple(float(d) for d in self.exclude_dphi)
+        except (TypeError, ValueError):
+            ex = (math.nan,)
+        if isinstance(self.exclude_dphi, str) or not all(math.isfinite(d) and d > 0
+                                                          for d in ex):
+            raise ParameterError(f"exclude_dphi must be a sequence of dphis > 0, got "
+                                 f"{show(self.exclude_dphi)}")
+        object.__setattr__(self, "exclude_dphi", ex)  # frozen: normalise to floats
 
     def changed(self, **kw: Any) -> Choices:
         """A copy with some choices changed."""
@@ -134,8 +165,27 @@ def _text(v: Any) -> str:
 
 BASELINE = Choices()
 """rigidpts' defaults."""
-PAPER_CHOICES = Choices(r0="grid", max_saturated=0.9, protocol="decompress")
-"""The paper's combination, as far as the paper states it."""
+PAPER_CHOICES = Choices(r0="grid", max_saturated=1.0, protocol="decompress",
+                        exclude_dphi=(0.001,))
+"""The paper's choices as its text states them: grid R0, ``<P>_g``, geometry averages at
+fixed dphi, decompression, dphi = 0.001 left out by name (no saturation threshold)."""
+PAPER_WITH_LOWEST = PAPER_CHOICES.changed(exclude_dphi=())
+"""The paper's choices with dphi = 0.001 included (its ``nu = 0.45 +- 0.015``)."""
+
+
+def excluded(dphis: NDArray, exclude: tuple[float, ...]) -> NDArray[np.bool_]:
+    """Which of ``dphis`` are in ``exclude`` (to a relative 1e-9).
+
+    Examples
+    --------
+    >>> excluded(np.array([0.001, 0.002, 0.1]), (0.001, 0.1)).tolist()
+    [True, False, True]
+    """
+    dphis = np.asarray(dphis, float)
+    out = np.zeros(dphis.shape, bool)
+    for d in exclude:
+        out |= np.isclose(dphis, d, rtol=1e-9, atol=0.0)
+    return out
 
 
 def states_fit(X: NDArray, Y: NDArray, include: NDArray, *, sign: float = -1.0,
@@ -156,12 +206,14 @@ def states_fit(X: NDArray, Y: NDArray, include: NDArray, *, sign: float = -1.0,
     ok = np.asarray(include, bool) & (X > 0) & (Y > 0) & np.isfinite(X) & np.isfinite(Y)
     with np.errstate(divide="ignore", invalid="ignore"):
         ols = linear_fit(np.log(X[ok]), np.log(Y[ok]), level)
+    k = int(ok.any(axis=1).sum())
+    why = too_few_packings(k)
     boot = np.array([sign * _loglog_slope(X[idx].ravel(), Y[idx].ravel(), ok[idx].ravel())
-                     for idx in bootstrap_indices(X.shape[0], n_boot, seed)])
+                     for idx in bootstrap_indices(X.shape[0], 0 if why else n_boot, seed)])
+    ci = (math.nan, math.nan) if why else _percentile_ci(boot, level)
     ols_ci = tuple(sorted((sign * ols.slope_ci[0], sign * ols.slope_ci[1])))
-    return ExponentFit(float(sign * ols.slope), _percentile_ci(boot, level), ols_ci,
-                       ols.intercept, int(ok.sum()), int(X.shape[0]), ok[ok],
-                       X[ok], Y[ok], boot)
+    return ExponentFit(float(sign * ols.slope), ci, ols_ci, ols.intercept, int(ok.sum()), k,
+                       ok[ok], X[ok], Y[ok], boot, why)
 
 
 def binned(X: NDArray, *others: NDArray, bins: int = 12) -> tuple[NDArray, ...]:
@@ -210,21 +262,27 @@ def r0_exponent(avg: Any, n: int, choices: Choices = BASELINE, *, nominal: bool 
     """``nu`` (or ``nu_nominal``) at one N under ``choices`` from the per-packing table of
     :func:`rigidpts.scaling.data.per_packing`.
 
-    Returns the fit and the saturated fraction of each point (the rule
-    ``fraction <= choices.max_saturated`` decides which points enter).
+    Returns the fit and the saturated fraction of each dphi (of each P bin with
+    ``average = "pressure_bins"``): the points with ``fraction <= choices.max_saturated``
+    whose dphi is not in ``choices.exclude_dphi`` enter. With ``average = "states"``
+    the rule keeps or drops whole dphis, so every state of a kept dphi enters.
     """
     suffix = ("_nominal" if nominal else "") + ("_grid" if choices.r0 == "grid" else "")
     _, dphis, P = D.pivot(avg, n, "pressure")
     Y = D.pivot(avg, n, "R0" + suffix, list(dphis))[2]
     S = D.pivot(avg, n, "at_system" + suffix, list(dphis))[2]
     X = _x_values(avg, n, dphis, P, choices)
-    if choices.average == "states":
-        return states_fit(X, Y, S <= choices.max_saturated, n_boot=n_boot, seed=seed), S
-    if choices.average == "pressure_bins":
+    named = excluded(dphis, choices.exclude_dphi)
+    if choices.average == "pressure_bins":  # the named dphis' states enter no bin
+        X = np.where(named, np.nan, X)
         X, Y, S = binned(X, Y, S, bins=choices.bins)
+        named = np.zeros(X.shape[1], bool)
     frac = geometry_average(S)
-    return exponent_fit(X, Y, frac <= choices.max_saturated, n_boot=n_boot,
-                        seed=seed), frac
+    keep = (frac <= choices.max_saturated) & ~named
+    if choices.average == "states":
+        include = np.broadcast_to(keep, Y.shape)
+        return states_fit(X, Y, include, n_boot=n_boot, seed=seed), frac
+    return exponent_fit(X, Y, keep, n_boot=n_boot, seed=seed), frac
 
 
 def mu_exponent(nullity: Any, n: int, choices: Choices = BASELINE, *, n_boot: int = 1000,

@@ -22,7 +22,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.scaling.fits import LEVEL, bootstrap_indices, geometry_average
+from rigidpts.scaling.fits import (
+    LEVEL,
+    bootstrap_indices,
+    contributing_packings,
+    geometry_average,
+    too_few_packings,
+)
 
 __all__ = ["Curve", "CollapseResult", "scaled_curve", "collapse_quality", "scan_collapse",
            "fss_exponent", "DEFAULT_NUS"]
@@ -119,6 +125,7 @@ class CollapseResult:
     n_sizes: int
     n_points: int
     boot: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
+    ci_reason: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """Scalars and the curve as lists."""
@@ -169,6 +176,11 @@ def fss_exponent(
 
     q = scan_collapse(curves(None), nus)
     best = float(nus[int(np.argmin(q))]) if np.isfinite(q).any() else float("nan")
+    # the bootstrap resamples the packings of each size: the size with the fewest decides
+    fewest = min((contributing_packings(P, R, np.ones(P.shape[1], bool))
+                  for _, P, R in arrays), default=0)
+    why = too_few_packings(fewest)
+    n_boot = 0 if why else n_boot
     draws = [bootstrap_indices(P.shape[0], n_boot, seed + k) for k, (_, P, _) in
              enumerate(arrays)]
     boot = np.full(n_boot, np.nan)
@@ -183,4 +195,5 @@ def fss_exponent(
     else:
         ci = (float("nan"), float("nan"))
     n_points = sum(int(np.isfinite(c.R0).sum()) for c in curves(None))
-    return CollapseResult(best, ci, nus, q, len(arrays), n_points, boot)
+    return CollapseResult(best, ci, nus, q, len(arrays), n_points, boot,
+                          why and f"{why} (at the size with the fewest)")

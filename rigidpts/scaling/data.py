@@ -16,7 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["load_tables", "events_on_grid", "sweep_lengths", "per_packing", "pivot", "gamma_slopes",
-           "packing_observable", "correlation_points", "counting_model", "KEYS"]
+           "packing_observable", "correlation_points", "few_packings", "counting_model", "KEYS",
+           "MIN_ROW_FRACTION"]
 
 KEYS = ["n", "seed", "dphi"]
 """A packing state: system size, trajectory seed, distance to jamming."""
@@ -278,20 +279,48 @@ def gamma_slopes(nullity: Any, n: int, r_min: float = 2.0,
             "P": P}
 
 
+MIN_ROW_FRACTION = 0.5
+"""A (dphi, size) point of C(R) averaged over fewer than this fraction of the packings
+sampled at its dphi (or fewer than :data:`~rigidpts.scaling.fits.MIN_PACKINGS`) is *few
+packings*: e.g. the largest regions that do not wrap exist only in the packings with the
+largest boxes, a selection rather than a sample."""
+
+
 def correlation_points(corr: Any, n: int) -> dict[str, Any]:
-    """Centre-averaged ``C``, ``eta_bar2`` per (seed, dphi, size) of one system size.
+    """Centre-averaged ``C``, ``eta_bar2`` per (seed, dphi, size) of one system size,
+    leaving out the regions whose sampling failed its reliability checks.
 
     Returns ``dphis``, ``sizes``, ``P[seed, dphi]``, ``C`` and ``eta_bar2`` of shape
     ``(seed, dphi, size)``, and ``whole``: the last size is the whole system (the q0
-    point; its size is the mean box side).
+    point; its size is the mean box side). A region with ``reliable = False`` and a
+    finite ``C`` (a sampled region whose R-hat or effective sample size failed) enters
+    no average: ``unreliable[seed, dphi, size]`` counts them (NaN ``C`` where every centre
+    of a point failed), ``n_unreliable`` is their total and ``n_sampled`` the regions with
+    a finite ``C``. Without a ``reliable`` column every region counts as reliable.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> rows = pd.DataFrame({"n": 30, "seed": [1, 1, 2, 2], "dphi": 0.01, "size": 3.0,
+    ...     "box_max": 6.0, "pressure": 1e-3, "center_index": [0, 1, 0, 1],
+    ...     "C": [0.9, 0.5, 0.8, 0.7], "eta_bar2": 0.1,
+    ...     "reliable": [True, False, False, False]})
+    >>> c = correlation_points(rows, 30)
+    >>> c["C"][:, 0, 0].tolist(), c["unreliable"][:, 0, 0].tolist(), c["n_unreliable"]
+    ([0.9, nan], [1, 2], 3)
     """
     sub = corr[corr["n"] == n].copy()
     # the whole system's size differs from packing to packing: one point, at the mean L
     whole = sub["size"] >= sub["box_max"]
     sub["key"] = np.where(whole, np.inf, sub["size"])
+    sampled = np.isfinite(sub["C"].to_numpy(float))
+    bad = sampled & ~sub["reliable"].fillna(False).astype(bool).to_numpy() \
+        if "reliable" in sub.columns else np.zeros(len(sub), bool)
+    sub["unreliable"] = bad.astype(int)
+    sub.loc[bad, ["C", "eta_bar2"]] = np.nan
     g = sub.groupby([*KEYS, "key"], sort=True).agg(
         C=("C", "mean"), eta_bar2=("eta_bar2", "mean"), pressure=("pressure", "first"),
-        size=("size", "mean")).reset_index()
+        size=("size", "mean"), unreliable=("unreliable", "sum")).reset_index()
     seeds = np.array(sorted(g["seed"].unique()))
     dphis = np.array(sorted(g["dphi"].unique()))
     keys = np.array(sorted(g["key"].unique()))
@@ -300,17 +329,45 @@ def correlation_points(corr: Any, n: int) -> dict[str, Any]:
         sizes[-1] = float(g.loc[np.isinf(g["key"]), "size"].mean())
     shape = (len(seeds), len(dphis), len(sizes))
     C, E = np.full(shape, np.nan), np.full(shape, np.nan)
+    U = np.zeros(shape, np.int64)
     P = np.full(shape[:2], np.nan)
     si = {s: k for k, s in enumerate(seeds)}
     di = {d: k for k, d in enumerate(dphis)}
     ri = {r: k for k, r in enumerate(keys)}
     for rec in g.itertuples(index=False):
         k = (si[rec.seed], di[rec.dphi], ri[rec.key])
-        C[k], E[k] = rec.C, rec.eta_bar2
+        C[k], E[k], U[k] = rec.C, rec.eta_bar2, rec.unreliable
         P[k[:2]] = rec.pressure
     whole = bool(len(keys) and np.isinf(keys[-1]))
     return {"seeds": seeds, "dphis": dphis, "sizes": sizes, "keys": keys, "P": P, "C": C,
-            "eta_bar2": E, "whole": whole}
+            "eta_bar2": E, "whole": whole, "unreliable": U, "n_unreliable": int(bad.sum()),
+            "n_sampled": int(sampled.sum())}
+
+
+def few_packings(C: NDArray, fraction: float = MIN_ROW_FRACTION,
+                 minimum: int | None = None) -> NDArray[np.bool_]:
+    """``(dphi, size)`` points of ``C[seed, dphi, size]`` averaged over fewer than
+    ``fraction`` of the packings with any value at that dphi, or fewer than ``minimum``
+    (default :data:`~rigidpts.scaling.fits.MIN_PACKINGS`) packings; points with no
+    packing are not marked.
+
+    Examples
+    --------
+    >>> C = np.ones((10, 1, 3)); C[2:, 0, 1] = np.nan; C[4:, 0, 2] = np.nan
+    >>> few_packings(C).tolist()   # 10, 2 and 4 of the 10 packings
+    [[False, True, True]]
+    >>> few_packings(C, minimum=1).tolist()
+    [[False, True, True]]
+    >>> few_packings(C, fraction=0.3, minimum=1).tolist()
+    [[False, True, False]]
+    """
+    from rigidpts.scaling.fits import MIN_PACKINGS
+
+    minimum = MIN_PACKINGS if minimum is None else minimum
+    C = np.asarray(C, float)
+    have = np.isfinite(C).sum(axis=0)                       # (dphi, size)
+    at_dphi = np.isfinite(C).any(axis=2).sum(axis=0)        # (dphi,)
+    return (have > 0) & ((have < fraction * at_dphi[:, None]) | (have < minimum))
 
 
 def counting_model(nullity: Any, n: int) -> Any:

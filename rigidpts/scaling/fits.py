@@ -7,6 +7,12 @@ means over packings (NaN-aware). The 95 % intervals come from a bootstrap over p
 whole trajectories are resampled with replacement, because the states of one trajectory
 at different dphi are correlated. A fit also reports the ordinary least-squares interval
 of its slope (``ols_ci``), which ignores that correlation.
+
+A bootstrap over packings needs packings: with ``k`` of them there are only
+``C(2k - 1, k)`` distinct resamples (1, 3, 10, 35 for ``k = 1 ... 4``; one packing gives
+a zero-width interval), and percentile intervals from so few clusters undercover. Below
+:data:`MIN_PACKINGS` packings contributing to the fitted points, a fit reports no
+interval (NaN) and says why in ``ci_reason``.
 """
 
 from __future__ import annotations
@@ -20,9 +26,38 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["LinearFit", "ExponentFit", "StretchedFit", "linear_fit", "geometry_average",
-           "exponent_fit", "stretched_exponential", "stretched_fit", "bootstrap_indices"]
+           "exponent_fit", "stretched_exponential", "stretched_fit", "bootstrap_indices",
+           "MIN_PACKINGS", "too_few_packings", "contributing_packings"]
 
 LEVEL = 0.95
+
+MIN_PACKINGS = 5
+"""The fewest packings a bootstrap interval is reported from (5 packings give 126
+distinct resamples; 4 give 35)."""
+
+
+def too_few_packings(k: int, minimum: int = MIN_PACKINGS) -> str:
+    """The reason a bootstrap over ``k`` packings gives no interval, or ``""`` when
+    ``k >= minimum``.
+
+    Examples
+    --------
+    >>> too_few_packings(1)
+    'no interval: 1 packing, a bootstrap over packings needs at least 5'
+    >>> too_few_packings(5)
+    ''
+    """
+    if k >= minimum:
+        return ""
+    return (f"no interval: {k} packing{'' if k == 1 else 's'}, a bootstrap over packings "
+            f"needs at least {minimum}")
+
+
+def contributing_packings(X: NDArray, Y: NDArray, used: NDArray) -> int:
+    """Packings (rows) with at least one finite ``(X, Y)`` pair among the ``used``
+    points (columns)."""
+    ok = np.isfinite(X[:, used]) & np.isfinite(Y[:, used])
+    return int(ok.any(axis=1).sum())
 
 
 @dataclass(frozen=True)
@@ -95,8 +130,10 @@ class ExponentFit:
     """Exponent ``e`` of ``<Y>_g ~ <X>_g^(sign e)`` from a line in log-log.
 
     ``value`` is ``sign * slope`` on the full ensemble; ``ci`` the bootstrap percentile
-    interval (over packings); ``ols_ci`` the least-squares interval; ``points`` the mask of
-    the points used; ``x`` and ``y`` the geometry averages.
+    interval (over packings; NaN with fewer than :data:`MIN_PACKINGS` packings, and
+    ``ci_reason`` says so); ``ols_ci`` the least-squares interval; ``points`` the mask of
+    the points used; ``x`` and ``y`` the geometry averages; ``n_packings`` the packings
+    with data at the points used.
     """
 
     value: float
@@ -109,12 +146,14 @@ class ExponentFit:
     x: NDArray[np.float64]
     y: NDArray[np.float64]
     boot: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
+    ci_reason: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """Scalars only."""
         return {"value": self.value, "ci_low": self.ci[0], "ci_high": self.ci[1],
                 "ols_ci": list(self.ols_ci), "intercept": self.intercept,
-                "n_points": self.n_points, "n_packings": self.n_packings}
+                "n_points": self.n_points, "n_packings": self.n_packings,
+                "ci_reason": self.ci_reason}
 
 
 def _loglog_slope(x: NDArray, y: NDArray, mask: NDArray) -> float:
@@ -150,6 +189,9 @@ def exponent_fit(X: ArrayLike, Y: ArrayLike, include: ArrayLike | None = None, *
     >>> fit = exponent_fit(P, R0, n_boot=200)
     >>> fit.ci[0] < 0.45 < fit.ci[1], fit.n_points, fit.n_packings
     (True, 8, 40)
+    >>> one = exponent_fit(P[:1], R0[:1], n_boot=200)   # one packing: a value, no interval
+    >>> abs(one.value - 0.45) < 0.05, one.ci, one.ci_reason
+    (True, (nan, nan), 'no interval: 1 packing, a bootstrap over packings needs at least 5')
     """
     X, Y = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(Y, float))
     if X.shape != Y.shape:
@@ -160,14 +202,16 @@ def exponent_fit(X: ArrayLike, Y: ArrayLike, include: ArrayLike | None = None, *
     with np.errstate(divide="ignore", invalid="ignore"):
         ols = linear_fit(np.log(x[used]), np.log(y[used]), level)
     value = sign * ols.slope
-    boot = np.full(n_boot, np.nan)
-    for b, idx in enumerate(bootstrap_indices(X.shape[0], n_boot, seed)):
+    k = contributing_packings(X, Y, used)
+    why = too_few_packings(k)
+    boot = np.full(0 if why else n_boot, np.nan)
+    for b, idx in enumerate(bootstrap_indices(X.shape[0], len(boot), seed)):
         boot[b] = sign * _loglog_slope(geometry_average(X[idx]), geometry_average(Y[idx]),
                                        used)
-    ci = _percentile_ci(boot, level)
+    ci = (math.nan, math.nan) if why else _percentile_ci(boot, level)
     ols_ci = tuple(sorted((sign * ols.slope_ci[0], sign * ols.slope_ci[1])))
-    return ExponentFit(float(value), ci, ols_ci, ols.intercept, int(used.sum()),
-                       int(X.shape[0]), used, x, y, boot)
+    return ExponentFit(float(value), ci, ols_ci, ols.intercept, int(used.sum()), k, used,
+                       x, y, boot, why)
 
 
 def _percentile_ci(boot: NDArray, level: float) -> tuple[float, float]:
@@ -201,6 +245,7 @@ class StretchedFit:
     n_points: int
     n_packings: int
     reason: str = ""
+    ci_reason: str = ""
 
 
 def _fit_stretched(y: NDArray, G: NDArray, p0: tuple[float, float, float] | None):
@@ -255,8 +300,13 @@ def stretched_fit(Y: ArrayLike, G: ArrayLike, *, n_boot: int = 200, seed: int = 
     best = _fit_stretched(y, g, None)
     n_points = int(np.sum(np.isfinite(y) & np.isfinite(g) & (y > 0) & (g > 0)))
     nan = float("nan")
+    k = contributing_packings(Y, G, np.isfinite(y) & np.isfinite(g))
     if isinstance(best, str):
-        return StretchedFit(nan, nan, nan, {}, n_points, Y.shape[0], best)
+        return StretchedFit(nan, nan, nan, {}, n_points, k, best)
+    why = too_few_packings(k)
+    if why:
+        return StretchedFit(*best, {name: (nan, nan) for name in ("G0", "b", "alpha")},
+                            n_points, k, ci_reason=why)
     boots = []
     for idx in bootstrap_indices(Y.shape[0], n_boot, seed):
         r = _fit_stretched(geometry_average(Y[idx]), geometry_average(G[idx]), best)
@@ -264,4 +314,4 @@ def stretched_fit(Y: ArrayLike, G: ArrayLike, *, n_boot: int = 200, seed: int = 
             boots.append(r)
     arr = np.array(boots) if boots else np.full((1, 3), np.nan)
     ci = {k: _percentile_ci(arr[:, i], level) for i, k in enumerate(("G0", "b", "alpha"))}
-    return StretchedFit(*best, ci, n_points, Y.shape[0])
+    return StretchedFit(*best, ci, n_points, k)

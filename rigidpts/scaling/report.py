@@ -22,7 +22,17 @@ Rules (the paper's, made explicit):
 - ``dn_nominal_a``, ``dn_nominal_b``: ``P^(1/2) dn_nom = a y^2 - b y`` (least squares over
   the regions that do not wrap around the box).
 
-Every interval is a 95 % bootstrap over packings (trajectories).
+Every interval is a 95 % bootstrap over packings (trajectories). A fit with fewer than
+:data:`~rigidpts.scaling.fits.MIN_PACKINGS` packings at its points has no interval, and
+its ``ci_reason`` says so. A report of an incomplete store says so at its top, with the
+counts of tasks done per table (``complete``, ``tasks_failed`` and ``task_tables`` in the
+JSON).
+
+The C(R) averages (``correlation_N<N>.csv``, the G(y) fit, the counting model) leave out
+the regions whose sampling failed its reliability checks (``reliable = False``: R-hat,
+effective sample size) and count them; a table row averaged over fewer than
+:data:`MIN_ROW_FRACTION` of the packings of its dphi (or fewer than ``MIN_PACKINGS``) is
+marked ``few_packings`` and left out of the G(y) fit and the counting-model comparison.
 """
 
 from __future__ import annotations
@@ -37,11 +47,20 @@ import numpy as np
 from rigidpts.scaling import data as D
 from rigidpts.scaling.choices import BASELINE, Choices, mu_exponent, r0_exponent
 from rigidpts.scaling.collapse import fss_exponent
-from rigidpts.scaling.fits import bootstrap_indices, exponent_fit, geometry_average, stretched_fit
+from rigidpts.scaling.data import MIN_ROW_FRACTION
+from rigidpts.scaling.fits import (
+    MIN_PACKINGS,
+    bootstrap_indices,
+    exponent_fit,
+    geometry_average,
+    stretched_fit,
+    too_few_packings,
+)
 from rigidpts.serialize import to_jsonable
 
 __all__ = ["PAPER", "OURS", "Analysis", "analyze", "report_json", "report_markdown",
-           "write_report", "MAX_SATURATED"]
+           "write_report", "MAX_SATURATED", "MIN_ROW_FRACTION", "correlation_table",
+           "correlation_note", "incomplete_text"]
 
 MAX_SATURATED = BASELINE.max_saturated
 """A dphi enters ``nu`` only if at most this fraction of its sweeps has R0 = L."""
@@ -111,6 +130,13 @@ class Analysis:
     protocol: str = "compress"
     systematics: list[dict[str, Any]] = field(default_factory=list)
     mu_windows: list[dict[str, Any]] = field(default_factory=list)
+    tasks_failed: int = 0
+    task_tables: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """Every task of the study is done."""
+        return self.tasks_done >= self.tasks_total
 
 
 def _quantity(name: str, value: float | None = None, lo: float | None = None,
@@ -132,6 +158,14 @@ def _quantity(name: str, value: float | None = None, lo: float | None = None,
     if q["value"] is None:
         q["reason"] = reason or "no estimate"
     return q | extra
+
+
+def _fit_quantity(name: str, fit: Any, **extra: Any) -> dict[str, Any]:
+    """The quantity of an :class:`~rigidpts.scaling.fits.ExponentFit` (with its
+    ``ci_reason`` when it has no interval)."""
+    if fit.ci_reason and math.isfinite(fit.value):
+        extra["ci_reason"] = fit.ci_reason
+    return _quantity(name, fit.value, *fit.ci, fit.n_points, **extra)
 
 
 def _absent(names: list[str], reason: str) -> list[dict[str, Any]]:
@@ -161,7 +195,9 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
     tables = select_tables(tables, choices)
     an = Analysis(spec.name, str(out), status["rows"], status["tasks_done"],
                   status["tasks_total"], dim=spec.dim, tables=tables, choices=choices,
-                  protocol=protocol)
+                  protocol=protocol, tasks_failed=status["tasks_failed"],
+                  task_tables={k: {c: int(v[c]) for c in ("done", "total", "failed")}
+                               for k, v in status["tables"].items()})
     qs = an.quantities
     pk = tables.get("packing")
     null = tables.get("nullity")
@@ -184,9 +220,8 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
             fit = exponent_fit(P, Y, sign=1.0, n_boot=n_boot, seed=seed)
             an.fits[("dz", int(n))] = fit
         head = an.fits[("dz", int(pk["n"].max()))]
-        qs.append(_quantity("dz_exponent", head.value, *head.ci, head.n_points,
-                            N=int(pk["n"].max())))
-        qs += [_quantity(f"dz_exponent[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
+        qs.append(_fit_quantity("dz_exponent", head, N=int(pk["n"].max())))
+        qs += [_fit_quantity(f"dz_exponent[N={k[1]}]", f, N=k[1])
                for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "dz"]
     corr = tables.get("correlation")
     if corr is not None and "bias" in corr:  # the flat measure feeds the paper's analysis
@@ -233,10 +268,11 @@ def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> 
             fit, _ = r0_exponent(avg, n, ch, nominal=col == "R0_nominal", n_boot=n_boot,
                                  seed=seed)
             an.fits[(name, int(n))] = fit
-            per_n.append(_quantity(f"{name}[N={n}]", fit.value, *fit.ci, fit.n_points,
-                                   N=int(n), **_left_out(fit, dphis, ch)))
-            if name == "nu":
-                all_fit, _ = r0_exponent(avg, n, ch.changed(max_saturated=1.0),
+            per_n.append(_fit_quantity(f"{name}[N={n}]", fit, N=int(n),
+                                       **_left_out(fit, dphis, ch)))
+            if name == "nu":  # every dphi: no saturation rule, none left out by name
+                all_fit, _ = r0_exponent(avg, n, ch.changed(max_saturated=1.0,
+                                                            exclude_dphi=()),
                                          n_boot=n_boot, seed=seed)
                 an.fits[("nu_with_saturated", int(n))] = all_fit
             _, _, Y = D.pivot(avg, n, col + grid, list(dphis))
@@ -244,9 +280,9 @@ def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> 
     head = an.headline_n
     for name in ("nu", "nu_with_saturated", "nu_nominal"):
         f = an.fits[(name, head)]
-        qs.append(_quantity(name, f.value, *f.ci, f.n_points, N=head,
-                            n_packings=f.n_packings,
-                            **_left_out(f, an.fits[("dphis", head)], ch)))
+        qs.append(_fit_quantity(name, f, N=head, n_packings=f.n_packings,
+                                **_left_out(f, an.fits[("dphis", head)], ch),
+                                **_nu_note(name, ch)))
     for col, name in (("R0", "nu_fss"), ("R0_nominal", "nu_nominal_fss")):
         if len(fss_data[col]) < 2:
             qs.append(_quantity(name, reason="finite-size scaling needs at least 2 system "
@@ -254,9 +290,34 @@ def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> 
             continue
         res = fss_exponent(fss_data[col], n_boot=max(n_boot // 5, 20), seed=seed)
         an.collapse[col] = (res, fss_data[col])
+        extra = {"ci_reason": res.ci_reason} if res.ci_reason else {}
         qs.append(_quantity(name, res.nu, *res.ci, res.n_points, N=list(map(int, ns)),
-                            quality_min=float(np.nanmin(res.quality))))
+                            quality_min=float(np.nanmin(res.quality)), **extra))
     qs += per_n
+
+
+def _nu_note(name: str, ch: Choices) -> dict[str, Any]:
+    """``{"note": ...}`` for an R0 fit whose rule is not the baseline's (else ``{}``)."""
+    rule_of = ("x", "average", "bins", "max_saturated", "exclude_dphi")
+    if all(getattr(ch, k) == getattr(BASELINE, k) for k in rule_of):
+        return {}
+    y = "<R0_nom>_g" if name == "nu_nominal" else "<R0>_g"
+    x = "ln <P>_g" if ch.x == "pressure" else "ln <dphi>_g"
+    points = {"dphi": "geometry averages at fixed dphi",
+              "pressure_bins": f"geometry averages in {ch.bins} logarithmic bins of x",
+              "states": "every (packing, dphi) state its own point"}[ch.average]
+    if name == "nu_with_saturated":
+        rule = "every dphi"
+    else:
+        parts = []
+        if ch.max_saturated < 1.0:
+            parts.append(f"dphi with more than {ch.max_saturated:.0%} of the sweeps at "
+                         "R0 = L left out")
+        if ch.exclude_dphi:
+            parts.append("dphi = " + ", ".join(f"{d:g}" for d in ch.exclude_dphi)
+                         + " left out by name")
+        rule = "; ".join(parts) or "every dphi"
+    return {"note": f"slope of ln {y} against {x} at one N ({points}); {rule}"}
 
 
 def _left_out(fit: Any, dphis: Any, ch: Choices) -> dict[str, Any]:
@@ -278,8 +339,8 @@ def _gamma(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> No
         qs.append(_quantity("mu", reason="too few sizes below the box for a slope in R"))
         return
     f = an.fits[("mu", head)]
-    qs.append(_quantity("mu", f.value, *f.ci, f.n_points, N=head))
-    qs += [_quantity(f"mu[N={k[1]}]", f.value, *f.ci, f.n_points, N=k[1])
+    qs.append(_fit_quantity("mu", f, N=head))
+    qs += [_fit_quantity(f"mu[N={k[1]}]", f, N=k[1])
            for k, f in an.fits.items() if isinstance(k, tuple) and k[0] == "mu"]
 
 
@@ -313,9 +374,14 @@ def _dn_quadratic(an: Analysis, null: Any, n_boot: int, seed: int) -> None:
         an.quantities += _absent(["dn_nominal_a", "dn_nominal_b"], "too few points")
         return
     a, b = fit(np.arange(len(seeds)))
+    an.fits["dn_nominal"] = (a, b)
+    why = too_few_packings(len(seeds))
+    if why:
+        an.quantities += [_quantity(name, v, None, None, len(per), N=n, ci_reason=why)
+                          for name, v in (("dn_nominal_a", a), ("dn_nominal_b", b))]
+        return
     boots = np.array([fit(idx) for idx in bootstrap_indices(len(seeds), max(n_boot // 5, 20),
                                                              seed)])
-    an.fits["dn_nominal"] = (a, b)
     for k, (name, v) in enumerate((("dn_nominal_a", a), ("dn_nominal_b", b))):
         lo, hi = np.percentile(boots[:, k], [2.5, 97.5])
         an.quantities.append(_quantity(name, v, float(lo), float(hi), len(per), N=n))
@@ -334,15 +400,20 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
         an.correlation[int(m)] = D.correlation_points(corr, int(m))
     # sub-regions only: the whole system carries the stress rows, another ensemble
     sub = np.isfinite(c["keys"])
+    few = D.few_packings(c["C"])  # (dphi, size): a selection of packings, not a sample
     sqP = np.sqrt(c["P"])[:, :, None]
+    eta = np.where(few[None], np.nan, c["eta_bar2"])
     Y = (c["sizes"][None, None, sub] * sqP).reshape(len(c["seeds"]), -1)
-    G = (sqP * c["eta_bar2"][:, :, sub]).reshape(len(c["seeds"]), -1)
+    G = (sqP * eta[:, :, sub]).reshape(len(c["seeds"]), -1)
     fit = stretched_fit(Y, G, n_boot=max(n_boot // 5, 20), seed=seed)
     an.fits["G"] = fit
+    extra = {"ci_reason": fit.ci_reason} if fit.ci_reason else {}
+    extra |= {"unreliable_regions": c["n_unreliable"], "sampled_regions": c["n_sampled"],
+              "few_packing_points": int(few[:, sub].sum())}
     for name in ("G0", "b", "alpha"):
         lo, hi = fit.ci.get(name, (None, None))
         an.quantities.append(_quantity(name, getattr(fit, name), lo, hi, fit.n_points, N=n,
-                                       reason=fit.reason))
+                                       reason=fit.reason, **extra))
     if null is None or n not in set(null["n"]):
         an.quantities.append(_quantity("counting_model_rmsd",
                                        reason="needs nullity rows at the same N"))
@@ -350,7 +421,7 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
     if n not in an.model:
         an.model[n] = D.counting_model(null, n)
     model = an.model[n]
-    Cg = geometry_average(c["C"])  # (dphi, size)
+    Cg = np.where(few, np.nan, geometry_average(c["C"]))  # (dphi, size)
     diffs = []
     for rec in model.itertuples(index=False):
         di = np.flatnonzero(np.isclose(c["dphis"], rec.dphi))
@@ -359,7 +430,9 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
             diffs.append(rec.C_model - Cg[di[0], ri[0]])
     rmsd = float(np.sqrt(np.mean(np.square(diffs)))) if diffs else None
     an.quantities.append(_quantity("counting_model_rmsd", rmsd, None, None, len(diffs), N=n,
-                                   reason="no (dphi, size) in common"))
+                                   reason="no (dphi, size) in common",
+                                   unreliable_regions=c["n_unreliable"],
+                                   few_packing_points=int(few.sum())))
 
 
 def report_json(an: Analysis) -> dict[str, Any]:
@@ -370,7 +443,31 @@ def report_json(an: Analysis) -> dict[str, Any]:
             "tasks_total": an.tasks_total, "headline_n": an.headline_n,
             "quantities": an.quantities, "dim": an.dim,
             "choices": asdict(an.choices) | {"protocol": an.protocol},
-            "systematics": an.systematics, "mu_windows": an.mu_windows}
+            "systematics": an.systematics, "mu_windows": an.mu_windows,
+            "complete": an.complete, "tasks_failed": an.tasks_failed,
+            "task_tables": an.task_tables, "incomplete": incomplete_text(an) or None,
+            "min_packings": MIN_PACKINGS}
+
+
+def incomplete_text(an: Analysis) -> str:
+    """The warning of an incomplete store, with its counts (``""`` when complete).
+
+    Examples
+    --------
+    >>> an = Analysis("s", "o", 10, 46, 195, tasks_failed=2,
+    ...               task_tables={"packing": {"done": 20, "total": 30, "failed": 2}})
+    >>> print(incomplete_text(an).split(". ")[0])
+    **Incomplete store: 46 of 195 tasks done** (149 not done, 2 of them failed; packing 20 of 30)
+    """
+    if an.complete:
+        return ""
+    per = "; ".join(f"{k} {v['done']} of {v['total']}" for k, v in an.task_tables.items())
+    missing = an.tasks_total - an.tasks_done
+    failed = f", {an.tasks_failed} of them failed" if an.tasks_failed else ""
+    return (f"**Incomplete store: {an.tasks_done} of {an.tasks_total} tasks done** "
+            f"({missing} not done{failed}{'; ' + per if per else ''}). Every value below is "
+            "from the finished tasks only and will change as the study runs; a bootstrap "
+            f"interval needs at least {MIN_PACKINGS} packings at the fitted points.")
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -385,6 +482,8 @@ def report_markdown(an: Analysis) -> str:
     """The table of every quantity beside the paper's value, as Markdown."""
     lines = [f"# Study `{an.study}`: {an.tasks_done}/{an.tasks_total} tasks, {an.rows} rows",
              ""]
+    if not an.complete:
+        lines += [incomplete_text(an), ""]
     if an.dim != 2:  # the paper is 2D: its values are the 2D ones to compare with
         lines += [f"Dimension {an.dim}; the paper column holds the paper's 2D values.", ""]
     lines += ["| quantity | value | 95% CI | paper | points | this fit | paper's |",
@@ -400,19 +499,35 @@ def report_markdown(an: Analysis) -> str:
                                             if q["left_out"] else "none"))
         if q.get("reason"):
             ours.append(q["reason"])
+        if q.get("ci_reason"):
+            ours.append(q["ci_reason"])
         lines.append(f"| {q['name']} | {_fmt(q['value'])} | {ci} | {paper} | "
                      f"{q['n_points']} | {'; '.join(ours)} | {q.get('paper_note', '')} |")
     names = {q["name"].split("[")[0] for q in an.quantities}
     lines += ["", "How rigidpts fits each quantity (95 % bootstrap intervals over packings):",
               ""]
-    lines += [f"- `{name}`: {text}" for name, text in OURS.items() if name in names]
+    notes = {q["name"]: q["note"] for q in an.quantities if q.get("note")}
+    lines += [f"- `{name}`: {notes.get(name, text)}" for name, text in OURS.items()
+              if name in names]
     lines += ["", f"Choices: {an.choices.describe()} (protocol {an.protocol}; see "
               "rigidpts.scaling.choices).", ""]
+    lines += [correlation_note(c, n) for n, c in sorted(an.correlation.items())]
     if an.systematics:
         from rigidpts.scaling.systematics import systematics_markdown
 
         lines += ["", systematics_markdown(an.systematics, an.mu_windows)]
     return "\n".join(lines) + "\n"
+
+
+def correlation_note(c: dict[str, Any], n: int) -> str:
+    """One line of the report on what the C(R) averages at ``n`` left out."""
+    few = int(D.few_packings(c["C"]).sum())
+    return (f"C(R) at N = {n}: {c.get('n_unreliable', 0)} of {c.get('n_sampled', 0)} sampled "
+            "regions failed the reliability checks (R-hat, effective sample size) and enter "
+            f"no average; {few} (dphi, R) rows are averaged over fewer than "
+            f"{MIN_ROW_FRACTION:.0%} of their dphi's packings (or fewer than {MIN_PACKINGS}),"
+            " are marked `few_packings` in correlation_N*.csv and are left out of the G(y) "
+            "fit and the counting model.\n")
 
 
 def _sem(a: np.ndarray) -> float:
@@ -425,26 +540,44 @@ def correlation_table(c: dict[str, Any], n: int) -> Any:
     """Geometry averages of ``C``, the connected ``C - q0`` and ``eta_bar2`` per (dphi,
     size) with their standard errors over packings (the compact table of a sampled
     ensemble; ``whole`` marks the whole system, whose size is the mean box side and whose
-    ``C`` is ``q0``; ``connected`` is averaged per packing, so its error keeps the
-    correlation between a packing's ``C(R)`` and its ``q0``)."""
+    ``C`` is ``q0``).
+
+    ``connected`` is averaged per packing (``C_p(R) - q0_p``, then the mean over
+    packings) and ``connected_se`` is the standard error of those per-packing
+    differences: it treats ``q0`` as fully correlated with every region of its packing
+    (``Var(C - q0) = Var C + Var q0 - 2 Cov(C, q0)``, estimated from the packings), which
+    adding ``C_se`` and the SE of ``q0`` in quadrature would not. The averages leave out the
+    regions that failed the reliability checks (:func:`~rigidpts.scaling.data.
+    correlation_points`): ``unreliable`` counts them; ``packings`` (``connected_packings``)
+    counts the packings averaged. ``few_packings`` marks a row averaged over fewer than
+    :data:`MIN_ROW_FRACTION` of its dphi's packings or fewer than ``MIN_PACKINGS``
+    (:func:`~rigidpts.scaling.data.few_packings`); the report's G(y) fit and counting
+    model leave those rows out.
+    """
     import pandas as pd
 
     rows = []
     P = geometry_average(c["P"])
     last = len(c["sizes"]) - 1
+    few = D.few_packings(c["C"])
+    U = c.get("unreliable")
     for i, d in enumerate(c["dphis"]):
         for k, R in enumerate(c["sizes"]):
             C, E = c["C"][:, i, k], c["eta_bar2"][:, i, k]
-            if not np.isfinite(C).any():
+            bad = int(U[:, i, k].sum()) if U is not None else 0
+            if not np.isfinite(C).any() and not bad:
                 continue
             q = C - c["C"][:, i, last] if c["whole"] else np.full_like(C, np.nan)
             rows.append({"n": int(n), "dphi": float(d), "pressure": float(P[i]),
                          "size": float(R), "whole": bool(c["whole"] and k == last),
-                         "packings": int(np.isfinite(C).sum()), "C": float(np.nanmean(C)),
+                         "packings": int(np.isfinite(C).sum()),
+                         "C": float(np.nanmean(C)) if np.isfinite(C).any() else float("nan"),
                          "C_se": _sem(C), "eta_bar2": float(np.nanmean(E))
                          if np.isfinite(E).any() else float("nan"), "eta_bar2_se": _sem(E),
                          "connected": float(np.nanmean(q)) if np.isfinite(q).any()
-                         else float("nan"), "connected_se": _sem(q)})
+                         else float("nan"), "connected_se": _sem(q),
+                         "connected_packings": int(np.isfinite(q).sum()),
+                         "unreliable": bad, "few_packings": bool(few[i, k])})
     return pd.DataFrame(rows)
 
 

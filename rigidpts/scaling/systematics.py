@@ -1,5 +1,7 @@
 """The systematics table: nu, nu_nominal and mu under each analysis choice, changed one at
-a time from a baseline, then the paper's combination, all from the same store.
+a time from a baseline, then the paper's choices (as its text states them: dphi = 0.001
+left out by name) and, in a row of its own, the paper's choices with dphi = 0.001
+included (the paper's second number, nu = 0.45), all from the same store.
 
 Every row reads the same packings and sweeps (nothing is generated or measured twice):
 only the choices of :class:`~rigidpts.scaling.choices.Choices` differ. The protocol row
@@ -18,13 +20,15 @@ from rigidpts.scaling import data as D
 from rigidpts.scaling.choices import (
     BASELINE,
     PAPER_CHOICES,
+    PAPER_WITH_LOWEST,
     Choices,
     mu_exponent,
     r0_exponent,
 )
 from rigidpts.scaling.fits import geometry_average
 
-__all__ = ["VARIANTS", "variants", "systematics", "mu_windows", "systematics_markdown"]
+__all__ = ["VARIANTS", "PAPER_ROWS", "variants", "systematics", "mu_windows",
+           "systematics_markdown"]
 
 VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("R0 the first integer size with dn > 0", {"r0": "grid"}),
@@ -37,11 +41,18 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
 )
 """One-at-a-time changes from the baseline: (label, changed choices)."""
 
+PAPER_ROWS: tuple[tuple[str, Choices], ...] = (
+    ("the paper's choices (dphi = 0.001 left out)", PAPER_CHOICES),
+    ("the paper's choices with dphi = 0.001", PAPER_WITH_LOWEST),
+)
+"""The paper's two numbers: nu = 0.461 without dphi = 0.001, 0.45 with it."""
+
 
 def variants(base: Choices, protocols: tuple[str, ...]) -> list[tuple[str, Choices | None,
                                                                      str]]:
     """``(label, choices or None, reason)`` of every row: the baseline, each change of
-    :data:`VARIANTS`, the other protocol, the paper's combination."""
+    :data:`VARIANTS`, the other protocol, the two rows of :data:`PAPER_ROWS`. Every
+    label is distinct."""
     first = base.protocol or protocols[0]
     rows: list[tuple[str, Choices | None, str]] = [("baseline", base.changed(protocol=first),
                                                     "")]
@@ -54,10 +65,10 @@ def variants(base: Choices, protocols: tuple[str, ...]) -> list[tuple[str, Choic
         rows.append((label, base.changed(protocol=p), "") if p in protocols else
                     (label, None, f"the study has no {p} packings (protocol = "
                      f"[\"compress\", \"decompress\"] runs both)"))
-    paper = PAPER_CHOICES
-    rows.append(("the paper's combination", paper, "") if paper.protocol in protocols else
-                ("the paper's combination", None,
-                 f"needs {paper.protocol} packings; this study has {', '.join(protocols)}"))
+    for label, paper in PAPER_ROWS:
+        rows.append((label, paper, "") if paper.protocol in protocols else
+                    (label, None, f"needs {paper.protocol} packings; this study has "
+                     f"{', '.join(protocols)}"))
     return rows
 
 
@@ -90,9 +101,10 @@ def _fit_entry(fit: Any) -> dict[str, Any]:
     if fit is None or not np.isfinite(fit.value):
         return {"value": None, "ci_low": None, "ci_high": None, "n_points": 0}
     lo, hi = fit.ci
-    return {"value": float(fit.value), "ci_low": None if not np.isfinite(lo) else float(lo),
-            "ci_high": None if not np.isfinite(hi) else float(hi),
-            "n_points": int(fit.n_points)}
+    out = {"value": float(fit.value), "ci_low": None if not np.isfinite(lo) else float(lo),
+           "ci_high": None if not np.isfinite(hi) else float(hi),
+           "n_points": int(fit.n_points), "n_packings": int(fit.n_packings)}
+    return out | ({"ci_reason": fit.ci_reason} if fit.ci_reason else {})
 
 
 def systematics(out: str | Path, *, n: int | None = None, base: Choices = BASELINE,
@@ -174,6 +186,8 @@ def _cell(e: dict[str, Any] | None) -> str:
     if not e or e.get("value") is None:
         return "-"
     ci = ("" if e["ci_low"] is None else f" [{e['ci_low']:.3f}, {e['ci_high']:.3f}]")
+    if e.get("ci_reason"):
+        ci = f" ({e['ci_reason']})"
     return f"{e['value']:.3f}{ci}"
 
 

@@ -89,7 +89,7 @@ def test_saturation_rule_leaves_out_points_above_the_fraction():
     assert strict.ci[0] < 0.45 < strict.ci[1]
     assert loose.value < strict.value  # the pinned point flattens the fit
     states, _ = r0_exponent(df, 900, Choices(average="states", max_saturated=0.5), n_boot=100)
-    assert states.n_points == 300 - 21  # each pinned state is left out on its own
+    assert states.n_points == 300 - 30  # the rule drops the whole dphi, not single states
 
 
 def test_states_fit_bootstraps_whole_packings():

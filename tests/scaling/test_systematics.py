@@ -55,13 +55,16 @@ def test_tables_carry_their_protocol_and_filter_on_it(store):
 
 def test_rows_of_the_table_are_the_analyses_under_their_choices(store):
     rows = {r["choice"]: r for r in systematics(store, n_boot=50)}
-    assert list(rows)[0] == "baseline" and "the paper's combination" in rows
-    for label in ("baseline", "protocol decompress", "the paper's combination",
+    paper, lowest = ("the paper's choices (dphi = 0.001 left out)",
+                     "the paper's choices with dphi = 0.001")
+    assert list(rows)[0] == "baseline" and paper in rows and lowest in rows
+    for label in ("baseline", "protocol decompress", paper, lowest,
                   "R0 the first integer size with dn > 0"):
         r = rows[label]
         ch = {"baseline": Choices(), "protocol decompress": Choices(protocol="decompress"),
-              "the paper's combination": Choices(r0="grid", max_saturated=0.9,
-                                                 protocol="decompress"),
+              paper: Choices(r0="grid", max_saturated=1.0, protocol="decompress",
+                             exclude_dphi=(0.001,)),
+              lowest: Choices(r0="grid", max_saturated=1.0, protocol="decompress"),
               "R0 the first integer size with dn > 0": Choices(r0="grid")}[label]
         an = analyze(store, choices=ch, n_boot=50, systematics=False)
         nu = next(q for q in an.quantities if q["name"] == "nu")

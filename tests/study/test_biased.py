@@ -42,10 +42,11 @@ def test_bias_belongs_to_correlation():
 
 
 def test_a_biased_study_runs_and_reports_each_measure(tmp_path):
-    path = tmp_path / "b.toml"
+    path = tmp_path / "b.toml"  # steps: runs long enough to pass the reliability checks,
+    # since the report averages reliable regions only
     path.write_text('name = "b"\n[packings]\nn = [16]\nseeds = 2\ndphi = [0.1]\n'
                     'jamming_tol = 1e-4\n[boundaries]\nsizes = [3.0, 4.0, 100.0]\n'
-                    '[measure.correlation]\nsteps = 400\nbias = ["flat", "gauss:50"]\n')
+                    '[measure.correlation]\nsteps = 4000\nbias = ["flat", "gauss:50"]\n')
     run_study(path, tmp_path / "s", workers=1, progress=False)
     from rigidpts.scaling.data import load_tables
     from rigidpts.scaling.report import analyze, write_report
