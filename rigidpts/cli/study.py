@@ -81,8 +81,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ch = rep.add_argument_group("analysis choices (rigidpts.scaling.choices; default: the "
                                 "baseline)")
     ch.add_argument("--choices", choices=("baseline", "paper"), default="baseline",
-                    help="start from rigidpts' baseline or the paper's combination (grid "
-                    "R0, saturation 0.9, decompress); the flags below change it")
+                    help="start from rigidpts' baseline or the paper's choices (grid R0, "
+                    "<P>_g, fixed-dphi averages, decompress, dphi = 0.001 left out, no "
+                    "saturation rule); the flags below change it")
     ch.add_argument("--r0", choices=("exact", "grid"),
                     help="R0 from entry events (exact) or the first grid size with dn > 0")
     ch.add_argument("--x", choices=("pressure", "dphi"), help="x-axis of the nu fit")
