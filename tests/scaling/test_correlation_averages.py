@@ -72,3 +72,25 @@ def test_connected_se_treats_q0_as_fully_correlated_within_a_packing():
     t = correlation_table(D.correlation_points(store_rows(0.9 + x, 0.8 - x), 64), 64)
     assert t[~t["whole"]].iloc[0]["connected_se"] == pytest.approx(2 * sx / np.sqrt(n),
                                                                    rel=0.15)
+
+
+def test_g_fit_leaves_out_rows_of_few_packings():
+    """A size present in 2 of 12 packings (the largest boxes) does not enter G(y)."""
+    from rigidpts.scaling.report import Analysis, _correlation
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for s in range(12):
+        for d in (0.01, 0.03, 0.1):
+            P = 0.4 * d
+            for R in (2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0) + ((10.0,) if s < 2 else ()):
+                y = R * np.sqrt(P)
+                eta = 30.0 * np.exp(-((0.5 / y) ** 0.9)) / np.sqrt(P)
+                rows.append({"n": 64, "seed": s, "dphi": d, "size": R, "box_max": 12.0,
+                             "pressure": P, "C": 0.9, "reliable": True,
+                             "eta_bar2": eta * np.exp(rng.normal(0, 0.02))})
+    an = Analysis("s", "o", 0, 0, 0)
+    _correlation(an, pd.DataFrame(rows), None, n_boot=20, seed=0)
+    assert an.fits["G"].n_points == 3 * 8  # not 3 * 9: R = 10 is in 2 of 12 packings
+    q = {x["name"]: x for x in an.quantities}
+    assert q["alpha"]["few_packing_points"] == 3 and q["alpha"]["unreliable_regions"] == 0
