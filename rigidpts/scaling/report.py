@@ -9,7 +9,9 @@ Rules (the paper's, made explicit):
 
 - ``nu``: slope of ``ln <R0>_g`` against ``ln <P>_g`` at one N, leaving out the dphis at
   which more than half of the sweeps have ``R0`` at the system size (no sub-region with
-  ``dn > 0``); ``nu_with_saturated`` keeps them. Likewise ``nu_nominal`` from ``R0_nom``.
+  ``dn > 0``); ``nu_with_saturated`` keeps every dphi (also those the choices leave out by
+  name, ``exclude_dphi``: under the paper's choices it is the paper's "inclusion of
+  dphi = 0.001"). Likewise ``nu_nominal`` from ``R0_nom``.
   Each of these choices is a field of :class:`~rigidpts.scaling.choices.Choices`, and the
   report's systematics table (:mod:`rigidpts.scaling.systematics`) changes them one at a
   time.
