@@ -3,11 +3,15 @@
     rigidpts study run STUDY.toml --out DIR [--workers K | --dask ADDRESS|local] [--extend]
     rigidpts study status DIR [--json]
     rigidpts study report DIR [--json] [--figures OUTDIR]
+    rigidpts study verify DIR [--repair] [--json]
 
 ``run`` skips finished tasks, so rerunning it resumes; it exits 1 when some task failed
 (rerun to retry), 130 when interrupted. A store holds one study: running another study
 file into it is refused unless ``--extend`` says it is the same study grown (more seeds,
-sizes, measurements). See docs/studies.md.
+sizes, measurements). ``verify`` checks every file of a store against its manifest (rows,
+bytes, SHA-256) and exits 1 if one is damaged; ``--repair`` sets damaged files aside in
+``DIR/damaged/`` so that the next ``run`` computes their tasks again (``run`` itself does this
+before it skips finished tasks). See docs/studies.md.
 """
 
 from __future__ import annotations
@@ -32,9 +36,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", help="ensemble studies: run, status, report",
                        description="Run a study file into a store of Parquet tables, show "
                        "its status, and report the scaling analysis beside the paper.")
-    ss = p.add_subparsers(dest="study_command", required=True, metavar="{run,status,report}",
+    ss = p.add_subparsers(dest="study_command", required=True,
+                          metavar="{run,status,report,verify}",
                           help="run: run or resume a study; status: tasks done per table;"
-                          " report: the scaling analysis")
+                          " report: the scaling analysis; verify: find (and --repair)"
+                          " damaged files")
 
     r = ss.add_parser("run", help="run (or resume) a study",
                       description="Run every unfinished task of a study file into a store"
@@ -103,6 +109,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ch.add_argument("--no-systematics", action="store_true",
                     help="skip the table of one-at-a-time changes")
     rep.set_defaults(func=report_cmd)
+
+    v = ss.add_parser("verify", help="check every file of a store against its manifest",
+                      description="Check every file of a store against its manifest (missing,"
+                      " byte size, SHA-256, readable, row count); print one line per damaged"
+                      " file with the tasks it held; exit 1 if any is damaged. A store"
+                      " written before manifests gets one (every file read in full).")
+    v.add_argument("dir", help="the store directory")
+    v.add_argument("--repair", action="store_true",
+                   help="move damaged files to DIR/damaged/ and forget them, so that the"
+                   " next `rigidpts study run` computes their tasks again")
+    v.add_argument("--json", action="store_true",
+                   help="print one JSON object (keys: dir, ok, files, damaged, tasks,"
+                   " adopted, manifest, repaired)")
+    v.set_defaults(func=verify_cmd)
     p.set_defaults(func=run)
 
 
@@ -160,6 +180,33 @@ def status_cmd(args: argparse.Namespace) -> int:
               f"{last.get('seconds', 0):.1f} s on {last.get('backend')}"
               + (f" (stopped: {last['stopped']})" if last.get("stopped") else ""))
     return 0
+
+
+def verify_cmd(args: argparse.Namespace) -> int:
+    from rigidpts.study.manifest import verify_store
+
+    res = verify_store(args.dir, repair=args.repair)
+    if args.json:
+        print_json(res.to_dict())
+        return 0 if res.ok else 1
+    note = {"ok": "", "built": "; built the manifest (the store had none: every file read"
+            " in full)", "rebuilt": "; the manifest was unreadable: rebuilt from the files"
+            " (each read in full)"}[res.manifest]
+    print(f"# {res.dir}: {res.files} files checked, {len(res.damaged)} damaged"
+          f"{note}" + (f", {res.adopted} added to the manifest"
+                       if res.adopted and res.manifest == "ok" else ""))
+    for d in res.damaged:
+        held = (f"held {d.table} task(s) {', '.join(d.tasks)}" if d.tasks
+                else "held no task")
+        moved = f"; moved to {', '.join(d.moved_to)}" if d.moved_to else ""
+        print(f"DAMAGED {d.path}: {d.problem}; {held}{moved}")
+    if res.damaged and res.repaired:
+        print(f"# set aside in {args.dir}/damaged/; `rigidpts study run` computes their"
+              f" {len(res.tasks)} task(s) again")
+    elif res.damaged:
+        print(f"# run `rigidpts study verify {args.dir} --repair` (then `rigidpts study"
+              " run`) to compute their tasks again")
+    return 0 if res.ok else 1
 
 
 def report_cmd(args: argparse.Namespace) -> int:

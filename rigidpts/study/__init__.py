@@ -5,11 +5,14 @@ list, boundary sizes and centres, and the measurements to take. :func:`run_study
 into tasks (:mod:`rigidpts.study.tasks`: one trajectory, one sweep at one centre), skips
 those already in the store (:mod:`rigidpts.study.store`), and the scheduler
 (:mod:`rigidpts.study.scheduler`) runs the rest on a back-end
-(:mod:`rigidpts.study.backends`: in-process, a process pool, or Dask). A store holds one
+(:mod:`rigidpts.study.backends`: in-process, a process pool, or Dask). The store's manifest
+(:mod:`rigidpts.study.manifest`) lists every file with its checksum; :func:`verify_store`
+finds damaged files and sets them aside so that a run computes their tasks again. A store holds one
 study (:func:`canonical_study`); another is refused unless ``extend=True``. The analysis of a
 store is :mod:`rigidpts.scaling`. See ``docs/studies.md``.
 """
 
+from rigidpts.study.manifest import VerifyResult, verify_store
 from rigidpts.study.runner import RunSummary, load_study, run_study, study_status
 from rigidpts.study.spec import (
     MeasureSpec,
@@ -28,6 +31,7 @@ __all__ = [
     "StudySpec",
     "Task",
     "TaskResult",
+    "VerifyResult",
     "canonical_study",
     "execute",
     "expand",
@@ -40,4 +44,5 @@ __all__ = [
     "study_differences",
     "study_status",
     "task_id",
+    "verify_store",
 ]

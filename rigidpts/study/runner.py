@@ -33,7 +33,7 @@ from rigidpts.study.tasks import Task, execute, expand
 __all__ = ["RunSummary", "run_study", "study_status", "load_study", "table_of"]
 
 STORE_ENTRIES = {"study.toml", "study.json", "runs.jsonl", "tables", "packings", "failed",
-                 "cache", "retired"}
+                 "cache", "retired", "manifest.json", "damaged"}
 """What a study store holds (besides hidden files such as ``.lock``)."""
 
 
@@ -43,7 +43,9 @@ class RunSummary:
 
     ``differences`` lists how the study differs from the one the store held before (an
     extended store); ``retired`` / ``restored`` count finished task files moved out of /
-    back into ``tables/`` to match the study.
+    back into ``tables/`` to match the study; ``damaged`` lists the files found damaged
+    before the run (:func:`~rigidpts.study.manifest.verify_store`), set aside in
+    ``damaged/``: their tasks were not counted as done and ran again.
     """
 
     study: str
@@ -60,6 +62,7 @@ class RunSummary:
     differences: list[str] = field(default_factory=list)
     retired: int = 0
     restored: int = 0
+    damaged: list[str] = field(default_factory=list)
 
     @property
     def tasks_done(self) -> int:
@@ -250,9 +253,27 @@ def run_study(
             print(f"rigidpts: {out}: study {spec.name!r} ({len(diffs)} difference(s) from the"
                   f" store's study); {retired} finished task(s) set aside in retired/,"
                   f" {restored} taken back", file=sys.stderr)
+        damaged = _verify_before_run(out, progress)
         return _run_tasks(out, spec, packs, meas, workers, dask, backend, progress,
                           Limits(max_tasks, max_seconds, t_start),
-                          {"differences": diffs, "retired": retired, "restored": restored})
+                          {"differences": diffs, "retired": retired, "restored": restored,
+                           "damaged": damaged})
+
+
+def _verify_before_run(out: Path, progress: bool) -> list[str]:
+    """Check the store's files (the lock is held); set the damaged ones aside so that their
+    tasks run again, with a line on stderr for each. The damaged files' paths."""
+    from rigidpts.study.manifest import _verify_locked
+
+    check = _verify_locked(out)
+    for d in check.damaged:
+        held = f"task(s) {', '.join(d.tasks)} run again" if d.tasks else "rebuilt"
+        print(f"rigidpts: {out}: {d.path} is damaged ({d.problem}); moved to "
+              f"{', '.join(d.moved_to) or 'nowhere (gone)'}; {held}", file=sys.stderr)
+    if progress and check.manifest == "built" and check.adopted:
+        print(f"rigidpts: {out}: built the store's manifest ({check.adopted} files checked"
+              " and listed; the store was written before manifests)", file=sys.stderr)
+    return [d.path for d in check.damaged]
 
 
 def _check_available(spec: StudySpec) -> None:
@@ -306,6 +327,10 @@ def study_status(out: str | Path) -> dict[str, Any]:
     (what :func:`~rigidpts.study.store.read_frame` reads). ``tasks_retired`` counts the
     finished tasks of earlier studies set aside in ``retired/``.
 
+    Every file is checked first (:func:`~rigidpts.study.manifest.check_store`, nothing is
+    changed): a damaged one is a :class:`~rigidpts.errors.StudyError` that names it and
+    says to run ``rigidpts study verify DIR --repair``.
+
     Examples
     --------
     >>> import tempfile
@@ -315,10 +340,13 @@ def study_status(out: str | Path) -> dict[str, Any]:
     ...
     rigidpts.errors.StudyError: ...: not a study directory (no study.toml)
     """
-    import pyarrow.parquet as pq
+    from rigidpts.study.manifest import check_store, damaged_error
 
     spec = load_study(out)
     packs, meas = expand(spec)
+    check = check_store(out)[0]
+    if check.damaged:
+        raise damaged_error(out, check.damaged)
     done = store.done_ids(out)
     failed = {f["task_id"] for f in store.failures(out)}
     tables: dict[str, dict[str, int]] = {}
@@ -327,8 +355,7 @@ def study_status(out: str | Path) -> dict[str, Any]:
         row["total"] += 1
         if t.id in done.get(table_of(t), set()):
             row["done"] += 1
-            f = Path(out) / "tables" / table_of(t) / f"{t.id}.parquet"
-            row["rows"] += pq.ParquetFile(f).metadata.num_rows
+            row["rows"] += check.rows[f"tables/{table_of(t)}/{t.id}.parquet"]
         elif t.id in failed:
             row["failed"] += 1
     total = sum(r["total"] for r in tables.values())

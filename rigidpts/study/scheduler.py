@@ -7,7 +7,9 @@ packing tasks; the scheduler keeps ``backend.slots`` tasks in flight and stops s
 ``max_tasks`` started tasks or after ``max_seconds`` (the tasks in flight finish).
 
 The client alone writes the store: the packings of a packing task first, then its rows (the
-rows file marks the task finished), so a kill between the two only repeats that task. A task
+rows file marks the task finished), so a kill between the two only repeats that task. Each
+file's entry goes into the store's manifest (:mod:`rigidpts.study.manifest`), rewritten every
+few seconds and when the run ends, however it ends. A task
 that raises is recorded in ``failed/`` with its traceback and the run goes on (the
 measurements of a failed packing task wait for a rerun).
 """
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from rigidpts.study import store
+from rigidpts.study.manifest import Manifest
 from rigidpts.study.spec import StudySpec
 from rigidpts.study.tasks import Task, TaskResult
 
@@ -72,6 +75,7 @@ class Scheduler:
         for t in meas:
             self.children.setdefault(t.depends, []).append(t)
         self.done = store.done_ids(out)
+        self.manifest = Manifest.open(out)
         self.ready: deque[Task] = deque()
         self.waiting: deque[Task] = deque()
         for p in packs:
@@ -89,12 +93,15 @@ class Scheduler:
 
     def run(self) -> None:
         """Submit, collect and store until nothing is left to start or a limit is reached."""
-        self._submit()
-        while self.inflight:
-            finished, _ = self.backend.wait(list(self.inflight))
-            for fut in finished:
-                self._collect(fut, self.inflight.pop(fut))
+        try:
             self._submit()
+            while self.inflight:
+                finished, _ = self.backend.wait(list(self.inflight))
+                for fut in finished:
+                    self._collect(fut, self.inflight.pop(fut))
+                self._submit()
+        finally:
+            self.manifest.save()
 
     def _release(self, packing: Task) -> None:
         """A packing task is finished: its unfinished measurements become ready."""
@@ -129,8 +136,11 @@ class Scheduler:
 
     def _store(self, task: Task, res: TaskResult) -> None:
         if res.packings is not None:
-            store.write_packings(self.out, task.id, res.packings, self.spec.format)
-        store.write_rows(self.out, table_of(task), task.id, res.rows, task.inputs)
+            store.write_packings(self.out, task.id, res.packings, self.spec.format,
+                                 self.manifest)
+        store.write_rows(self.out, table_of(task), task.id, res.rows, task.inputs,
+                         self.manifest)
+        self.manifest.save_if_due()
         store.clear_failure(self.out, task.id)
         self.done.setdefault(table_of(task), set()).add(task.id)
         self.summary.tasks_run += 1

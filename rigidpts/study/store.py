@@ -13,6 +13,9 @@ Layout of a study directory::
       cache/<table>.parquet      all rows of a table in one file (rebuilt on read; optional)
       retired/<table>/<task>.parquet   finished tasks that are not part of the store's study
                                  (set aside by an extended study; moved back when wanted)
+      manifest.json              every data file: rows, bytes, SHA-256, the tasks it holds
+                                 (:mod:`rigidpts.study.manifest`)
+      damaged/<path>             files found damaged, set aside by a repair
 
 A task is finished exactly when its Parquet file exists. Files are written to a temporary
 name in the same directory, flushed to disk and renamed over the target (``os.replace``
@@ -21,6 +24,10 @@ The Parquet schema of each table is fixed here (columns and types), so every fil
 table has the same schema and ``pandas.read_parquet("DIR/tables/nullity")``,
 ``polars.read_parquet("DIR/tables/nullity/*.parquet")`` and :func:`read_table` all read a
 table in one call. Each file's schema metadata carries the task id and inputs.
+
+A file that no longer is what was written (cut short, changed, gone) is found by
+:func:`~rigidpts.study.manifest.verify_store` against the manifest; :func:`read_table`
+checks each file it opens against it too and raises a :class:`StudyError` naming the file.
 
 ``tables/`` holds the finished tasks of the store's study and nothing else
 (:func:`sync_tables`, called by every run): so the runner's status, the report,
@@ -37,7 +44,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rigidpts.errors import StudyError
+from rigidpts.errors import ConsistencyError, StudyError
 
 __all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "write_rows",
            "write_packings", "load_trajectory", "read_table", "read_frame", "done_ids",
@@ -105,11 +112,15 @@ def _atomic_write(path: Path, write: Any) -> None:
 
 
 def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, Any]],
-               inputs: dict[str, Any]) -> Path:
+               inputs: dict[str, Any], manifest: Any = None) -> Path:
     """Write one finished task's rows as ``tables/<kind>/<task_id>.parquet`` (atomic).
 
-    Rows must have exactly the table's columns (a mismatch is a ``ValueError``: a bug).
+    Rows must have exactly the table's columns (a mismatch is a ``ValueError``: a bug). The
+    file's bytes are parsed back before they are written; with ``manifest`` (a
+    :class:`~rigidpts.study.manifest.Manifest`) their entry is recorded in it.
     """
+    import io
+
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -124,18 +135,31 @@ def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, A
     meta = {"task_id": task_id, "kind": kind, "inputs": canonical_json(inputs),
             "rigidpts_version": __version__}
     table = pa.Table.from_pylist(rows, schema=schema(kind, meta))
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    data = buf.getvalue()
+    if pq.read_metadata(pa.BufferReader(data)).num_rows != len(rows):
+        raise ConsistencyError(f"{kind} rows of task {task_id}: the Parquet bytes do not "
+                               f"read back as {len(rows)} rows")
     path = Path(root) / "tables" / kind / f"{task_id}.parquet"
-    _atomic_write(path, lambda f: pq.write_table(table, f))
+    _atomic_write(path, lambda f: f.write(data))
+    if manifest is not None:
+        manifest.add(f"tables/{kind}/{task_id}.parquet", kind, [task_id], len(rows), data)
     return path
 
 
-def write_packings(root: str | Path, task_id: str, packings: list[Any], fmt: str) -> Path:
-    """Write a trajectory to ``packings/<task_id>.<fmt>`` (atomic, lossless float64)."""
+def write_packings(root: str | Path, task_id: str, packings: list[Any], fmt: str,
+                   manifest: Any = None) -> Path:
+    """Write a trajectory to ``packings/<task_id>.<fmt>`` (atomic, lossless float64); with
+    ``manifest``, record its entry (from the bytes on disk)."""
     from rigidpts.packing.io import save_packings
 
     path = Path(root) / "packings" / f"{task_id}.{fmt}"
     path.parent.mkdir(parents=True, exist_ok=True)
     save_packings(path, packings)
+    if manifest is not None:
+        manifest.add(f"packings/{path.name}", "packings", [task_id], len(packings),
+                     path.read_bytes())
     return path
 
 
@@ -196,9 +220,19 @@ def sync_tables(root: str | Path, study_ids: dict[str, set[str]]) -> tuple[int, 
     moves += [(root / "retired" / kind / f"{i}.parquet", root / "tables" / kind)
               for kind, ids in retired_ids(root).items()
               for i in sorted(ids & study_ids.get(kind, set()))]
+    if not moves:
+        return 0, 0
+    from rigidpts.study.manifest import Manifest, read_manifest
+
+    listed, problem = read_manifest(root)
+    manifest = Manifest(root, listed)
     for src, folder in moves:
         folder.mkdir(parents=True, exist_ok=True)
         os.replace(src, folder / src.name)
+        manifest.rename(src.relative_to(root).as_posix(),
+                        (folder / src.name).relative_to(root).as_posix())
+    if not problem:  # a missing or unreadable manifest is verify_store's to build
+        manifest.save()
     return n_retired, len(moves) - n_retired
 
 
@@ -213,6 +247,15 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     drops rows of files that are gone. The cache is only an accelerator: it is rewritten
     atomically, never trusted for a file whose size or mtime changed, and a store that
     cannot be written to is simply read without it.
+
+    Each file opened is checked against its manifest entry (size, SHA-256) and must read
+    as Parquet with the table's schema.
+
+    Raises
+    ------
+    StudyError
+        A task file is damaged: the message names it and says to run ``rigidpts study
+        verify DIR --repair``.
     """
     import pyarrow as pa
     import pyarrow.compute as pc
@@ -238,7 +281,12 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     parts = []
     if cached is not None and keep:
         parts.append(cached.filter(pc.is_in(cached["task_id"], pa.array(keep))))
-    parts += [pq.read_table(folder / f"{k}.parquet", schema=sch) for k in fresh]
+    if fresh:
+        from rigidpts.study.manifest import read_manifest
+
+        listed = read_manifest(root)[0]
+        parts += [_read_task_file(Path(root), f"tables/{kind}/{k}.parquet", sch, listed)
+                  for k in fresh]
     table = pa.concat_tables(parts).replace_schema_metadata(None) if parts else \
         sch.empty_table()
     if table.num_rows:
@@ -253,6 +301,29 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     if ids is not None:
         table = table.filter(pc.is_in(table["task_id"], pa.array(sorted(ids), pa.string())))
     return table
+
+
+def _read_task_file(root: Path, rel: str, sch: Any, listed: dict[str, Any]) -> Any:
+    """One task file as a table, checked against its manifest entry (when listed); a
+    damaged file is a :class:`StudyError` naming it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from rigidpts.study.manifest import _check_listed, damaged_message
+
+    try:
+        data = (root / rel).read_bytes()
+    except OSError as exc:
+        raise StudyError(damaged_message(root, rel, f"cannot be read: {exc}")) from None
+    if rel in listed:
+        problem = _check_listed(rel, listed[rel], data)[0]
+        if problem:
+            raise StudyError(damaged_message(root, rel, problem))
+    try:
+        return pq.read_table(pa.BufferReader(data), schema=sch)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise StudyError(damaged_message(root, rel, f"not readable as Parquet: {exc}")
+                         ) from None
 
 
 def read_frame(root: str | Path, kind: str, ids: set[str] | None = None) -> Any:
