@@ -267,7 +267,9 @@ def _verify_before_run(out: Path, progress: bool) -> list[str]:
 
     check = _verify_locked(out)
     for d in check.damaged:
-        held = f"task(s) {', '.join(d.tasks)} run again" if d.tasks else "rebuilt"
+        held = ("rebuilt" if not d.tasks else
+                f"task(s) {', '.join(d.tasks)} not in this study (retired)"
+                if d.path.startswith("retired/") else f"task(s) {', '.join(d.tasks)} run again")
         print(f"rigidpts: {out}: {d.path} is damaged ({d.problem}); moved to "
               f"{', '.join(d.moved_to) or 'nowhere (gone)'}; {held}", file=sys.stderr)
     if progress and check.manifest == "built" and check.adopted:
