@@ -189,9 +189,11 @@ def verify_cmd(args: argparse.Namespace) -> int:
     if args.json:
         print_json(res.to_dict())
         return 0 if res.ok else 1
-    note = {"ok": "", "built": "; built the manifest (the store had none: every file read"
-            " in full)", "rebuilt": "; the manifest was unreadable: rebuilt from the files"
-            " (each read in full)"}[res.manifest]
+    done = "" if res.written else " (not written: a run holds the store, or it is read-only)"
+    note = {"ok": "", "built": f"; built the manifest{done} (the store had none: every file"
+            " read in full)", "rebuilt": "; the manifest is unreadable: "
+            + ("rebuilt from the files (each read in full)" if res.written else
+               "--repair rebuilds it from the files")}[res.manifest]
     print(f"# {res.dir}: {res.files} files checked, {len(res.damaged)} damaged"
           f"{note}" + (f", {res.adopted} added to the manifest"
                        if res.adopted and res.manifest == "ok" else ""))

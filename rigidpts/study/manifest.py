@@ -159,7 +159,8 @@ class VerifyResult:
     manifest did not list, read in full and added; ``manifest``: ``"ok"``, ``"built"``
     (the store had none) or ``"rebuilt"`` (it could not be read: it is one of the damaged
     files); ``repaired``: damaged files were moved to ``damaged/``; ``rows``: rows (frames)
-    of every whole file, by relative path.
+    of every whole file, by relative path; ``written``: ``manifest.json`` was (re)written
+    (not in the JSON).
     """
 
     dir: str
@@ -169,6 +170,7 @@ class VerifyResult:
     manifest: str
     repaired: bool
     rows: dict[str, int] = field(default_factory=dict, repr=False)
+    written: bool = field(default=False, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -235,6 +237,8 @@ def _parse(root: Path, rel: str, data: bytes) -> int:
         got = meta.get(key, b"").decode()
         if got != want:
             raise ValueError(f"its metadata says {key.decode()} {got!r}, not {want!r}")
+    if not rel.startswith("tables/"):
+        return table.num_rows  # retired: it may be of an earlier schema of its table
     try:
         want_schema = schema(_table_of(rel))
     except ValueError:
@@ -386,7 +390,8 @@ def verify_store(path: str | Path, repair: bool = False) -> VerifyResult:
         ``ok``, the damaged files with the tasks they held, ``adopted`` files (not listed
         before; the whole manifest of a store written before manifests existed, then
         ``manifest == "built"``). The manifest is written with the adopted files unless it
-        is damaged and ``repair`` is False, or a run holds the store.
+        is damaged and ``repair`` is False, a run holds the store or it is read-only
+        (``written`` says whether it was).
 
     Raises
     ------
@@ -408,9 +413,13 @@ def verify_store(path: str | Path, repair: bool = False) -> VerifyResult:
         with StoreLock(path):
             return _verify_locked(path)
     result, manifest = check_store(path)
-    if result.manifest != "rebuilt" and manifest.dirty and not (Path(path) / ".lock").exists():
+    if result.manifest != "rebuilt" and (manifest.dirty or result.manifest == "built"):
         try:
-            manifest.save()
+            with StoreLock(path):
+                manifest.save()
+            result.written = True
+        except StudyError:
+            pass  # a run holds the store: it keeps the manifest itself
         except OSError:
             pass  # a read-only store is checked all the same
     return result
@@ -423,6 +432,7 @@ def _verify_locked(path: str | Path) -> VerifyResult:
         set_aside(result, manifest)
     else:
         manifest.save()
+    result.written = True
     return result
 
 

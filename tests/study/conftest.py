@@ -34,15 +34,20 @@ def tiny_file(tmp_path: Path) -> Path:
     return path
 
 
+def run_once(tmp_path_factory, name: str, text: str) -> Path:
+    """The study file ``text`` run in-process into ``<new dir>/store`` (file beside it)."""
+    from rigidpts.study import run_study
+
+    root = tmp_path_factory.mktemp(name)
+    (root / f"{name}.toml").write_text(text)
+    run_study(root / f"{name}.toml", root / "store", workers=1, progress=False)
+    return root / "store"
+
+
 @pytest.fixture(scope="session")
 def tiny_store(tmp_path_factory) -> Path:
     """The tiny study run once, in-process."""
-    from rigidpts.study import run_study
-
-    root = tmp_path_factory.mktemp("tiny")
-    (root / "tiny.toml").write_text(TINY)
-    run_study(root / "tiny.toml", root / "store", workers=1, progress=False)
-    return root / "store"
+    return run_once(tmp_path_factory, "tiny", TINY)
 
 
 def store_frames(root: Path) -> dict[str, pd.DataFrame]:

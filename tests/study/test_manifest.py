@@ -18,7 +18,7 @@ from rigidpts.study import VerifyResult, read_frame, run_study, study_status, ve
 from rigidpts.study.manifest import MANIFEST, read_manifest
 from rigidpts.study.store import done_ids
 
-from .conftest import assert_same_store
+from .conftest import assert_same_store, run_once
 
 NULLITY_ONLY = """\
 name = "tiny-nullity"
@@ -38,10 +38,7 @@ FILES = TASKS + 2  # a table file per task, a trajectory per packing task
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     """The nullity-only study run once (never modified: tests work on copies)."""
-    root = tmp_path_factory.mktemp("verify")
-    (root / "study.toml").write_text(NULLITY_ONLY)
-    run_study(root / "study.toml", root / "store", workers=1, progress=False)
-    return root / "store"
+    return run_once(tmp_path_factory, "verify", NULLITY_ONLY)
 
 
 @pytest.fixture
@@ -222,3 +219,41 @@ def test_result_object(store):
                                   "manifest", "repaired"}
     assert set(res.to_dict()["damaged"][0]) == {"path", "table", "tasks", "problem",
                                                 "moved_to"}
+
+
+def test_a_retired_file_of_an_earlier_schema_is_not_damage(store):
+    import pyarrow as pa
+
+    (store / MANIFEST).unlink()
+    old = pa.table({"task_id": ["0123456789abcdef"], "nullity": [3]}).replace_schema_metadata(
+        {"task_id": "0123456789abcdef", "kind": "nullity"})
+    (store / "retired" / "nullity").mkdir(parents=True)
+    pq.write_table(old, store / "retired" / "nullity" / "0123456789abcdef.parquet")
+    res = verify_store(store)
+    assert res.ok and res.adopted == res.files == FILES + 1 and res.written
+    # the same file in tables/ is not a file of the nullity table any more
+    (store / "retired" / "nullity" / "0123456789abcdef.parquet").rename(
+        store / "tables" / "nullity" / "0123456789abcdef.parquet")
+    (store / MANIFEST).unlink()
+    res = verify_store(store)
+    assert [d.path for d in res.damaged] == ["tables/nullity/0123456789abcdef.parquet"]
+    assert "columns" in res.damaged[0].problem
+
+
+def test_verify_while_a_run_holds_the_store(store):
+    from rigidpts.study.store import StoreLock
+
+    (store / MANIFEST).unlink()
+    with StoreLock(store):
+        res = verify_store(store)
+        assert res.ok and res.manifest == "built" and not res.written
+        with pytest.raises(StudyError, match="another run"):
+            verify_store(store, repair=True)
+    assert not (store / MANIFEST).exists()
+
+
+def test_verify_refuses_a_directory_that_is_not_a_store(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("x")
+    assert main(["study", "verify", str(tmp_path)]) == 2
+    assert "not a study directory" in capsys.readouterr().err
+    assert not (tmp_path / MANIFEST).exists()
