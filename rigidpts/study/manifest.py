@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -46,6 +47,9 @@ FORMAT = 1
 SAVE_SECONDS = 2.0
 """A run rewrites the manifest at most this often (and always at its end)."""
 _KEYS = {"table": str, "tasks": list, "rows": int, "bytes": int, "sha256": str}
+_NAME = r"(?!\.)[\w.-]+"  # one path component, not hidden (so neither . nor ..)
+_DATA_PATH = re.compile(rf"(tables|retired)/{_NAME}/{_NAME}\.parquet|packings/{_NAME}\.(npz|gsd)")
+"""The relative paths of data files (a manifest key of any other form is refused)."""
 
 
 def sha256(data: bytes) -> str:
@@ -73,8 +77,9 @@ def read_manifest(root: str | Path) -> tuple[dict[str, dict[str, Any]], str]:
             data.get("files"), dict):
         return {}, f"not a manifest of format {FORMAT}"
     for rel, e in data["files"].items():
-        if not isinstance(e, dict) or any(not isinstance(e.get(k), t) for k, t in _KEYS.items()):
-            return {}, f"bad entry {rel!r}"
+        if not _DATA_PATH.fullmatch(rel) or not isinstance(e, dict) or any(
+                not isinstance(e.get(k), t) for k, t in _KEYS.items()):
+            return {}, f"bad entry {rel[:80]!r}"
     return data["files"], ""
 
 
@@ -207,7 +212,7 @@ def _data_files(root: Path) -> list[str]:
                     for p in d.glob("*.parquet") if not p.name.startswith(".")]
     if (root / "packings").is_dir():
         out += [f"packings/{p.name}" for p in (root / "packings").iterdir()
-                if p.is_file() and not p.name.startswith(".")]
+                if p.is_file() and p.suffix in (".npz", ".gsd") and not p.name.startswith(".")]
     return sorted(out)
 
 

@@ -9,9 +9,9 @@ packing tasks; the scheduler keeps ``backend.slots`` tasks in flight and stops s
 The client alone writes the store: the packings of a packing task first, then its rows (the
 rows file marks the task finished), so a kill between the two only repeats that task. Each
 file's entry goes into the store's manifest (:mod:`rigidpts.study.manifest`), rewritten every
-few seconds and when the run ends, however it ends. A task
-that raises is recorded in ``failed/`` with its traceback and the run goes on (the
-measurements of a failed packing task wait for a rerun).
+few seconds and when the run ends, however it ends. A task that raises is recorded in
+``failed/`` with its traceback and the run goes on (the measurements of a failed packing task
+wait for a rerun).
 """
 
 from __future__ import annotations

@@ -164,8 +164,17 @@ def test_a_missing_trajectory_of_an_old_store_is_found(store):
     assert res.manifest == "built"
 
 
-def test_a_corrupt_manifest_is_named_and_rebuilt(store, reference, capsys):
-    (store / MANIFEST).write_text('{"format": 1, "files": {"tables/nul')
+OUTSIDE = {"table": "nullity", "tasks": ["x"], "rows": 1, "bytes": 1, "sha256": "0" * 64}
+
+
+@pytest.mark.parametrize("text", [
+    '{"format": 1, "files": {"tables/nul',                          # cut short
+    json.dumps({"format": 1, "files": {"../outside.parquet": OUTSIDE}}),   # not a store path
+    json.dumps({"format": 1, "files": {"tables/nullity/x.parquet": {"rows": 1}}}),
+])
+def test_a_corrupt_manifest_is_named_and_rebuilt(store, reference, text, capsys):
+    (store.parent / "outside.parquet").write_bytes(b"y")  # a repair must not touch it
+    (store / MANIFEST).write_text(text)
     res = verify_store(store)
     assert [(d.path, d.table, d.tasks) for d in res.damaged] == [(MANIFEST, "manifest", [])]
     assert res.manifest == "rebuilt" and res.adopted == res.files == FILES
@@ -176,6 +185,7 @@ def test_a_corrupt_manifest_is_named_and_rebuilt(store, reference, capsys):
     assert read_manifest(store) == read_manifest(reference)  # rebuilt = as written
     again = verify_store(store)
     assert again.ok and again.manifest == "ok" and again.adopted == 0
+    assert (store.parent / "outside.parquet").read_bytes() == b"y"
 
 
 def test_a_store_without_manifest_gets_the_one_a_run_writes(store, reference, capsys):
