@@ -1,11 +1,21 @@
-"""``rigidpts sample``: sample the force network ensemble of one region; C, eta with errors."""
+"""``rigidpts sample``: sample the force network ensemble of one region; C, eta with errors.
+
+While it samples, a progress line goes to stderr every :data:`PROGRESS_SECONDS` (states,
+``C`` and its current SE). SIGTERM or SIGINT stops the walk at the next check (within
+about :data:`~rigidpts.sampling.sampler.CHECK_SECONDS`); the result so far is printed
+(``"partial": true`` in the JSON) and the command exits with ``128 + signal`` (143 for
+SIGTERM, 130 for SIGINT).
+"""
 
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 from rigidpts.cli.common import (
     add_region_args,
@@ -20,10 +30,17 @@ from rigidpts.cli.common import (
 )
 from rigidpts.errors import ParameterError
 
-__all__ = ["DEFAULT_SECONDS", "METHOD_HELP", "add_budget_args", "add_parser",
-           "check_sampler_args", "cli_names", "run"]
+__all__ = ["DEFAULT_SECONDS", "METHOD_HELP", "PROGRESS_SECONDS", "STATUS_HELP",
+           "add_budget_args", "add_parser", "check_sampler_args", "cli_names", "run"]
 
 DEFAULT_SECONDS = 10.0
+PROGRESS_SECONDS = 5.0
+"""Seconds between two progress lines on stderr."""
+
+STATUS_HELP = ("reliable = the error bar of C can be trusted (every chain at least 50"
+               " autocorrelation times long, split R-hat <= 1.05); converged = the run stopped"
+               " because it reached --target-se (false whenever the budget was seconds or"
+               " steps, even for a reliable run)")
 
 METHOD_HELP = ("the sampler: auto (default: chr below dn = 6, billiard from there; the JSON"
                " says which ran), chr (coordinate hit-and-run after rounding), billiard"
@@ -72,7 +89,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Sample {f >= 0 : A(R) f = b(R)} uniformly and report"
                        " C(R) = f0^.f^ and eta(R) = |f - f0| with standard errors, ESS,"
                        " split R-hat, run time and a trace of (seconds, C, se). A region"
-                       " with dn = 0 has one force network: C = 1 and eta = 0 exactly.")
+                       " with dn = 0 has one force network: C = 1 and eta = 0 exactly."
+                       " In the output, " + STATUS_HELP + ". A run with a time budget"
+                       " takes as many steps as the machine manages, so two runs with one"
+                       " --seed differ; the JSON's steps (per chain) replays a run exactly"
+                       " with --steps. Progress goes to stderr; SIGTERM/SIGINT print the"
+                       " result so far (partial) and exit 143/130.")
     add_region_args(p, size_required=True)
     add_budget_args(p)
     p.add_argument("--step", type=float, metavar="H",
@@ -95,7 +117,11 @@ def check_sampler_args(args: argparse.Namespace,
                        default_seconds: float = DEFAULT_SECONDS) -> float | None:
     """Check ``--chains``, the budget and ``--seed``; returns the time budget to use
     (``default_seconds`` when no budget is given)."""
+    from rigidpts.sampling.budget import MAX_CHAINS
+
     check_count("--chains", args.chains, what="K")
+    if args.chains > MAX_CHAINS:
+        raise ParameterError(f"--chains must be at most {MAX_CHAINS}, got {args.chains}")
     check_budget_flags(args.seconds, args.steps, args.target_se)
     check_seed("--seed", args.seed)
     from rigidpts.sampling.bias import parse_bias
@@ -132,15 +158,22 @@ def run(args: argparse.Namespace) -> int:
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
                                   force=args.force, parallel=args.parallel, bias=args.bias,
                                   **({} if args.step is None else {"step": args.step}))
-    with cli_names():
+    caught: list[int] = []
+    sampler.stop = lambda: bool(caught)
+    sampler.progress = _progress_printer()
+    with cli_names(), _stop_on_signals(caught):
         result = sampler.run(seconds=seconds, target_se=args.target_se, steps=args.steps)
+    code = 128 + caught[0] if caught else 0
+    if caught:
+        print(f"rigidpts sample: stopped by signal {caught[0]} after {result.steps} steps per"
+              " chain: the result is partial", file=sys.stderr)
     out = {"size": float(system.region.boundary.size), **result.to_dict(),
            "file": args.file, "dim": packing.dim, "shape": packing.shape,
            "center": list(system.region.boundary.center),
            "n_grains": system.n_grains, "wall_seconds": time.perf_counter() - t0}
     if args.json:
         print_json(out)
-        return 0
+        return code
     C, eta = result.C, result.eta
     print(f"# {args.file}: R = {out['size']:g} at ({out['center'][0]:.4g},"
           f" {out['center'][1]:.4g}), n = {system.n_contacts}, m = {system.n_grains},"
@@ -149,11 +182,49 @@ def run(args: argparse.Namespace) -> int:
     if result.exact:
         print("dn = 0: the region has one force network; C = 1 and eta = 0 exactly"
               " (nothing to sample; try a larger --size, see `rigidpts nullity`)")
-        return 0
+        return code
     print(f"C    = {C.mean:.8f} +- {C.se:.2e}  (batch means {C.se_batch:.2e}, ESS {C.ess:.0f},"
           f" tau {C.tau:.3g} steps, split R-hat {C.rhat:.4f})")
     print(f"eta  = {eta.mean:.6g} +- {eta.se:.2e}  (ESS {eta.ess:.0f})")
     print(f"{result.samples} states in {result.seconds:.2f} s (set-up {result.setup_seconds:.2f}"
           f" s): {result.ess_per_second:.3g} ESS/s; reliable = {result.reliable},"
-          f" converged = {result.converged}")
-    return 0
+          f" converged = {result.converged}{'; PARTIAL (stopped by a signal)' if caught else ''}")
+    print(f"({STATUS_HELP}; {result.steps} steps per chain: --steps {result.steps} with"
+          f" --seed {args.seed} replays this run)")
+    return code
+
+
+def _progress_printer() -> Any:
+    """A :attr:`Sampler.progress` hook: one line on stderr every PROGRESS_SECONDS."""
+    last = [time.perf_counter()]
+
+    def show(p: dict[str, Any]) -> None:
+        now = time.perf_counter()
+        if now - last[0] < PROGRESS_SECONDS:
+            return
+        last[0] = now
+        print(f"rigidpts sample: {p['seconds']:.0f} s, {p['samples']} states"
+              f" ({p['steps']} steps per chain), C = {p['C']:.6f} +- {p['se']:.2e}"
+              f"{'' if p['reliable'] else ' (error not reliable yet)'}", file=sys.stderr,
+              flush=True)
+    return show
+
+
+@contextmanager
+def _stop_on_signals(caught: list[int]) -> Iterator[None]:
+    """Record SIGTERM and SIGINT in ``caught`` (the sampler stops at its next check)
+    instead of dying; the previous handlers come back afterwards."""
+    def handler(signum: int, frame: Any) -> None:
+        caught.append(signum)
+
+    sigs = (signal.SIGTERM, signal.SIGINT)
+    try:
+        old = {s: signal.signal(s, handler) for s in sigs}
+    except ValueError:  # not the main thread: no handlers
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)

@@ -29,7 +29,7 @@ from rigidpts.errors import ConsistencyError
 from rigidpts.sampling.polytope import Polytope, Rounding
 from rigidpts.sampling.truncated import truncated_exponential, truncated_normal
 
-__all__ = ["OBSERVABLES", "Blocks", "Engine", "FaceBias"]
+__all__ = ["OBSERVABLES", "Blocks", "Engine", "FaceBias", "uniform_streams"]
 
 OBSERVABLES = ("C", "eta", "eta2", "mean_force")
 N_OBS = len(OBSERVABLES)
@@ -192,6 +192,20 @@ class Blocks:
     f: NDArray[np.float64] | None
 
 
+def uniform_streams(rngs: list[np.random.Generator]) -> list[np.random.Generator]:
+    """Per chain, the generator of the uniforms of a direction walk, seeded by one draw
+    (``integers(0, 2**63)``) from the chain's own generator.
+
+    Examples
+    --------
+    >>> a = uniform_streams([np.random.default_rng(5)])[0].random(3)
+    >>> b = uniform_streams([np.random.default_rng(5)])[0].random(3)
+    >>> bool(np.all(a == b))
+    True
+    """
+    return [np.random.default_rng(int(g.integers(0, 2**63))) for g in rngs]
+
+
 class Engine:
     """``K`` chains of one sampler on a prepared polytope with a fixed rounding.
 
@@ -265,12 +279,19 @@ class Engine:
 
     def _draw_directions(self, n_steps: int) -> NDArray[np.float64]:
         """Per step ``dn`` standard normals (an isotropic direction) and one uniform: the
-        draws of the walks that move along random directions (``_draw`` for them)."""
+        draws of the walks that move along random directions (``_draw`` for them).
+
+        The normals come from the chain's generator, the uniforms from a second generator
+        seeded from it at the first draw (:func:`uniform_streams`): each stream is read in
+        order, so a chain's path after ``S`` steps does not depend on how the steps were
+        cut into calls (a timed run replays exactly with ``steps=S``)."""
         dn = self.poly.dn
+        if getattr(self, "_uniform_rngs", None) is None:
+            self._uniform_rngs = uniform_streams(self.rngs)
         out = np.empty((self.K, n_steps, dn + 1))
-        for k, g in enumerate(self.rngs):
+        for k, (g, h) in enumerate(zip(self.rngs, self._uniform_rngs, strict=True)):
             out[k, :, :dn] = g.standard_normal((n_steps, dn))
-            out[k, :, dn] = g.random(n_steps)
+            out[k, :, dn] = h.random(n_steps)
         return out
 
     def advance(self, n_steps: int, block_len: int, keep_y: bool = False,

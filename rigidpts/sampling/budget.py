@@ -7,6 +7,13 @@ the set-up cost model that keeps a time budget honest.
 - ``target_se``: the standard error of ``C`` to reach (once it is reliable), finite ``> 0``;
 - ``steps``: at most this many steps per chain, an integer ``>= 1``.
 
+**Limits.** A budget that cannot be meant is refused before any work: ``seconds`` above
+:data:`MAX_SECONDS` (one day per run or region), ``steps`` above :data:`MAX_STEPS`
+(``10^12`` per chain), a ``target_se`` below :data:`TARGET_SE_FLOOR` (``10^6`` machine
+epsilons, ``2.2e-10``: the rounding error of a mean accumulated over ``10^12`` states is of
+that order, and no run within the limits above gets there) and more than
+:data:`MAX_CHAINS` (256) chains (:func:`check_options`).
+
 ``seconds`` and ``target_se`` may be given together: the run stops at whichever comes first
 (a target with a time cap). A ``target_se`` with neither ``seconds`` nor ``steps`` is capped
 at :data:`TARGET_ONLY_CAP` seconds. :func:`check_budget` is the one validator: the
@@ -66,6 +73,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -88,6 +96,10 @@ __all__ = [
     "SVD_PER_MN2",
     "SetupEstimate",
     "TARGET_ONLY_CAP",
+    "MAX_CHAINS",
+    "MAX_SECONDS",
+    "MAX_STEPS",
+    "TARGET_SE_FLOOR",
     "check_budget",
     "check_setup",
     "estimate_setup",
@@ -95,6 +107,14 @@ __all__ = [
 
 TARGET_ONLY_CAP = 3600.0
 """Seconds: the safety cap of a run given only a target SE."""
+MAX_SECONDS = 86400.0
+"""Seconds: the largest time budget of one run (one region), one day."""
+MAX_STEPS = 10**12
+"""The largest step budget per chain."""
+TARGET_SE_FLOOR = 1e6 * sys.float_info.epsilon
+"""The smallest target standard error, ``10^6`` machine epsilons (``2.2e-10``)."""
+MAX_CHAINS = 256
+"""The most chains of one sampler."""
 
 # Set-up cost constants (seconds), medians of benchmarks/bench_sampler.py --setup-cost on
 # 2 shared cores with one BLAS thread; the measured range is in brackets.
@@ -131,12 +151,19 @@ class Budget:
 
 
 
-def _positive_seconds(name: str, value: Any) -> float:
+def _positive_seconds(name: str, value: Any, low: float = 0.0,
+                      high: float = math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"{name} must be a number, got {show(value)}")
     v = float(value)
     if not (math.isfinite(v) and v > 0):
         raise ParameterError(f"{name} must be a finite number > 0, got {show(value)}")
+    if v < low:
+        raise ParameterError(f"{name} must be at least {low:.2g} (the floor of a target"
+                             f" standard error, 1e6 machine epsilons), got {show(value)}")
+    if v > high:
+        raise ParameterError(f"{name} must be at most {high:g} (one day per run), got"
+                             f" {show(value)}")
     return v
 
 
@@ -145,6 +172,9 @@ def _steps(name: str, value: Any) -> int:
     v = float(value) if ok else math.nan
     if not (ok and math.isfinite(v) and v >= 1 and v == int(v)):
         raise ParameterError(f"{name} must be an integer >= 1, got {show(value)}")
+    if v > MAX_STEPS:
+        raise ParameterError(f"{name} must be at most {MAX_STEPS:.0e} per chain, got"
+                             f" {show(value)}")
     return int(v)
 
 
@@ -176,7 +206,8 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
     ------
     ParameterError
         A value outside its domain (NaN, inf, zero, negative, a non-integer step count, a
-        non-number), or no budget at all when ``required``.
+        non-number), beyond its limit (``seconds > MAX_SECONDS``, ``steps > MAX_STEPS``,
+        ``target_se < TARGET_SE_FLOOR``), or no budget at all when ``required``.
 
     Examples
     --------
@@ -186,12 +217,18 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
     rigidpts.errors.ParameterError: seconds must be a finite number > 0, got nan
     >>> check_budget(steps=1e5).steps, check_budget(target_se=1e-3).time_limit
     (100000, 3600.0)
+    >>> check_budget(seconds=1e12)
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: seconds must be at most 86400 (one day per run), got 1e+12
     """
     name = {"seconds": "seconds", "steps": "steps", "target_se": "target_se", **(names or {})}
     budget = Budget(
-        None if seconds is None else _positive_seconds(name["seconds"], seconds),
+        None if seconds is None else _positive_seconds(name["seconds"], seconds,
+                                                       high=MAX_SECONDS),
         None if steps is None else _steps(name["steps"], steps),
-        None if target_se is None else _positive_seconds(name["target_se"], target_se))
+        None if target_se is None else _positive_seconds(name["target_se"], target_se,
+                                                         low=TARGET_SE_FLOOR))
     if required and budget == Budget():
         raise ParameterError("give a budget: seconds, target_se or steps")
     return budget
@@ -345,7 +382,7 @@ def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fract
     ------
     ParameterError
         An unknown method, rounding, window or observable; ``chains`` not an integer
-        ``>= 1``; ``step`` not finite ``> 0``; ``burn_fraction`` outside ``[0, 1)``.
+        in ``[1, MAX_CHAINS]``; ``step`` not finite ``> 0``; ``burn_fraction`` outside ``[0, 1)``.
     """
     from rigidpts.sampling._kernels import OBSERVABLES as observables
 
@@ -359,6 +396,8 @@ def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fract
     choice("observable", observable, observables)
     if isinstance(chains, bool) or not isinstance(chains, numbers.Integral) or chains < 1:
         raise ParameterError(f"chains must be an integer >= 1, got {show(chains)}")
+    if chains > MAX_CHAINS:
+        raise ParameterError(f"chains must be at most {MAX_CHAINS}, got {show(chains)}")
     if isinstance(step, bool) or not isinstance(step, numbers.Real) \
             or not (math.isfinite(step) and step > 0):
         raise ParameterError(f"step must be a finite number > 0, got {show(step)}")

@@ -39,6 +39,10 @@ class SampleResult:
     forces_se: NDArray[np.float64] | None = None
     requested_method: str | None = None
     bias: str = "flat"
+    steps: int = 0
+    """Main-run steps per chain (every chain takes the same number): ``steps=`` replays."""
+    partial: bool = False
+    """The run was stopped early by :attr:`Sampler.stop` (e.g. a signal)."""
 
     @property
     def C(self) -> Estimate:
@@ -88,6 +92,8 @@ class SampleResult:
             "exact": self.exact,
             "n_contacts": self.n_contacts,
             "polytope": self.polytope,
+            "steps": self.steps,
+            "partial": self.partial,
         }
         if self.forces_mean is not None:
             out["forces"] = {"mean": self.forces_mean.tolist(), "se": self.forces_se.tolist()}

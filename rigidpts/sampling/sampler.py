@@ -24,6 +24,7 @@ records is discarded at every evaluation) are those of
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -70,6 +71,9 @@ ENGINES: dict[str, type[Engine]] = {
     "chr": CoordinateHitAndRun, "hit-and-run": HitAndRun, "random-walk": RandomWalk,
     "billiard": BilliardWalk,
 }
+CHECK_SECONDS = 2.0
+"""Seconds of sampling between two checks of :attr:`Sampler.stop` and calls of
+:attr:`Sampler.progress` (when either is set, the chunks are cut to about this length)."""
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
 SNAPSHOTS_PER_SWEEP = 8
 
@@ -182,6 +186,9 @@ class Sampler:
         self.engine: Engine | None = None
         self.rounding: Rounding | None = None
         self.trace: list[tuple[float, float, float]] = []
+        self.stop: Callable[[], bool] | None = None
+        self.progress: Callable[[dict[str, Any]], None] | None = None
+        self.check_seconds = CHECK_SECONDS
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -346,7 +353,8 @@ class Sampler:
 
     # -- running --------------------------------------------------------------------------
     def run(self, seconds: float | None = None, target_se: float | None = None,
-            steps: int | None = None, *, force: bool | None = None) -> SampleResult:
+            steps: int | None = None, *, force: bool | None = None,
+            until_reliable: bool = False) -> SampleResult:
         """Sample until the time budget, the target SE or the step count is reached.
 
         Parameters
@@ -364,6 +372,18 @@ class Sampler:
             Run even when the set-up is estimated above the time budget, with a
             :class:`~rigidpts.sampling.budget.BudgetWarning` (default: the sampler's
             ``force``).
+        until_reliable : bool
+            Also stop as soon as the error of ``observable`` is reliable and its split
+            R-hat at most ``max_rhat`` (used to extend an unreliable run, e.g. ``q0``).
+
+        Two hooks, set as attributes, are called between chunks: ``stop`` (a callable
+        returning ``True`` ends the run there, and the result has ``partial = True``) and
+        ``progress`` (called with ``{"seconds", "steps", "samples", "C", "se",
+        "reliable"}``); with either set, chunks last about :data:`CHECK_SECONDS`.
+        The result's ``steps`` (per chain) replays the run: a fresh sampler with the same
+        seed and options run with ``steps=result.steps`` gives bit-identical estimates
+        (with a flat or linear bias; the truncated normal of ``gauss`` reseeds numba's
+        generator per kernel call, so there only runs with the same chunks replay).
 
         Raises
         ------
@@ -384,7 +404,7 @@ class Sampler:
             self._setup(budget.time_limit, self.force if force is None else bool(force))
         if self.poly.dn == 0:
             return self._exact()
-        return self._sample(budget)
+        return self._sample(budget, until_reliable)
 
     def _setup(self, limit: float | None, force: bool) -> None:
         """Budget check, preparation (with a second check before an SVD) and rounding."""
@@ -410,22 +430,29 @@ class Sampler:
             self._start()
             self.records.block_len = self._initial_block()
 
-    def _sample(self, budget: Budget) -> SampleResult:
+    def _sample(self, budget: Budget, until_reliable: bool = False) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
         eng = self.engine
         start_steps = eng.steps
         chunk = 32 * self.block_len
-        converged = False
+        converged = partial = False
+        hooked = self.stop is not None or self.progress is not None
         while True:
             if steps is not None:
                 chunk = min(chunk, steps - (eng.steps - start_steps))
-            if seconds is not None and eng.steps > start_steps:
-                rate = eng.steps / max(self.sampling_seconds, 1e-9)
+            rate = eng.steps / max(self.sampling_seconds, 1e-9) if eng.steps else None
+            if seconds is not None and rate is not None and eng.steps > start_steps:
                 chunk = min(chunk, int((seconds - self.seconds) * rate))
+            if hooked and rate is not None:  # check the hooks every few seconds
+                chunk = min(chunk, max(int(self.check_seconds * rate), 1))
             # whole blocks, and an even record count afterwards so that pairs can merge
             have = self.records.count
             nb = max(1, -(-chunk // self.block_len))
             nb += (have + nb) % 2
+            # stop at the merge point (``max_records + 2`` records: the pairs merge and
+            # ``block_len`` doubles there): so every record's length depends on its place
+            # in the run only, never on the chunks, and ``steps=`` replays a timed run
+            nb = min(nb, self.records.max_records + 2 - have)
             chunk = nb * self.block_len
             t0 = time.perf_counter()
             blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces)
@@ -434,9 +461,18 @@ class Sampler:
             self.sampling_seconds += time.perf_counter() - t0
             obs = est[self.observable]
             self.trace.append((self.seconds, est["C"].mean, est["C"].se))
-            if target_se is not None and obs.se <= target_se and obs.reliable \
-                    and obs.rhat <= self.max_rhat:
+            if self.progress is not None:
+                self.progress({"seconds": self.seconds, "steps": int(eng.steps),
+                               "samples": int(eng.steps * self.K), "C": est["C"].mean,
+                               "se": est["C"].se, "reliable": bool(est["C"].reliable)})
+            settled = obs.reliable and obs.rhat <= self.max_rhat
+            if target_se is not None and obs.se <= target_se and settled:
                 converged = True
+                break
+            if until_reliable and settled:
+                break
+            if self.stop is not None and self.stop():
+                partial = True
                 break
             if steps is not None and eng.steps - start_steps >= steps:
                 break
@@ -444,9 +480,12 @@ class Sampler:
                 break
             chunk = max(eng.steps // 2, 2 * self.block_len)
             if target_se is not None and obs.se > 0 and obs.reliable:
-                need = eng.steps * ((obs.se / target_se) ** 2 - 1.0)
+                # the ratio is capped (the chunk is at most eng.steps anyway): a tiny
+                # target must not overflow the square
+                ratio = min(obs.se / target_se, 2.0)
+                need = eng.steps * (ratio * ratio - 1.0)
                 chunk = int(min(max(need, eng.steps / 4), eng.steps))
-        return self._result(est, burn, converged)
+        return self._result(est, burn, converged, partial)
 
     def _initial_block(self) -> int:
         if self.method == "chr":
@@ -455,7 +494,8 @@ class Sampler:
             return 16
         return 1
 
-    def _result(self, est: dict[str, Estimate], burn: int, converged: bool) -> SampleResult:
+    def _result(self, est: dict[str, Estimate], burn: int, converged: bool,
+                partial: bool = False) -> SampleResult:
         eng = self.engine
         acceptance = (float(eng.accepted.sum() / (eng.steps * self.K))
                       if self.method == "random-walk" and eng.steps else None)
@@ -474,7 +514,8 @@ class Sampler:
             converged=converged, reliable=bool(est["C"].reliable), burn_in=burn,
             block_len=self.block_len, chains=self.K, acceptance=acceptance,
             rounding_spread=self.rounding.spread if self.rounding else None,
-            polytope=self.poly.info(), forces_mean=fmean, forces_se=fse)
+            polytope=self.poly.info(), forces_mean=fmean, forces_se=fse,
+            steps=int(eng.steps), partial=partial)
 
     def _exact(self) -> SampleResult:
         """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""

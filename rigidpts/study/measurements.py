@@ -153,8 +153,18 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
 
 def _correlation_budget(name: str, params: dict[str, Any]) -> dict[str, Any]:
     """Check the sampler budget of a correlation measurement with
-    :func:`rigidpts.sampling.budget.check_budget` (the one budget rule); the integer
-    ``chains`` and ``steps``."""
+    :func:`rigidpts.sampling.budget.check_budget` (the one budget rule, with its limits:
+    ``seconds <= MAX_SECONDS``, ``steps <= MAX_STEPS``, ``target_se >= TARGET_SE_FLOOR``);
+    the integer ``chains`` (at most ``MAX_CHAINS``) and ``steps``.
+
+    Examples
+    --------
+    >>> _correlation_budget("correlation", {"seconds": 1e12, "steps": None,
+    ...                                     "target_se": None, "chains": 4})
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.StudyError: study: measure.correlation: seconds must be at most 86400 ...
+    """
     from rigidpts.errors import ParameterError
     from rigidpts.sampling.budget import check_budget
 
@@ -163,9 +173,13 @@ def _correlation_budget(name: str, params: dict[str, Any]) -> dict[str, Any]:
                          required=True)
     except ParameterError as exc:
         raise StudyError(f"study: measure.{name}: {exc}") from None
+    from rigidpts.sampling.budget import MAX_CHAINS
+
     chains = params["chains"]
     if float(chains) != int(chains):
         raise StudyError(f"study: measure.{name}.chains: expected an integer >= 1, got {chains}")
+    if int(chains) > MAX_CHAINS:
+        raise StudyError(f"study: measure.{name}.chains: at most {MAX_CHAINS}, got {chains}")
     # the given values enter the task ids unchanged (1 and 1.0 would give different ids)
     return {"chains": int(chains), "steps": b.steps}
 

@@ -9,6 +9,7 @@ from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling import Sampler, prepare_polytope
 from rigidpts.sampling import billiard as bw
+from rigidpts.sampling._kernels import uniform_streams
 from rigidpts.sampling.billiard import BilliardWalk, billiard_reference, default_tau
 from rigidpts.sampling.diagnostics import summarize
 from rigidpts.sampling.polytope import Rounding, analytic_center, rounding_from_hessian
@@ -30,8 +31,11 @@ def _setup(name, dikin=True):
 
 
 def _randoms(seed, steps, dn):
+    # the kernel's draws: normals from the chain's generator, uniforms from a second
+    # generator seeded from it at the first draw (chunk-independent streams)
     g = np.random.default_rng(seed)
-    return g.standard_normal((steps, dn)), g.random(steps)
+    h = uniform_streams([g])[0]
+    return g.standard_normal((steps, dn)), h.random(steps)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

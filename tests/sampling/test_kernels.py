@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rigidpts.sampling._kernels import uniform_streams
 from rigidpts.sampling.chr import CoordinateHitAndRun, chr_reference
 from rigidpts.sampling.hit_and_run import HitAndRun, hit_and_run_reference
 from rigidpts.sampling.polytope import (
@@ -52,7 +53,8 @@ def test_hit_and_run_kernel_matches_reference(name):
     eng = HitAndRun(poly, rounding, y0, [np.random.default_rng(6)], refresh=10**9)
     blocks = eng.advance(steps, 1)
     g = np.random.default_rng(6)
-    u = np.column_stack([g.standard_normal((steps, poly.dn)), g.random(steps)])
+    h = uniform_streams([g])[0]  # the uniforms' own stream, seeded from the chain's
+    u = np.column_stack([g.standard_normal((steps, poly.dn)), h.random(steps)])
     y, obs = hit_and_run_reference(poly, rounding.W, y0, u)
     assert np.allclose(blocks.mean[0], obs, rtol=1e-9, atol=1e-12)
     assert np.allclose(eng.Y[0], y, rtol=1e-9, atol=1e-12)
