@@ -29,7 +29,9 @@ A file that does not exist raises Python's own :class:`FileNotFoundError` (an ``
 Warnings: reading a GSD frame without rigidpts' float64 chunks warns
 :class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used;
 a sampler run allowed (``force=True``) past its estimated set-up cost warns
-:class:`rigidpts.sampling.BudgetWarning` (a ``RuntimeWarning``).
+:class:`rigidpts.sampling.BudgetWarning` (a ``RuntimeWarning``); a correlation sweep
+(:func:`rigidpts.sampling.correlate`) whose ``q0`` or regions are still not reliable at the
+end of their budget warns :class:`rigidpts.sampling.ReliabilityWarning` (a ``UserWarning``).
 
 Messages show the user's values as typed (:func:`show`): ``nan``, ``-0.5``, ``[1, 2]``, never
 ``np.float64(-0.5)``.

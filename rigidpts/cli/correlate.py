@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -41,6 +43,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     size_help="sizes R (default: every integer from 2 below min(L), then"
                     " max(L)); R >= max(L) is the whole periodic system")
     add_budget_args(p, per_region=True)
+    p.epilog = ("q0 (the whole system) gets up to 10 times --seconds, stopping as soon as it"
+                " is reliable; an unreliable q0 or region is named in a warning on stderr."
+                " all_reliable / connected_reliable: every region (and every q0 used) has a"
+                " trustworthy error bar. A timed run differs between runs with one --seed;"
+                " the JSON records each region's steps.")
     p.add_argument("--no-q0", action="store_true", help="skip the whole-system run for q0")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -71,13 +78,23 @@ def run(args: argparse.Namespace) -> int:
     networks = [ContactNetwork.from_packing(p) for p in packings]
     # the grid stops below the smallest box; the last size is the whole system of every frame
     sizes = args.sizes or integer_sizes(np.concatenate([p.box for p in packings]), 2).tolist()
-    with cli_names():
+    from rigidpts.sampling import ReliabilityWarning
+
+    with cli_names(), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReliabilityWarning)
         center = None if args.center is None else resolve_center(args.center, packings[0].box)
         sweep = correlate(networks, sizes, center, centers_random=args.centers_random,
                           method=args.method, chains=args.chains, seconds=seconds,
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,
                           parallel=args.parallel, bias=args.bias)
+    for w in caught:  # an unreliable q0 or region: one line on stderr each
+        if issubclass(w.category, ReliabilityWarning):
+            print(f"rigidpts correlate: warning: {w.message}".replace("target_se",
+                  "--target-se").replace("larger seconds", "larger --seconds"),
+                  file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     out = {"file": args.file, "dim": packings[0].dim, "shape": packings[0].shape,
            "packings": len(networks),
            **sweep.to_dict(),

@@ -19,6 +19,7 @@ from rigidpts.sampling.bias import Bias, BiasTerms, bias_terms, parse_bias
 from rigidpts.sampling.budget import (
     Budget,
     BudgetWarning,
+    ReliabilityWarning,
     SetupEstimate,
     check_budget,
     estimate_setup,
@@ -38,6 +39,7 @@ __all__ = [
     "Estimate",
     "Polytope",
     "RegionSample",
+    "ReliabilityWarning",
     "Rounding",
     "SampleResult",
     "Sampler",

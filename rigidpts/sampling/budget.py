@@ -88,6 +88,7 @@ __all__ = [
     "check_options",
     "Budget",
     "BudgetWarning",
+    "ReliabilityWarning",
     "EIGH_PER_N3",
     "OVERHEAD",
     "PREP_PER_N",
@@ -128,6 +129,12 @@ OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 class BudgetWarning(RuntimeWarning):
     """A run was forced (``force=True``) although its set-up is estimated above its budget."""
+
+
+class ReliabilityWarning(UserWarning):
+    """A result's error bar is not reliable at the end of its budget (a chain shorter than
+    50 autocorrelation times, or split R-hat above 1.05): e.g. a correlation sweep's ``q0``
+    after its extended budget (:data:`rigidpts.sampling.correlation.Q0_EXTENSION`)."""
 
 
 @dataclass(frozen=True)

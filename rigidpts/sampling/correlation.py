@@ -20,7 +20,11 @@ LP); if its ensemble is unbounded (compressive self-stresses round the torus) ``
 not defined: its record has ``bounded = False`` and NaN estimates, and the summary row
 counts it in ``unbounded`` and leaves it out of the averages.
 ``q0 = C(whole system)`` is sampled once per packing; the connected function is
-``C(R) - q0`` per packing, its error ``sqrt(se_C^2 + se_q0^2)`` (independent runs). Every
+``C(R) - q0`` per packing. ``q0`` enters every connected value of its packing, so with a
+time budget it gets more: a whole-system run that is not reliable at ``seconds`` continues
+until it is, up to :data:`Q0_EXTENSION` (10) times ``seconds`` in all (its entry's
+``extended`` says so). A ``q0`` still unreliable then, or any unreliable region, raises a
+:class:`~rigidpts.sampling.budget.ReliabilityWarning` naming it. Every
 q0 entry carries ``reliable`` (that whole-system run's error bar is trustworthy), and a
 summary row's ``connected_reliable`` is its ``all_reliable`` and the reliability of every
 q0 it used: an unreliable q0 (e.g. a run whose set-up ate its budget) never feeds a
@@ -31,10 +35,28 @@ and centres raise then) and its set-up cost is estimated (:mod:`rigidpts.samplin
 a region whose set-up alone would exceed the per-region time budget stops the sweep with a
 ``ParameterError`` before it starts, unless ``force=True``.
 
-Averages over the ``G`` (packing, centre) pairs carry two errors: ``se_sampling =
-sqrt(sum se_i^2) / G`` (the MCMC error of this average, propagated) and ``se_total =
-std_i / sqrt(G)`` (the error as an estimate of the ensemble average over centres and
-packings, which contains the geometric spread; ``nan`` for ``G = 1``).
+**Errors of the averages.** A quantity shared by several estimates is counted once: the
+``q0`` of a packing enters every connected value of that packing, and the whole system is
+one run per packing (every centre's whole-system size and ``q0`` are that run, so there
+``C - q0 = 0`` exactly). Each region's value is a sum of runs, ``x_i = sum_r c_ir X_r``
+(``C_i``: its own run; ``C_i - q0_g``: its run minus the packing's whole-system run), and
+the average over the ``G`` regions of a size (``n_g`` of packing ``g``, ``P`` packings)
+carries two errors:
+
+- ``se_sampling`` (the MCMC error of this average, propagated):
+  ``se_sampling^2 = sum_r (sum_i c_ir / G)^2 se_r^2``. For the connected function away
+  from the whole system this is ``(sum_i se_Ci^2 + sum_g n_g^2 se_q0g^2) / G^2``: ``q0``'s
+  error is fully correlated over the regions of its packing, not averaged down.
+- ``se_total`` (the error as an estimate of the ensemble average over centres and
+  packings, geometric spread included). Regions of one packing share its geometry and its
+  ``q0``, so they are clustered by packing. With ``P >= 2``: the spread of the per-packing
+  means ``m_g`` (weights ``w_g = n_g / G``), ``se_total^2 = P / (P - 1) sum_g w_g^2
+  (m_g - mean)^2`` (``var(m_g) / P`` for equal ``n_g``). With one packing: the spread over
+  its centres plus the sampling error of the runs the centres share, counted once,
+  ``se_total^2 = var_i(x_i) / G + sum_{r shared} (sum_i c_ir / G)^2 se_r^2`` (for the
+  connected function, ``+ se_q0^2``); ``nan`` for a single region.
+
+``C``, ``eta_bar2`` and the model ``C_model`` (no sampling error) use the same rules.
 """
 
 from __future__ import annotations
@@ -53,12 +75,16 @@ from rigidpts.errors import ParameterError, UnboundedEnsembleError, show
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling.bias import Bias, parse_bias
-from rigidpts.sampling.budget import Budget, check_budget, estimate_setup
+from rigidpts.sampling.budget import Budget, ReliabilityWarning, check_budget, estimate_setup
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
 
-__all__ = ["RegionSample", "CorrelationSweep", "correlate", "model_C"]
+__all__ = ["Q0_EXTENSION", "RegionSample", "CorrelationSweep", "correlate", "model_C"]
+
+Q0_EXTENSION = 10.0
+"""With a time budget ``seconds`` per region, a ``q0`` run not reliable at ``seconds`` goes
+on, stopping as soon as it is reliable, up to ``Q0_EXTENSION * seconds`` in all."""
 
 
 def model_C(n_contacts: ArrayLike, nullity: ArrayLike) -> NDArray[np.float64]:
@@ -104,6 +130,8 @@ class RegionSample:
     exact: bool
     method: str = ""  # the walk that ran ("auto" resolves per region)
     bounded: bool = True  # False: a wrapped region with an unbounded ensemble (C is NaN)
+    whole: bool = False  # the whole system: the packing's one run, shared with its q0
+    steps: int = 0  # main-run steps per chain of this region's run
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready record."""
@@ -132,17 +160,51 @@ class CorrelationSweep:
                 "records": [r.to_dict() for r in self.records]}
 
 
-def _mean_se(values: NDArray, ses: NDArray) -> tuple[float, float, float]:
+def _mean_se(values: NDArray, terms: list[dict[Any, float]], ses: dict[Any, float],
+             packings: NDArray) -> tuple[float, float, float]:
+    """Mean of ``values`` over the regions with ``se_sampling`` and ``se_total`` (module
+    docstring): ``terms[i]`` maps each run of region ``i`` to its coefficient, ``ses`` each
+    run to its standard error, ``packings[i]`` is the region's packing.
+
+    Examples
+    --------
+    Two regions of one packing minus its q0 (se 0.3): the q0 error is counted once.
+
+    >>> terms = [{"a": 1.0, "q": -1.0}, {"b": 1.0, "q": -1.0}]
+    >>> ses = {"a": 0.4, "b": 0.4, "q": 0.3}
+    >>> m, se_s, se_t = _mean_se(np.array([0.1, 0.3]), terms, ses, np.array([0, 0]))
+    >>> bool(np.isclose(se_s**2, (0.4**2 + 0.4**2 + 2**2 * 0.3**2) / 2**2))
+    True
+    >>> bool(np.isclose(se_t**2, np.var([0.1, 0.3], ddof=1) / 2 + 0.3**2))
+    True
+    """
     g = len(values)
     mean = float(np.mean(values))
-    se_s = float(np.sqrt(np.sum(ses**2)) / g)
-    se_t = float(np.std(values, ddof=1) / np.sqrt(g)) if g > 1 else float("nan")
+    coef: dict[Any, float] = {}
+    uses: dict[Any, int] = {}
+    for t in terms:
+        for run, c in t.items():
+            coef[run] = coef.get(run, 0.0) + c / g
+            uses[run] = uses.get(run, 0) + 1
+    se_s = float(np.sqrt(sum(c * c * ses[r] ** 2 for r, c in coef.items())))
+    groups = np.unique(packings)
+    if len(groups) >= 2:
+        w = np.array([np.mean(packings == p) for p in groups])
+        m = np.array([np.mean(values[packings == p]) for p in groups])
+        P = len(groups)
+        se_t = float(np.sqrt(P / (P - 1) * np.sum(w**2 * (m - mean) ** 2)))
+    elif g > 1:
+        shared = sum(c * c * ses[r] ** 2 for r, c in coef.items() if uses[r] > 1)
+        se_t = float(np.sqrt(np.var(values, ddof=1) / g + shared))
+    else:
+        se_t = float("nan")
     return mean, se_s, se_t
 
 
 def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> list[dict]:
     """One row per size; ``connected_reliable`` needs every region of the row and every q0
-    it subtracts to be reliable (an unreliable q0 never feeds a value marked reliable)."""
+    it subtracts to be reliable (an unreliable q0 never feeds a value marked reliable).
+    Errors: the module docstring (a packing's q0 and whole-system run counted once)."""
     q0_of = {q["packing"]: q for q in q0}
     rows = []
     for R in sizes:
@@ -156,16 +218,29 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
             row["nullity"] = float(np.mean([r.nullity for r in at_size]))
             rows.append(row)
             continue
+        # a run: the region's own, or its packing's whole system (shared with q0)
+        runs = [("whole", r.packing) if r.whole else ("region", i)
+                for i, r in enumerate(recs)]
+        own = [{run: 1.0} for run in runs]
+        conn_terms = []
+        for run, r in zip(runs, recs, strict=True):
+            t = {run: 1.0}
+            q0_run = ("whole", r.packing)
+            t[q0_run] = t.get(q0_run, 0.0) - 1.0
+            conn_terms.append({k: v for k, v in t.items() if v != 0.0})
+        C_ses = {("whole", g): q["C_se"] for g, q in q0_of.items()}
+        C_ses |= {run: r.C_se for run, r in zip(runs, recs, strict=True)}
+        eb_ses = {run: r.eta_bar2_se for run, r in zip(runs, recs, strict=True)}
+        packs = np.array([r.packing for r in recs])
         C = np.array([r.C for r in recs])
-        C_se = np.array([r.C_se for r in recs])
-        conn = np.array([r.C - q0_of[r.packing]["C"] for r in recs])
-        conn_se = np.sqrt(C_se**2 + np.array([q0_of[r.packing]["C_se"] for r in recs]) ** 2)
+        conn = np.array([0.0 if r.whole and np.isfinite(q0_of[r.packing]["C"])
+                         else r.C - q0_of[r.packing]["C"] for r in recs])
         eb = np.array([r.eta_bar2 for r in recs])
-        eb_se = np.array([r.eta_bar2_se for r in recs])
-        c_mean, c_ses, c_set = _mean_se(C, C_se)
-        k_mean, k_ses, k_set = _mean_se(conn, conn_se)
-        e_mean, e_ses, e_set = _mean_se(eb, eb_se)
+        c_mean, c_ses, c_set = _mean_se(C, own, C_ses, packs)
+        k_mean, k_ses, k_set = _mean_se(conn, conn_terms, C_ses, packs)
+        e_mean, e_ses, e_set = _mean_se(eb, own, eb_ses, packs)
         model = np.array([r.C_model for r in recs])
+        _, _, m_set = _mean_se(model, [{} for _ in recs], {}, packs)
         rows.append({
             "size": float(R), "regions": len(recs), "unbounded": len(at_size) - len(recs),
             "n_contacts": float(np.mean([r.n_contacts for r in recs])),
@@ -174,8 +249,7 @@ def _summarize(sizes: NDArray, records: list[RegionSample], q0: list[dict]) -> l
             "connected": k_mean, "connected_se_sampling": k_ses, "connected_se_total": k_set,
             "eta_bar2": e_mean, "eta_bar2_se_sampling": e_ses, "eta_bar2_se_total": e_set,
             "C_model": float(model.mean()),
-            "C_model_se_total": (float(model.std(ddof=1) / np.sqrt(len(model)))
-                                 if len(model) > 1 else float("nan")),
+            "C_model_se_total": m_set,
             "C_model_nominal": float(np.mean([r.C_model_nominal for r in recs])),
             "samples": int(sum(r.samples for r in recs)),
             "seconds": float(sum(r.seconds for r in recs)),
@@ -196,7 +270,7 @@ def _nan_row(size: float, unbounded: int, like: dict | None) -> dict:
 
 
 def _record(g: int, center, size: float, counts, result: SampleResult, fscale: float,
-            seconds: float) -> RegionSample:
+            seconds: float, whole: bool = False) -> RegionSample:
     n, m, dn = int(counts.n_contacts), int(counts.n_grains), int(counts.nullity)
     eta2, eta2_se = result.estimates["eta2"].mean, result.estimates["eta2"].se
     return RegionSample(
@@ -207,7 +281,8 @@ def _record(g: int, center, size: float, counts, result: SampleResult, fscale: f
         C_model=float(model_C(n, dn)),
         C_model_nominal=float(model_C(n, max(n - min(2 * m, n), 0))),
         ess=result.C.ess, rhat=result.C.rhat, reliable=result.reliable,
-        samples=result.samples, seconds=seconds, exact=result.exact, method=result.method)
+        samples=result.samples, seconds=seconds, exact=result.exact, method=result.method,
+        whole=whole, steps=result.steps)
 
 
 @dataclass
@@ -294,6 +369,13 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
     sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
                                   **options)
     res = sampler.run(seconds=budget.seconds, target_se=budget.target_se, steps=budget.steps)
+    if r.whole and not res.reliable and not res.exact and budget.seconds is not None \
+            and budget.steps is None:
+        # q0 enters every connected value of the packing: give it up to Q0_EXTENSION times
+        # the budget, stopping as soon as it is reliable
+        res = sampler.run(seconds=Q0_EXTENSION * budget.seconds, target_se=budget.target_se,
+                          until_reliable=True)
+        res.extended = True
     last = None
     if sampler.engine is not None:
         last = np.tile(r.net.force, (sampler.K, 1))
@@ -347,8 +429,10 @@ def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, bud
             if r.whole:
                 q0_rows.append({"packing": r.g, "C": res.C.mean, "C_se": res.C.se,
                                 "nullity": res.nullity, "samples": res.samples,
+                                "steps": res.steps,
                                 "seconds": secs, "reliable": bool(res.reliable),
-                                "method": res.method})
+                                "method": res.method,
+                                "extended": res.extended})
             else:
                 records.append(_checked_record(r, res, secs))
             if bar is not None:
@@ -379,7 +463,7 @@ def _checked_record(r: _Region, res: SampleResult, seconds: float) -> RegionSamp
                       f" {res.nullity}, the exact rank says {r.counts.nullity}",
                       RuntimeWarning, stacklevel=4)
     return _record(r.g, r.center, r.counts.size, r.counts, res, float(r.net.force.mean()),
-                   seconds)
+                   seconds, whole=bool(r.counts.whole))
 
 
 def correlate(
@@ -486,4 +570,29 @@ def correlate(
     out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start,
                            bias=str(bias))
     out.summary = _summarize(sizes, records, q0_rows)
+    _warn_unreliable(out, budget, q0)
     return out
+
+
+def _warn_unreliable(sweep: CorrelationSweep, budget: Budget, q0: bool) -> None:
+    """One :class:`ReliabilityWarning` per unreliable q0 and one for the unreliable regions."""
+    how = ("give a larger seconds or a target_se" if budget.steps is None
+           else "give more steps")
+    for q in sweep.q0 if q0 else ():
+        if not q["reliable"]:
+            after = (f" after its extended budget ({Q0_EXTENSION:g} x {budget.seconds:g} s)"
+                     if q.get("extended") else "")
+            warnings.warn(
+                f"q0 of packing {q['packing']} is not reliable{after}: {q['samples']} states"
+                f" in {q['seconds']:.3g} s, C = {q['C']:.6f} +- {q['C_se']:.1e} (its error"
+                f" bar cannot be trusted, nor the connected values of that packing); {how}",
+                ReliabilityWarning, stacklevel=3)
+    bad = [r for r in sweep.records if r.bounded and not r.reliable]
+    if bad:
+        worst = max(bad, key=lambda r: r.nullity)
+        warnings.warn(
+            f"{len(bad)} of {sum(r.bounded for r in sweep.records)} regions are not reliable"
+            f" (e.g. R = {worst.size:g} at ({worst.center[0]:.4g}, {worst.center[1]:.4g}) of"
+            f" packing {worst.packing}, dn = {worst.nullity}, {worst.samples} states):"
+            f" their error bars cannot be trusted (rows with all_reliable = False); {how}",
+            ReliabilityWarning, stacklevel=3)

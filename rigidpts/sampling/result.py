@@ -43,6 +43,8 @@ class SampleResult:
     """Main-run steps per chain (every chain takes the same number): ``steps=`` replays."""
     partial: bool = False
     """The run was stopped early by :attr:`Sampler.stop` (e.g. a signal)."""
+    extended: bool = False
+    """The run went on past its budget to reach a reliable error (a sweep's ``q0``)."""
 
     @property
     def C(self) -> Estimate:
