@@ -527,8 +527,17 @@ def correlate(
     -------
     CorrelationSweep
         ``q0`` entries carry ``reliable`` (the whole-system run's reliability; ``False``
-        when ``q0=False``); summary rows carry ``all_reliable`` (every region of the row)
-        and ``connected_reliable`` (``all_reliable`` and every q0 the row used).
+        when ``q0=False``), ``extended`` (with a time budget, a whole-system run not
+        reliable at ``seconds`` goes on until it is, up to :data:`Q0_EXTENSION` times
+        ``seconds``) and ``steps``; summary rows carry ``all_reliable`` (every region of
+        the row) and ``connected_reliable`` (``all_reliable`` and every q0 the row used),
+        and errors with each packing's q0 counted once (module docstring).
+
+    Warns
+    -----
+    ReliabilityWarning
+        A q0 still not reliable at the end of its (extended) budget, one per packing; and
+        one for the regions that are not reliable, with their count and an example.
 
     Raises
     ------
