@@ -58,19 +58,24 @@ def add_budget_args(p: argparse.ArgumentParser, per_region: bool = False) -> Non
     default = 2.0 if per_region else DEFAULT_SECONDS
     p.add_argument("--method", choices=METHODS, default="auto", help=METHOD_HELP)
     p.add_argument("--chains", type=int, default=4, metavar="K",
-                   help="independent chains run side by side, K >= 1 (default 4); their"
-                   " spread gives the split R-hat")
+                   help="independent chains run side by side, 1 <= K <= 256 (default 4);"
+                   " their spread gives the split R-hat")
     p.add_argument("--seconds", type=float, metavar="T",
-                   help=f"{each}time budget in seconds, set-up included (default"
-                   f" {default:g}, unless --target-se or --steps is given)")
+                   help=f"{each}time budget in seconds, set-up included, at most 86400"
+                   f" (default {default:g}, unless --target-se or --steps is given)")
     p.add_argument("--target-se", type=float, metavar="E",
-                   help=f"{each}stop once the SE of C is at most E > 0 (and reliable); with"
-                   " --seconds, at whichever comes first, else with a one-hour cap")
+                   help=f"{each}stop once the SE of C is at most E (and reliable), E >="
+                   " 2.2e-10; with --seconds, at whichever comes first, else with a"
+                   " one-hour cap")
     p.add_argument("--steps", type=int, metavar="S",
-                   help=f"{each}at most S >= 1 steps per chain")
+                   help=f"{each}at most S >= 1 steps per chain (at most 1e12); the JSON's"
+                   " steps of a timed run, given back here with the same --seed, replay it"
+                   " exactly")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the chains" + (" and of --centers-random" if per_region
-                                                else "") + " (default 0)")
+                                                else "") + " (default 0); a run with a time"
+                   " budget takes as many steps as the machine manages, so it differs from"
+                   " run to run: use --steps to reproduce one")
     p.add_argument("--parallel", action="store_true",
                    help="run the chains in parallel numba threads (NUMBA_NUM_THREADS); pays"
                    " on idle cores only, identical results")
