@@ -14,6 +14,9 @@ so a script can catch them all at once; the subclasses say what went wrong.
   non-finite centre, an empty region, ``min(L) <= R < max(L)``). Its subclass
   :class:`UnboundedEnsembleError`: a region (wrapped around the periodic box) whose force
   network ensemble is unbounded, so that it cannot be sampled and ``C(R)`` is undefined.
+  Its subclass :class:`AllRattlersError`: a packing in which every grain is a rattler (fewer
+  than ``d + 1`` contacts, removed recursively), so that it has no contact network and no
+  region, size or centre can be analysed (e.g. a packing below jamming).
 - :class:`ParameterError` (also a ``ValueError``): an argument outside its documented domain
   (a negative or zero budget, a count below one, an unknown method name, an output path that
   cannot be written), refused before any work starts.
@@ -46,6 +49,7 @@ __all__ = [
     "PackingFormatError",
     "RegionError",
     "UnboundedEnsembleError",
+    "AllRattlersError",
     "ParameterError",
     "StudyError",
     "ConvergenceError",
@@ -74,6 +78,11 @@ class UnboundedEnsembleError(RegionError):
     """The region's force network ensemble ``{f >= 0 : A f = b}`` is unbounded, so ``C(R)``
     is not defined: a region wrapped around the periodic box (not the whole system) can
     carry compressive self-stresses round the torus."""
+
+
+class AllRattlersError(RegionError):
+    """Every grain of the packing is a rattler: there is no contact network, so no region
+    (whatever its size or centre) holds anything to analyse."""
 
 
 class ParameterError(RigidptsError, ValueError):

@@ -42,6 +42,7 @@ from rigidpts.region import (
     Boundary,
     RegionCounts,
     region_counts,
+    require_network,
     resolve_sizes,
 )
 from rigidpts.system import ForceBalanceSystem, build_system
@@ -373,6 +374,16 @@ def sweep_nullity(
     size separately (their per-record seconds are measured). Sizes whose square holds no
     grain give zero counts; a sweep in which no size holds a grain is a ``RegionError``.
 
+    Raises
+    ------
+    AllRattlersError
+        (a ``RegionError``) Every grain is a rattler: the packing has no contact network
+        (checked first, before sizes and centres).
+    RegionError
+        A bad size or centre, or no size that holds a grain centre.
+    ParameterError
+        An unknown ``method``, a ``tol`` outside (0, 1), ``center`` with ``centers``.
+
     Examples
     --------
     >>> net = overlapping_network(60, 6, seed=5)
@@ -385,6 +396,7 @@ def sweep_nullity(
     """
     _check_method(method)
     _check_tol(method, tol)
+    require_network(network)
     if centers is not None:
         if center is not None:
             raise ParameterError("give center or centers, not both")

@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, RegionError, show
+from rigidpts.errors import AllRattlersError, ParameterError, RegionError, show
 from rigidpts.indexing import inverse_index
 from rigidpts.network import ContactNetwork
 
@@ -44,6 +44,7 @@ __all__ = [
     "minimum_image_offsets",
     "RegionCounts",
     "region_counts",
+    "require_network",
 ]
 
 
@@ -174,6 +175,39 @@ def contacts_wrap(network: ContactNetwork, contacts: ArrayLike) -> bool:
     return wrap_index(network, np.asarray(contacts, dtype=np.int64)) is not None
 
 
+def require_network(network: ContactNetwork) -> ContactNetwork:
+    """``network`` if it has at least one non-rattler grain, else :class:`AllRattlersError`.
+
+    The check every region, sweep and system builder makes first, so that a packing with
+    no contact network (every grain a rattler: fewer than ``d + 1`` contacts, removed
+    recursively, as in a packing below jamming) is refused with its cause rather than as
+    an empty region at some size.
+
+    Raises
+    ------
+    AllRattlersError
+        (a :class:`~rigidpts.errors.RegionError`) Every grain is a rattler.
+
+    Examples
+    --------
+    >>> from rigidpts.packing import Packing
+    >>> p = Packing([[0.5, 0.5], [1.4, 0.5], [3.0, 3.0]], [0.5, 0.5, 0.5], [6.0, 6.0])
+    >>> require_network(ContactNetwork.from_packing(p))  # doctest: +NORMALIZE_WHITESPACE
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.AllRattlersError: every grain is a rattler (3 grains, 0 with at least 3
+    contacts): the packing has no contact network, so nothing can be analysed; is it jammed?
+    (`rigidpts info FILE` shows its contacts z and pressure)
+    """
+    if network.n_nonrattlers == 0:
+        n = network.packing.n
+        raise AllRattlersError(
+            f"every grain is a rattler ({n} grains, 0 with at least {network.dim + 1}"
+            " contacts): the packing has no contact network, so nothing can be analysed;"
+            " is it jammed? (`rigidpts info FILE` shows its contacts z and pressure)")
+    return network
+
+
 @dataclass(frozen=True, eq=False)
 class Region:
     """The grains and contacts selected by a boundary on a contact network.
@@ -193,6 +227,7 @@ class Region:
     boundary: Boundary
 
     def __post_init__(self) -> None:
+        require_network(self.network)
         box = self.network.packing.box
         size = self.boundary.size
         if self.boundary.dim != self.network.dim:

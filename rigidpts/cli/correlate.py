@@ -15,7 +15,7 @@ from rigidpts.cli.common import (
     resolve_center,
 )
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
-from rigidpts.region import integer_sizes
+from rigidpts.region import integer_sizes, require_network
 
 __all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "q0_text", "run"]
 
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     packings = ([load_packing(args.file, args.frame)] if args.frame is not None
                 else load_packings(args.file))
-    networks = [ContactNetwork.from_packing(p) for p in packings]
+    networks = [require_network(ContactNetwork.from_packing(p)) for p in packings]
     # the grid stops below the smallest box; the last size is the whole system of every frame
     sizes = args.sizes or integer_sizes(np.concatenate([p.box for p in packings]), 2).tolist()
     with cli_names():
