@@ -8,7 +8,9 @@ length scale ``R0``.
 The flat script API: ``import rigidpts`` gives every name a script needs,
 
 - packings: :func:`generate_packing`, :func:`generate_trajectory`, :func:`load_packing`,
-  :func:`load_packings`, :func:`save_packing`, :func:`save_packings`, :class:`Packing`;
+  :func:`load_packings`, :func:`save_packing`, :func:`save_packings`, :class:`Packing`,
+  :func:`minimize` (relax a packing into force balance at fixed box, e.g. one from another
+  program that reading warned about: :class:`~rigidpts.packing.io.ForceBalanceWarning`);
 - the network and its regions: :class:`ContactNetwork`, :func:`build_system`;
 - nullity and its terms: :func:`sweep_nullity`, :class:`RegionAnalysis`,
   :func:`sweep_terms`;
@@ -50,6 +52,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 _HOMES: dict[str, str] = {
     "generate_packing": "rigidpts.generate",
     "generate_trajectory": "rigidpts.generate",
+    "minimize": "rigidpts.generate",
     "load_packing": "rigidpts.packing",
     "load_packings": "rigidpts.packing",
     "save_packing": "rigidpts.packing",
@@ -67,6 +70,7 @@ _HOMES: dict[str, str] = {
 __all__ = [
     "generate_packing",
     "generate_trajectory",
+    "minimize",
     "load_packing",
     "load_packings",
     "save_packing",
@@ -88,7 +92,7 @@ __all__ = [
 if TYPE_CHECKING:  # for type checkers and IDEs only; at run time these load lazily
     from rigidpts import data, errors
     from rigidpts.analysis import RegionAnalysis, sweep_terms
-    from rigidpts.generate import generate_packing, generate_trajectory
+    from rigidpts.generate import generate_packing, generate_trajectory, minimize
     from rigidpts.network import ContactNetwork
     from rigidpts.nullity import sweep_nullity
     from rigidpts.packing import (

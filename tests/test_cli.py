@@ -322,7 +322,10 @@ def test_gsd_precision_warning_is_one_line(tmp_path, capsys):
         traj.append(frame)
     assert main(["info", str(tmp_path / "h.gsd")]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("rigidpts: warning: PrecisionWarning: "), err
+    # one line per warning: the random packing is also out of force balance
+    assert len(err) == 2 and err[0].startswith("rigidpts: warning: PrecisionWarning: "), err
+    assert err[1].startswith("rigidpts: warning: ForceBalanceWarning: ")
+    assert "rigidpts minimize FILE -o OUT" in err[1]
 
 
 def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path, monkeypatch,

@@ -15,7 +15,18 @@ import warnings
 from collections.abc import Sequence
 
 from rigidpts import __version__
-from rigidpts.cli import clusters, correlate, draw, generate, info, nullity, run, sample, study
+from rigidpts.cli import (
+    clusters,
+    correlate,
+    draw,
+    generate,
+    info,
+    minimize,
+    nullity,
+    run,
+    sample,
+    study,
+)
 from rigidpts.cli.common import fail, show_warning
 from rigidpts.errors import RigidptsError
 
@@ -26,6 +37,7 @@ COMMANDS = (
     run,
     generate,
     info,
+    minimize,
     nullity,
     clusters,
     draw,

@@ -4,6 +4,8 @@ The generator lives one stage up, in :mod:`rigidpts.generate`.
 """
 
 from rigidpts.packing.io import (
+    FORCE_BALANCE_TOL,
+    ForceBalanceWarning,
     PrecisionWarning,
     file_format,
     load_packing,
@@ -22,4 +24,6 @@ __all__ = [
     "save_packings",
     "file_format",
     "PrecisionWarning",
+    "ForceBalanceWarning",
+    "FORCE_BALANCE_TOL",
 ]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import secrets
+import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,9 @@ from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
     "ELLIPSE_KEYS",
+    "FORCE_BALANCE_TOL",
     "FORMAT_VERSION",
+    "ForceBalanceWarning",
     "STRUCTURAL_KEYS",
     "PrecisionWarning",
     "atomic_write",
@@ -34,6 +37,7 @@ __all__ = [
     "make_packing",
     "resolve_frame",
     "storable_metadata",
+    "warn_force_balance",
 ]
 
 FORMAT_VERSION = 1
@@ -57,6 +61,61 @@ class PrecisionWarning(UserWarning):
     Raised (as a warning) when a ``.gsd`` frame has no float64 ``log/rigidpts/*`` chunks, e.g.
     a file written by HOOMD-blue. Re-minimise such a packing before any rigidity analysis.
     """
+
+
+FORCE_BALANCE_TOL = 1e-6
+"""Force-balance residual above which reading a packing warns :class:`ForceBalanceWarning`.
+
+The residual is :attr:`rigidpts.network.ContactNetwork.residual` (what ``rigidpts info`` and
+``generate`` print): the largest net contact force on a non-rattler over the mean contact
+force. Why 1e-6: ``rigidpts generate`` polishes every state to 1e-12, or, where the float64
+round-off floor (about ``2e-16 L / dphi``, ``L`` the box side) is higher, stops at that
+floor, at most about 2e-8 for boxes up to ``L = 10^4`` (10^8 disks) at ``dphi >= 1e-4``;
+and 1e-6 is the residual at which the phi_J bisection already counts a trial as force
+balanced. A file above it was not made, or not finished, by such a minimisation: its contact
+forces ``f0`` are not an equilibrium, so ``A f0 = b``, ``R0`` and ``C(R)`` describe a state
+that is not the packing's. Rounding a jammed N = 300 packing's positions to float32 (a
+foreign GSD frame, :class:`PrecisionWarning`) gives 9e-4; displacing every grain by
+1e-9 (in small-grain diameters) gives 2.5e-6.
+"""
+
+
+class ForceBalanceWarning(UserWarning):
+    """A packing read from a file is out of force balance (residual above
+    :data:`FORCE_BALANCE_TOL`): its rigidity analysis is not meaningful until it is relaxed,
+    e.g. by ``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.minimize` in scripts).
+
+    Raised (as a warning) by every reader (``.npz`` and ``.gsd``; disks, spheres, ellipses),
+    once per call, naming the frames and their largest residual.
+    """
+
+
+def warn_force_balance(where: str, packings: list[Packing], frames: list[int],
+                       stacklevel: int) -> None:
+    """Warn :class:`ForceBalanceWarning` if a packing's residual exceeds
+    :data:`FORCE_BALANCE_TOL` (``frames`` are their indices in the file, for the message)."""
+    from rigidpts.packing.contacts import ContactNetwork
+
+    bad = []
+    for k, p in zip(frames, packings, strict=True):
+        residual = ContactNetwork.from_packing(p).residual
+        if residual > FORCE_BALANCE_TOL:
+            bad.append((k, residual))
+    if not bad:
+        return
+    worst = max(r for _, r in bad)
+    if len(frames) == 1:
+        which = f"{where}: out of force balance: residual {worst:.3g}"
+    else:
+        listed = [k for k, _ in bad]
+        shown = listed if len(listed) <= 10 else f"{len(listed)} frames"
+        which = f"{where}: frame(s) {shown} out of force balance: largest residual {worst:.3g}"
+    warnings.warn(
+        f"{which} (max net force per grain over the mean contact force) >"
+        f" {FORCE_BALANCE_TOL:g}, so its contact forces are not an equilibrium and its rigidity"
+        " analysis (R0, C(R)) is not meaningful; relax it first with"
+        " `rigidpts minimize FILE -o OUT` (rigidpts.minimize)",
+        ForceBalanceWarning, stacklevel=stacklevel + 1)
 
 
 def check_metadata_key(key: object) -> str:

@@ -28,6 +28,13 @@ Errors
 
 Only positions are changed on reading: they are wrapped into ``[0, L)``.
 
+Warnings: every reader computes the packing's force-balance residual (the largest net
+contact force on a non-rattler over the mean contact force, as ``rigidpts info`` prints) and
+warns :class:`ForceBalanceWarning` above :data:`FORCE_BALANCE_TOL` = 1e-6: the packing is
+not an equilibrium and its rigidity analysis is not meaningful until it is relaxed
+(``rigidpts minimize FILE -o OUT``). A GSD frame without the float64 state also warns
+:class:`PrecisionWarning`.
+
 Examples
 --------
 >>> import os, tempfile
@@ -51,7 +58,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rigidpts.errors import PackingFormatError
-from rigidpts.packing._io_common import PrecisionWarning
+from rigidpts.packing._io_common import FORCE_BALANCE_TOL, ForceBalanceWarning, PrecisionWarning
 from rigidpts.packing.io_gsd import (
     load_gsd_packing,
     load_gsd_packings,
@@ -67,6 +74,8 @@ from rigidpts.packing.io_npz import (
 from rigidpts.packing.model import Packing
 
 __all__ = [
+    "FORCE_BALANCE_TOL",
+    "ForceBalanceWarning",
     "PrecisionWarning",
     "load_packing",
     "load_packings",
@@ -109,10 +118,12 @@ def load_packings(path: str | os.PathLike[str]) -> list[Packing]:
     """Every packing in a ``.npz`` or ``.gsd`` file, in frame order.
 
     A single-packing file gives a list of one. Reading a GSD frame that lacks the float64
-    state warns :class:`PrecisionWarning`.
+    state warns :class:`PrecisionWarning`; a packing whose force-balance residual exceeds
+    :data:`FORCE_BALANCE_TOL` (1e-6) warns :class:`ForceBalanceWarning` (relax it with
+    :func:`rigidpts.generate.minimize`, ``rigidpts minimize FILE -o OUT``).
     """
     if file_format(path) == "npz":
-        return load_npz_packings(path)
+        return load_npz_packings(path, _stacklevel=2)
     return load_gsd_packings(path, _stacklevel=2)
 
 
@@ -134,9 +145,16 @@ def load_packing(path: str | os.PathLike[str], frame: int | None = None) -> Pack
         or ``frame`` is out of range.
     InvalidPackingError
         The stored data is not a valid packing.
+
+    Warns
+    -----
+    ForceBalanceWarning
+        The packing's force-balance residual exceeds :data:`FORCE_BALANCE_TOL`.
+    PrecisionWarning
+        A GSD frame without rigidpts' float64 state.
     """
     if file_format(path) == "npz":
-        return load_npz_packing(path, frame)
+        return load_npz_packing(path, frame, _stacklevel=2)
     return load_gsd_packing(path, frame, _stacklevel=2)
 
 

@@ -40,6 +40,7 @@ from rigidpts.packing._io_common import (
     make_packing,
     resolve_frame,
     storable_metadata,
+    warn_force_balance,
 )
 from rigidpts.packing.io_gsd_ellipse import (
     clear_ellipse_types,
@@ -392,7 +393,9 @@ class _Trajectory:
 def load_gsd_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> list[Packing]:
     """Every frame of a GSD file as a packing.
 
-    Warns :class:`PrecisionWarning` if some frame lacks the float64 ``log/rigidpts/*`` state.
+    Warns :class:`PrecisionWarning` if some frame lacks the float64 ``log/rigidpts/*`` state,
+    and :class:`~rigidpts.packing.io.ForceBalanceWarning` if a frame's force-balance
+    residual exceeds :data:`~rigidpts.packing.io.FORCE_BALANCE_TOL`.
 
     Examples
     --------
@@ -417,6 +420,7 @@ def load_gsd_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> 
     with _Trajectory(path) as traj:
         packings = [traj.packing(i) for i in range(len(traj))]
         traj.warn(_stacklevel + 1)
+        warn_force_balance(traj.path, packings, list(range(len(packings))), _stacklevel + 1)
     return packings
 
 
@@ -435,6 +439,8 @@ def load_gsd_packing(
     True
     """
     with _Trajectory(path) as traj:
-        packing = traj.packing(resolve_frame(traj.path, len(traj), frame))
+        k = resolve_frame(traj.path, len(traj), frame)
+        packing = traj.packing(k)
         traj.warn(_stacklevel + 1)
+        warn_force_balance(traj.path, [packing], [k], _stacklevel + 1)
     return packing

@@ -34,6 +34,7 @@ from rigidpts.packing._io_common import (
     make_packing,
     resolve_frame,
     storable_metadata,
+    warn_force_balance,
 )
 from rigidpts.packing.model import Packing
 
@@ -231,8 +232,11 @@ class _Archive:
         )
 
 
-def load_npz_packings(path: str | os.PathLike[str]) -> list[Packing]:
+def load_npz_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> list[Packing]:
     """Every packing in an ``.npz`` file (a single-packing file gives a list of one).
+
+    Warns :class:`~rigidpts.packing.io.ForceBalanceWarning` if a packing's force-balance
+    residual exceeds :data:`~rigidpts.packing.io.FORCE_BALANCE_TOL`.
 
     Examples
     --------
@@ -244,11 +248,16 @@ def load_npz_packings(path: str | os.PathLike[str]) -> list[Packing]:
     [2, 2]
     """
     with _Archive(path) as archive:
-        return [archive.packing(i) for i in range(len(archive.frames))]
+        packings = [archive.packing(i) for i in range(len(archive.frames))]
+        warn_force_balance(archive.path, packings, list(range(len(packings))), _stacklevel + 1)
+    return packings
 
 
-def load_npz_packing(path: str | os.PathLike[str], frame: int | None = None) -> Packing:
+def load_npz_packing(path: str | os.PathLike[str], frame: int | None = None, *,
+                     _stacklevel: int = 1) -> Packing:
     """One packing of an ``.npz`` file; ``frame`` is required if the file holds several.
+
+    Warns :class:`~rigidpts.packing.io.ForceBalanceWarning` as :func:`load_npz_packings`.
 
     Examples
     --------
@@ -260,4 +269,7 @@ def load_npz_packing(path: str | os.PathLike[str], frame: int | None = None) -> 
     True
     """
     with _Archive(path) as archive:
-        return archive.packing(resolve_frame(archive.path, len(archive.frames), frame))
+        k = resolve_frame(archive.path, len(archive.frames), frame)
+        packing = archive.packing(k)
+        warn_force_balance(archive.path, [packing], [k], _stacklevel + 1)
+    return packing

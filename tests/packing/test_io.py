@@ -132,7 +132,9 @@ def test_single_round_trip_is_bit_identical(ext, seed, metadata, k):
         path = os.path.join(d, "p." + ext)
         save_packing(path, p)
         with warnings.catch_warnings():
-            warnings.simplefilter("error")  # our own GSD files read without PrecisionWarning
+            # our own GSD files read without PrecisionWarning (these random packings are out
+            # of force balance, so they do warn ForceBalanceWarning)
+            warnings.simplefilter("error", PrecisionWarning)
             assert_same_packing(load_packing(path), p)
             (q,) = load_packings(path)
         assert_same_packing(q, p)
@@ -266,7 +268,10 @@ def test_hoomd_gsd_reads_with_precision_warning(tmp_path, lz):
     write_hoomd(tmp_path / "h.gsd", [hoomd_frame(p, i, lz) for i, p in enumerate(frames)])
     with pytest.warns(PrecisionWarning, match=r"frame\(s\) \[0, 1\].*1e-7") as record:
         loaded = load_packings(tmp_path / "h.gsd")
-    assert len(record) == 1 and record[0].filename == __file__
+    # one PrecisionWarning (these random packings also warn ForceBalanceWarning), and every
+    # warning points at the caller's line
+    assert sum(w.category is PrecisionWarning for w in record) == 1
+    assert all(w.filename == __file__ for w in record)
     for q, p in zip(loaded, frames, strict=True):
         assert np.array_equal(q.box, p.box.astype(np.float32))
         assert np.allclose(q.radii, p.radii, rtol=1e-7, atol=0)
@@ -291,7 +296,7 @@ def test_hoomd_frames_appended_to_a_rigidpts_file(tmp_path):
     assert_same_packing(first, ours)
     assert second.metadata == {} and not np.array_equal(second.radii, ours.radii)
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter("error", PrecisionWarning)  # (random: ForceBalanceWarning)
         assert_same_packing(load_packing(tmp_path / "t.gsd", frame=0), ours)
 
 

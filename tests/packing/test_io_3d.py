@@ -53,7 +53,9 @@ def test_3d_round_trip_is_bit_identical(ext, seed, dphi):
     rng = np.random.default_rng(seed)
     p = spheres(rng, metadata={"dphi": dphi, "seed": seed})
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the float64 state is read: no PrecisionWarning
+        # the float64 state is read: no PrecisionWarning (random spheres are out of force
+        # balance: ForceBalanceWarning is expected)
+        warnings.simplefilter("error", PrecisionWarning)
         with tempfile.TemporaryDirectory() as d:
             save_packing(f"{d}/p.{ext}", p)
             assert_same(load_packing(f"{d}/p.{ext}"), p)
