@@ -124,3 +124,31 @@ def test_rectangular_box_between_sides_is_an_error():
 def test_dense_random_fixture_is_dense():
     net = ContactNetwork.from_packing(dense_random_packing(80, 7.5, seed=11))
     assert net.n_nonrattlers > 60
+
+
+def test_any_finite_centre_is_wrapped_into_the_box(tmp_path, capsys):
+    """``--center -5 -5`` is the centre ``(L - 5, L - 5)``: the same regions, the same
+    records (as the help and docs say), on the command line and in the API."""
+    import json
+
+    from rigidpts.cli.main import main
+    from rigidpts.nullity import sweep_nullity
+    from rigidpts.packing import save_packing
+
+    p = dense_random_packing(120, 12.0, seed=3)
+    net = ContactNetwork.from_packing(p)
+    L = float(p.box[0])
+    sizes = [2.0, 4.0, 6.0, 8.0]
+    ref = sweep_nullity(net, sizes, (L - 5.0, L - 5.0)).records
+    for c in ((-5.0, -5.0), (L - 5.0 + 3 * L, L - 5.0 - 2 * L)):
+        recs = sweep_nullity(net, sizes, c).records
+        assert [(r.nullity, r.n_contacts, r.n_interior) for r in recs] == [
+            (r.nullity, r.n_contacts, r.n_interior) for r in ref]
+    save_packing(tmp_path / "p.npz", p)
+    out = []
+    for c in ("-5", str(L - 5.0)):
+        assert main(["nullity", str(tmp_path / "p.npz"), "--center", c, c, "--sizes",
+                     *map(str, sizes), "--json"]) == 0
+        out.append([(r["nullity"], r["n_contacts"]) for r in
+                    json.loads(capsys.readouterr().out)["records"]])
+    assert out[0] == out[1] == [(r.nullity, r.n_contacts) for r in ref]

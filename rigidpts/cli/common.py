@@ -196,7 +196,8 @@ def add_region_args(parser: argparse.ArgumentParser, *, sizes: bool = False,
     parser.add_argument("--frame", type=int, help=frame_help)
     where: Any = parser.add_mutually_exclusive_group() if centers_random else parser
     where.add_argument("--center", type=float, nargs="+", metavar="X",
-                       help=center_help + " (X Y for disks, X Y Z for spheres)")
+                       help=center_help + " (X Y for disks, X Y Z for spheres; any finite"
+                       " numbers, wrapped into the periodic box: -5 is L - 5)")
     if centers_random:
         where.add_argument("--centers-random", type=int, metavar="K",
                            help="K >= 1 uniformly random centres per packing instead of"
@@ -228,7 +229,9 @@ def check_region_args(args: argparse.Namespace) -> None:
     Raises
     ------
     RegionError
-        A size that is not a positive finite number, a centre that is not finite.
+        A size that is not a positive finite number, a centre that is not finite (any
+        finite centre is accepted: regions compare grains with it by minimum image, so
+        it is in effect wrapped into the periodic box).
     ParameterError
         ``--centers-random`` below 1.
     """

@@ -15,7 +15,6 @@ import time
 
 from rigidpts.cli.common import (
     INFO_COLUMNS,
-    check_count,
     check_dphi,
     check_output,
     check_positive,
@@ -27,7 +26,7 @@ from rigidpts.cli.common import (
 )
 from rigidpts.errors import ParameterError
 
-__all__ = ["PACKING_SUFFIXES", "add_parser", "run", "warn_unconverged"]
+__all__ = ["PACKING_SUFFIXES", "add_parser", "run", "trial_text", "warn_unconverged"]
 
 PACKING_SUFFIXES = (".npz", ".gsd")
 """The packing file formats (:func:`rigidpts.packing.io.file_format`)."""
@@ -39,7 +38,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        " phi_J + dphi for each dphi (decompressing from the largest). A state"
                        " whose force-balance residual stays above --tol is kept and reported"
                        " with a warning (converged = no).")
-    p.add_argument("--n", type=int, default=900, help="number of grains (default 900)")
+    p.add_argument("--n", type=int, default=900,
+                   help="number of grains (default 900); at least the smallest number whose"
+                   " periodic box fits the mixture at the densest state (quench density +"
+                   " max dphi): 8 disks, 19 spheres, 12 ellipses of aspect 1.5 for the"
+                   " default mixtures and dphi <= 0.1 (a smaller N is refused with the"
+                   " minimum)")
     p.add_argument("--dim", type=int, choices=(2, 3), default=2,
                    help="space dimension: 2 (disks, default) or 3 (spheres in a periodic box)")
     p.add_argument("--shape", choices=("disk", "sphere", "ellipse"), default=None,
@@ -58,8 +62,32 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tol", type=float, default=1e-12,
                    help="force-balance residual target (default 1e-12)")
     p.add_argument("-o", "--output", required=True, help="output file (.npz or .gsd)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (it shows the states done and, during the phi_J"
+                   " search, each trial's bracket [phi_lo, phi_hi] and the FIRE steps so far)")
     p.set_defaults(func=run)
+
+
+def trial_text(info: dict) -> str:
+    """The progress postfix of one phi_J search trial: stage, bracket, trials, FIRE steps.
+
+    Examples
+    --------
+    >>> trial_text({"stage": "bisection", "phi": 0.8425, "jammed": False, "phi_lo": 0.8425,
+    ...             "phi_hi": 0.845, "width": 0.0025, "trials": 7, "steps": 41230,
+    ...             "seconds": 12.3})
+    'bisection phi in [0.842500, 0.845000] (width 2.5e-03), 7 trials, 41230 FIRE steps, 12 s'
+    >>> trial_text({"stage": "quench", "phi": 0.9, "jammed": True, "phi_lo": None,
+    ...             "phi_hi": 0.9, "width": None, "trials": 0, "steps": 9000, "seconds": 3.0})
+    'quench at phi 0.900000: jammed, 0 trials, 9000 FIRE steps, 3 s'
+    """
+    if info["phi_lo"] is None:
+        where = f"at phi {info['phi']:.6f}: {'jammed' if info['jammed'] else 'unjammed'}"
+    else:
+        where = (f"phi in [{info['phi_lo']:.6f}, {info['phi_hi']:.6f}]"
+                 f" (width {info['width']:.1e})")
+    return (f"{info['stage']} {where}, {info['trials']} trials, {info['steps']} FIRE steps,"
+            f" {info['seconds']:.0f} s")
 
 
 def warn_unconverged(packings: list, results: list, tol: float) -> None:
@@ -97,11 +125,27 @@ def _ellipse_aspect(args: argparse.Namespace) -> float | None:
     return None
 
 
+def _check_n(args: argparse.Namespace, ellipse_aspect: float | None) -> None:
+    """``--n`` at least the generator's minimum for this mixture and dphi, else a
+    ParameterError naming ``--n`` and the minimum (before any work)."""
+    from rigidpts.errors import InvalidPackingError
+    from rigidpts.generate.jamming import check_grain_count
+
+    lf = args.large_fraction
+    if lf is not None and not (math.isfinite(lf) and 0.0 <= lf <= 1.0):
+        raise ParameterError(f"--large-fraction must lie in [0, 1], got {lf:g}")
+    try:
+        check_grain_count(args.n, max(args.dphi), lf, dim=args.dim,
+                          ellipse_aspect=ellipse_aspect)
+    except InvalidPackingError as exc:
+        raise ParameterError(f"--n {args.n}: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     ellipse_aspect = _ellipse_aspect(args)
-    check_count("--n", args.n, minimum=2, what="N")
     check_seed("--seed", args.seed)
     check_dphi("--dphi", args.dphi)
+    _check_n(args, ellipse_aspect)
     check_positive("--tol", args.tol)
     check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
 
@@ -117,10 +161,16 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
         bar.set_postfix(stage=info.get("stage"), residual=f"{info.get('residual', 0):.1e}")
 
+    def on_trial(info: dict) -> None:  # inside the phi_J search: one postfix per trial
+        bar.set_postfix_str(trial_text(info))
+
+    bar.set_postfix_str(f"quench: minimising the random start of N={args.n} (then the phi_J"
+                        " bisection)")
     t0 = time.perf_counter()
     try:
         traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
-                                   tol=args.tol, progress=progress, dim=args.dim,
+                                   tol=args.tol, progress=progress, on_trial=on_trial,
+                                   dim=args.dim,
                                    **({} if ellipse_aspect is None
                                       else {"ellipse_aspect": ellipse_aspect}))
     finally:

@@ -43,6 +43,7 @@ from rigidpts.generate.starts import (
     GenerateParameterError,
     check_dim,
     check_ellipse_aspect,
+    min_grains,
     random_packing,
     resolve_large_fraction,
 )
@@ -52,6 +53,7 @@ from rigidpts.packing.model import Packing
 
 __all__ = [
     "GenerateParameterError",
+    "check_grain_count",
     "JammingResult",
     "Trajectory",
     "find_jamming",
@@ -66,12 +68,64 @@ PROTOCOLS = ("compress", "decompress")
 
 ProgressCallback = Callable[[int, int, dict[str, Any]], None]
 
+TrialCallback = Callable[[dict[str, Any]], None]
+"""``on_trial(info)``: called after each minimisation of a phi_J search (the quench and
+every bisection trial), with ``info`` as documented in :func:`find_jamming`."""
+
+
+def report_trial(on_trial: TrialCallback | None, stage: str, phi: float, jammed: bool,
+                 phi_lo: float | None, phi_hi: float, tol: float, trial_steps: int,
+                 steps: int, trials: int, start: float) -> None:
+    """Call ``on_trial`` (if given) with the state of a phi_J search after one
+    minimisation; it only reads these numbers, so the search is the same with or without
+    it."""
+    if on_trial is None:
+        return
+    on_trial({"stage": stage, "phi": phi, "jammed": bool(jammed), "phi_lo": phi_lo,
+              "phi_hi": phi_hi, "width": None if phi_lo is None else phi_hi - phi_lo,
+              "tol": tol, "trial_steps": trial_steps, "steps": steps, "trials": trials,
+              "seconds": time.perf_counter() - start})
+
 
 def _check_dphi(dphi: float) -> float:
     d = float(dphi)
     if not (math.isfinite(d) and 0.0 < d <= DPHI_MAX):
         raise GenerateParameterError(f"dphi must lie in (0, {DPHI_MAX}], got {show(dphi)}")
     return d
+
+
+def check_grain_count(n: int, dphi_max: float, large_fraction: float | None = None,
+                      size_ratio: float = 1.4, aspect: float = 1.0, *, dim: int = 2,
+                      ellipse_aspect: float | None = None) -> int:
+    """``n`` if the generator can make ``n`` grains up to ``phi_J + dphi_max``, else
+    :class:`GenerateParameterError`.
+
+    The densest state of a run is below ``phi_start + dphi_max`` (the quench density is
+    above every phi_J: 0.9 for disks, 0.72 for spheres, 0.95 for ellipses), and the box of
+    so few grains must still exceed twice the largest contact distance
+    (:func:`~rigidpts.generate.starts.min_grains`). With the default mixtures and
+    ``dphi <= 0.1`` that is N >= 8 disks, N >= 19 spheres, N >= 12 ellipses of aspect 1.5.
+
+    Examples
+    --------
+    >>> check_grain_count(8, 0.01)
+    8
+    >>> check_grain_count(7, 0.01)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.generate.starts.GenerateParameterError: n=7 grains is too few for this mixture: ...
+    """
+    phi_start = PHI_START_ELLIPSE if ellipse_aspect is not None else PHI_START[check_dim(dim)]
+    phi_top = phi_start + float(dphi_max)
+    need = min_grains(phi_top, large_fraction, size_ratio, aspect, dim=dim,
+                      ellipse_aspect=ellipse_aspect)
+    if n < need:
+        raise GenerateParameterError(
+            f"n={n} grains is too few for this mixture: at densities up to {phi_top:g} (the"
+            f" quench at {phi_start:g} plus dphi {float(dphi_max):g}) the periodic box of"
+            f" {n} grains is not larger than twice the largest contact distance; use"
+            f" n >= {need}")
+    return n
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +183,7 @@ def find_jamming(
     max_steps: int = 1_000_000,
     dim: int = 2,
     ellipse_aspect: float | None = None,
+    on_trial: TrialCallback | None = None,
 ) -> JammingResult:
     """Jamming density of one random quench, by bisection on phi with warm starts.
 
@@ -156,6 +211,15 @@ def find_jamming(
         Residual to which the returned packing at ``phi_hi`` is polished.
     max_steps : int
         FIRE budget per trial.
+    on_trial : callable, optional
+        Progress: called as ``on_trial(info)`` after the quench and after every trial
+        (default None: no calls). ``info`` has ``stage`` (``"quench"`` or
+        ``"bisection"``), ``phi`` (of that minimisation), ``jammed``, the bracket
+        ``phi_lo`` (None until a trial has unjammed), ``phi_hi`` and its ``width``
+        (None likewise), ``tol``, ``trial_steps`` (FIRE steps of that minimisation),
+        ``steps`` (all so far), ``trials`` and ``seconds``. Once ``phi_lo`` is set the width
+        halves every trial until it is ``<= tol``. The search is the same with or without
+        it, bit for bit.
 
     Raises
     ------
@@ -194,6 +258,8 @@ def find_jamming(
                                          dim=dim, ellipse_aspect=ellipse_aspect),
                           tol=decision_tol, **opts)
         steps += quench.steps
+        report_trial(on_trial, "quench", phi_hi, _is_jammed(quench, decision_tol), None,
+                     phi_hi, tol, quench.steps, steps, trials, start)
         if _is_jammed(quench, decision_tol):
             break
         phi_hi += 0.05
@@ -207,7 +273,8 @@ def find_jamming(
         trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
         steps += trial.steps
         trials += 1
-        if _is_jammed(trial, decision_tol):
+        jammed = _is_jammed(trial, decision_tol)
+        if jammed:
             state, phi_hi = trial.packing, phi
             if not verified_lo:
                 phi_lo -= 0.05
@@ -216,6 +283,8 @@ def find_jamming(
         else:
             phi_lo = phi
             verified_lo = True
+        report_trial(on_trial, "bisection", phi, jammed, phi_lo if verified_lo else None,
+                     phi_hi, tol, trial.steps, steps, trials, start)
     return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials)
 
 
@@ -304,6 +373,7 @@ def generate_trajectory(
     protocol: str = "compress",
     dim: int = 2,
     ellipse_aspect: float | None = None,
+    on_trial: TrialCallback | None = None,
 ) -> Trajectory:
     """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
 
@@ -347,6 +417,11 @@ def generate_trajectory(
     ellipse_aspect : float, optional
         Ellipses of this aspect ratio (>= 1, ``dim=2`` only) instead of disks; None (the
         default) keeps disks and spheres.
+    on_trial : callable, optional
+        Progress inside the phi_J search (default None): passed to :func:`find_jamming`
+        and, for ``"decompress"``, to
+        :func:`~rigidpts.generate.protocols.refind_jamming` (``stage`` ``"rebisection"``).
+        It does not change the packings.
 
     Returns
     -------
@@ -363,7 +438,9 @@ def generate_trajectory(
     GenerateParameterError
         (a ``ParameterError`` and an ``InvalidPackingError``) Empty ``dphis``, a dphi
         outside (0, 0.3] or below ``jamming_tol``, ``tol <= 0``, ``jamming_tol`` outside
-        (0, 0.1), an unknown ``protocol``.
+        (0, 0.1), an unknown ``protocol``, or ``n`` below the mixture's minimum
+        (:func:`check_grain_count`: 8 disks, 19 spheres for the default mixtures and
+        ``dphi <= 0.1``).
     InvalidPackingError
         Bad ``n``, ``large_fraction``, ``size_ratio`` or ``aspect``.
     ConvergenceError
@@ -388,18 +465,21 @@ def generate_trajectory(
     large_fraction = resolve_large_fraction(large_fraction, dim)
     _check_common(n, large_fraction, size_ratio, aspect)
     dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
+    check_grain_count(n, max(dlist), large_fraction, size_ratio, aspect, dim=dim,
+                      ellipse_aspect=ellipse_aspect)
     unique = sorted(set(dlist), reverse=protocol == "decompress")
     total = len(unique) + 1
     first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
                                size_ratio=size_ratio, aspect=aspect, max_steps=max_steps,
-                               dim=dim, ellipse_aspect=ellipse_aspect)
+                               dim=dim, ellipse_aspect=ellipse_aspect, on_trial=on_trial)
     state = first.packing
     if protocol == "decompress":
         from rigidpts.generate.protocols import branch_source, refind_jamming
 
         top = minimize(state.scaled_to_phi(first.phi_J + unique[0]), tol=tol,
                        max_steps=max_steps)
-        jam = refind_jamming(top.packing, tol=jamming_tol, max_steps=max_steps)
+        jam = refind_jamming(top.packing, tol=jamming_tol, max_steps=max_steps,
+                             on_trial=on_trial)
     phi_j = jam.phi_J
     if progress is not None:
         progress(1, total, {"stage": "jamming", "phi": jam.phi_hi, "dphi": None,

@@ -26,8 +26,10 @@ from rigidpts.generate.fire import minimize
 from rigidpts.generate.jamming import (
     GenerateParameterError,
     JammingResult,
+    TrialCallback,
     _is_jammed,
     _polished,
+    report_trial,
 )
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
@@ -51,6 +53,7 @@ def refind_jamming(
     final_tol: float = 1e-12,
     max_steps: int = 1_000_000,
     max_trials: int = 500,
+    on_trial: TrialCallback | None = None,
 ) -> JammingResult:
     """Jamming point of a jammed ``packing`` under gentle decompression and bisection.
 
@@ -67,6 +70,10 @@ def refind_jamming(
     ``(phi_lo + phi_hi) / 2``. So no jump removes more than
     about half of the remaining distance while the state is far from jamming, and the
     bracket still halves near it. Stops when ``phi_hi - phi_lo <= tol``.
+
+    ``on_trial`` (default None) is called after every trial as in
+    :func:`~rigidpts.generate.jamming.find_jamming`, with ``stage`` ``"rebisection"``; it
+    does not change the result.
 
     Returns
     -------
@@ -127,12 +134,15 @@ def refind_jamming(
         trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
         steps += trial.steps
         trials += 1
-        if _is_jammed(trial, decision_tol):
+        jammed = _is_jammed(trial, decision_tol)
+        if jammed:
             state, phi_hi = trial.packing, phi
             chain.append(state)
             distance = ContactNetwork.from_packing(state).pressure / slope
         else:
             phi_lo = phi
+        report_trial(on_trial, "rebisection", phi, jammed, phi_lo, phi_hi, tol,
+                     trial.steps, steps, trials, start)
     return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
                      tuple(chain))
 

@@ -42,6 +42,7 @@ __all__ = [
     "PHI_START_ELLIPSE",
     "check_dim",
     "check_ellipse_aspect",
+    "min_grains",
     "random_packing",
     "resolve_large_fraction",
 ]
@@ -149,6 +150,60 @@ def check_common(n: int, large_fraction: float, size_ratio: float, aspect: float
         raise InvalidPackingError(f"aspect ratio Lx/Ly must be positive, got {aspect!r}")
 
 
+def _radii_and_box(n: int, phi: float, large_fraction: float, size_ratio: float,
+                   aspect: float, dim: int, ellipse_aspect: float | None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The radii (small first) and the box of :func:`random_packing`."""
+    n_large = round(n * large_fraction)
+    radii = np.full(n, SMALL_RADIUS)
+    radii[n - n_large:] = SMALL_RADIUS * size_ratio
+    if ellipse_aspect is not None:
+        area = math.pi * float(np.sum(radii * (radii * ellipse_aspect))) / phi
+        ly = math.sqrt(area / aspect)
+        box = np.array([aspect * ly, ly])
+    elif dim == 2:
+        area = math.pi * float(np.sum(radii**2)) / phi
+        ly = math.sqrt(area / aspect)
+        box = np.array([aspect * ly, ly])
+    else:
+        volume = 4.0 / 3.0 * math.pi * float(np.sum(radii**3)) / phi
+        ly = math.cbrt(volume / aspect)
+        box = np.array([aspect * ly, ly, ly])
+    return radii, box
+
+
+def min_grains(phi: float, large_fraction: float | None = None, size_ratio: float = 1.4,
+               aspect: float = 1.0, *, dim: int = 2, ellipse_aspect: float | None = None
+               ) -> int:
+    """Smallest N from which :func:`random_packing` at density ``phi`` (and at every
+    lower one) has a box that fits the grains: ``min(L) > 4 max(a)``, twice the largest
+    contact distance, as :class:`~rigidpts.packing.Packing` requires for minimum-image
+    contacts. Every larger N fits too (the box grows with N, the largest grain does not).
+
+    Examples
+    --------
+    >>> min_grains(0.91), min_grains(0.73, dim=3), min_grains(0.96, ellipse_aspect=1.5)
+    (8, 17, 11)
+    >>> random_packing(8, 0.91, seed=0).n
+    8
+    """
+    dim = check_dim(dim)
+    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
+    large_fraction = resolve_large_fraction(large_fraction, dim)
+    check_common(2, large_fraction, size_ratio, aspect)
+    widest = SMALL_RADIUS * (size_ratio if large_fraction > 0 else 1.0) * (ellipse_aspect or 1)
+    n, last_bad = 2, 1
+    while True:
+        radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, aspect, dim,
+                                    ellipse_aspect)
+        reach = float(radii.max()) * (ellipse_aspect or 1.0)
+        if box.min() <= 4.0 * reach:
+            last_bad = n
+        elif reach >= widest:
+            return last_bad + 1
+        n += 1
+
+
 def random_packing(
     n: int,
     phi: float,
@@ -203,21 +258,8 @@ def random_packing(
     if not (math.isfinite(phi) and 0.0 < phi < 2.0):
         raise InvalidPackingError(f"phi must lie in (0, 2), got {phi!r}")
     n = int(n)
-    n_large = round(n * large_fraction)
-    radii = np.full(n, SMALL_RADIUS)
-    radii[n - n_large:] = SMALL_RADIUS * size_ratio
-    if ellipse_aspect is not None:
-        area = math.pi * float(np.sum(radii * (radii * ellipse_aspect))) / phi
-        ly = math.sqrt(area / aspect)
-        box = np.array([aspect * ly, ly])
-    elif dim == 2:
-        area = math.pi * float(np.sum(radii**2)) / phi
-        ly = math.sqrt(area / aspect)
-        box = np.array([aspect * ly, ly])
-    else:
-        volume = 4.0 / 3.0 * math.pi * float(np.sum(radii**3)) / phi
-        ly = math.cbrt(volume / aspect)
-        box = np.array([aspect * ly, ly, ly])
+    radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, aspect, dim,
+                                ellipse_aspect)
     rng = np.random.default_rng(seed)
     pos = rng.random((n, dim)) * box
     meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
