@@ -14,6 +14,9 @@ so a script can catch them all at once; the subclasses say what went wrong.
   non-finite centre, an empty region, ``min(L) <= R < max(L)``). Its subclass
   :class:`UnboundedEnsembleError`: a region (wrapped around the periodic box) whose force
   network ensemble is unbounded, so that it cannot be sampled and ``C(R)`` is undefined.
+  Its subclass :class:`AllRattlersError`: a packing in which every grain is a rattler (fewer
+  than ``d + 1`` contacts, removed recursively), so that it has no contact network and no
+  region, size or centre can be analysed (e.g. a packing below jamming).
 - :class:`ParameterError` (also a ``ValueError``): an argument outside its documented domain
   (a negative or zero budget, a count below one, an unknown method name, an output path that
   cannot be written), refused before any work starts.
@@ -28,6 +31,10 @@ A file that does not exist raises Python's own :class:`FileNotFoundError` (an ``
 
 Warnings: reading a GSD frame without rigidpts' float64 chunks warns
 :class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used;
+reading a packing whose force-balance residual exceeds
+:data:`rigidpts.packing.io.FORCE_BALANCE_TOL` (1e-6) warns
+:class:`rigidpts.packing.io.ForceBalanceWarning` (a ``UserWarning``): relax it with
+``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.minimize`);
 a sampler run allowed (``force=True``) past its estimated set-up cost warns
 :class:`rigidpts.sampling.BudgetWarning` (a ``RuntimeWarning``); a correlation sweep
 (:func:`rigidpts.sampling.correlate`) whose ``q0`` or regions are still not reliable at the
@@ -48,6 +55,7 @@ __all__ = [
     "PackingFormatError",
     "RegionError",
     "UnboundedEnsembleError",
+    "AllRattlersError",
     "ParameterError",
     "StudyError",
     "ConvergenceError",
@@ -76,6 +84,11 @@ class UnboundedEnsembleError(RegionError):
     """The region's force network ensemble ``{f >= 0 : A f = b}`` is unbounded, so ``C(R)``
     is not defined: a region wrapped around the periodic box (not the whole system) can
     carry compressive self-stresses round the torus."""
+
+
+class AllRattlersError(RegionError):
+    """Every grain of the packing is a rattler: there is no contact network, so no region
+    (whatever its size or centre) holds anything to analyse."""
 
 
 class ParameterError(RigidptsError, ValueError):
