@@ -368,6 +368,7 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
         start = warm[:, system.contacts]
     sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
                                   **options)
+    t0 += sampler.load_kernels()  # a cold cache compiles here: not the region's time
     res = sampler.run(seconds=budget.seconds, target_se=budget.target_se, steps=budget.steps)
     if r.whole and not res.reliable and not res.exact and budget.seconds is not None \
             and budget.steps is None:

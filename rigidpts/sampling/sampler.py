@@ -406,15 +406,27 @@ class Sampler:
             return self._exact()
         return self._sample(budget, until_reliable)
 
+    def load_kernels(self) -> float:
+        """Load (compile on a cold cache) the kernels this sampler's walk can use, once per
+        process; returns the seconds it took (0 when already loaded).
+
+        :meth:`run` calls it before its clock starts; a caller that times more than the run
+        (e.g. a region's set-up as well) calls it first and leaves its time out, so that no
+        one-time compilation is reported as, or eats, a time budget.
+        """
+        t0 = time.perf_counter()
+        walks = ("chr",) if self._quadratic else ("chr", "billiard")
+        for walk in walks if self.method == "auto" else (self.method,):
+            load_kernels(walk, self.rounding_mode, biased=not self.bias.is_flat)
+        return time.perf_counter() - t0
+
     def _setup(self, limit: float | None, force: bool) -> None:
         """Budget check, preparation (with a second check before an SVD) and rounding."""
         est = self.setup_estimate()
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
-        walks = ("chr",) if self._quadratic else ("chr", "billiard")
-        for walk in walks if self.method == "auto" else (self.method,):
-            load_kernels(walk, self.rounding_mode, biased=not self.bias.is_flat)  # untimed
+        self.load_kernels()  # untimed: one-time machine code, not this run's work
         if self._poly is None:
             t0 = time.perf_counter()
 

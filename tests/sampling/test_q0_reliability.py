@@ -55,3 +55,28 @@ def test_cli_prints_the_warning_on_stderr(packing, tmp_path, capsys):
                  "--json"]) == 0
     err = capsys.readouterr().err
     assert "rigidpts correlate: warning: q0 of packing 0 is not reliable" in err
+
+
+def test_kernel_compilation_is_not_a_region_time(packing, monkeypatch):
+    """A cold numba cache compiles the walks inside the first region (about 15 s on 2
+    cores, the whole system's q0 run coming first): that one-time cost is not reported as
+    the region's seconds (it used to be, and a cold ``rigidpts run`` showed q0 at 25 s)."""
+    import time
+
+    import rigidpts.sampling.sampler as sampler_module
+
+    compiled: set[tuple] = set()
+    real = sampler_module.load_kernels
+
+    def cold_load(method="chr", rounding="dikin", biased=False):
+        if (method, rounding, biased) not in compiled:  # as a first call on a cold cache
+            compiled.add((method, rounding, biased))
+            time.sleep(1.0)
+        real(method, rounding, biased)
+
+    monkeypatch.setattr(sampler_module, "load_kernels", cold_load)
+    net = ContactNetwork.from_packing(packing)
+    sweep = correlate(net, [5.0], steps=100, method="chr", seed=1)
+    assert compiled
+    assert sweep.q0[0]["seconds"] < 0.9  # 100 steps of 4 chains on 100 grains: ~0.05 s
+    assert all(r.seconds < 0.9 for r in sweep.records)
