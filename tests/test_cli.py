@@ -337,7 +337,11 @@ def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path,
     titles = []
 
     def unreliable_q0(*args, **kwargs):
+        import warnings
+
         res = real_correlate(*args, **kwargs)
+        warnings.warn("q0 of packing 0 is not reliable: give a larger seconds",
+                      rigidpts.sampling.ReliabilityWarning, stacklevel=2)
         for q in res.q0:
             q["reliable"] = False  # as when the set-up eats the budget of the q0 run
         for row in res.summary:
@@ -354,7 +358,12 @@ def test_run_prints_q0_and_an_unreliable_q0_makes_connected_unreliable(tmp_path,
     figure = tmp_path / "c.png"
     assert main(["run", "--n", "40", "--dphi", "0.05", "--sampler-seconds", "0.05",
                  "--figure", str(figure)]) == 0
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
+    # the warning is one line in the command's own flag names
+    assert captured.err.strip().splitlines() == [
+        "rigidpts run: warning: q0 of packing 0 is not reliable: give a larger"
+        " --sampler-seconds"], captured.err
     stage4 = text.split("== 4.")[1].splitlines()
     q0 = next(line for line in stage4 if line.startswith("q0 ="))
     assert "+-" in q0 and "NOT reliable" in q0

@@ -19,7 +19,8 @@ from rigidpts.cli.common import (
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
 from rigidpts.region import integer_sizes, require_network
 
-__all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "q0_text", "run"]
+__all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "print_reliability_warnings", "q0_text",
+           "run"]
 
 COLUMNS = ("size", "regions", "n_contacts", "nullity", "C", "C_se_sampling", "C_se_total",
            "connected", "connected_se_sampling", "eta_bar2", "eta_bar2_se_sampling",
@@ -64,6 +65,20 @@ def q0_text(q0: list[dict]) -> str:
     return "; ".join(one(q) for q in q0)
 
 
+def print_reliability_warnings(caught: list[warnings.WarningMessage], command: str,
+                               seconds_flag: str = "--seconds") -> None:
+    """An unreliable q0 or region (:class:`~rigidpts.sampling.ReliabilityWarning`): one line
+    on stderr each, in the command's flag names; any other warning as Python shows it."""
+    from rigidpts.sampling import ReliabilityWarning
+
+    for w in caught:
+        if issubclass(w.category, ReliabilityWarning):
+            print(f"{command}: warning: {w.message}".replace("target_se", "--target-se")
+                  .replace("larger seconds", f"larger {seconds_flag}"), file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 def run(args: argparse.Namespace) -> int:
     check_region_args(args)
     seconds = check_sampler_args(args, DEFAULT_SECONDS)
@@ -88,13 +103,7 @@ def run(args: argparse.Namespace) -> int:
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,
                           parallel=args.parallel, bias=args.bias)
-    for w in caught:  # an unreliable q0 or region: one line on stderr each
-        if issubclass(w.category, ReliabilityWarning):
-            print(f"rigidpts correlate: warning: {w.message}".replace("target_se",
-                  "--target-se").replace("larger seconds", "larger --seconds"),
-                  file=sys.stderr)
-        else:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    print_reliability_warnings(caught, "rigidpts correlate")
     out = {"file": args.file, "dim": packings[0].dim, "shape": packings[0].shape,
            "packings": len(networks),
            **sweep.to_dict(),

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+import warnings
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from rigidpts.cli.common import (
     print_table,
     summary_row,
 )
-from rigidpts.cli.correlate import q0_text
+from rigidpts.cli.correlate import print_reliability_warnings, q0_text
 from rigidpts.cli.draw import FIGURE_SUFFIXES
 from rigidpts.cli.generate import PACKING_SUFFIXES, warn_unconverged
 from rigidpts.cli.nullity import RECORD_KEYS, default_sizes, r0_text, whole_note
@@ -160,13 +161,16 @@ def _clusters(network, sizes, center, sweep, figure: str) -> None:
 
 
 def _correlation(network, sizes, center, sweep, seconds: float, seed: int) -> None:
-    from rigidpts.sampling import correlate
+    from rigidpts.sampling import ReliabilityWarning, correlate
 
     # planar regions around R0 (a wrapped region's force polytope can be unbounded; the
     # whole system is bounded by its stress rows), every other size, and the whole system
     planar = [r.size for r in sweep.records[:-1] if not r.wraps]
     chosen = [s for s in planar if sweep.R0 - 3 <= s <= sweep.R0 + 8][::2] + [sizes[-1]]
-    res = correlate(network, chosen, centers=[center], seconds=seconds, seed=seed)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReliabilityWarning)
+        res = correlate(network, chosen, centers=[center], seconds=seconds, seed=seed)
+    print_reliability_warnings(caught, "rigidpts run", "--sampler-seconds")
     cols = ("size", "nullity", "C", "C_se_sampling", "connected", "eta_bar2",
             "eta_bar2_se_sampling", "C_model", "samples", "seconds", "all_reliable",
             "connected_reliable")
