@@ -80,7 +80,8 @@ from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
 
-__all__ = ["Q0_EXTENSION", "RegionSample", "CorrelationSweep", "correlate", "model_C"]
+__all__ = ["Q0_EXTENSION", "RegionSample", "CorrelationSweep", "correlate", "model_C",
+           "run_region"]
 
 Q0_EXTENSION = 10.0
 """With a time budget ``seconds`` per region, a ``q0`` run not reliable at ``seconds`` goes
@@ -356,6 +357,20 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
             " sizes, or force=True to run anyway")
 
 
+def run_region(sampler: Sampler, seconds: float | None, target_se: float | None,
+               steps: int | None, *, whole: bool) -> SampleResult:
+    """One region's run under its budget; the whole system (q0, which enters every connected
+    value of its packing) goes on if it is not reliable at ``seconds``, stopping as soon as
+    it is, up to :data:`Q0_EXTENSION` times ``seconds`` in all (``extended = True``). A budget
+    in steps is a contract and is never extended."""
+    res = sampler.run(seconds=seconds, target_se=target_se, steps=steps)
+    if whole and not res.reliable and not res.exact and seconds is not None and steps is None:
+        res = sampler.run(seconds=Q0_EXTENSION * seconds, target_se=target_se,
+                          until_reliable=True)
+        res.extended = True
+    return res
+
+
 def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
             warm: NDArray | None = None) -> tuple[SampleResult, float, NDArray | None]:
     """One region's run; also its chains' last networks on every contact of the packing
@@ -369,14 +384,7 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
     sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
                                   **options)
     t0 += sampler.load_kernels()  # a cold cache compiles here: not the region's time
-    res = sampler.run(seconds=budget.seconds, target_se=budget.target_se, steps=budget.steps)
-    if r.whole and not res.reliable and not res.exact and budget.seconds is not None \
-            and budget.steps is None:
-        # q0 enters every connected value of the packing: give it up to Q0_EXTENSION times
-        # the budget, stopping as soon as it is reliable
-        res = sampler.run(seconds=Q0_EXTENSION * budget.seconds, target_se=budget.target_se,
-                          until_reliable=True)
-        res.extended = True
+    res = run_region(sampler, budget.seconds, budget.target_se, budget.steps, whole=r.whole)
     last = None
     if sampler.engine is not None:
         last = np.tile(r.net.force, (sampler.K, 1))

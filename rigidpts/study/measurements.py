@@ -338,8 +338,11 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
     ``eta_bar2 = eta^2 / [f0]^2`` uses the mean reference force ``[f0]`` of the region's
     contacts. A size with no grain, and a region that wraps around the periodic box
     without being the whole system (its polytope is unbounded), give rows of NaN. The
-    whole system has the three stress rows, so it is sampled. With a time budget (``seconds``) the
-    number of samples depends on the machine, so rows are reproducible only with ``steps``.
+    whole system has the three stress rows, so it is sampled; as in
+    :func:`~rigidpts.sampling.correlate` its run goes on, up to ``Q0_EXTENSION`` times
+    ``seconds``, until it is reliable (its ``seconds`` column shows it). With a time budget
+    (``seconds``) the number of samples depends on the machine, so rows are reproducible only
+    with ``steps``.
     A study never refuses a region for its set-up cost (``force=True``): a region whose
     set-up alone exceeds ``seconds`` runs past the budget, as its ``setup_seconds`` shows.
     ``params["bias"]`` (absent: flat) is the measure (``[measure.correlation] bias``; the
@@ -352,6 +355,7 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
 
     from rigidpts.region import region_counts
     from rigidpts.sampling.budget import BudgetWarning
+    from rigidpts.sampling.correlation import run_region
     from rigidpts.sampling.sampler import Sampler
     from rigidpts.system import build_system
 
@@ -380,10 +384,12 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
         sampler = Sampler.from_system(system, params["method"], chains=params["chains"],
                                       seed=seed + k, step=params["step"], force=True,
                                       bias=params.get("bias"))
+        t0 += sampler.load_kernels()  # a cold cache compiles here: not the region's time
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BudgetWarning)
-            res = sampler.run(seconds=params["seconds"], target_se=params["target_se"],
-                              steps=params["steps"])
+            # the whole system (q0) gets up to Q0_EXTENSION x seconds to become reliable
+            res = run_region(sampler, params["seconds"], params["target_se"],
+                             params["steps"], whole=system.is_whole)
         f0 = float(np.mean(system.f0)) if system.n_contacts else nan
         est = res.estimates
         row.update({
