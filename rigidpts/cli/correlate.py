@@ -17,6 +17,7 @@ from rigidpts.cli.common import (
     resolve_center,
 )
 from rigidpts.cli.sample import add_budget_args, check_sampler_args, cli_names
+from rigidpts.errors import ParameterError
 from rigidpts.region import integer_sizes, require_network
 
 __all__ = ["COLUMNS", "DEFAULT_SECONDS", "add_parser", "print_reliability_warnings", "q0_text",
@@ -48,7 +49,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                 " is reliable; an unreliable q0 or region is named in a warning on stderr."
                 " all_reliable / connected_reliable: every region (and every q0 used) has a"
                 " trustworthy error bar. A timed run differs between runs with one --seed;"
-                " the JSON records each region's steps.")
+                " the JSON records each region's steps, and --replay JSON runs exactly those"
+                " steps again (same file, sizes, centres and --seed): the sweep is"
+                " reproduced bit for bit.")
+    p.add_argument("--replay", metavar="JSON",
+                   help="the --json output of an earlier correlate run: every region and q0"
+                   " run the steps it recorded (no --seconds, --steps or --target-se then)")
     p.add_argument("--no-q0", action="store_true", help="skip the whole-system run for q0")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -79,9 +85,31 @@ def print_reliability_warnings(caught: list[warnings.WarningMessage], command: s
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
+def _read_replay(args: argparse.Namespace) -> dict | None:
+    """The earlier sweep of ``--replay`` (checked before any work)."""
+    if args.replay is None:
+        return None
+    import json
+
+    if args.seconds is not None or args.steps is not None or args.target_se is not None:
+        raise ParameterError("--replay runs the steps the earlier sweep recorded: give no"
+                             " --seconds, --steps or --target-se with it")
+    try:
+        with open(args.replay) as fh:
+            replay = json.load(fh)
+    except (OSError, ValueError) as err:
+        raise ParameterError(f"--replay {args.replay}: cannot read it as JSON ({err})"
+                             ) from None
+    if not isinstance(replay, dict) or "records" not in replay or "q0" not in replay:
+        raise ParameterError(f"--replay {args.replay}: not the --json output of rigidpts"
+                             " correlate (no records and q0)")
+    return replay
+
+
 def run(args: argparse.Namespace) -> int:
     check_region_args(args)
-    seconds = check_sampler_args(args, DEFAULT_SECONDS)
+    replay = _read_replay(args)
+    seconds = check_sampler_args(args, None if replay else DEFAULT_SECONDS)
 
     from rigidpts.network import ContactNetwork
     from rigidpts.packing.io import load_packing, load_packings
@@ -102,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
                           method=args.method, chains=args.chains, seconds=seconds,
                           target_se=args.target_se, steps=args.steps, seed=args.seed,
                           progress=True, q0=not args.no_q0, force=args.force,
-                          parallel=args.parallel, bias=args.bias)
+                          parallel=args.parallel, bias=args.bias, replay=replay)
     print_reliability_warnings(caught, "rigidpts correlate")
     out = {"file": args.file, "dim": packings[0].dim, "shape": packings[0].shape,
            "packings": len(networks),

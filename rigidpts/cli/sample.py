@@ -119,7 +119,7 @@ def cli_names() -> Iterator[None]:
 
 
 def check_sampler_args(args: argparse.Namespace,
-                       default_seconds: float = DEFAULT_SECONDS) -> float | None:
+                       default_seconds: float | None = DEFAULT_SECONDS) -> float | None:
     """Check ``--chains``, the budget and ``--seed``; returns the time budget to use
     (``default_seconds`` when no budget is given)."""
     from rigidpts.sampling.budget import MAX_CHAINS

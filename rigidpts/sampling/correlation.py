@@ -395,7 +395,8 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
 
 
 def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, budget: Budget,
-                 progress: bool, warm_start: bool = True
+                 progress: bool, warm_start: bool = True,
+                 replayed: dict[tuple, int] | None = None
                  ) -> tuple[list[RegionSample], list[dict]]:
     """Sample every region in order (``options``: the Sampler's keywords): the sub-region
     records and the q0 rows.
@@ -403,7 +404,8 @@ def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, bud
     With ``warm_start``, each size of a (packing, centre) starts its chains from the last
     states of the previous, smaller size, extended by ``f0`` (a point of the larger
     polytope: a null vector of a nested smaller region, padded with zeros, is one of the
-    larger region's)."""
+    larger region's). ``replayed``: per region (:func:`_region_key`), the steps to run
+    instead of ``budget``."""
     bar = None
     if progress:
         from tqdm import tqdm
@@ -424,6 +426,9 @@ def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, bud
                 # (q0 and every whole-system size share it, so there connected = 0 exactly)
                 res, secs = whole_run[r.g]
             else:
+                if replayed is not None:  # the steps an earlier sweep ran here
+                    key_r = _region_key(r.g, r.center, None if r.whole else r.counts.size)
+                    budget = Budget(steps=max(replayed[key_r], 1))
                 try:
                     res, secs, last = _sample(r, options, seed, budget, warm)
                 except UnboundedEnsembleError:  # a wrapped region: C(R) is not defined
@@ -493,6 +498,7 @@ def correlate(
     warm_start: bool = True,
     parallel: bool = False,
     bias: str | Bias | None = None,
+    replay: CorrelationSweep | dict[str, Any] | None = None,
 ) -> CorrelationSweep:
     """Sample ``C(R)`` and ``eta(R)`` for every size, centre and packing, and average.
 
@@ -531,6 +537,11 @@ def correlate(
         The measure of every region's ensemble (:mod:`rigidpts.sampling.bias`), built on
         each region (``fbar`` and, for ``shear``, ``Sxy`` and ``V`` are the region's own);
         default flat. ``q0`` is sampled under the same measure.
+    replay : CorrelationSweep or dict, optional
+        An earlier sweep (or its :meth:`CorrelationSweep.to_dict`, e.g. read back from
+        ``rigidpts correlate --json``): every region, and q0, runs the steps that sweep
+        recorded for it, so that the same arguments and ``seed`` reproduce a time-budgeted
+        sweep exactly. No ``seconds``, ``steps`` or ``target_se`` then.
 
     Returns
     -------
@@ -564,7 +575,10 @@ def correlate(
     >>> correlate(net, [2.0], q0=False, steps=100).records
     []
     """
-    budget = check_budget(seconds, steps, target_se, required=True)
+    budget = check_budget(seconds, steps, target_se, required=replay is None)
+    if replay is not None and budget != Budget():
+        raise ParameterError("replay runs the steps the earlier sweep recorded: give no"
+                             " seconds, steps or target_se with it")
     check_options(method, chains, DEFAULT_STEP, "dikin", 0.1, "sokal", "C")
     bias = parse_bias(bias)
     if method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
@@ -581,14 +595,47 @@ def correlate(
     t_start = time.perf_counter()
     options = {"method": method, "chains": chains, "force": force, "parallel": parallel,
                "bias": None if bias.is_flat else str(bias)}
-    records, q0_rows = _run_regions(regions, options, seed, budget, progress, warm_start)
+    replayed = None if replay is None else _replayed_steps(replay, regions)
+    records, q0_rows = _run_regions(regions, options, seed, budget, progress, warm_start,
+                                    replayed)
     if not q0:  # no whole-system run: no q0, and so no reliable connected value
         q0_rows = [{"packing": g, "C": float("nan"), "C_se": float("nan"), "reliable": False}
                    for g, net in enumerate(nets) if net.n_contacts]
     out = CorrelationSweep(sizes, records, q0_rows, method, time.perf_counter() - t_start,
                            bias=str(bias))
     out.summary = _summarize(sizes, records, q0_rows)
-    _warn_unreliable(out, budget, q0)
+    _warn_unreliable(out, budget if replay is None else Budget(steps=1), q0)
+    return out
+
+
+def _region_key(g: int, center: ArrayLike, size: float | None) -> tuple:
+    """A region of a sweep: packing, centre (to 1e-9, as JSON round-trips it) and size
+    (``None``: the packing's whole system, q0)."""
+    c = tuple(round(float(x), 9) for x in np.asarray(center, dtype=float).ravel())
+    return (int(g), None if size is None else round(float(size), 9), c if size else ())
+
+
+def _replayed_steps(replay: CorrelationSweep | dict[str, Any], regions: list[_Region]
+                    ) -> dict[tuple, int]:
+    """Per region of this sweep, the steps per chain the replayed sweep ran there."""
+    d = replay.to_dict() if isinstance(replay, CorrelationSweep) else replay
+    try:
+        steps = {_region_key(r["packing"], r["center"], r["size"]): int(r["steps"])
+                 for r in d["records"] if r.get("bounded", True)}
+        steps |= {_region_key(q["packing"], (), None): int(q["steps"]) for q in d["q0"]
+                  if "steps" in q}
+    except (KeyError, TypeError, ValueError) as err:
+        raise ParameterError(f"replay: not a correlation sweep with recorded steps ({err!r})"
+                             ) from None
+    out = {}
+    for r in regions:
+        key = _region_key(r.g, r.center, None if r.whole else r.counts.size)
+        if key not in steps:
+            what = ("q0" if r.whole else f"R = {r.counts.size:g} at"
+                    f" ({r.center[0]:.6g}, {r.center[1]:.6g})")
+            raise ParameterError(f"replay: the earlier sweep has no {what} of packing {r.g}:"
+                                 " give the same files, sizes, centres and seed")
+        out[key] = steps[key]
     return out
 
 
