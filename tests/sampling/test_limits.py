@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,21 @@ def test_tiny_target_does_not_overflow():
     s.run(steps=200)  # set up the chains
     res = s._sample(Budget(seconds=s.seconds + 0.3, target_se=1e-300))
     assert not res.converged and res.C.se > 0
+
+
+def test_sample_output_says_what_converged_and_reliable_mean(tmp_path, capsys):
+    """A steps run can be reliable and not converged: the output explains both words."""
+    from rigidpts.generate.jamming import generate_packing
+    from rigidpts.packing import save_packing
+
+    path = tmp_path / "p.npz"
+    save_packing(path, generate_packing(100, 0.05, seed=3))
+    assert main(["sample", str(path), "--size", "6", "--steps", "3000", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    status = next(line for line in out.splitlines() if "reliable = " in line)
+    assert "converged = False" in status  # no --target-se: a budget run never "converges"
+    explained = out[out.index(status) + len(status):]
+    assert "reliable = the error bar of C can be trusted" in explained
+    assert "converged = the run stopped because it reached --target-se" in explained
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "sampling.md").read_text()
+    assert "**`reliable` and `converged` are two different things.**" in doc

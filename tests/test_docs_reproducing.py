@@ -1,0 +1,47 @@
+"""The verdicts of docs/reproducing.md say only what its numbers show: a row whose interval
+under the paper's choices is disjoint from the paper's says "no", and nothing in it "yes"."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "reproducing.md"
+NUMBER = r"([0-9.]+)"
+
+
+def _nu_rows() -> list[list[str]]:
+    text = DOC.read_text()
+    table = text.split("## The paper's numbers, side by side", 1)[1]
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in table.splitlines() if line.startswith("| `nu`")]
+    return [r for r in rows if re.fullmatch(r"`nu`( \(.*\)| with .*)", r[0])]
+
+
+def test_nu_verdicts_follow_the_intervals():
+    rows = _nu_rows()
+    assert len(rows) >= 2  # nu without and with dphi = 0.001
+    for quantity, paper, ours, *_, verdict in rows:
+        value, err = map(float, re.match(NUMBER + r" \+- " + NUMBER, paper).groups())
+        lo, hi = map(float, re.search(r"\[" + NUMBER + ", " + NUMBER + r"\]", ours).groups())
+        disjoint = hi < value - err or lo > value + err
+        assert verdict.startswith("**no**") == disjoint, (quantity, verdict)
+        if disjoint:  # no second, more favourable reading in the same cell
+            assert "yes" not in verdict.lower(), (quantity, verdict)
+
+
+def test_paper_choices_column_is_the_reports_paper_rows():
+    """The "paper's choices" column is the committed decompress report's rows of that name,
+    with and without dphi = 0.001, value and interval to the printed digits."""
+    import json
+
+    report = json.loads((DOC.parent / "reproduction" / "decompress" / "report.json")
+                        .read_text())
+    paper = {s["choice"]: s["nu"] for s in report["systematics"]
+             if s["choice"].startswith("the paper's choices")}
+    rows = _nu_rows()
+    for row, choice in zip(rows, ["the paper's choices (dphi = 0.001 left out)",
+                                  "the paper's choices with dphi = 0.001"], strict=False):
+        got = paper[choice]
+        printed = f"{got['value']:.3f} [{got['ci_low']:.3f}, {got['ci_high']:.3f}]"
+        assert row[2].startswith(printed), (row[2], printed)
