@@ -2,15 +2,17 @@
 
 Every doctest under ``rigidpts/`` and ``tests/`` (``--doctest-modules`` in pyproject.toml)
 starts with ``np``, ``rigidpts``, ``Packing``, ``ContactNetwork`` and every function of
-:mod:`rigidpts.data` already defined, as networkx and PyRigi do, so examples need no
-boilerplate imports::
+:mod:`rigidpts.data` (its disk, sphere and ellipse cases alike) already defined, as networkx
+and PyRigi do, so examples need no boilerplate imports::
 
     >>> net = overlapping_network(60, 6, seed=4)
     >>> sweep = rigidpts.sweep_nullity(net, [2, 4, 6], (3.0, 3.0))
 
 The names are those of :func:`doctest_names`. They override a module's own globals of the
 same name, which is harmless for ``np``, ``Packing`` and ``ContactNetwork`` (the same
-objects); no module of the package defines a function named like one of ``rigidpts.data``.
+objects); no module of the package outside :mod:`rigidpts.data` binds a name of
+``rigidpts.data.__all__`` except by importing it from there
+(``tests/test_data.py::test_no_module_of_the_package_shadows_a_data_name``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ import pytest
 
 def doctest_names() -> dict[str, Any]:
     """The names injected into every doctest: ``np``, ``rigidpts``, ``Packing``,
-    ``ContactNetwork`` and the functions of :mod:`rigidpts.data`.
+    ``ContactNetwork`` and the functions of :mod:`rigidpts.data` (disks, spheres and
+    ellipses).
 
     Imported here, not at the top of the file, so that collecting tests does not depend on
     the package importing cleanly (a broken module then fails the tests that need it).

@@ -4,6 +4,10 @@ says, bit for bit where the docs and tests build it by hand, and that its physic
 
 from __future__ import annotations
 
+import ast
+import importlib
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -272,3 +276,89 @@ def test_example_packings_can_be_saved(tmp_path, ext):
         path = tmp_path / f"p{k}.{ext}"
         save_packing(path, p)
         assert np.array_equal(load_packing(path).positions, p.positions)
+
+
+# -- the package: one namespace for disks, spheres and ellipses -----------------------------
+
+KINDS = ("disks", "spheres", "ellipses")
+
+
+def public_definitions(tree: ast.Module) -> set[str]:
+    """Names a module defines at its top level without a leading underscore: functions,
+    classes and UPPER_CASE constants (its public cases)."""
+    names = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names |= {n.id for t in targets for n in ast.walk(t)
+                      if isinstance(n, ast.Name) and n.id.isupper()}
+    return {n for n in names if not n.startswith("_")}
+
+
+def shadowing_names(tree: ast.Module) -> set[str]:
+    """Names a module binds at its top level that are not an import from ``rigidpts.data``:
+    in that module's doctests the doctest namespace would replace them."""
+    names = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names |= {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
+        elif isinstance(node, ast.Import):
+            names |= {(a.asname or a.name).partition(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and not (
+                node.module or "").startswith("rigidpts.data"):
+            names |= {a.asname or a.name for a in node.names}
+    return names
+
+
+def test_the_name_walkers_see_definitions_assignments_and_imports():
+    tree = ast.parse("import numpy as np\nfrom x import fcc_motif\nfrom rigidpts.data import"
+                     " k4_packing\nA, B = 1, 2\nFCC_CELL: float = 1.0\n_P = 3\nlower = 4\n"
+                     "def as_ellipses(): pass\ndef _hidden(): pass\nclass K: pass\n")
+    assert public_definitions(tree) == {"A", "B", "FCC_CELL", "as_ellipses", "K"}
+    assert shadowing_names(tree) == {"np", "fcc_motif", "A", "B", "FCC_CELL", "_P", "lower",
+                                     "as_ellipses", "_hidden", "K"}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_public_case_is_reachable_from_the_package(kind):
+    """Each module's public definitions are its ``__all__``, and each is the very object
+    ``rigidpts.data.<name>``: one import gives the 2D, 3D and ellipse cases."""
+    module = importlib.import_module(f"rigidpts.data.{kind}")
+    tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+    assert set(module.__all__) == public_definitions(tree)
+    for name in module.__all__:
+        assert name in data.__all__ and getattr(data, name) is getattr(module, name), name
+
+
+def test_the_package_namespace_is_the_union_of_its_modules(doctest_namespace):
+    modules = [importlib.import_module(f"rigidpts.data.{kind}") for kind in KINDS]
+    union = [name for m in modules for name in m.__all__]
+    assert len(set(union)) == len(union), "a name is defined by two of the data modules"
+    assert sorted(data.__all__) == sorted(union)
+    callables = [name for name in union if callable(getattr(data, name))]
+    assert {"fcc_motif", "tetrahedral_cage", "ellipse_crystal", "as_ellipses"} <= set(callables)
+    for name in callables:                               # every case, in every doctest
+        assert doctest_namespace[name] is getattr(data, name), name
+    package = Path(data.__file__).resolve().parents[1]
+    for old in ("data_3d.py", "data_ellipse.py"):                  # one home for every case
+        assert not (package / old).exists(), f"rigidpts/{old} still exists beside rigidpts.data"
+
+
+def test_no_module_of_the_package_shadows_a_data_name():
+    """The claim of ``conftest.py``: the doctest namespace overrides a module's globals, so no
+    module outside :mod:`rigidpts.data` may bind a name of ``rigidpts.data.__all__`` (other
+    than by importing it from there)."""
+    package = Path(data.__file__).resolve().parents[1]
+    clashes = []
+    for path in sorted(package.rglob("*.py")):
+        if path.parent.name == "data" and path.parent.parent == package:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        clashes += [f"{path.relative_to(package.parent)}: {name}"
+                    for name in sorted(shadowing_names(tree) & set(data.__all__))]
+    assert not clashes, "\n".join(clashes)

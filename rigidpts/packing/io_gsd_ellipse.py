@@ -104,7 +104,6 @@ def set_ellipse_types(frame: gsd.hoomd.Frame, p: Packing) -> None:
 
     Examples
     --------
-    >>> from rigidpts.data_ellipse import overlapping_ellipse_packing
     >>> frame = gsd.hoomd.Frame()
     >>> set_ellipse_types(frame, overlapping_ellipse_packing(6, 6.0, seed=0, aspect=2.0))
     >>> frame.particles.types, frame.particles.type_shapes[1]

@@ -375,7 +375,6 @@ def keeps_equilibrium_stress(network: ContactNetwork) -> bool:
 
     Examples
     --------
-    >>> from rigidpts.data_ellipse import overlapping_ellipse_packing
     >>> keeps_equilibrium_stress(ContactNetwork(overlapping_ellipse_packing(40, 6.0, 1)))
     False
     """

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rigidpts.analysis import RegionAnalysis
-from rigidpts.data_ellipse import as_ellipses, ellipse_crystal, overlapping_ellipse_packing
+from rigidpts.data import as_ellipses, ellipse_crystal, overlapping_ellipse_packing
 from rigidpts.errors import RegionError
 from rigidpts.network import ContactNetwork
 

@@ -18,7 +18,7 @@ from sympy.polys.matrices import DomainMatrix
 
 from rigidpts.analysis import RegionAnalysis, local_determination
 from rigidpts.analysis.determination import independent_directions, solve_local
-from rigidpts.data_3d import (
+from rigidpts.data import (
     MOTIF_STRESSES,
     cubic_crystal,
     fcc_crystal,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data_ellipse import as_ellipses, overlapping_ellipse_packing
+from rigidpts.data import as_ellipses, overlapping_ellipse_packing
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.ellipse import EllipseContacts, contact_function, shape_matrices
 from rigidpts.system import build_system

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data_ellipse import as_ellipses, ellipse_crystal, overlapping_ellipse_packing
+from rigidpts.data import as_ellipses, ellipse_crystal, overlapping_ellipse_packing
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import nullity, sweep_nullity
 from rigidpts.rank.exact import integer_matrix

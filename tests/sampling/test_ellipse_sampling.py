@@ -1,6 +1,6 @@
 """The samplers on an ellipse force polytope of known shape, and on random ellipse regions.
 
-The whole rectangular ellipse crystal (:func:`rigidpts.data_ellipse.ellipse_crystal`): its
+The whole rectangular ellipse crystal (:func:`rigidpts.data.ellipse_crystal`): its
 torque rows vanish, every horizontal ring of contacts carries one force and so does every
 vertical one, and the stress rows fix the sum over each family. So the ring forces of a
 family are ``S * Dirichlet(1, ..., 1)`` (``ny`` horizontal rings, ``nx`` vertical ones):
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data_ellipse import ellipse_crystal
+from rigidpts.data import ellipse_crystal
 from rigidpts.network import ContactNetwork
 from rigidpts.sampling import Sampler
 from rigidpts.system import build_system

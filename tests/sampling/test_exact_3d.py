@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data_3d import cubic_crystal, fcc_crystal
+from rigidpts.data import cubic_crystal, fcc_crystal
 from rigidpts.network import ContactNetwork
 from rigidpts.sampling import Sampler
 from rigidpts.system import build_system

@@ -1,8 +1,7 @@
-"""Small example packings and networks for documentation, doctests and tutorials.
+"""Two-dimensional disk cases of :mod:`rigidpts.data`: random, jammed and crystalline.
 
-Plain functions, as ``freud.data.make_random_system``: each one builds a packing (or a
-network) whose construction is written out in its docstring, so that an example reads
-``net = overlapping_network(60, 6, seed=4)`` instead of four lines of set-up.
+Each function builds a packing (or a network) whose construction is written out in its
+docstring. All of them are re-exported by :mod:`rigidpts.data`.
 
 - :func:`overlapping_packing`, :func:`overlapping_network`,
   :func:`overlapping_bidisperse_packing`: uniformly random, heavily overlapping disks. Not
@@ -17,10 +16,6 @@ network) whose construction is written out in its docstring, so that an example 
   number of wheel moves; :func:`triangular_torus_bars` the lattice's periodic bar list.
 - :func:`jittered_lattice`: a large polydisperse near-crystal (900 grains by default).
 - :func:`k4_packing`: four mutually touching disks (a K4 with one self-stress).
-
-Under pytest every function here, ``np``, ``rigidpts``, ``Packing`` and ``ContactNetwork``
-are in the doctest namespace (``conftest.py`` at the repository root), so docstrings use
-them without imports.
 
 Examples
 --------
@@ -37,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rigidpts.data._common import check_count
 from rigidpts.errors import ParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
@@ -68,12 +64,6 @@ lattice is isosceles to 1e-4 (diagonal bonds ``0.968668`` against ``a = 0.96875`
 
 _HEX_STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1))
 """The six neighbours of a site ``(q, r)`` of the triangular lattice in axial coordinates."""
-
-
-def _check_count(name: str, value: int, minimum: int) -> int:
-    if int(value) != value or int(value) < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 # -- random overlapping disks -------------------------------------------------------------
@@ -112,7 +102,7 @@ def overlapping_packing(n: int, side: float, radius: float = 0.6, seed: int = 0)
     >>> bool(np.array_equal(p.positions, q.positions))
     True
     """
-    n = _check_count("n", n, 2)
+    n = check_count("n", n, 2)
     rng = np.random.default_rng(seed)
     return Packing(rng.uniform(0, side, (n, 2)), np.full(n, radius), [side, side])
 
@@ -164,7 +154,7 @@ def overlapping_bidisperse_packing(n: int, side: float, seed: int = 0,
     >>> sorted(set(p.radii.tolist()))
     [0.5, 0.7]
     """
-    n = _check_count("n", n, 2)
+    n = check_count("n", n, 2)
     rng = np.random.default_rng(seed)
     radii = np.where(rng.random(n) < large_fraction, 0.7, 0.5)
     return Packing(rng.uniform(0, side, (n, 2)), radii, [side, side])
@@ -219,7 +209,7 @@ def jammed_packing(n: int = 100, dphi: float = 0.01, seed: int = 1) -> Packing:
     >>> q is p, bool(np.array_equal(q.positions, p.positions))
     (False, True)
     """
-    n = _check_count("n", n, 2)
+    n = check_count("n", n, 2)
     p = _jammed(n, float(dphi), int(seed))
     return Packing(p.positions, p.radii, p.box, p.k, dict(p.metadata))
 
@@ -294,8 +284,8 @@ def triangular_crystal(k: int = 8, ny: int | None = None, *,
     >>> sorted({tuple(v) for v in np.abs(net.vector).tolist()})   # exact lattice vectors
     [(0.484375, 0.8388671875), (0.96875, 0.0)]
     """
-    nx = _check_count("k", k, 3)
-    ny = nx if ny is None else _check_count("ny", ny, 4)
+    nx = check_count("k", k, 3)
+    ny = nx if ny is None else check_count("ny", ny, 4)
     if ny % 2:
         raise ParameterError(f"the number of rows must be even to close on the torus, got {ny}")
     a = float(spacing)
@@ -360,7 +350,7 @@ def hexagonal_patch(rings: int = 2, *, spacing: float = CRYSTAL_SPACING,
     >>> net.packing.n, net.n_contacts, int(net.rattler.sum())
     (19, 42, 0)
     """
-    rings = _check_count("rings", rings, 1)
+    rings = check_count("rings", rings, 1)
     side = float(2 * rings + 4)
     sites = _hex_sites(rings)
     pos = _hex_positions(sites, float(spacing), [side / 2, side / 2])
@@ -433,7 +423,7 @@ def triangular_torus_bars(k: int) -> tuple[NDArray[np.int64], NDArray[np.int64],
     >>> len(i), np.bincount(np.r_[i, j]).tolist()
     (27, [6, 6, 6, 6, 6, 6, 6, 6, 6])
     """
-    k = _check_count("k", k, 1)
+    k = check_count("k", k, 1)
     a, b = np.divmod(np.arange(k * k), k)
     steps = [(1, 0), (0, 1), (1, -1)]
     i = np.tile(np.arange(k * k), 3)
@@ -470,7 +460,7 @@ def jittered_lattice(k: int = 30, seed: int = 0, *, jitter: float = 0.05) -> Pac
     >>> p.n, p.box.tolist() == [10.0, 5 * np.sqrt(3)]
     (100, True)
     """
-    k = _check_count("k", k, 4)
+    k = check_count("k", k, 4)
     if k % 2:
         raise ParameterError(f"k must be even for the rows to close on the torus, got {k}")
     rng = np.random.default_rng(seed)

@@ -1,8 +1,9 @@
 """Exact three-dimensional cases: a four-contact grain, the fcc crystal and its wheel motifs.
 
-The 3D companions of :mod:`rigidpts.data` (whose 2D constructors are
-:func:`~rigidpts.data.triangular_crystal`, :func:`~rigidpts.data.hexagonal_patch`,
-:func:`~rigidpts.data.glued_wheel` and :func:`~rigidpts.data.k4_packing`). Every coordinate
+The 3D companions of the disk cases of :mod:`rigidpts.data.disks`
+(:func:`~rigidpts.data.triangular_crystal`, :func:`~rigidpts.data.hexagonal_patch`,
+:func:`~rigidpts.data.glued_wheel` and :func:`~rigidpts.data.k4_packing`), re-exported, as
+those are, by :mod:`rigidpts.data`. Every coordinate
 below is a short dyadic fraction, exact in float64, so the exact rank sees the special
 positions (coplanar contacts, straight lattice lines, the jitterbug flex) exactly.
 
@@ -45,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rigidpts.data._common import check_count
 from rigidpts.errors import ParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
@@ -107,12 +109,6 @@ triangle); ``lifted`` is the same point raised by ``1/4`` (general position)."""
 
 _CAGE = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.25, 0.25, 1.0))
 _CAGE_OFFSET = 4.0
-
-
-def _check_count(name: str, value: int, minimum: int) -> int:
-    if int(value) != value or int(value) < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 # -- one grain with four contacts -----------------------------------------------------------
@@ -230,7 +226,7 @@ def fcc_crystal(k: int = 3, *, cell: float = FCC_CELL, radius: float = 0.5,
     >>> sorted({tuple(v) for v in np.abs(net.vector).tolist()})   # exact lattice vectors
     [(0.0, 0.6875, 0.6875), (0.6875, 0.0, 0.6875), (0.6875, 0.6875, 0.0)]
     """
-    k = _check_count("k", k, 2)
+    k = check_count("k", k, 2)
     a = float(cell)
     if not a / np.sqrt(2) < 2 * radius < a:
         raise ParameterError(f"cell {a!r} must satisfy a / sqrt 2 < 2 radius < a for"
@@ -283,7 +279,7 @@ def cubic_crystal(k: int = 3, *, spacing: float = 0.96875, radius: float = 0.5,
     >>> int(sweep_nullity(net, [net.packing.box.max()]).nullities[0])    # 3 k^2 - 3
     24
     """
-    k = _check_count("k", k, 3)
+    k = check_count("k", k, 3)
     a = float(spacing)
     if not a < 2 * radius < a * np.sqrt(2):
         raise ParameterError(f"spacing {a!r} must satisfy a < 2 radius < a sqrt 2 for"

@@ -1,4 +1,5 @@
-"""Small ellipse configurations for docs, doctests and tests (no minimisation needed).
+"""Ellipse cases of :mod:`rigidpts.data` (no minimisation needed), re-exported by
+:mod:`rigidpts.data`.
 
 - :func:`overlapping_ellipse_packing`: random overlapping bidisperse ellipses, a contact
   network with many contacts per grain (not in equilibrium: for geometry and linear algebra).
@@ -67,7 +68,6 @@ def ellipse_crystal(nx: int = 4, ny: int = 6, aspect: float = 2.0) -> Packing:
 
     Examples
     --------
-    >>> from rigidpts.network import ContactNetwork
     >>> net = ContactNetwork(ellipse_crystal())
     >>> net.n_contacts, int(net.rattler.sum()), float(abs(net.lever_arms).max())
     (48, 0, 0.0)
