@@ -283,36 +283,37 @@ def test_example_packings_can_be_saved(tmp_path, ext):
 KINDS = ("disks", "spheres", "ellipses")
 
 
+def top_level_bindings(tree: ast.Module) -> list[tuple[str, str]]:
+    """``(name, kind)`` for every name a module binds at its top level: ``"def"`` (function
+    or class), ``"assign"`` or ``"import"``, imports from ``rigidpts.data`` left out (they
+    bind the very objects of the doctest namespace)."""
+    found = []
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            found.append((node.name, "def"))
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            found += [(n.id, "assign") for t in targets for n in ast.walk(t)
+                      if isinstance(n, ast.Name)]
+        elif isinstance(node, ast.Import):
+            found += [((a.asname or a.name).partition(".")[0], "import") for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not (
+                node.module or "").startswith("rigidpts.data"):
+            found += [(a.asname or a.name, "import") for a in node.names]
+    return found
+
+
 def public_definitions(tree: ast.Module) -> set[str]:
     """Names a module defines at its top level without a leading underscore: functions,
     classes and UPPER_CASE constants (its public cases)."""
-    names = set()
-    for node in tree.body:
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
-            names.add(node.name)
-        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
-            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
-            names |= {n.id for t in targets for n in ast.walk(t)
-                      if isinstance(n, ast.Name) and n.id.isupper()}
-    return {n for n in names if not n.startswith("_")}
+    return {name for name, kind in top_level_bindings(tree) if not name.startswith("_")
+            and (kind == "def" or (kind == "assign" and name.isupper()))}
 
 
 def shadowing_names(tree: ast.Module) -> set[str]:
     """Names a module binds at its top level that are not an import from ``rigidpts.data``:
     in that module's doctests the doctest namespace would replace them."""
-    names = set()
-    for node in tree.body:
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
-            names.add(node.name)
-        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
-            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
-            names |= {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
-        elif isinstance(node, ast.Import):
-            names |= {(a.asname or a.name).partition(".")[0] for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and not (
-                node.module or "").startswith("rigidpts.data"):
-            names |= {a.asname or a.name for a in node.names}
-    return names
+    return {name for name, _ in top_level_bindings(tree)}
 
 
 def test_the_name_walkers_see_definitions_assignments_and_imports():

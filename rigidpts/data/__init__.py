@@ -19,6 +19,9 @@ per kind of grain, every name re-exported here:
   :func:`as_ellipses` (disks as circles with the torque model) and the exact
   :func:`ellipse_crystal`.
 
+``__all__`` here is the three modules' ``__all__`` in turn; no name is defined by two of
+them (``tests/test_data.py``).
+
 Under pytest every function of :data:`__all__` (disks, spheres and ellipses alike), ``np``,
 ``rigidpts``, ``Packing`` and ``ContactNetwork`` are in the doctest namespace
 (``conftest.py`` at the repository root), so docstrings use them without imports.
@@ -32,63 +35,12 @@ Examples
 (3, 'ellipse')
 """
 
-from rigidpts.data.disks import (
-    CRYSTAL_HEIGHT,
-    CRYSTAL_SPACING,
-    glued_wheel,
-    hexagonal_patch,
-    jammed_network,
-    jammed_packing,
-    jittered_lattice,
-    k4_packing,
-    overlapping_bidisperse_packing,
-    overlapping_network,
-    overlapping_packing,
-    triangular_crystal,
-    triangular_torus_bars,
-)
-from rigidpts.data.ellipses import as_ellipses, ellipse_crystal, overlapping_ellipse_packing
-from rigidpts.data.spheres import (
-    CAGE_POSITIONS,
-    FCC_CELL,
-    FCC_NEIGHBOURS,
-    MOTIF_STRESSES,
-    cubic_crystal,
-    fcc_crystal,
-    fcc_motif,
-    fcc_sites,
-    motif_bars,
-    tetrahedral_cage,
-)
+from rigidpts.data import disks, ellipses, spheres
+from rigidpts.data.disks import *  # noqa: F403  (the names of disks.__all__)
+from rigidpts.data.ellipses import *  # noqa: F403
+from rigidpts.data.spheres import *  # noqa: F403
 
-__all__ = [
-    # disks (rigidpts.data.disks)
-    "CRYSTAL_SPACING",
-    "CRYSTAL_HEIGHT",
-    "overlapping_packing",
-    "overlapping_network",
-    "overlapping_bidisperse_packing",
-    "jammed_packing",
-    "jammed_network",
-    "triangular_crystal",
-    "hexagonal_patch",
-    "glued_wheel",
-    "triangular_torus_bars",
-    "jittered_lattice",
-    "k4_packing",
-    # spheres (rigidpts.data.spheres)
-    "FCC_CELL",
-    "FCC_NEIGHBOURS",
-    "MOTIF_STRESSES",
-    "CAGE_POSITIONS",
-    "tetrahedral_cage",
-    "fcc_crystal",
-    "cubic_crystal",
-    "fcc_sites",
-    "fcc_motif",
-    "motif_bars",
-    # ellipses (rigidpts.data.ellipses)
-    "overlapping_ellipse_packing",
-    "as_ellipses",
-    "ellipse_crystal",
-]
+__all__: list[str] = []
+__all__ += disks.__all__
+__all__ += spheres.__all__
+__all__ += ellipses.__all__
