@@ -47,7 +47,7 @@ from rigidpts.generate._ellipse_kernels import (
     inertia,
 )
 from rigidpts.generate._fire_kernels import box_tuple
-from rigidpts.generate.fire import MinimizeResult
+from rigidpts.generate.result import MinimizeResult
 from rigidpts.network import find_rattlers
 from rigidpts.packing.model import Packing, require_shape
 

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -60,6 +59,8 @@ from rigidpts.generate._fire_kernels import (
     _neighbor_list,
     box_tuple,
 )
+from rigidpts.generate.ellipse import minimize_ellipses
+from rigidpts.generate.result import MinimizeResult
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
@@ -119,49 +120,6 @@ def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArr
     out = np.zeros_like(pos)
     energy, _, _ = _forces(pos, packing.radii, box, packing.k, pi, pj, po, out)
     return float(energy), out
-
-
-@dataclass(frozen=True, eq=False)
-class MinimizeResult:
-    """Outcome of :func:`minimize`.
-
-    Attributes
-    ----------
-    packing : Packing
-        The minimised state (best residual seen), metadata updated with ``residual``.
-    steps : int
-        FIRE steps taken, the rattler relaxation included.
-    residual : float
-        ``ContactNetwork.from_packing(packing).residual``.
-    energy : float
-        Total energy of ``packing``.
-    seconds : float
-        Wall time.
-    converged : bool
-        ``residual <= tol``, or the energy fell to ``energy_floor`` (nothing overlaps: an
-        unjammed state is trivially in equilibrium).
-    status : str
-        ``"converged"`` (``residual <= tol``), ``"zero_energy"``, ``"floor"`` (above
-        ``tol`` but within 3x of the float64 round-off floor, the best representable
-        state), ``"stagnated"`` (FIRE stalled elsewhere and Newton could not finish) or
-        ``"max_steps"``.
-    newton_steps : int
-        Accepted Newton steps.
-    """
-
-    packing: Packing
-    steps: int
-    residual: float
-    energy: float
-    seconds: float
-    converged: bool
-    status: str
-    newton_steps: int = 0
-
-    @property
-    def zero_energy(self) -> bool:
-        """True if the energy fell below the floor: the state is unjammed."""
-        return self.status == "zero_energy"
 
 
 def _hessian(net: ContactNetwork) -> tuple[sp.csc_matrix, NDArray[np.int64]]:
@@ -337,8 +295,6 @@ def minimize(
     :func:`rigidpts.generate.ellipse.minimize_ellipses`, over positions and angles.
     """
     if packing.shape == "ellipse":  # positions and angles: rigidpts.generate.ellipse
-        from rigidpts.generate.ellipse import minimize_ellipses
-
         return minimize_ellipses(
             packing, tol=tol, max_steps=max_steps, dt_max=dt_max, alpha0=alpha0,
             n_delay=n_delay, patience=patience, energy_floor=energy_floor, newton=newton,
