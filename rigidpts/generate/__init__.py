@@ -10,13 +10,16 @@ It sits above :mod:`rigidpts.network` (the Newton polish of :mod:`~rigidpts.gene
 uses the contact network), so :mod:`rigidpts.packing` stays the model and its files.
 
 - :mod:`rigidpts.generate.starts`: the mixture per dimension and the random starts;
-- :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish;
-- :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection, dphi trajectories;
-- :mod:`rigidpts.generate.protocols`: the decompression protocol's own jamming point, and
-  the per-dphi report of both protocols (spread of P, unjammed states).
+- :mod:`rigidpts.generate.result`: :class:`MinimizeResult`, the outcome of both minimisers;
+- :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish
+  (ellipse packings go to :mod:`rigidpts.generate.ellipse`, over positions and angles);
+- :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection (and the decompression
+  protocol's own jamming point, :func:`refind_jamming`), dphi trajectories;
+- :mod:`rigidpts.generate.protocols`: the per-dphi report of both protocols (spread of P,
+  unjammed states).
 """
 
-from rigidpts.generate.fire import MinimizeResult, energy_and_forces, minimize
+from rigidpts.generate.fire import energy_and_forces, minimize
 from rigidpts.generate.jamming import (
     JammingResult,
     Trajectory,
@@ -24,8 +27,10 @@ from rigidpts.generate.jamming import (
     generate_packing,
     generate_trajectory,
     random_packing,
+    refind_jamming,
 )
-from rigidpts.generate.protocols import protocol_report, refind_jamming
+from rigidpts.generate.protocols import protocol_report
+from rigidpts.generate.result import MinimizeResult
 
 __all__ = [
     "MinimizeResult",

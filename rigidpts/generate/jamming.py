@@ -19,7 +19,7 @@ that. The mixture and the start densities per dimension are in
    previous one (affinely rescaled) and minimised to ``tol`` (``protocol="compress"``).
    ``protocol="decompress"`` instead jumps to ``phi_J + max(dphis)`` (the top state), where
    the compression has rearranged the packing and moved its jamming point (by ~1e-3, up
-   or down). :func:`~rigidpts.generate.protocols.refind_jamming` finds it again by a gentle
+   or down). :func:`refind_jamming` finds it again by a gentle
    decompression of the top state closed by bisection, and the states at
    ``phi_J' + dphi`` branch off that decompression, so all of them are jammed.
 """
@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rigidpts.errors import ConvergenceError, show
-from rigidpts.generate.fire import MinimizeResult, minimize
+from rigidpts.generate.fire import minimize
+from rigidpts.generate.result import MinimizeResult
 from rigidpts.generate.starts import (
     PHI_LOW,
     PHI_LOW_ELLIPSE,
@@ -60,6 +61,8 @@ __all__ = [
     "generate_packing",
     "generate_trajectory",
     "random_packing",
+    "refind_jamming",
+    "branch_source",
 ]
 
 DPHI_MAX = 0.3
@@ -71,6 +74,13 @@ ProgressCallback = Callable[[int, int, dict[str, Any]], None]
 TrialCallback = Callable[[dict[str, Any]], None]
 """``on_trial(info)``: called after each minimisation of a phi_J search (the quench and
 every bisection trial), with ``info`` as documented in :func:`find_jamming`."""
+
+
+#: ``P / dphi`` near jamming (2D: 0.29 for one third large grains, 0.25 for one half; 3D,
+#: half large: 0.18-0.19 at dphi <= 1e-3): the distance estimate ``P / P_SLOPE`` that sets
+#: the decompression step of refind_jamming.
+P_SLOPE = 0.3
+P_SLOPES = {2: P_SLOPE, 3: 0.18}
 
 
 def report_trial(on_trial: TrialCallback | None, stage: str, phi: float, jammed: bool,
@@ -147,7 +157,7 @@ class JammingResult:
     bisections : int
         Number of trial minimisations after the initial quench.
     chain : tuple of Packing
-        :func:`~rigidpts.generate.protocols.refind_jamming` only (else empty): the jammed
+        :func:`refind_jamming` only (else empty): the jammed
         states of its decompression, the start state first, phi decreasing.
     """
 
@@ -305,6 +315,125 @@ def _polished(state: Packing, phi_lo: float, phi_hi: float, final_tol: float,
                          trials, chain)
 
 
+def refind_jamming(
+    packing: Packing,
+    *,
+    tol: float = 1e-7,
+    step_fraction: float = 0.5,
+    decision_tol: float = 1e-6,
+    energy_floor: float = 1e-20,
+    final_tol: float = 1e-12,
+    max_steps: int = 1_000_000,
+    max_trials: int = 500,
+    on_trial: TrialCallback | None = None,
+) -> JammingResult:
+    """Jamming point of a jammed ``packing`` under gentle decompression and bisection.
+
+    ``packing`` (e.g. a minimised state at ``phi_J + 0.1``) is minimised to
+    ``decision_tol`` and must come out jammed; it is the first upper state, ``phi_hi =
+    packing.phi``. Each trial rescales the current jammed state affinely (positions and
+    box, radii fixed) to a lower phi and minimises it to ``decision_tol``. The trial is
+    jammed, by the rule of :func:`~rigidpts.generate.jamming.find_jamming`, if it is
+    force-balanced (residual ``<= decision_tol`` or the float64 floor) with
+    ``U/N > energy_floor``; a jammed trial becomes the new upper state. The trial density
+    is ``phi_hi - max(step_fraction * P / c, tol)`` (``P / c`` estimates the distance
+    to jamming, since ``P ~ c dphi``; ``c = 0.3`` for disks, 0.18 for spheres), and once
+    an unjammed trial has set ``phi_lo``, the larger of that and the midpoint
+    ``(phi_lo + phi_hi) / 2``. So no jump removes more than
+    about half of the remaining distance while the state is far from jamming, and the
+    bracket still halves near it. Stops when ``phi_hi - phi_lo <= tol``.
+
+    ``on_trial`` (default None) is called after every trial as in
+    :func:`~rigidpts.generate.jamming.find_jamming`, with ``stage`` ``"rebisection"``; it
+    does not change the result.
+
+    Returns
+    -------
+    JammingResult
+        ``phi_J = (phi_lo + phi_hi) / 2``, the state at ``phi_hi`` polished to
+        ``final_tol``, and ``chain``: ``packing`` and every jammed trial state, phi
+        decreasing (the decompression the trajectory states branch off).
+
+    Raises
+    ------
+    GenerateParameterError
+        ``tol`` outside (0, 0.1), ``step_fraction`` outside (0, 1], ``max_trials < 1``.
+    ConvergenceError
+        ``packing`` is not jammed, it is still jammed at phi = 0.3, or ``max_trials``
+        trials did not close the bracket.
+
+    Examples
+    --------
+    >>> from rigidpts.generate import find_jamming, minimize
+    >>> jam = find_jamming(16, seed=3, tol=1e-4)
+    >>> top = minimize(jam.packing.scaled_to_phi(jam.phi_J + 0.05)).packing
+    >>> again = refind_jamming(top, tol=1e-4)
+    >>> again.phi_hi - again.phi_lo <= 1e-4, again.chain[0].phi == top.phi
+    (True, True)
+    """
+    if not (math.isfinite(tol) and 0.0 < tol < 0.1):
+        raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
+    if not (math.isfinite(step_fraction) and 0.0 < step_fraction <= 1.0):
+        raise GenerateParameterError(
+            f"step_fraction must lie in (0, 1], got {show(step_fraction)}")
+    if isinstance(max_trials, bool) or not isinstance(max_trials, int) or max_trials < 1:
+        raise GenerateParameterError(
+            f"max_trials must be a positive integer, got {show(max_trials)}")
+    start = time.perf_counter()
+    opts = {"max_steps": max_steps, "energy_floor": energy_floor}
+    check = minimize(packing, tol=decision_tol, **opts)
+    phi_hi = packing.phi
+    if not _is_jammed(check, decision_tol):
+        raise ConvergenceError(
+            f"the start state at phi = {phi_hi:.7f} is not jammed ({check.status}, residual "
+            f"{check.residual:.2g}); cannot re-find its jamming point")
+    state = check.packing
+    chain = [state]
+    steps, trials = check.steps, 0
+    phi_lo: float | None = None
+    slope = P_SLOPES[packing.dim]
+    distance = ContactNetwork.from_packing(state).pressure / slope
+    while phi_lo is None or phi_hi - phi_lo > tol:
+        phi = phi_hi - max(step_fraction * distance, tol)
+        if phi_lo is not None:
+            phi = max(phi, 0.5 * (phi_lo + phi_hi))
+        if phi < 0.3:
+            raise ConvergenceError(f"still jammed at phi = {phi_hi:.3f} (re-bisection)")
+        if trials == max_trials:
+            raise ConvergenceError(
+                f"re-bisection: bracket [{phi_lo}, {phi_hi}] still wider than {tol:g} after "
+                f"{max_trials} trials")
+        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        steps += trial.steps
+        trials += 1
+        jammed = _is_jammed(trial, decision_tol)
+        if jammed:
+            state, phi_hi = trial.packing, phi
+            chain.append(state)
+            distance = ContactNetwork.from_packing(state).pressure / slope
+        else:
+            phi_lo = phi
+        report_trial(on_trial, "rebisection", phi, jammed, phi_lo, phi_hi, tol,
+                     trial.steps, steps, trials, start)
+    return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
+                     tuple(chain))
+
+
+def branch_source(chain: Sequence[Packing], phi: float) -> Packing:
+    """The state of a decompression ``chain`` from which the state at ``phi`` is made:
+    the one with the lowest phi at or above ``phi`` (the first one if none is).
+
+    Examples
+    --------
+    >>> from rigidpts.generate import random_packing
+    >>> chain = [random_packing(8, f, seed=0) for f in (0.9, 0.85, 0.8)]
+    >>> [round(branch_source(chain, f).phi, 2) for f in (0.95, 0.86, 0.85, 0.81, 0.7)]
+    [0.9, 0.9, 0.85, 0.85, 0.8]
+    """
+    above = [p for p in chain if p.phi >= phi]
+    return min(above, key=lambda p: p.phi) if above else chain[0]
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """Packings of one quench at several distances to jamming.
@@ -420,7 +549,7 @@ def generate_trajectory(
     on_trial : callable, optional
         Progress inside the phi_J search (default None): passed to :func:`find_jamming`
         and, for ``"decompress"``, to
-        :func:`~rigidpts.generate.protocols.refind_jamming` (``stage`` ``"rebisection"``).
+        :func:`refind_jamming` (``stage`` ``"rebisection"``).
         It does not change the packings.
 
     Returns
@@ -474,8 +603,6 @@ def generate_trajectory(
                                dim=dim, ellipse_aspect=ellipse_aspect, on_trial=on_trial)
     state = first.packing
     if protocol == "decompress":
-        from rigidpts.generate.protocols import branch_source, refind_jamming
-
         top = minimize(state.scaled_to_phi(first.phi_J + unique[0]), tol=tol,
                        max_steps=max_steps)
         jam = refind_jamming(top.packing, tol=jamming_tol, max_steps=max_steps,

@@ -1,165 +1,33 @@
-"""Preparation protocols: the jamming point re-found after a jump, and a per-dphi report.
+"""The per-dphi report of the two preparation protocols (compress, decompress).
 
-- :func:`refind_jamming`: the jamming point of a given jammed packing, found by a gentle
-  decompression from it closed by bisection (the jammed/unjammed rule of
-  :func:`~rigidpts.generate.jamming.find_jamming`). ``generate_trajectory(...,
-  protocol="decompress")`` calls it on its top state ``phi_J + max(dphis)``.
-- :func:`branch_source`: the state of that decompression a trajectory state is made from.
 - :func:`protocol_report`: for a set of trajectories (several seeds), per nominal dphi, the
   mean pressure, its coefficient of variation and the number of unjammed states;
   :func:`format_report` prints it as a Markdown table.
 
-Both protocols, the tolerance and measured numbers are in ``docs/generation.md``.
+The decompression protocol's own jamming point
+(:func:`~rigidpts.generate.jamming.refind_jamming`) and the chain state a trajectory state
+is made from (:func:`~rigidpts.generate.jamming.branch_source`) live with the other phi_J
+search in :mod:`rigidpts.generate.jamming`, whose ``generate_trajectory`` calls them; they
+stay importable from here. Both protocols, the tolerance and measured numbers are in
+``docs/generation.md``.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from rigidpts.errors import ConvergenceError, show
-from rigidpts.generate.fire import minimize
-from rigidpts.generate.jamming import (
-    GenerateParameterError,
-    JammingResult,
-    TrialCallback,
-    _is_jammed,
-    _polished,
-    report_trial,
-)
+from rigidpts.errors import show
+from rigidpts.generate.jamming import branch_source, refind_jamming
+from rigidpts.generate.starts import GenerateParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
+# branch_source and refind_jamming: defined in rigidpts.generate.jamming, documented here first
 __all__ = ["branch_source", "format_report", "protocol_report", "refind_jamming"]
-
-#: ``P / dphi`` near jamming (2D: 0.29 for one third large grains, 0.25 for one half; 3D,
-#: half large: 0.18-0.19 at dphi <= 1e-3): the distance estimate ``P / P_SLOPE`` that sets
-#: the decompression step of refind_jamming.
-P_SLOPE = 0.3
-P_SLOPES = {2: P_SLOPE, 3: 0.18}
-
-
-def refind_jamming(
-    packing: Packing,
-    *,
-    tol: float = 1e-7,
-    step_fraction: float = 0.5,
-    decision_tol: float = 1e-6,
-    energy_floor: float = 1e-20,
-    final_tol: float = 1e-12,
-    max_steps: int = 1_000_000,
-    max_trials: int = 500,
-    on_trial: TrialCallback | None = None,
-) -> JammingResult:
-    """Jamming point of a jammed ``packing`` under gentle decompression and bisection.
-
-    ``packing`` (e.g. a minimised state at ``phi_J + 0.1``) is minimised to
-    ``decision_tol`` and must come out jammed; it is the first upper state, ``phi_hi =
-    packing.phi``. Each trial rescales the current jammed state affinely (positions and
-    box, radii fixed) to a lower phi and minimises it to ``decision_tol``. The trial is
-    jammed, by the rule of :func:`~rigidpts.generate.jamming.find_jamming`, if it is
-    force-balanced (residual ``<= decision_tol`` or the float64 floor) with
-    ``U/N > energy_floor``; a jammed trial becomes the new upper state. The trial density
-    is ``phi_hi - max(step_fraction * P / c, tol)`` (``P / c`` estimates the distance
-    to jamming, since ``P ~ c dphi``; ``c = 0.3`` for disks, 0.18 for spheres), and once
-    an unjammed trial has set ``phi_lo``, the larger of that and the midpoint
-    ``(phi_lo + phi_hi) / 2``. So no jump removes more than
-    about half of the remaining distance while the state is far from jamming, and the
-    bracket still halves near it. Stops when ``phi_hi - phi_lo <= tol``.
-
-    ``on_trial`` (default None) is called after every trial as in
-    :func:`~rigidpts.generate.jamming.find_jamming`, with ``stage`` ``"rebisection"``; it
-    does not change the result.
-
-    Returns
-    -------
-    JammingResult
-        ``phi_J = (phi_lo + phi_hi) / 2``, the state at ``phi_hi`` polished to
-        ``final_tol``, and ``chain``: ``packing`` and every jammed trial state, phi
-        decreasing (the decompression the trajectory states branch off).
-
-    Raises
-    ------
-    GenerateParameterError
-        ``tol`` outside (0, 0.1), ``step_fraction`` outside (0, 1], ``max_trials < 1``.
-    ConvergenceError
-        ``packing`` is not jammed, it is still jammed at phi = 0.3, or ``max_trials``
-        trials did not close the bracket.
-
-    Examples
-    --------
-    >>> from rigidpts.generate import find_jamming, minimize
-    >>> jam = find_jamming(16, seed=3, tol=1e-4)
-    >>> top = minimize(jam.packing.scaled_to_phi(jam.phi_J + 0.05)).packing
-    >>> again = refind_jamming(top, tol=1e-4)
-    >>> again.phi_hi - again.phi_lo <= 1e-4, again.chain[0].phi == top.phi
-    (True, True)
-    """
-    if not (math.isfinite(tol) and 0.0 < tol < 0.1):
-        raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
-    if not (math.isfinite(step_fraction) and 0.0 < step_fraction <= 1.0):
-        raise GenerateParameterError(
-            f"step_fraction must lie in (0, 1], got {show(step_fraction)}")
-    if isinstance(max_trials, bool) or not isinstance(max_trials, int) or max_trials < 1:
-        raise GenerateParameterError(
-            f"max_trials must be a positive integer, got {show(max_trials)}")
-    start = time.perf_counter()
-    opts = {"max_steps": max_steps, "energy_floor": energy_floor}
-    check = minimize(packing, tol=decision_tol, **opts)
-    phi_hi = packing.phi
-    if not _is_jammed(check, decision_tol):
-        raise ConvergenceError(
-            f"the start state at phi = {phi_hi:.7f} is not jammed ({check.status}, residual "
-            f"{check.residual:.2g}); cannot re-find its jamming point")
-    state = check.packing
-    chain = [state]
-    steps, trials = check.steps, 0
-    phi_lo: float | None = None
-    slope = P_SLOPES[packing.dim]
-    distance = ContactNetwork.from_packing(state).pressure / slope
-    while phi_lo is None or phi_hi - phi_lo > tol:
-        phi = phi_hi - max(step_fraction * distance, tol)
-        if phi_lo is not None:
-            phi = max(phi, 0.5 * (phi_lo + phi_hi))
-        if phi < 0.3:
-            raise ConvergenceError(f"still jammed at phi = {phi_hi:.3f} (re-bisection)")
-        if trials == max_trials:
-            raise ConvergenceError(
-                f"re-bisection: bracket [{phi_lo}, {phi_hi}] still wider than {tol:g} after "
-                f"{max_trials} trials")
-        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
-        steps += trial.steps
-        trials += 1
-        jammed = _is_jammed(trial, decision_tol)
-        if jammed:
-            state, phi_hi = trial.packing, phi
-            chain.append(state)
-            distance = ContactNetwork.from_packing(state).pressure / slope
-        else:
-            phi_lo = phi
-        report_trial(on_trial, "rebisection", phi, jammed, phi_lo, phi_hi, tol,
-                     trial.steps, steps, trials, start)
-    return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
-                     tuple(chain))
-
-
-def branch_source(chain: Sequence[Packing], phi: float) -> Packing:
-    """The state of a decompression ``chain`` from which the state at ``phi`` is made:
-    the one with the lowest phi at or above ``phi`` (the first one if none is).
-
-    Examples
-    --------
-    >>> from rigidpts.generate import random_packing
-    >>> chain = [random_packing(8, f, seed=0) for f in (0.9, 0.85, 0.8)]
-    >>> [round(branch_source(chain, f).phi, 2) for f in (0.95, 0.86, 0.85, 0.81, 0.7)]
-    [0.9, 0.9, 0.85, 0.85, 0.8]
-    """
-    above = [p for p in chain if p.phi >= phi]
-    return min(above, key=lambda p: p.phi) if above else chain[0]
 
 
 def _packings(trajectories: Any, out: dict[int, Packing] | None = None) -> list[Packing]:

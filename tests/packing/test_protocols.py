@@ -10,13 +10,8 @@ import pytest
 
 from rigidpts.errors import ConvergenceError, InvalidPackingError, ParameterError
 from rigidpts.generate import find_jamming, generate_trajectory, minimize, random_packing
-from rigidpts.generate.jamming import _is_jammed
-from rigidpts.generate.protocols import (
-    branch_source,
-    format_report,
-    protocol_report,
-    refind_jamming,
-)
+from rigidpts.generate.jamming import _is_jammed, branch_source, refind_jamming
+from rigidpts.generate.protocols import format_report, protocol_report
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 
