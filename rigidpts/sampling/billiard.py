@@ -73,16 +73,14 @@ from rigidpts.sampling._kernels import (
     _observe,
     observe_reference,
 )
+from rigidpts.sampling.hmc import hmc_parallel, hmc_serial
 from rigidpts.sampling.polytope import Polytope, Rounding
+from rigidpts.sampling.reflection import BIG, FASTMATH, _end_step, _first_hit, _gram_row
 
 __all__ = ["GRAM_MAX", "TAU_FACTOR", "BilliardWalk", "billiard_reference", "default_tau"]
 
 GRAM_MAX = 6000  # moving contacts up to which W W^T is precomputed (6000^2 doubles: 288 MB)
 TAU_FACTOR = 3.0  # default tau = TAU_FACTOR sqrt(dn) (rounded coordinates)
-
-
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}  # no nnan/ninf, as in chr
-BIG = 1e300
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -106,62 +104,11 @@ def _pass(f, w, g, t, c, f0, r):
 
 
 @njit(cache=True)
-def _first_hit(r):
-    """``(min r, argmin r)`` (the first index among equals, as ``np.argmin``); ``(BIG, -1)``
-    when no ``r < BIG``. Four lanes keep the compare chains independent."""
-    n = r.shape[0]
-    m4 = n - n % 4
-    b = np.full(4, BIG)
-    ib = np.full(4, -1)
-    for i in range(0, m4, 4):
-        for j in range(4):
-            if r[i + j] < b[j]:
-                b[j] = r[i + j]
-                ib[j] = i + j
-    for i in range(m4, n):
-        if r[i] < b[0]:
-            b[0] = r[i]
-            ib[0] = i
-    best, imin = b[0], ib[0]
-    for j in range(1, 4):
-        if ib[j] >= 0 and (b[j] < best or (b[j] == best and ib[j] < imin)):
-            best, imin = b[j], ib[j]
-    return best, imin
-
-
-@njit(cache=True)
 def _move_reflect_scan(f, w, g, t, c, f0, r):
     """One fused O(n) segment: move, reflect, the sums of the next segment and its hit."""
     fw, f0w, ww, ws = _pass(f, w, g, t, c, f0, r)
     tmin, imin = _first_hit(r)
     return fw, f0w, ww, ws, tmin, imin
-
-
-@njit(cache=True)
-def _gram_row(M, W, i, gbuf):
-    """Row ``i`` of ``W W^T`` (the force-space image of facet ``i``'s normal): from the
-    precomputed Gram matrix, or computed into ``gbuf`` in O(n dn) when there is none."""
-    if M.shape[0] > 0:
-        return M[i]
-    for j in range(W.shape[0]):
-        gj = 0.0
-        for k in range(W.shape[1]):
-            gj += W[j, k] * W[i, k]
-        gbuf[j] = gj
-    return gbuf
-
-
-@njit(cache=True)
-def _end_step(ok, nref, f, y, acc, f_old, y_old, acc_old, accepted, stats):
-    """Count the reflections; keep the new state, or restore the old one (a rejection)."""
-    stats[0] += nref
-    if ok:
-        accepted[0] += 1
-    else:
-        f[:] = f_old
-        y[:] = y_old
-        acc[:] = acc_old
-        stats[1] += 1
 
 
 @njit(cache=True)
@@ -353,8 +300,6 @@ class BilliardWalk(Engine):
         rest = (self.max_reflections, self.refresh, block_len, u, out_mean, out_sq, snap_y,
                 snap_f)
         if self.biased:
-            from rigidpts.sampling.hmc import hmc_parallel, hmc_serial
-
             fn = hmc_parallel if self.parallel else hmc_serial
             return int(fn(*args, self.flight_time, *rest, self.gamma, self.ug))
         fn = _bw_parallel if self.parallel else _bw_serial

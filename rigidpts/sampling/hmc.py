@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit, prange
 
 from rigidpts.sampling._kernels import ERR_UNBOUNDED, N_OBS, _close_step, _observe
-from rigidpts.sampling.billiard import BIG, FASTMATH, _end_step, _first_hit, _gram_row
+from rigidpts.sampling.reflection import BIG, FASTMATH, _end_step, _first_hit, _gram_row
 
 __all__ = ["hit_time"]
 
