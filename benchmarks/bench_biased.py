@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 from rigidpts.data import jammed_network  # noqa: E402
 from rigidpts.nullity import sweep_nullity  # noqa: E402
 from rigidpts.sampling import Sampler  # noqa: E402
-from rigidpts.sampling.warmup import load_kernels  # noqa: E402
+from rigidpts.sampling.sampler import load_kernels  # noqa: E402
 from rigidpts.system import build_system  # noqa: E402
 
 OUT = Path(__file__).parent / "results" / "bench_biased.json"

@@ -36,7 +36,7 @@ from bench_sampler import dense_packing  # noqa: E402
 from rigidpts.network import ContactNetwork  # noqa: E402
 from rigidpts.region import integer_sizes  # noqa: E402
 from rigidpts.sampling import correlate  # noqa: E402
-from rigidpts.sampling.warmup import load_kernels  # noqa: E402
+from rigidpts.sampling.sampler import load_kernels  # noqa: E402
 
 OUT = Path(__file__).parent / "results" / "bench_correlate.json"
 STUDY_DPHIS = (0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.007, 0.008, 0.01, 0.02, 0.03,

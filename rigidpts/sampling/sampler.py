@@ -19,6 +19,10 @@ polytope, and that time counts in its ``seconds``.
 Records and the burn-in rule (the first ``burn_fraction``, default 10 %, of every chain's
 records is discarded at every evaluation) are those of
 :class:`~rigidpts.sampling.records.ChainRecords`.
+
+Compiled kernels: the first run of a walk in a process loads its numba kernels
+(:func:`load_kernels`, by running that walk on a triangle) before its clock starts, so
+that no time budget pays for the one-time loading of machine code.
 """
 
 from __future__ import annotations
@@ -62,7 +66,6 @@ from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
 from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
-from rigidpts.sampling.warmup import load_kernels
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
@@ -544,3 +547,36 @@ class Sampler:
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
             forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
+
+
+# -- one-time loading of the compiled (numba) kernels, outside any timed run --------------
+_LOADED: set[tuple[str, str]] = set()
+
+
+def load_kernels(method: str = "chr", rounding: str = "dikin", biased: bool = False) -> None:
+    """Load (compile on a cold cache) the numba kernels of ``method`` once per process
+    (``biased``: its kernels under a bias too).
+
+    :meth:`Sampler.run` calls it before its clock starts, so that a time budget measures the
+    sampling, not the one-time loading of machine code (about 0.2 s from the on-disk cache).
+
+    Examples
+    --------
+    >>> load_kernels("chr")          # idempotent: the second call returns at once
+    >>> load_kernels("chr")
+    """
+    key = (method, rounding, biased)
+    if key in _LOADED:
+        return
+    _LOADED.add(key)
+    from rigidpts.rank.frontal import DEFAULT_PRIME, basis_pivots_mod_p
+
+    def pivots() -> tuple[NDArray, NDArray]:  # the exact pass of a region's sparse null space
+        return basis_pivots_mod_p([0, 0, 0], [0, 1, 2], [1, 1, 1], (1, 3), DEFAULT_PRIME)
+
+    A, b = np.ones((1, 3)), np.ones(1)  # a triangle: the smallest polytope with dn = 2
+    Sampler.from_arrays(A, b, method=method, rounding=rounding, chains=2, seed=0,
+                        pivots=pivots).run(steps=8)
+    if biased:
+        Sampler.from_arrays(A, b, method=method, rounding=rounding, chains=2, seed=0,
+                            pivots=pivots, bias="tilt:1").run(steps=8)
