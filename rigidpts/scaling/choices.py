@@ -78,7 +78,7 @@ from rigidpts.scaling.fits import (
 )
 
 __all__ = ["Choices", "BASELINE", "PAPER_CHOICES", "PAPER_WITH_LOWEST", "R0_MODES", "X_AXES",
-           "AVERAGES", "r0_exponent", "mu_exponent", "states_fit", "binned"]
+           "AVERAGES", "r0_exponent", "mu_exponent", "states_fit", "binned", "select_tables"]
 
 R0_MODES = ("exact", "grid")
 X_AXES = ("pressure", "dphi")
@@ -171,6 +171,19 @@ PAPER_CHOICES = Choices(r0="grid", max_saturated=1.0, protocol="decompress",
 fixed dphi, decompression, dphi = 0.001 left out by name (no saturation threshold)."""
 PAPER_WITH_LOWEST = PAPER_CHOICES.changed(exclude_dphi=())
 """The paper's choices with dphi = 0.001 included (its ``nu = 0.45 +- 0.015``)."""
+
+
+def select_tables(tables: dict[str, Any], choices: Choices) -> dict[str, Any]:
+    """The tables as ``choices`` reads them: event sweeps on the integer grid, and only the
+    box centre's sweeps with ``centers = "first"``."""
+    out = dict(tables)
+    if "nullity" in out:
+        out["nullity"] = D.events_on_grid(out["nullity"])
+    if choices.centers == "first":
+        for kind, df in out.items():
+            if kind != "packing" and "center_index" in df.columns:
+                out[kind] = df[df["center_index"] == 0]
+    return out
 
 
 def excluded(dphis: NDArray, exclude: tuple[float, ...]) -> NDArray[np.bool_]:

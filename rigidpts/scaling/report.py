@@ -47,7 +47,13 @@ from typing import Any
 import numpy as np
 
 from rigidpts.scaling import data as D
-from rigidpts.scaling.choices import BASELINE, Choices, mu_exponent, r0_exponent
+from rigidpts.scaling.choices import (
+    BASELINE,
+    Choices,
+    mu_exponent,
+    r0_exponent,
+    select_tables,
+)
 from rigidpts.scaling.collapse import fss_exponent
 from rigidpts.scaling.data import MIN_ROW_FRACTION
 from rigidpts.scaling.fits import (
@@ -58,6 +64,8 @@ from rigidpts.scaling.fits import (
     stretched_fit,
     too_few_packings,
 )
+from rigidpts.scaling.systematics import mu_windows, systematics_markdown
+from rigidpts.scaling.systematics import systematics as systematics_table
 from rigidpts.serialize import to_jsonable
 
 __all__ = ["PAPER", "OURS", "Analysis", "analyze", "report_json", "report_markdown",
@@ -232,26 +240,10 @@ def analyze(out: str | Path, *, choices: Choices | None = None, n_boot: int = 10
         corr = corr[corr["bias"] == "flat"]
     _correlation(an, corr if corr is not None and len(corr) else None, null, n_boot, seed)
     if systematics and null is not None:
-        from rigidpts.scaling.systematics import mu_windows
-        from rigidpts.scaling.systematics import systematics as table
-
-        an.systematics = table(out, n=an.headline_n, base=choices, n_boot=n_boot,
+        an.systematics = systematics_table(out, n=an.headline_n, base=choices, n_boot=n_boot,
                                seed=seed, loaded={(protocol, choices.centers): tables})
         an.mu_windows = mu_windows(null, an.headline_n, choices, n_boot=n_boot, seed=seed)
     return an
-
-
-def select_tables(tables: dict[str, Any], choices: Choices) -> dict[str, Any]:
-    """The tables as ``choices`` reads them: event sweeps on the integer grid, and only the
-    box centre's sweeps with ``centers = "first"``."""
-    out = dict(tables)
-    if "nullity" in out:
-        out["nullity"] = D.events_on_grid(out["nullity"])
-    if choices.centers == "first":
-        for kind, df in out.items():
-            if kind != "packing" and "center_index" in df.columns:
-                out[kind] = df[df["center_index"] == 0]
-    return out
 
 
 def _lengths(an: Analysis, null: Any, ns: list[int], n_boot: int, seed: int) -> None:
@@ -515,8 +507,6 @@ def report_markdown(an: Analysis) -> str:
               "rigidpts.scaling.choices).", ""]
     lines += [correlation_note(c, n) for n, c in sorted(an.correlation.items())]
     if an.systematics:
-        from rigidpts.scaling.systematics import systematics_markdown
-
         lines += ["", systematics_markdown(an.systematics, an.mu_windows)]
     return "\n".join(lines) + "\n"
 

@@ -24,6 +24,7 @@ from rigidpts.scaling.choices import (
     Choices,
     mu_exponent,
     r0_exponent,
+    select_tables,
 )
 from rigidpts.scaling.fits import geometry_average
 
@@ -82,8 +83,6 @@ class _Cache:
         self._avg: dict[tuple, Any] = {}
 
     def tables(self, ch: Choices) -> dict[str, Any]:
-        from rigidpts.scaling.report import select_tables
-
         key = (ch.protocol, ch.centers)
         if key not in self._tables:
             _, tables = D.load_tables(self.out, ch.protocol)
