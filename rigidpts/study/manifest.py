@@ -37,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 from rigidpts.errors import StudyError
+from rigidpts.study.columns import schema
+from rigidpts.study.writer import StoreLock, atomic_write
 
 __all__ = ["MANIFEST", "SAVE_SECONDS", "DamagedFile", "Manifest", "VerifyResult",
            "check_store", "damaged_error", "damaged_message", "set_aside", "verify_store"]
@@ -124,13 +126,11 @@ class Manifest:
 
     def save(self) -> None:
         """Rewrite ``manifest.json`` (atomic) if anything changed."""
-        from rigidpts.study.store import _atomic_write
-
         if self.dirty or not (self.root / MANIFEST).exists():
             lines = ",\n".join(f" {json.dumps(rel)}: {json.dumps(e)}"
                                 for rel, e in sorted(self.files.items()))
             text = f'{{"format": {FORMAT}, "files": {{\n{lines}\n}}}}\n'  # a file a line
-            _atomic_write(self.root / MANIFEST, lambda f: f.write(text.encode()))
+            atomic_write(self.root / MANIFEST, lambda f: f.write(text.encode()))
         self.dirty = False
         self._saved = time.monotonic()
 
@@ -233,8 +233,6 @@ def _parse(root: Path, rel: str, data: bytes) -> int:
         return len(load_packings(root / rel))
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from rigidpts.study.store import schema
 
     table = pq.read_table(pa.BufferReader(data))
     meta = table.schema.metadata or {}
@@ -412,8 +410,6 @@ def verify_store(path: str | Path, repair: bool = False) -> VerifyResult:
     ...
     rigidpts.errors.StudyError: ...: not a study directory (no study.toml)
     """
-    from rigidpts.study.store import StoreLock
-
     if repair:
         with StoreLock(path):
             return _verify_locked(path)

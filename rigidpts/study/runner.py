@@ -29,6 +29,7 @@ from rigidpts.study import store
 from rigidpts.study.scheduler import Limits, Scheduler, table_of
 from rigidpts.study.spec import StudySpec, load_spec, study_differences
 from rigidpts.study.tasks import Task, execute, expand
+from rigidpts.study.writer import atomic_write
 
 __all__ = ["RunSummary", "run_study", "study_status", "load_study", "table_of"]
 
@@ -96,10 +97,10 @@ def _write_spec(out: Path, spec_text: str | None, spec: StudySpec) -> None:
         spec_text = _dump_toml(spec.source)
     tomllib.loads(spec_text)  # must round-trip
     if old != spec_text:
-        store._atomic_write(path, lambda f: f.write(spec_text.encode()))
+        atomic_write(path, lambda f: f.write(spec_text.encode()))
     info = {"name": spec.name, "rigidpts_version": __version__, "compat": COMPAT,
             "updated": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    store._atomic_write(out / "study.json", lambda f: f.write(json.dumps(info).encode()))
+    atomic_write(out / "study.json", lambda f: f.write(json.dumps(info).encode()))
 
 
 def _dump_toml(data: dict[str, Any], prefix: str = "") -> str:

@@ -19,8 +19,9 @@ Layout of a study directory::
 
 A task is finished exactly when its Parquet file exists. Files are written to a temporary
 name in the same directory, flushed to disk and renamed over the target (``os.replace``
-is atomic on POSIX and Windows), so a killed run leaves either the whole file or none.
-The Parquet schema of each table is fixed here (columns and types), so every file of a
+is atomic on POSIX and Windows; :func:`rigidpts.study.writer.atomic_write`), so a killed run
+leaves either the whole file or none. The Parquet schema of each table is fixed (columns and
+types, :mod:`rigidpts.study.columns`), so every file of a
 table has the same schema and ``pandas.read_parquet("DIR/tables/nullity")``,
 ``polars.read_parquet("DIR/tables/nullity/*.parquet")`` and :func:`read_table` all read a
 table in one call. Each file's schema metadata carries the task id and inputs.
@@ -38,77 +39,23 @@ from __future__ import annotations
 
 import json
 import os
-import socket
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 from rigidpts.errors import ConsistencyError, StudyError
+from rigidpts.study.columns import COMMON_COLUMNS, PACKING_COLUMNS, schema, table_columns
+from rigidpts.study.manifest import Manifest, _check_listed, damaged_message, read_manifest
+from rigidpts.study.writer import StoreLock, atomic_write
 
 __all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "write_rows",
            "write_packings", "load_trajectory", "read_table", "read_frame", "done_ids",
            "write_failure", "clear_failure", "failures", "append_run", "runs", "StoreLock",
            "sync_tables", "retired_ids"]
 
-COMMON_COLUMNS = (
-    ("task_id", "str"), ("packing_id", "str"), ("measurement", "str"), ("n", "int"),
-    ("seed", "int"), ("large_fraction", "float"), ("dphi", "float"), ("frame", "int"),
-    ("phi", "float"), ("pressure", "float"), ("z", "float"), ("dz", "float"),
-    ("box_max", "float"), ("center_index", "int"), ("center_x", "float"),
-    ("center_y", "float"), ("size", "float"), ("method", "str"), ("seconds", "float"),
-    ("task_seconds", "float"), ("error", "float"), ("rigidpts_version", "str"))
-"""Columns of every measurement row, before the measurement's own."""
-
-PACKING_COLUMNS = (
-    ("task_id", "str"), ("packing_id", "str"), ("n", "int"), ("seed", "int"),
-    ("large_fraction", "float"), ("dphi", "float"), ("frame", "int"), ("phi_J", "float"),
-    ("phi_J_error", "float"), ("phi", "float"), ("pressure", "float"), ("z", "float"),
-    ("z_iso", "float"), ("dz", "float"), ("n_contacts", "int"), ("rattlers", "int"),
-    ("residual", "float"), ("converged", "bool"), ("jammed", "bool"), ("fire_steps", "int"),
-    ("box_x", "float"), ("box_y", "float"), ("file", "str"), ("method", "str"),
-    ("seconds", "float"), ("jamming_seconds", "float"), ("error", "float"),
-    ("rigidpts_version", "str"))
-"""Columns of the ``packing`` table; ``error`` is the force-balance residual."""
-
-
-def table_columns(kind: str) -> tuple[tuple[str, str], ...]:
-    """(name, type) of every column of table ``kind`` (``"packing"`` or a measurement).
-
-    Examples
-    --------
-    >>> [c for c, _ in table_columns("nullity")][-3:]
-    ['R0_exact_at_system', 'R0_nominal_exact', 'R0_nominal_exact_at_system']
-    """
-    if kind == "packing":
-        return PACKING_COLUMNS
-    from rigidpts.study.measurements import MEASUREMENTS
-
-    if kind not in MEASUREMENTS:
-        raise ValueError(f"unknown table {kind!r}")
-    return COMMON_COLUMNS + MEASUREMENTS[kind].columns
-
-
-def schema(kind: str, metadata: dict[str, str] | None = None) -> Any:
-    """The pyarrow schema of table ``kind``."""
-    import pyarrow as pa
-
-    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "str": pa.string()}
-    return pa.schema([(c, types[t]) for c, t in table_columns(kind)], metadata=metadata)
-
-
-def _atomic_write(path: Path, write: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())  # the rename must not land before the data
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+# COMMON_COLUMNS, PACKING_COLUMNS, schema, table_columns (defined in rigidpts.study.columns)
+# and StoreLock (rigidpts.study.writer) stay part of the store's API, as before
+_atomic_write = atomic_write  # its earlier private name, used by tests/study/test_store.py
 
 
 def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, Any]],
@@ -142,7 +89,7 @@ def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, A
         raise ConsistencyError(f"{kind} rows of task {task_id}: the Parquet bytes do not "
                                f"read back as {len(rows)} rows")
     path = Path(root) / "tables" / kind / f"{task_id}.parquet"
-    _atomic_write(path, lambda f: f.write(data))
+    atomic_write(path, lambda f: f.write(data))
     if manifest is not None:
         manifest.add(f"tables/{kind}/{task_id}.parquet", kind, [task_id], len(rows), data)
     return path
@@ -222,8 +169,6 @@ def sync_tables(root: str | Path, study_ids: dict[str, set[str]]) -> tuple[int, 
               for i in sorted(ids & study_ids.get(kind, set()))]
     if not moves:
         return 0, 0
-    from rigidpts.study.manifest import Manifest, read_manifest
-
     listed, problem = read_manifest(root)
     manifest = Manifest(root, listed)
     for src, folder in moves:
@@ -282,8 +227,6 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     if cached is not None and keep:
         parts.append(cached.filter(pc.is_in(cached["task_id"], pa.array(keep))))
     if fresh:
-        from rigidpts.study.manifest import read_manifest
-
         listed = read_manifest(root)[0]
         parts += [_read_task_file(Path(root), f"tables/{kind}/{k}.parquet", sch, listed)
                   for k in fresh]
@@ -294,7 +237,7 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     if cache and (fresh or set(old) - set(stamps)):
         meta = {"stamps": json.dumps({k: stamps[k] for k in keep + fresh})}
         try:
-            _atomic_write(cache_path, lambda f: pq.write_table(
+            atomic_write(cache_path, lambda f: pq.write_table(
                 table.replace_schema_metadata(meta), f))
         except OSError:
             pass  # a read-only store: no cache
@@ -308,8 +251,6 @@ def _read_task_file(root: Path, rel: str, sch: Any, listed: dict[str, Any]) -> A
     damaged file is a :class:`StudyError` naming it."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from rigidpts.study.manifest import _check_listed, damaged_message
 
     try:
         data = (root / rel).read_bytes()
@@ -335,7 +276,7 @@ def write_failure(root: str | Path, task_id: str, kind: str, label: str, error: 
     """Record a task that raised (``failed/<task_id>.json``); a rerun retries it."""
     data = {"task_id": task_id, "kind": kind, "label": label, "error": error,
             "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    _atomic_write(Path(root) / "failed" / f"{task_id}.json",
+    atomic_write(Path(root) / "failed" / f"{task_id}.json",
                   lambda f: f.write(json.dumps(data, indent=1).encode()))
 
 
@@ -369,49 +310,3 @@ def runs(root: str | Path) -> list[dict[str, Any]]:
             except json.JSONDecodeError:
                 continue
     return out
-
-
-class StoreLock:
-    """``DIR/.lock`` held by one ``run`` at a time (two writers would duplicate work).
-
-    A lock left by a process that no longer exists on this host is taken over.
-    """
-
-    def __init__(self, root: str | Path) -> None:
-        self.path = Path(root) / ".lock"
-
-    def __enter__(self) -> StoreLock:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        me = {"pid": os.getpid(), "host": socket.gethostname()}
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                try:
-                    owner = json.loads(self.path.read_text())
-                except (OSError, json.JSONDecodeError):
-                    owner = {}
-                if owner.get("host") == me["host"] and not _alive(owner.get("pid", -1)):
-                    self.path.unlink(missing_ok=True)  # stale: its run was killed
-                    continue
-                raise StudyError(f"{self.path.parent}: another run holds the store "
-                                 f"({owner}); remove {self.path} if it is stale") from None
-            with os.fdopen(fd, "w") as f:
-                json.dump(me, f)
-            return self
-        raise StudyError(f"{self.path}: could not take the store lock")
-
-    def __exit__(self, *exc: Any) -> None:
-        self.path.unlink(missing_ok=True)
-
-
-def _alive(pid: int) -> bool:
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
