@@ -8,6 +8,11 @@ top-level module or subpackage of ``rigidpts`` (``packing``, ``network``, ``null
 an import from a module of unit ``U`` of anything in unit ``V != U`` is an edge ``U -> V``.
 The package root ``rigidpts/__init__.py`` (the lazy flat API, above everything) is not a
 unit; no module may import names from it except ``__version__``.
+
+Inside and across the units the files form no cycle either
+(:func:`test_no_import_cycles_between_files`): the nodes are the modules, an import of
+``pkg.name`` is an edge to that submodule when it is one, and edges to a package's
+``__init__`` (a facade above its submodules) are left out, as above.
 """
 
 from __future__ import annotations
@@ -205,3 +210,75 @@ def test_nothing_imports_the_cli(structure):
     edges, _ = structure
     bad = [e for e in edges if e.target == "cli"]  # the root facade included
     assert not bad, "only the CLI may import rigidpts.cli:\n" + "\n".join(map(str, bad))
+
+
+PACKAGES = frozenset(module_name(p) for p in PACKAGE.rglob("__init__.py"))
+
+
+def file_targets(tree: ast.AST, module: str) -> list[tuple[str, int]]:
+    """``(imported module, line)`` of every import of another file of ``rigidpts`` in
+    ``tree`` (the source of ``module``, not a package): ``from pkg import name`` lands on
+    ``pkg.name`` when that is a module; imports of a package's ``__init__`` are left out."""
+    return [(target, line) for target, line, _ in imported_modules(tree, module, False)
+            if target not in PACKAGES and target != module and is_module(target)]
+
+
+def file_graph() -> tuple[nx.DiGraph, dict[tuple[str, str], list[str]]]:
+    """The import graph between the package's files (every module but the packages'
+    ``__init__``), with each edge's ``path:line`` evidence."""
+    graph = nx.DiGraph()
+    where: dict[tuple[str, str], list[str]] = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        module = module_name(path)
+        if module in PACKAGES:
+            continue
+        graph.add_node(module)
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        base = path.relative_to(PACKAGE.parent).as_posix()
+        for target, line in file_targets(tree, module):
+            graph.add_edge(module, target)
+            lines = where.setdefault((module, target), [])
+            if f"{base}:{line}" not in lines:  # one line may import several names
+                lines.append(f"{base}:{line}")
+    return graph, where
+
+
+def import_cycles(graph: nx.DiGraph) -> list[list[str]]:
+    """Every set of files that import each other, directly or round a longer circle (the
+    strongly connected components with more than one file), sorted."""
+    return sorted(sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1)
+
+
+def test_the_file_walker_lands_on_files():
+    src = (
+        "from rigidpts.sampling import billiard, Sampler\n"  # a submodule; a name of __init__
+        "from . import hmc\n"
+        "from .polytope import Polytope\n"
+        "import rigidpts.generate\n"  # a package: its __init__
+        "import rigidpts.study.store\n"
+        "def f():\n"
+        "    from rigidpts.packing.model import Packing\n"
+        "    from rigidpts.sampling.reflection import BIG\n"
+    )
+    found = file_targets(ast.parse(src), "rigidpts.sampling.reflection")
+    assert sorted({m for m, _ in found}) == [
+        "rigidpts.packing.model", "rigidpts.sampling.billiard", "rigidpts.sampling.hmc",
+        "rigidpts.sampling.polytope", "rigidpts.study.store"]
+
+
+def test_import_cycles_finds_every_circle():
+    graph = nx.DiGraph([("a", "b"), ("b", "a"), ("c", "d"), ("d", "e"), ("e", "c"),
+                        ("e", "f"), ("f", "g"), ("a", "g")])
+    assert import_cycles(graph) == [["a", "b"], ["c", "d", "e"]]
+    assert import_cycles(nx.DiGraph([("a", "b"), ("b", "c"), ("a", "c")])) == []
+
+
+def test_no_import_cycles_between_files():
+    graph, where = file_graph()
+    cycles = import_cycles(graph)
+    report = []
+    for component in cycles:
+        edges = sorted(graph.subgraph(component).edges)
+        report.append(" <-> ".join(component) + ":\n    " + "\n    ".join(
+            f"{a} -> {b} ({', '.join(where[a, b])})" for a, b in edges))
+    assert not cycles, f"{len(cycles)} file-level import cycles:\n" + "\n".join(report)
