@@ -55,7 +55,6 @@ __all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "writ
 
 # COMMON_COLUMNS, PACKING_COLUMNS, schema, table_columns (defined in rigidpts.study.columns)
 # and StoreLock (rigidpts.study.writer) stay part of the store's API, as before
-_atomic_write = atomic_write  # its earlier private name, used by tests/study/test_store.py
 
 
 def write_rows(root: str | Path, kind: str, task_id: str, rows: list[dict[str, Any]],

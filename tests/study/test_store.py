@@ -9,7 +9,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from rigidpts.study import store
+from rigidpts.study import store, writer
 
 
 def packing_row(task="t1", frame=0):
@@ -53,7 +53,7 @@ def test_failed_write_leaves_nothing(tmp_path):
         raise RuntimeError("disk full")
 
     with pytest.raises(RuntimeError):
-        store._atomic_write(tmp_path / "x.parquet", boom)
+        writer.atomic_write(tmp_path / "x.parquet", boom)
     assert list(tmp_path.iterdir()) == []
 
 
