@@ -28,15 +28,16 @@ exactly for ``R > R0``.
 
 from __future__ import annotations
 
+import numbers
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, RegionError
+from rigidpts.errors import ParameterError, RegionError, show
 from rigidpts.network import ContactNetwork
 from rigidpts.region import (
     Boundary,
@@ -54,6 +55,7 @@ __all__ = [
     "NullitySweep",
     "NullitySweeps",
     "nullity",
+    "resolve_centers",
     "sweep_nullity",
     "validate_sizes",
 ]
@@ -92,135 +94,297 @@ class NullityRecord:
         return {k: d[k] for k in RECORD_KEYS}
 
 
-@dataclass(frozen=True)
-class NullitySweep:
-    """Nullities of nested squares at one centre, with ``R0`` and ``R0_nominal``."""
+_RECORD_FIELDS = (*RECORD_KEYS, "whole")
+"""The fields of a :class:`NullityRecord`: the columns of :meth:`NullitySweep.to_frame`."""
 
-    center: tuple[float, ...]
+
+@dataclass(frozen=True, repr=False)
+class NullitySweep:
+    """Nullities of nested squares at one centre or at several, with ``R0`` and
+    ``R0_nominal``.
+
+    A sweep over several centres is the same type: its ``records`` are every centre's
+    records in turn, ``center_index`` gives each record's row of ``centers`` (the centre
+    column), and ``R0``, ``R0_nominal`` are the means over the centres with their standard
+    errors ``R0_se``, ``R0_nominal_se`` (NaN for one centre). ``len(sweep)`` is the number of
+    centres; iterating (or indexing) gives the one-centre sweep of each centre.
+
+    Parameters
+    ----------
+    centers : tuple of centres
+        One centre per row (a single centre is accepted too: one row).
+    method : str
+    records : list of NullityRecord
+    system_size : float
+        ``max(L)``: the ``R0`` of a saturated sweep.
+    seconds : float
+    details : dict
+    center_index : tuple of int, optional
+        Per record, its centre (default: every record at ``centers[0]``).
+    center_seconds : tuple of float, optional
+        Per centre, the seconds of its sweep (default: ``seconds`` shared out evenly).
+
+    Examples
+    --------
+    >>> net = overlapping_network(60, 6, seed=5)
+    >>> many = sweep_nullity(net, [2, 4, 6], centers_random=3, seed=1)
+    >>> len(many), len(many.records), bool(many.R0 == np.mean([s.R0 for s in many]))
+    (3, 9, True)
+    >>> one = sweep_nullity(net, [2, 4, 6], many.centers[1])   # the same as centre 1
+    >>> many[1].nullities.tolist() == one.nullities.tolist() and many[1].R0 == one.R0
+    True
+    """
+
+    centers: tuple[tuple[float, ...], ...]
     method: str
     records: list[NullityRecord]
     system_size: float
     seconds: float
     details: dict = field(default_factory=dict)
+    center_index: tuple[int, ...] = ()
+    center_seconds: tuple[float, ...] = ()
 
+    def __post_init__(self) -> None:
+        centers = np.asarray(self.centers, dtype=float)
+        if centers.ndim == 1:  # one centre, the form of a one-centre sweep
+            centers = centers[None, :]
+        if centers.ndim != 2 or len(centers) == 0:
+            raise ParameterError(f"centers must have shape (k, d), got {centers.shape}")
+        set_ = object.__setattr__
+        set_(self, "centers", tuple(tuple(float(x) for x in c) for c in centers))
+        index = tuple(int(k) for k in self.center_index) or (0,) * len(self.records)
+        if len(index) != len(self.records) or not all(0 <= k < len(centers) for k in index):
+            raise ParameterError("center_index must give one centre per record")
+        set_(self, "center_index", index)
+        secs = tuple(float(s) for s in self.center_seconds)
+        set_(self, "center_seconds", secs or (self.seconds / len(centers),) * len(centers))
+
+    @classmethod
+    def combine(cls, sweeps: Sequence[NullitySweep]) -> NullitySweep:
+        """One sweep of the centres of ``sweeps`` (each one or several centres), in order.
+
+        Raises
+        ------
+        ParameterError
+            No sweeps, or sweeps of different methods or systems.
+        """
+        if not sweeps:
+            raise ParameterError("combine needs at least one sweep")
+        first = sweeps[0]
+        if any(s.method != first.method or s.system_size != first.system_size
+               for s in sweeps):
+            raise ParameterError("combine sweeps of one method on one system only")
+        parts = [p for s in sweeps for p in s]
+        return cls(tuple(p.center for p in parts), first.method,
+                   [r for p in parts for r in p.records], first.system_size,
+                   float(sum(s.seconds for s in sweeps)), dict(first.details),
+                   tuple(k for k, p in enumerate(parts) for _ in p.records),
+                   tuple(p.seconds for p in parts))
+
+    # -- centres --------------------------------------------------------------------------
+    @property
+    def center(self) -> tuple[float, ...] | tuple[tuple[float, ...], ...]:
+        """The centre; with several, the tuple of centres (as the CLI JSON's ``center``)."""
+        return self.centers[0] if len(self.centers) == 1 else self.centers
+
+    def __len__(self) -> int:
+        """The number of centres."""
+        return len(self.centers)
+
+    def __getitem__(self, k: int) -> NullitySweep:
+        """The one-centre sweep of centre ``k``."""
+        if len(self.centers) == 1 and k in (0, -1):
+            return self
+        center = self.centers[k]  # IndexError past the end, as a sequence
+        k = k % len(self.centers)
+        return NullitySweep(center, self.method,
+                            [r for r, i in zip(self.records, self.center_index, strict=True)
+                             if i == k],
+                            self.system_size, self.center_seconds[k], dict(self.details))
+
+    def __iter__(self) -> Iterator[NullitySweep]:
+        return (self[k] for k in range(len(self.centers)))
+
+    # -- records --------------------------------------------------------------------------
     def __repr__(self) -> str:
-        sat = " (saturated)" if self.saturated else ""
-        return (f"NullitySweep(method={self.method!r}, center={list(self.center)},"
-                f" sizes={len(self.records)}, R0={self.R0:.6g}{sat},"
-                f" R0_nominal={self.R0_nominal:.6g}, seconds={self.seconds:.3g})")
+        method = f"method={self.method!r}, {self.seconds:.3g} s)"
+        if len(self.centers) == 1:
+            sat = " (saturated)" if self.saturated else ""
+            center = ", ".join(f"{x:.4g}" for x in self.center)
+            return (f"NullitySweep(sizes={len(self.records)}, center=({center}),"
+                    f" R0={self.R0:.6g}{sat}, R0_nominal={self.R0_nominal:.6g}, {method}")
+        return (f"NullitySweep(centers={len(self.centers)}, records={len(self.records)},"
+                f" R0={self.R0:.6g} +- {self.R0_se:.2g}, R0_nominal={self.R0_nominal:.6g}"
+                f" +- {self.R0_nominal_se:.2g}, saturated={self.n_saturated}/{len(self)},"
+                f" {method}")
 
     @property
     def sizes(self) -> NDArray[np.float64]:
-        """Sizes in the order given."""
-        return np.array([r.size for r in self.records])
+        """Sizes in the order given; with several centres, those of the first centre when
+        every centre has the same (a grid), else every size of any centre, sorted (an
+        events sweep)."""
+        sizes = self.column("size").astype(float)
+        if len(self.centers) == 1:
+            return sizes
+        index = np.asarray(self.center_index)
+        first = sizes[index == 0]
+        if all(np.array_equal(sizes[index == k], first) for k in range(1, len(self))):
+            return first
+        return np.unique(sizes)
 
     @property
     def nullities(self) -> NDArray[np.int64]:
-        """True nullities per size."""
-        return np.array([r.nullity for r in self.records], dtype=np.int64)
+        """True nullities per record."""
+        return self.column("nullity").astype(np.int64)
 
     @property
     def nominal_nullities(self) -> NDArray[np.int64]:
-        """Nominal nullities ``n - 2m`` per size."""
-        return np.array([r.nominal_nullity for r in self.records], dtype=np.int64)
+        """Nominal nullities ``n - 2m`` per record."""
+        return self.column("nominal_nullity").astype(np.int64)
 
+    def column(self, name: str) -> NDArray:
+        """One column of :meth:`to_frame` as an array, one value per record: a record field
+        (e.g. ``"nullity"``), ``"center"`` (one row per record), ``"center_x"``,
+        ``"center_y"`` (``"center_z"``), ``"center_index"`` or ``"method"``.
+
+        Raises
+        ------
+        ParameterError
+            An unknown column.
+        """
+        if name in _RECORD_FIELDS:
+            return np.array([getattr(r, name) for r in self.records])
+        centers = np.asarray(self.centers)[list(self.center_index)].reshape(
+            len(self.records), len(self.centers[0]))
+        if name == "center":
+            return centers
+        if name == "center_index":
+            return np.array(self.center_index, dtype=np.int64)
+        axes = [f"center_{a}" for a in "xyz"[:centers.shape[1]]]
+        if name in axes:
+            return centers[:, axes.index(name)]
+        if name == "method":
+            return np.array([self.method] * len(self.records))
+        raise ParameterError(f"no column {name!r}; the columns are"
+                             f" {', '.join([*_RECORD_FIELDS, 'center', *axes, 'method'])}")
+
+    # -- R0 -------------------------------------------------------------------------------
     def _first_positive(self, values: NDArray) -> float | None:
         # a size past the box is the whole system: its threshold is the box side itself
-        sizes = np.minimum(self.sizes, self.system_size)
+        sizes = np.minimum(self.column("size").astype(float), self.system_size)
         hits = sizes[values > 0]
         return float(hits.min()) if len(hits) else None
 
+    def _per_center(self, name: str) -> NDArray:
+        if len(self.centers) == 1:
+            return np.array([getattr(self, name)])
+        return np.array([getattr(s, name) for s in self])
+
     @property
     def saturated(self) -> bool:
-        """True when ``dn`` never turns positive: ``R0`` is then the system size."""
+        """True when ``dn`` never turns positive (at any centre): ``R0`` is then the system
+        size."""
+        if len(self.centers) > 1:
+            return bool(self.saturated_per_center.all())
         return self._first_positive(self.nullities) is None
 
     @property
     def saturated_nominal(self) -> bool:
-        """True when ``n - 2m`` never turns positive."""
+        """True when ``n - 2m`` never turns positive (at any centre)."""
+        if len(self.centers) > 1:
+            return bool(self._per_center("saturated_nominal").all())
         return self._first_positive(self.nominal_nullities) is None
+
+    @property
+    def saturated_per_center(self) -> NDArray[np.bool_]:
+        """Per centre: its sweep never has ``dn > 0``."""
+        return self._per_center("saturated").astype(bool)
+
+    @property
+    def n_saturated(self) -> int:
+        """Centres whose sweep never has ``dn > 0``."""
+        return int(self.saturated_per_center.sum())
+
+    @property
+    def R0_per_center(self) -> NDArray[np.float64]:
+        """``R0`` of each centre's sweep."""
+        return self._per_center("R0").astype(float)
+
+    @property
+    def R0_nominal_per_center(self) -> NDArray[np.float64]:
+        """``R0_nominal`` of each centre's sweep."""
+        return self._per_center("R0_nominal").astype(float)
 
     @property
     def R0(self) -> float:
         """Smallest size with ``dn > 0`` (the system size if saturated, or if only sizes at or
-        past the box have it: those are the whole system)."""
+        past the box have it: those are the whole system); with several centres, the mean
+        over them (a saturated centre counts as the system size)."""
+        if len(self.centers) > 1:
+            return float(np.mean(self.R0_per_center))
         hit = self._first_positive(self.nullities)
         return self.system_size if hit is None else hit
 
     @property
     def R0_nominal(self) -> float:
-        """Smallest size with ``n - 2m > 0`` (the system size if it never does)."""
+        """Smallest size with ``n - 2m > 0`` (the system size if it never does); with
+        several centres, the mean over them."""
+        if len(self.centers) > 1:
+            return float(np.mean(self.R0_nominal_per_center))
         hit = self._first_positive(self.nominal_nullities)
         return self.system_size if hit is None else hit
 
-    def to_frame(self):
-        """The records as a ``pandas.DataFrame`` (one row per size, the record fields as
-        columns, plus ``center_x``, ``center_y`` (``center_z``) and ``method``)."""
-        import pandas as pd
-
-        frame = pd.DataFrame([asdict(r) for r in self.records],
-                             columns=[*RECORD_KEYS, "whole"])
-        for axis, x in zip("xyz", self.center, strict=False):
-            frame[f"center_{axis}"] = x
-        frame["method"] = self.method
-        return frame
-
-
-@dataclass(frozen=True)
-class NullitySweeps:
-    """Sweeps of the same sizes at several centres (``sweep_nullity(..., centers=...)``),
-    with the centre averages of ``R0`` and ``R0_nominal`` and their standard errors."""
-
-    sweeps: list[NullitySweep]
-
-    def __len__(self) -> int:
-        return len(self.sweeps)
-
-    def __iter__(self) -> Iterator[NullitySweep]:
-        return iter(self.sweeps)
-
-    def __getitem__(self, k: int) -> NullitySweep:
-        return self.sweeps[k]
-
-    def __repr__(self) -> str:
-        return (f"NullitySweeps({len(self)} centres, R0={self.R0:.6g} +- {self.R0_se:.2g},"
-                f" R0_nominal={self.R0_nominal:.6g} +- {self.R0_nominal_se:.2g},"
-                f" saturated {self.n_saturated}/{len(self)})")
-
-    @staticmethod
-    def _se(x: NDArray) -> float:
-        return float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan")
-
-    @property
-    def R0(self) -> float:
-        """Mean ``R0`` over the centres (saturated sweeps count as the system size)."""
-        return float(np.mean([s.R0 for s in self.sweeps]))
-
     @property
     def R0_se(self) -> float:
-        """Standard error of the mean ``R0`` (NaN for one centre)."""
-        return self._se(np.array([s.R0 for s in self.sweeps]))
-
-    @property
-    def R0_nominal(self) -> float:
-        """Mean ``R0_nominal`` over the centres."""
-        return float(np.mean([s.R0_nominal for s in self.sweeps]))
+        """Standard error of the mean ``R0`` over the centres (NaN for one centre)."""
+        return _mean_se(self.R0_per_center)
 
     @property
     def R0_nominal_se(self) -> float:
-        """Standard error of the mean ``R0_nominal``."""
-        return self._se(np.array([s.R0_nominal for s in self.sweeps]))
+        """Standard error of the mean ``R0_nominal`` (NaN for one centre)."""
+        return _mean_se(self.R0_nominal_per_center)
 
-    @property
-    def n_saturated(self) -> int:
-        """Centres whose sweep never has ``dn > 0``."""
-        return sum(s.saturated for s in self.sweeps)
-
+    # -- export ---------------------------------------------------------------------------
     def to_frame(self):
-        """Every record of every centre as one ``pandas.DataFrame``."""
+        """The records as a ``pandas.DataFrame`` (one row per record, the record fields as
+        columns, plus ``center_x``, ``center_y`` (``center_z``) and ``method``)."""
         import pandas as pd
 
-        return pd.concat([s.to_frame() for s in self.sweeps], ignore_index=True)
+        frame = pd.DataFrame([asdict(r) for r in self.records], columns=list(_RECORD_FIELDS))
+        for axis in "xyz"[:len(self.centers[0])]:
+            frame[f"center_{axis}"] = self.column(f"center_{axis}")
+        frame["method"] = self.method
+        return frame
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the keys of one sweep of the ``nullity`` CLI (``center``, ``R0``,
+        ``R0_nominal``, ``saturated``, ``saturated_nominal``, ``records`` with exactly
+        :data:`RECORD_KEYS`, ``system_size``, ``whole``) plus ``method`` and ``seconds``;
+        with several centres also ``R0_se``, ``R0_nominal_se``, ``n_saturated``, every
+        record's ``center_index`` and ``per_center`` (each centre's own dict)."""
+        out = {"method": self.method,
+               "center": ([list(c) for c in self.centers] if len(self.centers) > 1
+                          else list(self.centers[0])),
+               "R0": self.R0, "R0_nominal": self.R0_nominal, "saturated": self.saturated,
+               "saturated_nominal": self.saturated_nominal,
+               "records": [r.to_dict() for r in self.records],
+               "system_size": float(self.system_size),
+               "whole": [bool(r.whole) for r in self.records], "seconds": self.seconds}
+        if len(self.centers) > 1:
+            out |= {"R0_se": self.R0_se, "R0_nominal_se": self.R0_nominal_se,
+                    "n_saturated": self.n_saturated, "center_index": list(self.center_index),
+                    "per_center": [s.to_dict() for s in self]}
+        return out
+
+
+NullitySweeps = NullitySweep
+"""The former name of a sweep over several centres (documented in docs/nullity.md): it is
+a :class:`NullitySweep` now, so the name is kept only so that imports of it keep working."""
+
+
+def _mean_se(x: NDArray) -> float:
+    """Standard error of the mean of ``x`` (NaN for one value)."""
+    return float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else float("nan")
 
 
 def _rank_numeric(system: ForceBalanceSystem, tol: float | None = None
@@ -334,6 +498,76 @@ def validate_sizes(network: ContactNetwork, sizes: NDArray) -> None:
             )
 
 
+def resolve_centers(network: ContactNetwork, center: ArrayLike | None = None,
+                    centers: int | ArrayLike | None = None, centers_random: int | None = None,
+                    seed: int | np.random.Generator = 0) -> NDArray[np.float64]:
+    """The centres of a sweep, shape ``(k, d)``, from the centre arguments that
+    :func:`sweep_nullity` and :func:`rigidpts.sampling.correlate` share.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    center : array_like (d,), optional
+        One centre.
+    centers : array_like (k, d) or (d,), optional
+        Given centres (one per row; a single centre is one row). A count ``k`` is the
+        older form of ``centers_random=k``.
+    centers_random : int, optional
+        ``k >= 1`` centres drawn uniformly in the box, ``uniform(0, 1, (k, d)) * L`` from
+        ``seed``.
+    seed : int or numpy.random.Generator
+        Seed of the random centres, or the generator to draw them from (a correlation
+        sweep draws every packing's centres from one generator, in turn).
+
+    With none of ``center``, ``centers`` and ``centers_random``: the box centre.
+
+    Raises
+    ------
+    ParameterError
+        More than one of them, a count that is not an integer ``>= 1``, or centres that
+        are not of shape ``(k, d)``. (A non-finite centre is a ``RegionError`` where the
+        region is built.)
+
+    Examples
+    --------
+    >>> net = overlapping_network(60, 6, seed=5)
+    >>> resolve_centers(net).tolist(), resolve_centers(net, centers=[1, 2]).tolist()
+    ([[3.0, 3.0]], [[1.0, 2.0]])
+    >>> bool(np.all(resolve_centers(net, centers_random=2, seed=4)
+    ...             == np.random.default_rng(4).uniform(0, 1, (2, 2)) * 6))
+    True
+    """
+    given = [name for name, v in (("center", center), ("centers", centers),
+                                  ("centers_random", centers_random)) if v is not None]
+    if len(given) > 1:
+        raise ParameterError(f"give one of center, centers and centers_random, not"
+                             f" {' and '.join(given)}")
+    if centers is not None and np.ndim(centers) == 0:
+        k = centers
+        if isinstance(k, bool) or not isinstance(k, numbers.Real) or k < 1 or k != int(k):
+            raise ParameterError(f"centers must be a count >= 1 or an array, got {show(k)}")
+        centers, centers_random = None, int(k)
+    box = network.packing.box
+    if centers_random is not None:
+        if (isinstance(centers_random, bool) or not isinstance(centers_random, numbers.Integral)
+                or centers_random < 1):
+            raise ParameterError(f"centers_random must be an integer >= 1, got"
+                                 f" {show(centers_random)}")
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        return rng.uniform(0.0, 1.0, (int(centers_random), network.dim)) * box
+    if center is not None:
+        centers = np.asarray(center, dtype=float)
+        if centers.ndim != 1:
+            raise ParameterError(f"center must be one point of {network.dim} coordinates,"
+                                 f" got shape {centers.shape}: several are centers=")
+    if centers is None:
+        return (box / 2)[None, :]
+    out = np.atleast_2d(np.asarray(centers, dtype=float))
+    if out.ndim != 2 or out.shape[1] != network.dim or len(out) == 0:
+        raise ParameterError(f"centers must have shape (k, {network.dim}), got {out.shape}")
+    return out
+
+
 def sweep_nullity(
     network: ContactNetwork,
     sizes: str | ArrayLike = "all",
@@ -341,9 +575,10 @@ def sweep_nullity(
     method: str = "auto",
     *,
     centers: int | ArrayLike | None = None,
+    centers_random: int | None = None,
     seed: int = 0,
     tol: float | None = None,
-) -> NullitySweep | NullitySweeps:
+) -> NullitySweep:
     """Nullity for every size at one centre (or at several).
 
     Parameters
@@ -357,9 +592,12 @@ def sweep_nullity(
         Centre of the squares (default: the box centre).
     method : str
         One of :data:`METHODS`.
-    centers : int or array_like, optional
-        Instead of ``center``: ``k`` uniformly random centres (seeded by ``seed``), or an
-        array of centres (one per row). Then a :class:`NullitySweeps` is returned.
+    centers : array_like, optional
+        Instead of ``center``: given centres, one per row (as in
+        :func:`~rigidpts.sampling.correlate`); a count ``k`` is ``centers_random=k``.
+    centers_random : int, optional
+        Instead: ``k`` uniformly random centres, seeded by ``seed``; the same centres as
+        ``correlate(..., centers_random=k, seed=seed)`` picks (:func:`resolve_centers`).
     seed : int
         Seed of the random centres.
     tol : float, optional
@@ -367,6 +605,12 @@ def sweep_nullity(
         below ``tol * sigma_1`` counts as zero (default ``max(m, n) eps``, LAPACK's). A
         looser tolerance finds more (near-)dependencies, so a larger ``dn`` and a smaller
         ``R0``.
+
+    Returns
+    -------
+    NullitySweep
+        One type at one centre or several (then ``R0`` is the mean over the centres, with
+        ``R0_se``; iterating gives each centre's sweep).
 
     ``auto`` does one exact frontal pass for all sizes below ``max(L)`` plus one with stress
     rows for the whole system; per-record ``seconds`` is then that pass's time shared out
@@ -382,7 +626,8 @@ def sweep_nullity(
     RegionError
         A bad size or centre, or no size that holds a grain centre.
     ParameterError
-        An unknown ``method``, a ``tol`` outside (0, 1), ``center`` with ``centers``.
+        An unknown ``method``, a ``tol`` outside (0, 1), more than one of ``center``,
+        ``centers`` and ``centers_random``, or a bad count of centres.
 
     Examples
     --------
@@ -391,17 +636,22 @@ def sweep_nullity(
     >>> sw.R0 <= sw.R0_nominal
     True
     >>> ev = sweep_nullity(net, "events", (3.0, 3.0))   # exact: dn > 0 for R > ev.R0
-    >>> ev.R0 <= sw.R0 and len(sweep_nullity(net, centers=3)) == 3
+    >>> ev.R0 <= sw.R0 and len(sweep_nullity(net, centers_random=3)) == 3
     True
     """
     _check_method(method)
     _check_tol(method, tol)
     require_network(network)
-    if centers is not None:
-        if center is not None:
-            raise ParameterError("give center or centers, not both")
-        return NullitySweeps([sweep_nullity(network, sizes, c, method, tol=tol)
-                              for c in _centers(network, centers, seed)])
+    if centers is not None or centers_random is not None:
+        return NullitySweep.combine([
+            _sweep_at(network, sizes, c, method, tol)
+            for c in resolve_centers(network, center, centers, centers_random, seed)])
+    return _sweep_at(network, sizes, center, method, tol)
+
+
+def _sweep_at(network: ContactNetwork, sizes: str | ArrayLike, center: ArrayLike | None,
+              method: str, tol: float | None) -> NullitySweep:
+    """The sweep at one centre (arguments checked by :func:`sweep_nullity`)."""
     t0 = time.perf_counter()
     center = network.packing.box / 2 if center is None else np.asarray(center, dtype=float)
     Boundary(1.0, tuple(np.ravel(center)))  # validates the centre
@@ -426,19 +676,6 @@ def sweep_nullity(
             records.append(_replace_size(rec, float(R)))
     return NullitySweep(tuple(float(x) for x in center), method, records,
                         float(network.packing.box.max()), time.perf_counter() - t0)
-
-
-def _centers(network: ContactNetwork, centers: int | ArrayLike, seed: int) -> NDArray:
-    box = network.packing.box
-    if np.ndim(centers) == 0:
-        k = int(centers)
-        if k < 1 or k != centers:
-            raise ParameterError(f"centers must be a count >= 1 or an array, got {centers!r}")
-        return np.random.default_rng(seed).uniform(0, 1, (k, network.dim)) * box
-    out = np.atleast_2d(np.asarray(centers, dtype=float))
-    if out.shape[1] != network.dim or len(out) == 0:
-        raise ParameterError(f"centers must have shape (k, {network.dim}), got {out.shape}")
-    return out
 
 
 def _replace_size(rec: NullityRecord, size: float) -> NullityRecord:

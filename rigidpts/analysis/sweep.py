@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.analysis.accounting import STEPS, RegionAnalysis
-from rigidpts.errors import RegionError
+from rigidpts.errors import ParameterError, RegionError
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 
@@ -41,9 +41,44 @@ class TermsSweep:
     seconds: float
     timings: dict[str, float] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        center = ", ".join(f"{x:.4g}" for x in self.center)
+        dn, corr = self.column("nullity"), self.correction
+        span = (lambda x: f"{x.min()}..{x.max()}") if len(self.records) else (lambda x: "-")
+        return (f"TermsSweep(sizes={len(self.records)}, center=({center}), dn={span(dn)},"
+                f" dn-dn_nom={span(corr)}, {self.seconds:.3g} s)")
+
     def column(self, key: str) -> NDArray:
-        """One column as an array, e.g. ``sweep.column("local")``."""
+        """One column as an array, e.g. ``sweep.column("local")`` (keys :data:`TERM_COLUMNS`).
+
+        Raises
+        ------
+        ParameterError
+            An unknown column.
+        """
+        if key not in TERM_COLUMNS:
+            raise ParameterError(f"no column {key!r}; the columns are {', '.join(TERM_COLUMNS)}")
         return np.array([r[key] for r in self.records])
+
+    def to_frame(self):
+        """The records as a ``pandas.DataFrame``: one row per size, the columns
+        :data:`TERM_COLUMNS` and the centre ``center_x``, ``center_y``."""
+        import pandas as pd
+
+        frame = pd.DataFrame({k: self.column(k) for k in TERM_COLUMNS}, columns=TERM_COLUMNS)
+        for axis, x in zip("xyz", self.center, strict=False):
+            frame[f"center_{axis}"] = float(x)
+        return frame
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``center``, ``seconds``, ``timings`` and ``records`` (one dict per
+        size with exactly :data:`TERM_COLUMNS`, plain numbers)."""
+        def plain(v: Any) -> Any:
+            return v.item() if isinstance(v, np.generic) else v
+
+        return {"center": [float(x) for x in self.center], "seconds": float(self.seconds),
+                "timings": {k: float(v) for k, v in self.timings.items()},
+                "records": [{k: plain(r[k]) for k in TERM_COLUMNS} for r in self.records]}
 
     @property
     def sizes(self) -> NDArray[np.float64]:

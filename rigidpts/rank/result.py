@@ -59,6 +59,15 @@ class RankResult:
     ambiguous: bool = False
     details: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        extra = "".join(f", {k}={v:.3g}" for k, v in (("gap", self.gap),
+                                                      ("relative_sigma", self.relative_sigma))
+                        if v is not None)
+        amb = ", ambiguous" if self.ambiguous else ""
+        return (f"RankResult(rank={self.rank}, n_columns={self.n_columns},"
+                f" nullity={self.nullity}, method={self.method!r}{extra}{amb},"
+                f" {self.seconds:.3g} s)")
+
     def __post_init__(self) -> None:
         for name in ("rank", "n_columns", "nullity"):
             object.__setattr__(self, name, int(getattr(self, name)))

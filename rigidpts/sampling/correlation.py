@@ -61,19 +61,18 @@ carries two errors:
 
 from __future__ import annotations
 
-import numbers
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.errors import ParameterError, UnboundedEnsembleError, show
+from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.network import ContactNetwork
-from rigidpts.nullity import sweep_nullity
+from rigidpts.nullity import resolve_centers, sweep_nullity
 from rigidpts.sampling.bias import Bias, parse_bias
 from rigidpts.sampling.budget import Budget, ReliabilityWarning, check_budget, estimate_setup
 from rigidpts.sampling.random_walk import DEFAULT_STEP
@@ -141,6 +140,10 @@ class RegionSample:
         return d
 
 
+_SAMPLE_FIELDS = tuple(f.name for f in fields(RegionSample))
+"""The fields of a :class:`RegionSample`: the columns of :meth:`CorrelationSweep.column`."""
+
+
 @dataclass
 class CorrelationSweep:
     """Per-region records, per-packing ``q0`` and the averages per size."""
@@ -152,6 +155,44 @@ class CorrelationSweep:
     seconds: float
     summary: list[dict] = field(default_factory=list)
     bias: str = "flat"
+
+    def __repr__(self) -> str:
+        packings = len({q["packing"] for q in self.q0} | {r.packing for r in self.records})
+        centres = len({(r.packing, r.center) for r in self.records})
+        return (f"CorrelationSweep(sizes={len(self.sizes)}, packings={packings},"
+                f" centers={centres}, records={len(self.records)}, method={self.method!r},"
+                f" bias={self.bias!r}, {self.seconds:.3g} s)")
+
+    def column(self, name: str) -> NDArray:
+        """One field of every record as an array (one value per record), e.g.
+        ``sweep.column("C")``; ``"center"`` has one row per record, ``"center_x"`` and
+        ``"center_y"`` its coordinates (the columns of :meth:`to_frame`).
+
+        Raises
+        ------
+        ParameterError
+            An unknown column.
+        """
+        if name in ("center_x", "center_y"):
+            return np.array([r.center["xy".index(name[-1])] for r in self.records], float)
+        if name not in _SAMPLE_FIELDS:
+            raise ParameterError(f"no column {name!r}; the columns are"
+                                 f" {', '.join(_SAMPLE_FIELDS)}, center_x, center_y")
+        if name == "center":
+            return np.array([r.center for r in self.records], float).reshape(-1, 2)
+        return np.array([getattr(r, name) for r in self.records])
+
+    def to_frame(self):
+        """The records as a ``pandas.DataFrame``: one row per (packing, centre, size), the
+        :class:`RegionSample` fields as columns, the centre as ``center_x``, ``center_y``."""
+        import pandas as pd
+
+        names = [n for n in _SAMPLE_FIELDS if n != "center"]
+        frame = pd.DataFrame({n: self.column(n) for n in names}, columns=names)
+        at = names.index("packing") + 1
+        frame.insert(at, "center_x", self.column("center_x"))
+        frame.insert(at + 1, "center_y", self.column("center_y"))
+        return frame
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: ``summary`` (one row per size), ``q0``, ``records``."""
@@ -298,18 +339,9 @@ class _Region:
     whole: bool = False
 
 
-def _centers(net: ContactNetwork, centers: ArrayLike | None, centers_random: int | None,
-             rng: np.random.Generator) -> NDArray[np.float64]:
-    box = net.packing.box
-    if centers_random:
-        return rng.uniform(0.0, 1.0, (int(centers_random), 2)) * box
-    if centers is not None:
-        return np.atleast_2d(np.asarray(centers, dtype=float))
-    return (box / 2)[None, :]
-
-
-def _plan(nets: list[ContactNetwork], sizes: NDArray, centers: ArrayLike | None,
-          centers_random: int | None, seed: int, q0: bool) -> list[_Region]:
+def _plan(nets: list[ContactNetwork], sizes: NDArray, center: ArrayLike | None,
+          centers: ArrayLike | None, centers_random: int | None, seed: int,
+          q0: bool) -> list[_Region]:
     """Every region to sample (per packing its whole system for q0 first), with its exact
     counts. Builds no polytope: bad sizes or centres raise here, before any sampling."""
     rng = np.random.default_rng(seed)
@@ -319,7 +351,7 @@ def _plan(nets: list[ContactNetwork], sizes: NDArray, centers: ArrayLike | None,
         if net.n_contacts == 0:
             continue
         box = net.packing.box
-        cs = _centers(net, centers, centers_random, rng)
+        cs = resolve_centers(net, center, centers, centers_random, rng)
         if q0:
             task += 1
             whole = sweep_nullity(net, [float(box.max())], box / 2).records[0]
@@ -485,6 +517,7 @@ def correlate(
     sizes: ArrayLike,
     centers: ArrayLike | None = None,
     *,
+    center: ArrayLike | None = None,
     centers_random: int | None = None,
     method: str = "auto",
     chains: int = 4,
@@ -509,10 +542,15 @@ def correlate(
     sizes : array_like
         Sizes ``R``; a size ``>= max(L)`` is the whole system.
     centers : array_like (K, 2), optional
-        Centres used on every packing (default: the box centre).
+        Centres used on every packing (default: the box centre); a count ``k`` is
+        ``centers_random=k``.
+    center : array_like (2,), optional
+        Instead: one centre (the name :func:`~rigidpts.nullity.sweep_nullity` has).
     centers_random : int, optional
         Instead: this many (``>= 1``) uniformly random centres per packing (seeded by
-        ``seed``).
+        ``seed``): the first packing's are the centres
+        ``sweep_nullity(..., centers_random=k, seed=seed)`` uses
+        (:func:`~rigidpts.nullity.resolve_centers`, one generator for all packings).
     method, chains : sampler settings.
     seconds, target_se, steps : budget of *each* region's run, validated by
         :func:`~rigidpts.sampling.budget.check_budget` (see :meth:`Sampler.run`;
@@ -562,7 +600,8 @@ def correlate(
     Raises
     ------
     ParameterError
-        A bad budget, method, chain or centre count, or (unless ``force``) a region whose
+        A bad budget, method, chain or centre count, more than one of ``center``,
+        ``centers`` and ``centers_random``, or (unless ``force``) a region whose
         set-up is estimated above the time budget: all before any sampling.
     RegionError
         A size or centre that cannot be built (before any sampling).
@@ -584,13 +623,11 @@ def correlate(
     if method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
         raise ParameterError(f"the billiard walk takes a linear bias (tilt, shear) only, not"
                              f" {bias}")
-    if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
-            centers_random, numbers.Integral) or centers_random < 1):
-        raise ParameterError("centers_random must be an integer >= 1, got"
-                             f" {show(centers_random)}")
     nets = [networks] if isinstance(networks, ContactNetwork) else list(networks)
+    for net in nets[:1]:  # the centre arguments, checked before any packing is planned
+        resolve_centers(net, center, centers, centers_random, np.random.default_rng(seed))
     sizes = np.asarray(sizes, dtype=float).ravel()
-    regions = _plan(nets, sizes, centers, centers_random, seed, q0)
+    regions = _plan(nets, sizes, center, centers, centers_random, seed, q0)
     _check_costs(regions, budget.time_limit, method, force)
     t_start = time.perf_counter()
     options = {"method": method, "chains": chains, "force": force, "parallel": parallel,

@@ -44,6 +44,12 @@ class ChainRecords:
         self.sq: NDArray[np.float64] | None = None
         self.forces: NDArray[np.float64] | None = None  # (K, records, moving contacts)
 
+    def __repr__(self) -> str:
+        chains = 0 if self.mean is None else len(self.mean)
+        snaps = "" if self.forces is None else f", snapshots={self.forces.shape[1]}"
+        return (f"ChainRecords(chains={chains}, records={self.count},"
+                f" block_len={self.block_len}, max_records={self.max_records}{snaps})")
+
     @property
     def count(self) -> int:
         """Records per chain."""

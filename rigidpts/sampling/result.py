@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rigidpts.errors import ParameterError
 from rigidpts.sampling.diagnostics import Estimate
 
 __all__ = ["SampleResult"]
+
+_ESTIMATE_FIELDS = tuple(f.name for f in fields(Estimate))
 
 
 @dataclass
@@ -45,6 +48,41 @@ class SampleResult:
     """The run was stopped early by :attr:`Sampler.stop` (e.g. a signal)."""
     extended: bool = False
     """The run went on past its budget to reach a reliable error (a sweep's ``q0``)."""
+
+    def __repr__(self) -> str:
+        how = "exact" if self.exact else f"{self.samples} samples"
+        flags = "".join(f", {w}" for w, on in (("unreliable", not self.reliable),
+                                                ("partial", self.partial),
+                                                ("extended", self.extended)) if on)
+        return (f"SampleResult(method={self.method!r}, dn={self.nullity}, n={self.n_contacts},"
+                f" C={self.C.mean:.6g} +- {self.C.se:.2g}, {how}, chains={self.chains}"
+                f"{flags}, {self.seconds:.3g} s)")
+
+    def column(self, name: str) -> NDArray:
+        """One column of :meth:`to_frame` as an array, one value per observable (in the order
+        of ``estimates``): ``"observable"`` or a field of
+        :class:`~rigidpts.sampling.diagnostics.Estimate` (``mean``, ``se``, ``ess``, ...).
+
+        Raises
+        ------
+        ParameterError
+            An unknown column.
+        """
+        if name == "observable":
+            return np.array(list(self.estimates))
+        if name not in _ESTIMATE_FIELDS:
+            raise ParameterError(f"no column {name!r}; the columns are observable,"
+                                 f" {', '.join(_ESTIMATE_FIELDS)}")
+        return np.array([getattr(e, name) for e in self.estimates.values()])
+
+    def to_frame(self):
+        """The estimates as a ``pandas.DataFrame``: one row per observable (``C``, ``eta``,
+        ``eta2``, ``mean_force``), the columns ``observable`` and the
+        :class:`~rigidpts.sampling.diagnostics.Estimate` fields."""
+        import pandas as pd
+
+        names = ("observable", *_ESTIMATE_FIELDS)
+        return pd.DataFrame({n: self.column(n) for n in names}, columns=list(names))
 
     @property
     def C(self) -> Estimate:

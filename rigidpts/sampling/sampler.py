@@ -548,6 +548,17 @@ class Sampler:
             forces_mean=f.copy() if self.keep_forces else None,
             forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
 
+    def __repr__(self) -> str:
+        # never prepares the polytope: before the first run only n and the bound n - m exist
+        if self._poly is not None:
+            size = f"n={self._poly.n}, dn={self._poly.dn}"
+        else:
+            size = (f"n={self._problem.A.shape[1]}, dn>={self._problem.nullity_bound},"
+                    " not prepared")
+        bias = "" if self.bias.is_flat else f", bias={str(self.bias)!r}"
+        return (f"Sampler(method={self.method!r}, {size}, chains={self.K}, steps={self.steps}"
+                f"{bias}, {self.seconds:.3g} s)")
+
 
 # -- one-time loading of the compiled (numba) kernels, outside any timed run --------------
 _LOADED: set[tuple[str, str]] = set()
