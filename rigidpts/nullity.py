@@ -24,6 +24,12 @@ whole periodic system (its record says ``whole``).
 nominal count ``n - 2m``; a sweep in which ``dn`` never turns positive reports the system
 size ``max(L)`` and ``saturated = True``. On an events sweep ``R0`` is exact: ``dn(R) > 0``
 exactly for ``R > R0``.
+
+Centres. One centre (``center``, default the box centre) or several (``centers``, or
+``centers_random=k`` seeded by ``seed``: :func:`resolve_centers`, shared with
+:func:`rigidpts.sampling.correlate`, so that both draw the same centres); either way the
+result is one :class:`NullitySweep`, whose records carry their centre (``center_index``) and
+whose ``R0`` is the mean over its centres.
 """
 
 from __future__ import annotations

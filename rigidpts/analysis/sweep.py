@@ -43,10 +43,12 @@ class TermsSweep:
 
     def __repr__(self) -> str:
         center = ", ".join(f"{x:.4g}" for x in self.center)
-        dn, corr = self.column("nullity"), self.correction
-        span = (lambda x: f"{x.min()}..{x.max()}") if len(self.records) else (lambda x: "-")
-        return (f"TermsSweep(sizes={len(self.records)}, center=({center}), dn={span(dn)},"
-                f" dn-dn_nom={span(corr)}, {self.seconds:.3g} s)")
+        def span(x: NDArray) -> str:
+            return f"{x.min()}..{x.max()}" if len(x) else "-"
+
+        return (f"TermsSweep(sizes={len(self.records)}, center=({center}),"
+                f" dn={span(self.column('nullity'))}, dn-dn_nom={span(self.correction)},"
+                f" {self.seconds:.3g} s)")
 
     def column(self, key: str) -> NDArray:
         """One column as an array, e.g. ``sweep.column("local")`` (keys :data:`TERM_COLUMNS`).
