@@ -44,7 +44,8 @@ STATUS_HELP = ("reliable = the error bar of C can be trusted (every chain at lea
 
 METHOD_HELP = ("the sampler: auto (default: chr below dn = 6, billiard from there; the JSON"
                " says which ran), chr (coordinate hit-and-run after rounding), billiard"
-               " (billiard walk: reflections off the facets, fastest in high dn),"
+               " (billiard walk: reflections off the facets, fastest in high dn; under a"
+               " linear --bias it runs reflective HMC, reported as method hmc),"
                " hit-and-run, random-walk (the paper's walk)")
 
 
@@ -135,9 +136,12 @@ def check_sampler_args(args: argparse.Namespace,
         bias = parse_bias(args.bias)
     except ParameterError as exc:
         raise ParameterError(f"--bias: {exc}") from None
-    if args.method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
-        raise ParameterError(f"--bias {bias}: the billiard walk takes a linear bias (tilt,"
-                             " shear) only; use --method chr, hit-and-run or random-walk")
+    from rigidpts.sampling.engines import check_method
+
+    try:
+        check_method(args.method, bias.order)
+    except ParameterError as exc:
+        raise ParameterError(f"--bias {bias}: {exc} (--method)") from None
     seconds = args.seconds
     if seconds is None and args.target_se is None and args.steps is None:
         seconds = default_seconds

@@ -2,10 +2,12 @@
 
 The ensemble of a region is the polytope ``{f >= 0 : A(R) f = b(R)}`` with the flat
 measure, or a biased one (``bias="tilt:1"``, ``"gauss:B"``, ``"shear:B"``:
-:mod:`rigidpts.sampling.bias`, docs/biased.md). :class:`Sampler` runs one of four walks
-on it (``"billiard"``, flat only; ``"chr"``: coordinate hit-and-run after rounding;
-``"hit-and-run"``; ``"random-walk"``: the paper's method) and reports every estimate with
-its standard error, ESS, split R-hat, run time and a trace of error against time.
+:mod:`rigidpts.sampling.bias`, docs/biased.md). :class:`Sampler` runs one of the walks
+of the registry :mod:`rigidpts.sampling.engines` on it (``"billiard"``: the billiard walk,
+flat, or the engine ``"hmc"``, reflective HMC, under a linear bias; ``"chr"``: coordinate
+hit-and-run after rounding; ``"hit-and-run"``; ``"random-walk"``: the paper's method) and
+reports every estimate with its standard error, ESS, split R-hat, run time and a trace of
+error against time.
 :func:`correlate` sweeps sizes, centres and packings for ``<<C(R)>>``, the connected
 function, ``eta_bar^2`` and the counting model.
 :func:`check_budget` validates every budget (``seconds``, ``steps``, ``target_se``) and

@@ -211,11 +211,50 @@ class Engine:
 
     Subclasses set ``name``, ``randoms_per_step`` and implement :meth:`_kernel`, which runs
     every chain ``n_steps`` steps with the given random numbers ``u`` (K, n_steps, r).
+
+    Capabilities (class attributes, read by the registry :mod:`rigidpts.sampling.engines`
+    and the :class:`~rigidpts.sampling.sampler.Sampler`; no code tests an engine's name):
+
+    ``method``
+        The ``method=`` value this engine carries out (several engines may share one, each
+        for the measures it takes: ``billiard`` is :class:`BilliardWalk` when flat and
+        :class:`~rigidpts.sampling.hmc.ReflectiveHMC` under a linear bias).
+    ``flat``, ``linear_bias``, ``quadratic_bias``
+        The measures it samples (orders 0, 1, 2: :attr:`~rigidpts.sampling.bias.Bias.order`).
+    ``rounds``
+        It starts at the analytic centre with a rounding (``rounding=`` applies); False:
+        the orthonormal basis from ``f0``.
+    ``auto_from``
+        The dimension from which ``method="auto"`` may pick it (None: never); ``auto`` takes
+        the largest that fits.
+    ``options``
+        Sampler options passed to it as keywords (e.g. ``("step",)``).
+    ``reports_acceptance``
+        Its results report the acceptance rate (a Metropolis walk).
+    :meth:`start_block`
+        States per record at the start of a run.
     """
 
     name = "engine"
+    method = "engine"
+    flat = True
+    linear_bias = True
+    quadratic_bias = True
+    rounds = True
+    auto_from: int | None = None
+    options: tuple[str, ...] = ()
+    reports_acceptance = False
 
-    supports_bias = True
+    @classmethod
+    def takes(cls, order: int) -> bool:
+        """Whether this engine samples a measure of ``order`` (0 flat, 1 linear, 2
+        quadratic)."""
+        return bool((cls.flat, cls.linear_bias, cls.quadratic_bias)[order])
+
+    @classmethod
+    def start_block(cls, dn: int) -> int:
+        """States per record at the start of a run on a polytope of dimension ``dn``."""
+        return 1
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list,
                  *, refresh: int | None = None, parallel: bool = False,
@@ -243,8 +282,10 @@ class Engine:
             np.linalg.norm(poly.reference),
             float(np.sum(poly.reference[poly.zero] ** 2) + np.sum((xf - f0f) ** 2)),
             float(poly.n), float(f0f @ xf), float(xf @ xf), float(xf.sum())])
-        if bias is not None and not self.supports_bias:
-            raise ValueError(f"{self.name} samples the flat measure only")
+        order = 0 if bias is None else (2 if bias.quadratic > 0 else 1)
+        if not self.takes(order):
+            raise ValueError(f"{self.name} does not sample a measure of order {order} in f"
+                             " (0 flat, 1 linear, 2 quadratic): see its capabilities")
         # the bias on the moving contacts (the fixed ones only add a constant to log p)
         self.biased = bias is not None
         self.g = np.zeros(len(self.act)) if bias is None else bias.linear[self.act].copy()

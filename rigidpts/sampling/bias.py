@@ -86,6 +86,23 @@ class Bias:
         """True for the flat measure (any kind at ``beta = 0``)."""
         return self.beta == 0.0
 
+    @property
+    def order(self) -> int:
+        """The measure's order in ``f``: 0 flat, 1 linear (``tilt``, ``shear``), 2 quadratic
+        (``gauss``); what a walk's capabilities are checked against
+        (:mod:`rigidpts.sampling.engines`).
+
+        Examples
+        --------
+        >>> Bias().order, Bias("tilt", 2).order, Bias("shear", -1).order, Bias("gauss", 1).order
+        (0, 1, 1, 2)
+        >>> Bias("gauss", 0.0).order   # flat at zero strength
+        0
+        """
+        if self.is_flat:
+            return 0
+        return 2 if self.kind == "gauss" else 1
+
     def __str__(self) -> str:
         return "flat" if self.kind == "flat" else f"{self.kind}:{self.beta:g}"
 
@@ -134,6 +151,14 @@ class BiasTerms:
     center: NDArray[np.float64]
     fbar: float
     volume: float
+
+    @property
+    def order(self) -> int:
+        """0 under the flat measure, else 2 if any quadratic term is nonzero, else 1 (as
+        :attr:`Bias.order`, from the terms themselves)."""
+        if self.bias.is_flat:
+            return 0
+        return 2 if bool(np.any(self.quadratic)) else 1
 
     def log_density(self, f: ArrayLike) -> NDArray[np.float64] | float:
         """Unnormalised ``log p`` of one network ``f`` (shape ``(n,)``) or of many

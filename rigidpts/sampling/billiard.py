@@ -28,10 +28,11 @@ walk towards the boundary; so would stopping short of the facet (volesti's ``0.9
 factor), which this implementation does not do. Paths through a point where two facets meet
 have probability zero.
 
-*Under a bias.* A linear measure (``tilt``, ``shear``) turns the walk into reflective
-Hamiltonian Monte Carlo with exact parabolic flights and Gaussian momenta
-(:mod:`rigidpts.sampling.hmc`), exact for the same reasons; a quadratic one (``gauss``) is
-refused.
+*Under a bias.* :class:`BilliardWalk` samples the flat measure only. Under a linear measure
+(``tilt``, ``shear``) ``method="billiard"`` runs its own engine, reflective Hamiltonian Monte
+Carlo with exact parabolic flights and Gaussian momenta
+(:class:`~rigidpts.sampling.hmc.ReflectiveHMC`, named ``"hmc"`` in results), exact for the
+same reasons; a quadratic one (``gauss``) is refused.
 
 *Cost.* Drawing ``w = W v`` is O(n dn) per step; each reflection is O(n): the force-space
 Gram column ``W a_i`` is a row of ``M = W W^T`` (precomputed when ``n_active <=``
@@ -73,11 +74,17 @@ from rigidpts.sampling._kernels import (
     _observe,
     observe_reference,
 )
-from rigidpts.sampling.hmc import hmc_parallel, hmc_serial
 from rigidpts.sampling.polytope import Polytope, Rounding
 from rigidpts.sampling.reflection import BIG, FASTMATH, _end_step, _first_hit, _gram_row
 
-__all__ = ["GRAM_MAX", "TAU_FACTOR", "BilliardWalk", "billiard_reference", "default_tau"]
+__all__ = ["AUTO_BILLIARD_FROM", "GRAM_MAX", "TAU_FACTOR", "BilliardWalk", "billiard_reference",
+           "default_tau"]
+
+AUTO_BILLIARD_FROM = 6
+"""``"auto"`` runs ``billiard`` from this dimension on and ``chr`` below it. Measured on
+regions of an ``N = 300``, ``dphi = 0.01`` packing (4 s runs, ESS/s of C, set-up included):
+chr / billiard = 4.2 at dn = 1, 1.6 at dn = 2, 1.05 at dn = 5, 0.66 at dn = 8, 0.27 at
+dn = 18; and 0.03 on the whole ``N = 900`` system (dn = 144)."""
 
 GRAM_MAX = 6000  # moving contacts up to which W W^T is precomputed (6000^2 doubles: 288 MB)
 TAU_FACTOR = 3.0  # default tau = TAU_FACTOR sqrt(dn) (rounded coordinates)
@@ -247,6 +254,10 @@ class BilliardWalk(Engine):
     """
 
     name = "billiard"
+    method = "billiard"
+    linear_bias = False  # under a linear bias the method runs as ReflectiveHMC
+    quadratic_bias = False
+    auto_from = AUTO_BILLIARD_FROM
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, *,
                  tau: float | None = None, max_reflections: int | None = None,
@@ -268,13 +279,6 @@ class BilliardWalk(Engine):
         self.M = np.ascontiguousarray(self.W @ self.W.T) if self.gram else np.zeros((0, 0))
         self.stats = np.zeros((self.K, 2), dtype=np.int64)
         self.randoms_per_step = dn + 1
-        if self.qc > 0:
-            raise ValueError("the billiard walk takes a linear bias (tilt, shear) only; a"
-                             " quadratic one (gauss) needs chr or hit-and-run")
-        # a linear bias: reflective HMC with exact parabolic flights (rigidpts.sampling.hmc)
-        self.gamma = self.Wt @ self.g
-        self.ug = np.ascontiguousarray(self.W @ self.gamma)
-        self.flight_time = self.tau / np.sqrt(dn)
 
     @property
     def reflections(self) -> NDArray[np.int64]:
@@ -293,17 +297,16 @@ class BilliardWalk(Engine):
 
     _draw = Engine._draw_directions
 
-    def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
-        args = (self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
+    def _kernel_args(self, nout: NDArray) -> tuple:
+        """The arguments every reflection kernel (flat or HMC) takes first."""
+        return (self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
                 self.accepted, self.stats, self.Wt, self.W, self.M, self.diag, self.x,
                 self.f0, self.consts)
-        rest = (self.max_reflections, self.refresh, block_len, u, out_mean, out_sq, snap_y,
-                snap_f)
-        if self.biased:
-            fn = hmc_parallel if self.parallel else hmc_serial
-            return int(fn(*args, self.flight_time, *rest, self.gamma, self.ug))
+
+    def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
         fn = _bw_parallel if self.parallel else _bw_serial
-        return int(fn(*args, self.tau, *rest))
+        return int(fn(*self._kernel_args(nout), self.tau, self.max_reflections, self.refresh,
+                      block_len, u, out_mean, out_sq, snap_y, snap_f))
 
 
 def billiard_reference(poly: Polytope, W: NDArray, y: NDArray, u_dir: NDArray, u_len: NDArray,

@@ -79,6 +79,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from rigidpts.errors import ParameterError, show
+from rigidpts.sampling.billiard import AUTO_BILLIARD_FROM
+from rigidpts.sampling.engines import engine_for, methods
 
 __all__ = [
     "AUTO_BILLIARD_FROM",
@@ -352,31 +354,27 @@ def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: 
 
 # -- the sampler's options ------------------------------------------------------------------
 
-WALKS = ("chr", "hit-and-run", "random-walk", "billiard")
-"""The sampler's walks (:class:`~rigidpts.sampling.sampler.Sampler`)."""
-METHODS = ("auto",) + WALKS
-"""The ``method=`` choices: a walk, or ``"auto"`` (:func:`resolve_method`)."""
-AUTO_BILLIARD_FROM = 6
-"""``"auto"`` runs ``billiard`` from this dimension on and ``chr`` below it. Measured on
-regions of an ``N = 300``, ``dphi = 0.01`` packing (4 s runs, ESS/s of C, set-up included):
-chr / billiard = 4.2 at dn = 1, 1.6 at dn = 2, 1.05 at dn = 5, 0.66 at dn = 8, 0.27 at
-dn = 18; and 0.03 on the whole ``N = 900`` system (dn = 144)."""
+METHODS = methods()
+"""The built-in ``method=`` choices: ``"auto"`` (:func:`resolve_method`) and every method of
+the engine registry (:mod:`rigidpts.sampling.engines`; :func:`check_options` asks the
+registry itself, so a walk registered later is accepted too)."""
+WALKS = METHODS[1:]
+"""The built-in walks' methods (:class:`~rigidpts.sampling.sampler.Sampler`)."""
 
 
-def resolve_method(method: str, nullity: int, biased: bool = False) -> str:
-    """The walk that ``method`` means for a polytope of dimension ``nullity`` (``biased``:
-    under a measure the billiard walk does not sample, a quadratic ``gauss``: ``chr``).
+def resolve_method(method: str, nullity: int, order: int = 0) -> str:
+    """The name of the engine that ``method`` runs on a polytope of dimension ``nullity``
+    under a measure of ``order`` (0 flat, 1 linear, 2 quadratic:
+    :func:`~rigidpts.sampling.engines.engine_for`).
 
     Examples
     --------
     >>> resolve_method("auto", 3), resolve_method("auto", 150), resolve_method("chr", 150)
     ('chr', 'billiard', 'chr')
-    >>> resolve_method("auto", 150, biased=True)
-    'chr'
+    >>> resolve_method("auto", 150, order=2), resolve_method("billiard", 150, order=1)
+    ('chr', 'hmc')
     """
-    if method != "auto":
-        return method
-    return "billiard" if nullity >= AUTO_BILLIARD_FROM and not biased else "chr"
+    return engine_for(method, nullity, order).name
 ROUNDINGS = ("dikin", "pilot", "none")
 WINDOWS = ("sokal", "geyer")
 
@@ -397,7 +395,7 @@ def check_options(method: str, chains: Any, step: Any, rounding: str, burn_fract
         if value not in allowed:
             raise ParameterError(f"unknown {name} {value!r}; choose one of {', '.join(allowed)}")
 
-    choice("method", method, METHODS)
+    choice("method", method, methods())
     choice("rounding", rounding, ROUNDINGS)
     choice("window", window, WINDOWS)
     choice("observable", observable, observables)

@@ -169,7 +169,14 @@ class CoordinateHitAndRun(Engine):
     """``K`` CHRR chains (see the module docstring)."""
 
     name = "chr"
+    method = "chr"
+    auto_from = 0  # "auto" below the billiard's dimension, and under a quadratic bias
     randoms_per_step = 2
+
+    @classmethod
+    def start_block(cls, dn: int) -> int:
+        """One sweep (``dn`` coordinate steps) per record at the start."""
+        return max(1, dn)
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, **kw):
         super().__init__(poly, rounding, y0, rngs, **kw)

@@ -76,6 +76,7 @@ from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling.bias import Bias, parse_bias
 from rigidpts.sampling.budget import Budget, ReliabilityWarning, check_budget, estimate_setup
+from rigidpts.sampling.engines import check_method, method_rounds
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
@@ -337,7 +338,7 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
     per-region time budget (:mod:`rigidpts.sampling.budget`); ``force``: the samplers warn."""
     if limit is None or force:
         return
-    rounding = method != "random-walk"
+    rounding = method_rounds(method)
     over = []
     for r in regions:
         est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding,
@@ -581,9 +582,7 @@ def correlate(
                              " seconds, steps or target_se with it")
     check_options(method, chains, DEFAULT_STEP, "dikin", 0.1, "sokal", "C")
     bias = parse_bias(bias)
-    if method == "billiard" and bias.kind == "gauss" and not bias.is_flat:
-        raise ParameterError(f"the billiard walk takes a linear bias (tilt, shear) only, not"
-                             f" {bias}")
+    check_method(method, bias.order)  # the walk takes the measure: before any work
     if centers_random is not None and (isinstance(centers_random, bool) or not isinstance(
             centers_random, numbers.Integral) or centers_random < 1):
         raise ParameterError("centers_random must be an integer >= 1, got"

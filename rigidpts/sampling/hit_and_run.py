@@ -117,6 +117,7 @@ class HitAndRun(Engine):
     """``K`` hit-and-run chains with isotropic directions in the rounded coordinates."""
 
     name = "hit-and-run"
+    method = "hit-and-run"
 
     def __init__(self, poly, rounding, y0, rngs, **kw):
         super().__init__(poly, rounding, y0, rngs, **kw)

@@ -1,4 +1,6 @@
-"""The billiard walk under a linear bias: reflective Hamiltonian Monte Carlo with exact flights.
+"""``hmc``: the billiard method under a linear bias, reflective Hamiltonian Monte Carlo with
+exact flights (:class:`ReflectiveHMC`, its own engine: results name it ``"hmc"``, with
+``method_requested`` ``"billiard"`` or ``"auto"``).
 
 A ``tilt`` or ``shear`` measure (:mod:`rigidpts.sampling.bias`) is ``p(f) ∝ exp(-g.f)`` on
 the polytope: in the rounded coordinates (``f = x + W y``) the potential ``U(y) = gamma.y``,
@@ -38,9 +40,10 @@ import numpy as np
 from numba import njit, prange
 
 from rigidpts.sampling._kernels import ERR_UNBOUNDED, N_OBS, _close_step, _observe
+from rigidpts.sampling.billiard import AUTO_BILLIARD_FROM, BilliardWalk
 from rigidpts.sampling.reflection import BIG, FASTMATH, _end_step, _first_hit, _gram_row
 
-__all__ = ["hit_time"]
+__all__ = ["ReflectiveHMC", "hit_time"]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -173,3 +176,48 @@ def hmc_parallel(F, Y, ACC, SINCE, BACC, BPOS, NOUT, ACCEPTED, STATS, Wt, W, M, 
                              f0, consts, t_mean, max_refl, refresh, block_len, U[c],
                              OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gamma, ug)
     return errs.max()
+
+
+class ReflectiveHMC(BilliardWalk):
+    """``K`` chains of reflective HMC under a linear bias (see the module docstring).
+
+    The set-up is the billiard walk's (``tau``, ``max_reflections``, ``refresh``, the Gram
+    rows, the same draws per step: ``dn`` normals and one uniform); the flight time has mean
+    ``tau / sqrt(dn)``. It is what ``method="billiard"`` (and ``"auto"`` from
+    :data:`~rigidpts.sampling.billiard.AUTO_BILLIARD_FROM`) runs under ``tilt`` or
+    ``shear``; the flat measure is the billiard walk's, a quadratic one is refused.
+
+    Examples
+    --------
+    The simplex ``{f >= 0 : f1 + f2 + f3 = 1}`` tilted by ``g = (2, 0, 0)``: every step is
+    accepted (``exp(-Delta H) = 1``).
+
+    >>> from rigidpts.sampling._kernels import FaceBias
+    >>> from rigidpts.sampling.polytope import Rounding, prepare_polytope
+    >>> p = prepare_polytope(np.ones((1, 3)), [1.0])
+    >>> bias = FaceBias(np.array([2.0, 0.0, 0.0]), 0.0, np.zeros(3))
+    >>> eng = ReflectiveHMC(p, Rounding.identity(p.G), np.zeros(2), [np.random.default_rng(0)],
+    ...                     bias=bias)
+    >>> b = eng.advance(1000, 10)
+    >>> eng.name, eng.method, int(eng.rejected.sum())
+    ('hmc', 'billiard', 0)
+    """
+
+    name = "hmc"
+    method = "billiard"
+    flat = False  # flat, the billiard method is the billiard walk itself
+    linear_bias = True
+    quadratic_bias = False  # harmonic flights: facet hits without a closed form
+    auto_from = AUTO_BILLIARD_FROM
+
+    def __init__(self, poly, rounding, y0, rngs, **kw):
+        super().__init__(poly, rounding, y0, rngs, **kw)
+        self.gamma = self.Wt @ self.g
+        self.ug = np.ascontiguousarray(self.W @ self.gamma)
+        self.flight_time = self.tau / np.sqrt(poly.dn)
+
+    def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:
+        fn = hmc_parallel if self.parallel else hmc_serial
+        return int(fn(*self._kernel_args(nout), self.flight_time, self.max_reflections,
+                      self.refresh, block_len, u, out_mean, out_sq, snap_y, snap_f,
+                      self.gamma, self.ug))

@@ -92,6 +92,15 @@ class RandomWalk(Engine):
     """``K`` chains of the paper's walk; ``step`` is in units of the mean contact force."""
 
     name = "random-walk"
+    method = "random-walk"
+    rounds = False  # the orthonormal basis from f0, and the chains start at f0
+    options = ("step",)
+    reports_acceptance = True
+
+    @classmethod
+    def start_block(cls, dn: int) -> int:
+        """16 steps per record at the start (a Metropolis step moves little)."""
+        return 16
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, *,
                  step: float = DEFAULT_STEP, **kw):

@@ -6,8 +6,9 @@ facet hit, reflect the velocity there off the facet normal ``a_i = W[i, :]`` (wh
 force-space image is row ``i`` of ``W W^T``) and reject a step that needs more than
 ``max_reflections`` reflections. This module holds what both kernels call for that: the
 first hit among the hit times, the Gram row of a facet and the end of a step (accept, or
-restore the old state); :class:`~rigidpts.sampling.billiard.BilliardWalk` drives either
-kernel.
+restore the old state); :class:`~rigidpts.sampling.billiard.BilliardWalk` drives the flat
+kernel and its subclass :class:`~rigidpts.sampling.hmc.ReflectiveHMC` (the engine ``hmc``)
+the parabolic one.
 """
 
 from __future__ import annotations

@@ -35,10 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.errors import ParameterError, UnboundedEnsembleError
+from rigidpts.errors import UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
-from rigidpts.sampling.billiard import BilliardWalk
 from rigidpts.sampling.budget import (
     METHODS,
     Budget,
@@ -47,11 +46,9 @@ from rigidpts.sampling.budget import (
     check_options,
     check_setup,
     estimate_setup,
-    resolve_method,
 )
-from rigidpts.sampling.chr import CoordinateHitAndRun
 from rigidpts.sampling.diagnostics import Estimate, summarize
-from rigidpts.sampling.hit_and_run import HitAndRun
+from rigidpts.sampling.engines import ENGINES, check_method, engine_for, method_rounds
 from rigidpts.sampling.polytope import (
     Polytope,
     Rounding,
@@ -63,17 +60,13 @@ from rigidpts.sampling.polytope import (
     validate_problem,
 )
 from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
-from rigidpts.sampling.random_walk import DEFAULT_STEP, RandomWalk
+from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
 
-ENGINES: dict[str, type[Engine]] = {
-    "chr": CoordinateHitAndRun, "hit-and-run": HitAndRun, "random-walk": RandomWalk,
-    "billiard": BilliardWalk,
-}
 CHECK_SECONDS = 2.0
 """Seconds of sampling between two checks of :attr:`Sampler.stop` and calls of
 :attr:`Sampler.progress` (when either is set, the chunks are cut to about this length)."""
@@ -91,17 +84,19 @@ class Sampler:
         :meth:`from_arrays` / :meth:`from_system`).
     method : {"auto", "chr", "hit-and-run", "random-walk", "billiard"}
         ``"auto"`` (the default) picks the walk from the dimension once the polytope is
-        prepared (:func:`~rigidpts.sampling.budget.resolve_method`: ``chr`` below
-        ``dn = 6``, ``billiard`` from there); :attr:`method` then names the walk that
-        ran, :attr:`requested_method` what was asked for. Under ``gauss`` ``"auto"`` is
-        ``chr`` at every dimension (the billiard walk takes linear biases only).
+        prepared (:func:`~rigidpts.sampling.engines.engine_for`: ``chr`` below
+        ``dn = 6``, ``billiard`` from there); :attr:`method` then names the engine that
+        ran (``"hmc"`` for the billiard method under a linear bias),
+        :attr:`requested_method` what was asked for. Under ``gauss`` ``"auto"`` is
+        ``chr`` at every dimension (no billiard engine takes a quadratic bias). Any
+        method registered in :mod:`rigidpts.sampling.engines` is accepted.
     bias : str, Bias or BiasTerms, optional
         The measure (:mod:`rigidpts.sampling.bias`): ``"flat"`` (default), ``"tilt:BETA"``,
         ``"gauss:BETA"`` or ``"shear:BETA"`` (this one needs the region:
         :meth:`from_system`), or explicit :class:`~rigidpts.sampling.bias.BiasTerms`.
         ``chr`` and ``hit-and-run`` draw each chord's conditional exactly; ``random-walk``
-        adds a Metropolis test; ``billiard`` becomes reflective HMC with exact parabolic
-        flights under ``tilt`` and ``shear`` and refuses ``gauss``.
+        adds a Metropolis test; ``billiard`` runs the engine ``hmc`` (reflective HMC with
+        exact parabolic flights) under ``tilt`` and ``shear`` and refuses ``gauss``.
     chains : int
     seed : int, optional
         Seeds every chain (``numpy.random.SeedSequence(seed).spawn(chains)``).
@@ -154,19 +149,16 @@ class Sampler:
         prepared = isinstance(polytope, Polytope)
         self.bias, self._terms = resolve_bias(bias, polytope.n if prepared
                                               else polytope.A.shape[1])
-        self._quadratic = not self.bias.is_flat and (
-            bool(np.any(self._terms.quadratic)) if self._terms is not None
-            else self.bias.kind == "gauss")
-        if method == "billiard" and self._quadratic:
-            raise ParameterError(f"the billiard walk takes a linear bias (tilt, shear) only,"
-                                 f" not {self.bias}: use chr or hit-and-run")
+        self._order = self.bias.order if self._terms is None else self._terms.order
+        check_method(method, self._order)  # the walk takes the measure: before any work
         self._poly: Polytope | None = polytope if prepared else None
         self._problem: Problem | None = None if prepared else polytope
         self.force = bool(force)
         self.requested_method = method
-        self.method = method  # the walk; "auto" is resolved once the dimension is known
+        self.method = method  # the engine's name once the dimension is known
+        self._walk: type[Engine] | None = None
         if prepared:
-            self.method = resolve_method(method, polytope.dn, biased=self._quadratic)
+            self._resolve(polytope.dn)
         self.K = int(chains)
         self.seed = seed
         self.rngs = [np.random.default_rng(s) for s in
@@ -282,10 +274,17 @@ class Sampler:
         return estimate_setup(A.shape[1], self._problem.nullity_bound, A.shape[0],
                               rounding=self._rounds, sparse=self._problem.pivots is not None)
 
+    def _resolve(self, nullity: int) -> None:
+        """Pick the engine (the registry's :func:`~rigidpts.sampling.engines.engine_for`)."""
+        self._walk = engine_for(self.requested_method, nullity, self._order)
+        self.method = self._walk.name
+
     @property
     def _rounds(self) -> bool:
         """Whether the start computes the analytic centre and a rounding."""
-        return self.method != "random-walk" and self.rounding_mode != "none"
+        walk_rounds = (self._walk.rounds if self._walk is not None
+                       else method_rounds(self.requested_method, self._order))
+        return walk_rounds and self.rounding_mode != "none"
 
     def networks(self) -> NDArray[np.float64]:
         """The kept force-network snapshots on all ``n`` contacts, shape (K, S, n).
@@ -324,16 +323,15 @@ class Sampler:
         if not self.bias.is_flat:
             terms = self._terms or reference_terms(self.bias, self.poly.reference)
             kw["bias"] = face_bias(terms, self.poly)
-        if self.method == "random-walk":
-            kw["step"] = self.step
-        return ENGINES[self.method](self.poly, rounding, y0, self.rngs, **kw)
+        kw.update({option: getattr(self, option) for option in self._walk.options})
+        return self._walk(self.poly, rounding, y0, self.rngs, **kw)
 
     def _start(self) -> None:
         t0 = time.perf_counter()
         G, dn = self.poly.G, self.poly.dn
         rounding = Rounding.identity(G)
         y = np.zeros((self.K, dn))
-        if self.method != "random-walk" and self.rounding_mode != "none":
+        if self._rounds:
             c, H, _ = analytic_center(self.poly.x, G)
             rounding = rounding_from_hessian(H, G)
             y = np.tile(solve_triangular(rounding.T, c, lower=True), (self.K, 1))
@@ -418,8 +416,15 @@ class Sampler:
         one-time compilation is reported as, or eats, a time budget.
         """
         t0 = time.perf_counter()
-        walks = ("chr",) if self._quadratic else ("chr", "billiard")
-        for walk in walks if self.method == "auto" else (self.method,):
+        if self._walk is not None:
+            walks = (self._walk.method,)
+        elif self.requested_method == "auto":  # every method auto may pick for this measure
+            walks = tuple(dict.fromkeys(
+                cls.method for cls in ENGINES.values()
+                if cls.auto_from is not None and cls.takes(self._order)))
+        else:
+            walks = (self.requested_method,)
+        for walk in walks:
             load_kernels(walk, self.rounding_mode, biased=not self.bias.is_flat)
         return time.perf_counter() - t0
 
@@ -440,7 +445,8 @@ class Sampler:
                             " (its Gram spectrum is not clean) and the rounding")
 
             self._prepare(before_svd if limit is not None else None)
-        self.method = resolve_method(self.method, self._poly.dn, biased=self._quadratic)
+        if self._walk is None:
+            self._resolve(self._poly.dn)
         if self._poly.dn > 0:
             self._start()
             self.records.block_len = self._initial_block()
@@ -503,17 +509,13 @@ class Sampler:
         return self._result(est, burn, converged, partial)
 
     def _initial_block(self) -> int:
-        if self.method == "chr":
-            return max(1, self.poly.dn)  # one sweep
-        if self.method == "random-walk":
-            return 16
-        return 1
+        return self._walk.start_block(self.poly.dn)
 
     def _result(self, est: dict[str, Estimate], burn: int, converged: bool,
                 partial: bool = False) -> SampleResult:
         eng = self.engine
         acceptance = (float(eng.accepted.sum() / (eng.steps * self.K))
-                      if self.method == "random-walk" and eng.steps else None)
+                      if self._walk.reports_acceptance and eng.steps else None)
         fmean = fse = None
         if self.records.forces is not None:
             full = self.engine.embed(self.records.kept_forces(self.burn_fraction))

@@ -208,8 +208,9 @@ def test_auto_under_a_bias_is_the_flat_choice_or_chr_for_gauss():
     whole = build_system(net, net.packing.box.max(), net.packing.box / 2)  # dn >= 6
     tilt = Sampler.from_system(whole, seed=1, bias="tilt:1").run(steps=50)
     gauss = Sampler.from_system(whole, seed=1, bias="gauss:1").run(steps=50)
-    assert tilt.nullity >= 6 and tilt.method == "billiard" and gauss.method == "chr"
-    assert gauss.requested_method == "auto"
+    # under tilt the billiard method runs reflective HMC, and the result names that engine
+    assert tilt.nullity >= 6 and tilt.method == "hmc" and gauss.method == "chr"
+    assert gauss.requested_method == tilt.requested_method == "auto"
 
 
 @pytest.mark.parametrize(("bias", "size", "dn", "chr_steps"), [
@@ -224,7 +225,8 @@ def test_reflective_hmc_agrees_with_chr_on_a_packing(bias, size, dn, chr_steps):
     b = Sampler.from_system(region, "billiard", seed=2, bias=bias).run(steps=6000)
     c = Sampler.from_system(region, "chr", seed=2, bias=bias).run(steps=chr_steps)
     flat = Sampler.from_system(region, "billiard", seed=2).run(steps=6000)
-    assert b.method == "billiard" and b.nullity == dn and b.reliable and c.reliable
+    assert b.method == "hmc" and b.requested_method == "billiard" and flat.method == "billiard"
+    assert b.nullity == dn and b.reliable and c.reliable
     assert b.bias == str(parse_bias(bias)) and flat.bias == "flat"
     for name in ("C", "mean_force"):
         eb, ec, e0 = b.estimates[name], c.estimates[name], flat.estimates[name]
@@ -261,7 +263,8 @@ def test_cli_sample_bias_json(tmp_path, capsys):
     assert main(["sample", str(path), "--size", "100", "--steps", "200", "--bias",
                  "tilt:1.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["bias"] == "tilt:1.5" and out["method"] == "billiard"  # dn >= 6, linear
+    assert out["bias"] == "tilt:1.5" and out["method"] == "hmc"  # dn >= 6, linear: the
+    assert out["method_requested"] == "auto"  # billiard method runs reflective HMC
     assert main(["sample", str(path), "--size", "100", "--steps", "200", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["bias"] == "flat"
     assert main(["sample", str(path), "--size", "100", "--bias", "wobble:1"]) != 0
