@@ -152,8 +152,11 @@ def run(args: argparse.Namespace) -> int:
     check_region_args(args)
     seconds = check_sampler_args(args)
     check_positive("--step", args.step)
-    if args.step is not None and args.method != "random-walk":
-        raise ParameterError(f"--step applies to --method random-walk only (not {args.method})")
+    from rigidpts.sampling.engines import method_options, methods
+
+    if args.step is not None and "step" not in method_options(args.method):
+        takers = " or ".join(m for m in methods()[1:] if "step" in method_options(m))
+        raise ParameterError(f"--step applies to --method {takers} only (not {args.method})")
 
     from rigidpts.network import ContactNetwork
     from rigidpts.sampling.sampler import Sampler

@@ -18,7 +18,10 @@ the command line ask about a method from those attributes, never from a name:
   tie);
 - :func:`check_method`: a ``ParameterError``, before any work, for a method none of whose
   engines takes the measure;
-- :func:`method_rounds`: whether a method's set-up computes a rounding (the cost model).
+- :func:`candidates`: the engines a method may run under a measure (before the dimension
+  is known: which kernels to load);
+- :func:`method_rounds`: whether a method's set-up computes a rounding (the cost model);
+- :func:`method_options`: the sampler options a method's engines take (``step``).
 
 The built-in engines:
 
@@ -61,8 +64,8 @@ from rigidpts.sampling.hit_and_run import HitAndRun
 from rigidpts.sampling.hmc import ReflectiveHMC
 from rigidpts.sampling.random_walk import RandomWalk
 
-__all__ = ["ENGINES", "ORDERS", "check_method", "engine_for", "method_rounds", "methods",
-           "register_engine", "unregister_engine"]
+__all__ = ["ENGINES", "ORDERS", "candidates", "check_method", "engine_for", "method_options",
+           "method_rounds", "methods", "register_engine", "unregister_engine"]
 
 ENGINES: dict[str, type[Engine]] = {}
 """Every registered engine class, by its ``name``, in registration order."""
@@ -160,11 +163,33 @@ def engine_for(method: str, nullity: int, order: int = 0) -> type[Engine]:
     return fits[0]
 
 
+def candidates(method: str, order: int | None = None) -> list[type[Engine]]:
+    """The engines ``method`` may run (at some dimension) under a measure of ``order``
+    (None: under any measure), in registration order.
+
+    Examples
+    --------
+    >>> [c.name for c in candidates("auto", 1)], [c.name for c in candidates("billiard")]
+    (['chr', 'hmc'], ['billiard', 'hmc'])
+    """
+    return [cls for cls in _engines_of(method) if order is None or cls.takes(order)]
+
+
 def method_rounds(method: str, order: int | None = None) -> bool:
     """Whether ``method``'s set-up computes the analytic centre and a rounding (with the
     measure's ``order`` if known; without it, whether any of its engines does)."""
-    engines = [cls for cls in _engines_of(method) if order is None or cls.takes(order)]
-    return any(cls.rounds for cls in engines)
+    return any(cls.rounds for cls in candidates(method, order))
+
+
+def method_options(method: str) -> frozenset[str]:
+    """The sampler options (e.g. ``"step"``) that some engine of ``method`` takes.
+
+    Examples
+    --------
+    >>> sorted(method_options("random-walk")), sorted(method_options("auto"))
+    (['step'], [])
+    """
+    return frozenset(o for cls in candidates(method) for o in cls.options)
 
 
 for _cls in (CoordinateHitAndRun, HitAndRun, RandomWalk, BilliardWalk, ReflectiveHMC):

@@ -48,7 +48,7 @@ from rigidpts.sampling.budget import (
     estimate_setup,
 )
 from rigidpts.sampling.diagnostics import Estimate, summarize
-from rigidpts.sampling.engines import ENGINES, check_method, engine_for, method_rounds
+from rigidpts.sampling.engines import candidates, check_method, engine_for, method_rounds
 from rigidpts.sampling.polytope import (
     Polytope,
     Rounding,
@@ -416,15 +416,9 @@ class Sampler:
         one-time compilation is reported as, or eats, a time budget.
         """
         t0 = time.perf_counter()
-        if self._walk is not None:
-            walks = (self._walk.method,)
-        elif self.requested_method == "auto":  # every method auto may pick for this measure
-            walks = tuple(dict.fromkeys(
-                cls.method for cls in ENGINES.values()
-                if cls.auto_from is not None and cls.takes(self._order)))
-        else:
-            walks = (self.requested_method,)
-        for walk in walks:
+        engines = ([self._walk] if self._walk is not None  # else all it may pick
+                   else candidates(self.requested_method, self._order))
+        for walk in dict.fromkeys(cls.method for cls in engines):
             load_kernels(walk, self.rounding_mode, biased=not self.bias.is_flat)
         return time.perf_counter() - t0
 

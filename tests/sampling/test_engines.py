@@ -207,6 +207,9 @@ def test_cli_and_correlate_name_the_engine_that_ran(packing_path, capsys):
     assert main(["sample", str(path), "--size", "100", "--steps", "200", "--method",
                  "billiard", "--bias", "gauss:1"]) != 0
     assert "--bias gauss:1" in capsys.readouterr().err
+    assert main(["sample", str(path), "--size", "100", "--steps", "200", "--method", "chr",
+                 "--step", "0.1"]) != 0  # only random-walk's engine takes the option
+    assert "--step applies to --method random-walk only" in capsys.readouterr().err
     whole = net.packing.box.max()
     with pytest.warns(ReliabilityWarning):  # 100 steps: a contract check, not a number
         sweep = correlate(net, [whole], method="billiard", bias="tilt:1", steps=100, q0=False)
