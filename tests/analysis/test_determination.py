@@ -59,9 +59,13 @@ def test_determined_matches_numeric_null_space_on_random_configs():
 
 def test_determined_matches_numeric_null_space_on_jammed(jammed):
     rng = np.random.default_rng(8)
+    checked = 0
     for net in jammed:
         for system in _regions(net, rng, 4):
-            _check_against_numeric(net, system)
+            checked += _check_against_numeric(net, system)
+    # 3 packings x 4 windows: all 12 are checked today (none ambiguous, none empty); a
+    # loop that skipped them all (ambiguous numerics, no packings) would pass vacuously
+    assert checked >= 10
 
 
 def test_local_values_reproduce_spring_forces(jammed):
