@@ -74,6 +74,7 @@ def test_parallel_forces_match_serial(seed, t):
     assert np.abs(out1.sum(axis=0)).max() <= 1e-13 * scale  # still Newton's third law
 
 
+@pytest.mark.threads
 @pytest.mark.parametrize("seed", [0, 3])
 def test_one_chunk_is_the_serial_kernel_bit_for_bit(seed):
     p, pos, box, pi, pj, po = _system(256, seed)
@@ -94,6 +95,7 @@ def test_more_chunks_than_pairs_and_empty_list():
     assert (e, f, nc) == (0.0, 0.0, 0) and not out.any()
 
 
+@pytest.mark.threads
 @pytest.mark.parametrize("t", [2, 3])
 def test_parallel_forces_are_deterministic(t):
     p, pos, box, pi, pj, po = _system(256, 5)
@@ -113,6 +115,7 @@ def _run_fire(p: Packing, chunks: int, tol: float = 1e-8, max_steps: int = 1_000
     return code, steps, res, best
 
 
+@pytest.mark.threads
 def test_fire_threads_do_not_change_the_bits():
     """The same chunks on 1 and on all numba threads: identical FIRE trajectories."""
     if numba.config.NUMBA_NUM_THREADS < 2:
@@ -131,6 +134,7 @@ def test_fire_threads_do_not_change_the_bits():
     np.testing.assert_array_equal(b0, b1)
 
 
+@pytest.mark.threads
 def test_fire_one_chunk_is_the_serial_loop(one_thread):
     p = random_packing(96, 0.72, 7, dim=3)
     c0, s0, r0, b0 = _run_fire(p, 0)
@@ -163,6 +167,7 @@ def test_3d_minimize_threaded_matches_serial(monkeypatch, one_thread, n, seed):
     np.testing.assert_allclose(par.packing.positions, ser.packing.positions, rtol=0, atol=1e-8)
 
 
+@pytest.mark.threads
 def test_3d_minimize_threaded_is_reproducible(monkeypatch, one_thread):
     p = random_packing(128, 0.72, 8, dim=3)
     r1 = _minimize(monkeypatch, p, 2)
@@ -171,6 +176,7 @@ def test_3d_minimize_threaded_is_reproducible(monkeypatch, one_thread):
     np.testing.assert_array_equal(r1.packing.positions, r2.packing.positions)
 
 
+@pytest.mark.threads
 def test_2d_minimize_is_the_serial_kernel_bit_for_bit(monkeypatch):
     """Disks never thread, whatever the threshold; minimize is the serial FIRE loop."""
     monkeypatch.setattr(fire, "_PARALLEL_MIN_N", 0)

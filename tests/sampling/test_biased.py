@@ -156,6 +156,7 @@ def test_tilt_lowers_the_mean_force_and_gauss_pulls_to_f0(region):
     assert runs["gauss:20"].eta.mean < runs["flat"].eta.mean
 
 
+@pytest.mark.threads
 def test_gauss_chains_reproduce_per_seed_serial_or_parallel(region):
     one = Sampler.from_system(region, "chr", seed=11, bias="gauss:2").run(steps=1500)
     two = Sampler.from_system(region, "chr", seed=11, bias="gauss:2").run(steps=1500)

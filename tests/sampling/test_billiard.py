@@ -69,6 +69,7 @@ def test_gram_on_the_fly_equals_precomputed(monkeypatch):
     assert np.allclose(ra.mean, rb.mean, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.threads
 def test_serial_and_parallel_are_identical():
     poly, rounding, y0 = _setup("simplex")
     engines = [BilliardWalk(poly, rounding, y0, [np.random.default_rng(s) for s in range(3)],

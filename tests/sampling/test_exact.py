@@ -114,6 +114,7 @@ def test_empty_and_unbounded_polytopes_raise():
         prepare_polytope([[1.0, -1.0]], [0.0])
 
 
+@pytest.mark.threads
 def test_reproducible_and_parallel_identical():
     A, b, _, _ = simplex(6)
     r1 = run(A, b, "chr", seed=7, steps=2000)[1]
