@@ -14,6 +14,7 @@ from rigidpts.sampling.billiard import BilliardWalk, billiard_reference, default
 from rigidpts.sampling.diagnostics import summarize
 from rigidpts.sampling.polytope import Rounding, analytic_center, rounding_from_hessian
 from rigidpts.system import build_system
+from tests.conftest import banked_packing
 from tests.sampling._polytopes import box, polygon, simplex
 
 CASES = {"simplex": simplex(6)[:2], "box": box([1.0, 3.0])[:2], "polygon": polygon()[:2],
@@ -164,9 +165,8 @@ def test_se_is_calibrated_over_seeds():
 def region():
     """The 100-grain packing of the other sampler tests: the smallest centred square with
     4 <= dn <= 12."""
-    from rigidpts.generate.jamming import generate_packing
 
-    net = ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
+    net = ContactNetwork.from_packing(banked_packing(100, 0.05, seed=3))
     box_ = net.packing.box
     sweep = sweep_nullity(net, np.arange(4.0, box_.min(), 0.5), box_ / 2)
     size = next(r.size for r in sweep.records if 4 <= r.nullity <= 12)
@@ -193,9 +193,8 @@ def test_agrees_with_chr_on_a_packing_region(region):
 
 
 def test_agrees_with_chr_on_a_whole_packing():
-    from rigidpts.generate.jamming import generate_packing
 
-    net = ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
+    net = ContactNetwork.from_packing(banked_packing(100, 0.05, seed=3))
     system = build_system(net, float(net.packing.box.max()), net.packing.box / 2)
     _, r = _agree_with_chr(system, {"billiard": 20000, "chr": 400000})
     assert r.nullity >= 20

@@ -21,6 +21,7 @@ from rigidpts.sampling import budget as budget_mod
 from rigidpts.sampling import null_space as null_space_mod
 from rigidpts.sampling.correlation import RegionSample, _summarize
 from rigidpts.system import build_system
+from tests.conftest import banked_packing
 from tests.sampling._polytopes import simplex
 
 BAD = [({"seconds": -1}, "seconds"), ({"seconds": 0}, "seconds"),
@@ -32,9 +33,8 @@ BAD = [({"seconds": -1}, "seconds"), ({"seconds": 0}, "seconds"),
 
 @pytest.fixture(scope="module")
 def network():
-    from rigidpts.generate.jamming import generate_packing
 
-    return ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
+    return ContactNetwork.from_packing(banked_packing(100, 0.05, seed=3))
 
 
 @pytest.fixture

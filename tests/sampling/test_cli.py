@@ -9,6 +9,7 @@ import pytest
 
 from rigidpts.cli.main import main
 from rigidpts.packing import save_packing, save_packings
+from tests.conftest import banked_packing
 
 SAMPLE_KEYS = {"size", "nullity", "method", "C", "eta", "rhat", "samples", "seconds",
                "ess_per_second", "trace"}
@@ -16,13 +17,12 @@ SAMPLE_KEYS = {"size", "nullity", "method", "C", "eta", "rhat", "samples", "seco
 
 @pytest.fixture(scope="module")
 def packing_file(tmp_path_factory):
-    from rigidpts.generate.jamming import generate_packing
 
     path = tmp_path_factory.mktemp("cli") / "p.npz"
-    p = generate_packing(100, 0.05, seed=3)
+    p = banked_packing(100, 0.05, seed=3)
     save_packing(path, p)
     multi = path.with_name("multi.npz")
-    save_packings(multi, [p, generate_packing(100, 0.05, seed=4)])
+    save_packings(multi, [p, banked_packing(100, 0.05, seed=4)])
     return path, multi, p
 
 
@@ -98,10 +98,9 @@ def test_correlate_json(packing_file, capsys):
 def test_correlate_default_sizes_end_with_the_whole_system_of_every_frame(tmp_path, capsys):
     """Frames of different box sizes: the default grid stops below the smallest box and the
     last size is the whole system of every frame (not a wrapped window of the larger one)."""
-    from rigidpts.generate import generate_packing
     from rigidpts.network import ContactNetwork
 
-    frames = [generate_packing(30, 0.05, seed=3), generate_packing(40, 0.05, seed=4)]
+    frames = [banked_packing(30, 0.05, seed=3), banked_packing(40, 0.05, seed=4)]
     assert frames[0].box.max() < frames[1].box.max()
     path = tmp_path / "two.npz"
     save_packings(path, frames)

@@ -14,15 +14,15 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing import save_packing
 from rigidpts.sampling import correlate
 from rigidpts.serialize import to_jsonable
+from tests.conftest import banked_packing
 
 SIZES = [3.0, 5.0, 7.0]
 
 
 @pytest.fixture(scope="module")
 def packing():
-    from rigidpts.generate.jamming import generate_packing
 
-    return generate_packing(100, 0.05, seed=3)
+    return banked_packing(100, 0.05, seed=3)
 
 
 def _same(a, b) -> bool:

@@ -14,16 +14,16 @@ from pathlib import Path
 import pytest
 
 from rigidpts.packing import save_packing
+from tests.conftest import banked_packing
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
 def packing_file(tmp_path_factory):
-    from rigidpts.generate.jamming import generate_packing
 
     path = tmp_path_factory.mktemp("interrupt") / "p.npz"
-    save_packing(path, generate_packing(100, 0.05, seed=3))
+    save_packing(path, banked_packing(100, 0.05, seed=3))
     return path
 
 

@@ -19,6 +19,7 @@ from rigidpts.sampling.budget import (
     check_options,
 )
 from rigidpts.study.measurements import measurement_params
+from tests.conftest import banked_packing
 
 
 @pytest.mark.parametrize("kw", [{"seconds": 1e12}, {"seconds": MAX_SECONDS * 1.01},
@@ -68,11 +69,10 @@ def test_tiny_target_does_not_overflow():
 
 def test_sample_output_says_what_converged_and_reliable_mean(tmp_path, capsys):
     """A steps run can be reliable and not converged: the output explains both words."""
-    from rigidpts.generate.jamming import generate_packing
     from rigidpts.packing import save_packing
 
     path = tmp_path / "p.npz"
-    save_packing(path, generate_packing(100, 0.05, seed=3))
+    save_packing(path, banked_packing(100, 0.05, seed=3))
     assert main(["sample", str(path), "--size", "6", "--steps", "3000", "--seed", "1"]) == 0
     out = capsys.readouterr().out
     status = next(line for line in out.splitlines() if "reliable = " in line)

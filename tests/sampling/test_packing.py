@@ -9,15 +9,15 @@ from rigidpts.network import ContactNetwork
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling import Sampler, correlate
 from rigidpts.system import build_system
+from tests.conftest import banked_packing
 
 METHODS = ["chr", "hit-and-run", "random-walk"]
 
 
 @pytest.fixture(scope="module")
 def network():
-    from rigidpts.generate.jamming import generate_packing
 
-    return ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
+    return ContactNetwork.from_packing(banked_packing(100, 0.05, seed=3))
 
 
 @pytest.fixture(scope="module")

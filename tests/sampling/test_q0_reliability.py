@@ -12,13 +12,13 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing import save_packing
 from rigidpts.sampling import ReliabilityWarning, correlate
 from rigidpts.sampling.correlation import Q0_EXTENSION
+from tests.conftest import banked_packing
 
 
 @pytest.fixture(scope="module")
 def packing():
-    from rigidpts.generate.jamming import generate_packing
 
-    return generate_packing(100, 0.05, seed=3)
+    return banked_packing(100, 0.05, seed=3)
 
 
 def test_unreliable_q0_warns(packing):

@@ -17,14 +17,14 @@ from rigidpts.sampling.billiard import BilliardWalk
 from rigidpts.sampling.hit_and_run import HitAndRun
 from rigidpts.sampling.polytope import analytic_center, rounding_from_hessian
 from rigidpts.system import build_system
+from tests.conftest import banked_packing
 from tests.sampling._polytopes import polygon
 
 
 @pytest.fixture(scope="module")
 def packing():
-    from rigidpts.generate.jamming import generate_packing
 
-    return generate_packing(100, 0.05, seed=3)
+    return banked_packing(100, 0.05, seed=3)
 
 
 @pytest.fixture(scope="module")

@@ -7,13 +7,13 @@ import pytest
 from rigidpts.network import ContactNetwork
 from rigidpts.sampling.correlation import Q0_EXTENSION
 from rigidpts.study.measurements import measure_correlation, measurement_params
+from tests.conftest import banked_packing
 
 
 @pytest.fixture(scope="module")
 def network():
-    from rigidpts.generate.jamming import generate_packing
 
-    return ContactNetwork.from_packing(generate_packing(100, 0.05, seed=3))
+    return ContactNetwork.from_packing(banked_packing(100, 0.05, seed=3))
 
 
 def test_whole_system_row_is_extended_until_reliable(network):
