@@ -21,6 +21,8 @@ from rigidpts.packing import Packing, load_packing, save_packing
 from rigidpts.rank.generic import generic_rank
 from rigidpts.system import build_system
 
+from .conftest import banked_network
+
 
 def _spheres(n: int = 120, side: float = 4.5, seed: int = 0) -> Packing:
     rng = np.random.default_rng(seed)
@@ -133,9 +135,7 @@ def test_fire_minimises_the_3d_packing(net3):
 
 @pytest.fixture(scope="module")
 def jammed3():
-    from rigidpts.generate import generate_packing
-
-    return ContactNetwork.from_packing(generate_packing(160, 0.02, seed=3, dim=3))
+    return banked_network(160, 0.02, seed=3, dim=3)
 
 
 def test_methods_agree_on_a_jammed_3d_packing(jammed3):

@@ -12,7 +12,7 @@ from rigidpts.network import ContactNetwork, find_contacts, find_rattlers
 from rigidpts.packing import Packing
 from rigidpts.packing.reference import bruteforce_contacts, grain_forces
 
-from .conftest import dense_random_packing
+from .conftest import banked_packing, dense_random_packing
 
 
 @settings(max_examples=30, deadline=None)
@@ -80,10 +80,9 @@ def test_pressure_is_minus_energy_derivative_under_affine_scaling():
     """P = tr(sigma)/2 of the network equals -dU/dV under affine scaling (central finite
     difference of the reference energy). On a jammed packing the rattlers carry no force, so
     the network's pressure is the whole system's."""
-    from rigidpts.generate.jamming import generate_packing
     from rigidpts.packing.reference import energy
 
-    for p in (generate_packing(64, 0.05, seed=3), generate_packing(64, 0.002, seed=4)):
+    for p in (banked_packing(64, 0.05, seed=3), banked_packing(64, 0.002, seed=4)):
         net = ContactNetwork.from_packing(p)
 
         def U(scale, p=p):

@@ -12,7 +12,7 @@ from rigidpts.packing import Packing
 from rigidpts.region import Region, region_counts
 from rigidpts.system import build_system
 
-from .conftest import dense_random_packing
+from .conftest import banked_packing, dense_random_packing
 
 
 @pytest.fixture(scope="module")
@@ -244,9 +244,7 @@ def test_stiff_extremes_agree_across_methods(dphi):
     """At dphi = 1e-6 (N^2 dphi ~ 1e-3) a 32-grain packing is exactly isostatic: n = 2N' - 1,
     so the whole system has dn = 0. At 0.3 it is far above (z ~ 5.8). All methods agree
     on every size and the numeric rank is never ambiguous."""
-    from rigidpts.generate.jamming import generate_packing
-
-    p = generate_packing(32, dphi, seed=5)
+    p = banked_packing(32, dphi, seed=5)
     net = ContactNetwork.from_packing(p)
     L = p.box[0]
     sizes = [*np.arange(1.0, np.ceil(L)), L]

@@ -23,6 +23,7 @@ from rigidpts.packing.io import (
     save_packings,
 )
 from rigidpts.packing.io_gsd import _frame
+from tests.conftest import banked_packing
 
 EXTS = ["npz", "gsd"]
 
@@ -171,10 +172,9 @@ def test_bad_foreign_3d_boxes(tmp_path, box6, match):
 
 
 def test_generated_3d_packing_round_trips_in_equilibrium(tmp_path):
-    from rigidpts.generate import generate_packing
     from rigidpts.network import ContactNetwork
 
-    p = generate_packing(64, 0.01, seed=1, jamming_tol=1e-4, dim=3)
+    p = banked_packing(64, 0.01, seed=1, jamming_tol=1e-4, dim=3)
     for ext in EXTS:
         save_packing(tmp_path / f"p.{ext}", p)
         q = load_packing(tmp_path / f"p.{ext}")

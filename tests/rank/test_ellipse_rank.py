@@ -12,7 +12,7 @@ from rigidpts.nullity import nullity, sweep_nullity
 from rigidpts.rank.exact import integer_matrix
 from rigidpts.rank.integer import _ints
 from rigidpts.system import build_system
-from tests.conftest import dense_random_packing
+from tests.conftest import banked_packing, dense_random_packing
 
 METHODS = ("numeric", "exact", "auto")
 
@@ -152,6 +152,4 @@ def test_no_equilibrium_correction_without_equilibrium_or_for_disks():
 
     assert not keeps_equilibrium_stress(
         ContactNetwork(overlapping_ellipse_packing(60, 7.0, seed=1)))
-    from rigidpts.generate import generate_packing
-
-    assert not keeps_equilibrium_stress(ContactNetwork(generate_packing(40, 0.01, seed=1)))
+    assert not keeps_equilibrium_stress(ContactNetwork(banked_packing(40, 0.01, seed=1)))

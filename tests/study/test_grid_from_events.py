@@ -7,18 +7,16 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from rigidpts.data import jammed_network, overlapping_network
-from rigidpts.generate import generate_packing
-from rigidpts.network import ContactNetwork
+from rigidpts.data import overlapping_network
 from rigidpts.nullity import sweep_nullity
 from rigidpts.region import integer_sizes
 from rigidpts.study.measurements import grid_from_events, measure_nullity
+from tests.conftest import banked_network
 
 NETWORKS = {
-    "jammed 2D": lambda: jammed_network(100, 0.01, 1),
+    "jammed 2D": lambda: banked_network(100, 0.01, 1),
     "overlapping 2D": lambda: overlapping_network(80, 7.0, seed=3),
-    "jammed 3D": lambda: ContactNetwork.from_packing(generate_packing(96, 0.05, seed=2,
-                                                                      dim=3)),
+    "jammed 3D": lambda: banked_network(96, 0.05, seed=2, dim=3),
 }
 
 
@@ -41,7 +39,7 @@ def test_grid_from_events_equals_the_grid_sweep(name):
 
 
 def test_measurement_rows_are_unchanged_by_the_single_pass():
-    net = jammed_network(100, 0.01, 1)
+    net = banked_network(100, 0.01, 1)
     sizes = integer_sizes(net.packing.box).tolist()
     center = net.packing.box / 2
     rows = measure_nullity(net, sizes, center, {"method": "auto"}, 0)
