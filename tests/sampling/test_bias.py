@@ -6,15 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data import jammed_network
 from rigidpts.errors import ParameterError
 from rigidpts.sampling.bias import Bias, bias_terms, parse_bias, shear_moment
 from rigidpts.system import build_system
+from tests.conftest import banked_network
 
 
 @pytest.fixture(scope="module")
 def system():
-    net = jammed_network(100, 0.02, seed=3)
+    net = banked_network(100, 0.02, seed=3)
     return build_system(net, 6.0, net.packing.box * np.array([0.4, 0.6]))
 
 

@@ -15,13 +15,13 @@ from scipy import integrate
 from scipy.stats import truncnorm
 
 from rigidpts.cli.main import main
-from rigidpts.data import jammed_network
 from rigidpts.errors import ParameterError
 from rigidpts.sampling import Sampler
 from rigidpts.sampling.bias import Bias, BiasTerms, bias_terms, parse_bias
 from rigidpts.sampling.correlation import correlate
 from rigidpts.sampling.diagnostics import summarize
 from rigidpts.system import build_system
+from tests.conftest import banked_network
 from tests.sampling._polytopes import box, simplex
 
 WALKS = ["chr", "hit-and-run", "random-walk"]
@@ -118,7 +118,7 @@ def test_extreme_gauss_concentrates_on_the_center():
 
 @pytest.fixture(scope="module")
 def region():
-    net = jammed_network(120, 0.05, seed=3)
+    net = banked_network(120, 0.05, seed=3)
     return build_system(net, 7.0, net.packing.box / 2)
 
 
@@ -168,7 +168,7 @@ def test_gauss_chains_reproduce_per_seed_serial_or_parallel(region):
 def test_shear_is_flat_on_the_whole_system():
     # the whole system's stress rows fix sum f r^x n^y = V sigma_xy: the shear measure is
     # constant on its polytope, so q0 under shear is the flat q0
-    net = jammed_network(60, 0.05, seed=1)
+    net = banked_network(60, 0.05, seed=1)
     whole = build_system(net, net.packing.box.max(), net.packing.box / 2)
     t = bias_terms("shear:5", whole)
     s = Sampler.from_system(whole, "chr", seed=1, keep_forces=True, bias="shear:5")
@@ -205,7 +205,7 @@ def test_bad_biases_are_refused(region):
 
 
 def test_auto_under_a_bias_is_the_flat_choice_or_chr_for_gauss():
-    net = jammed_network(120, 0.05, seed=3)
+    net = banked_network(120, 0.05, seed=3)
     whole = build_system(net, net.packing.box.max(), net.packing.box / 2)  # dn >= 6
     tilt = Sampler.from_system(whole, seed=1, bias="tilt:1").run(steps=50)
     gauss = Sampler.from_system(whole, seed=1, bias="gauss:1").run(steps=50)
@@ -220,7 +220,7 @@ def test_auto_under_a_bias_is_the_flat_choice_or_chr_for_gauss():
 def test_reflective_hmc_agrees_with_chr_on_a_packing(bias, size, dn, chr_steps):
     # two exact samplers of one biased measure on one region: the same C and mean force,
     # both moved away from the flat values by the bias
-    net = jammed_network(300, 0.05, seed=3)
+    net = banked_network(300, 0.05, seed=3)
     region = build_system(net, size, net.packing.box / 2)
     b = Sampler.from_system(region, "billiard", seed=2, bias=bias).run(steps=6000)
     c = Sampler.from_system(region, "chr", seed=2, bias=bias).run(steps=chr_steps)
@@ -254,7 +254,7 @@ def test_correlate_carries_the_measure(region):
 
 
 def test_cli_sample_bias_json(tmp_path, capsys):
-    net = jammed_network(60, 0.05, seed=1)
+    net = banked_network(60, 0.05, seed=1)
     path = tmp_path / "p.npz"
     from rigidpts.packing.io import save_packing
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from rigidpts.data import jammed_network, triangular_crystal
+from rigidpts.data import triangular_crystal
 from rigidpts.errors import ConsistencyError, ParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.rank.exact import exact_basis, exact_rank
@@ -15,6 +15,7 @@ from rigidpts.sampling import Sampler
 from rigidpts.sampling.null_space import PROJECTED_TOL, projected_null_space
 from rigidpts.sampling.polytope import prepare_polytope
 from rigidpts.system import build_system
+from tests.conftest import banked_network
 
 
 def _systems(network: ContactNetwork, fractions=(0.45, 0.6, 0.8, 1.0), seed: int = 0):
@@ -33,7 +34,7 @@ def _pivots(system):
 
 @pytest.fixture(scope="module")
 def network():
-    return jammed_network(200, 0.01, seed=4)
+    return banked_network(200, 0.01, seed=4)
 
 
 def test_exact_basis_rows_and_columns_have_the_exact_rank(network):

@@ -6,18 +6,18 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from rigidpts.data import jammed_network
 from rigidpts.errors import RegionError, UnboundedEnsembleError
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling import Sampler, correlate
 from rigidpts.sampling.polytope import is_bounded
 from rigidpts.system import build_system
+from tests.conftest import banked_network
 
 
 @pytest.fixture(scope="module")
 def case():
     """A packing, its box centre, and the largest size below min(L) (a wrapped region)."""
-    net = jammed_network(200, 0.01, seed=1)
+    net = banked_network(200, 0.01, seed=1)
     box = net.packing.box
     sizes = np.arange(2.0, float(box.min()), 0.5)
     recs = sweep_nullity(net, sizes, box / 2).records

@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.data import jammed_network
 from rigidpts.errors import ParameterError
 from rigidpts.nullity import sweep_nullity
 from rigidpts.sampling import Sampler, correlate
 from rigidpts.system import build_system
+from tests.conftest import banked_network
 
 
 @pytest.fixture(scope="module")
 def network():
-    return jammed_network(120, 0.05, seed=2)
+    return banked_network(120, 0.05, seed=2)
 
 
 @pytest.fixture(scope="module")

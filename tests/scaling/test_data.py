@@ -8,6 +8,7 @@ import pytest
 
 from rigidpts.scaling import data as D
 from rigidpts.scaling.fits import exponent_fit
+from tests.conftest import banked_network
 
 
 def sweep_rows(n, seed, dphi, P, nullity, nominal, center=0, L=10.5):
@@ -83,11 +84,10 @@ def test_exact_thresholds_replace_the_grid_value():
 
 
 def test_measure_nullity_thresholds_are_the_events_thresholds():
-    from rigidpts.data import jammed_network
     from rigidpts.nullity import sweep_nullity
     from rigidpts.study.measurements import measure_nullity
 
-    net = jammed_network(100, 0.05, seed=2)
+    net = banked_network(100, 0.05, seed=2)
     rng = np.random.default_rng(0)
     for center in rng.uniform(0, 1, (3, 2)) * net.packing.box:
         rows = measure_nullity(net, "all", center, {"method": "auto"}, 0)
@@ -102,11 +102,10 @@ def test_measure_nullity_thresholds_are_the_events_thresholds():
 
 @pytest.mark.parametrize("step", [1.0, 0.5])
 def test_event_rows_on_a_grid_equal_the_grid_sweep(step):
-    from rigidpts.data import jammed_network
     from rigidpts.region import grid_sizes
     from rigidpts.study.measurements import measure_nullity
 
-    net = jammed_network(100, 0.02, seed=3)
+    net = banked_network(100, 0.02, seed=3)
     box = net.packing.box
     cols = ["size", "n_contacts", "n_grains", "n_interior", "nominal_nullity", "nullity",
             "wraps", "whole"]
