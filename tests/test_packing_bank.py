@@ -11,8 +11,10 @@ from rigidpts.generate.jamming import generate_packing
 from rigidpts.network import ContactNetwork
 from tests.conftest import bank_size, banked_network, banked_packing
 
-# A parameter set no other test uses, so the first call below is the one that generates.
-ARGS = (24, 0.05, 9001)
+# Parameter sets no other test uses (one per test, so the order of the tests does not
+# matter): the first call with FRESH is the one that generates.
+FRESH = (24, 0.05, 9001)
+ARGS = (24, 0.05, 9002)
 KW = {"jamming_tol": 1e-4}
 
 
@@ -32,15 +34,15 @@ def test_bank_generates_once_and_returns_the_generators_packing(monkeypatch):
 
     monkeypatch.setattr(jamming, "generate_trajectory", counting)
     size = bank_size()
-    a = banked_packing(*ARGS, **KW)
-    b = banked_packing(*ARGS, **KW)
+    a = banked_packing(*FRESH, **KW)
+    b = banked_packing(*FRESH, **KW)
     assert len(calls) == 1 and bank_size() == size + 1
     assert a is not b and a.metadata is not b.metadata
     _same(a, b)
     monkeypatch.undo()
-    _same(a, generate_packing(*ARGS, **KW))  # an independent generation: the same bits
+    _same(a, generate_packing(*FRESH, **KW))  # an independent generation: the same bits
     # another keyword is another packing, generated on its own
-    c = banked_packing(*ARGS, jamming_tol=1e-3)
+    c = banked_packing(*FRESH, jamming_tol=1e-3)
     assert bank_size() == size + 2 and c.metadata != a.metadata
 
 
