@@ -7,15 +7,20 @@ length scale ``R0``.
 
 The flat script API: ``import rigidpts`` gives every name a script needs,
 
-- packings: :func:`generate_packing`, :func:`generate_trajectory`, :func:`load_packing`,
-  :func:`load_packings`, :func:`save_packing`, :func:`save_packings`, :class:`Packing`,
-  :func:`minimize` (relax a packing into force balance at fixed box, e.g. one from another
-  program that reading warned about: :class:`~rigidpts.packing.io.ForceBalanceWarning`);
-- the network and its regions: :class:`ContactNetwork`, :func:`build_system`;
-- nullity and its terms: :func:`sweep_nullity`, :class:`RegionAnalysis`,
-  :func:`sweep_terms`;
-- pictures: :func:`draw_packing`;
-- the force network ensemble: :class:`Sampler`, :func:`correlate`;
+- packings: :func:`~rigidpts.generate.generate_packing`,
+  :func:`~rigidpts.generate.generate_trajectory`, :func:`~rigidpts.packing.load_packing`,
+  :func:`~rigidpts.packing.load_packings`, :func:`~rigidpts.packing.save_packing`,
+  :func:`~rigidpts.packing.save_packings`, :class:`~rigidpts.packing.Packing`,
+  :func:`~rigidpts.generate.minimize` (relax a packing into force balance at fixed box, e.g.
+  one from another program that reading warned about:
+  :class:`~rigidpts.packing.ForceBalanceWarning`);
+- the network and its regions: :class:`~rigidpts.network.ContactNetwork`,
+  :func:`~rigidpts.system.build_system`;
+- nullity and its terms: :func:`~rigidpts.nullity.sweep_nullity`,
+  :class:`~rigidpts.analysis.RegionAnalysis`, :func:`~rigidpts.analysis.sweep_terms`;
+- pictures: :func:`~rigidpts.plotting.draw_packing`;
+- the force network ensemble: :class:`~rigidpts.sampling.Sampler`,
+  :func:`~rigidpts.sampling.correlate`;
 - modules: :mod:`rigidpts.data` (example packings) and :mod:`rigidpts.errors`.
 
 Each name is imported from its home module on first use (``__getattr__``), so ``import

@@ -30,11 +30,11 @@ so a script can catch them all at once; the subclasses say what went wrong.
 A file that does not exist raises Python's own :class:`FileNotFoundError` (an ``OSError``).
 
 Warnings: reading a GSD frame without rigidpts' float64 chunks warns
-:class:`rigidpts.packing.io.PrecisionWarning` (a ``UserWarning``): the float32 state is used;
+:class:`rigidpts.packing.PrecisionWarning` (a ``UserWarning``): the float32 state is used;
 reading a packing whose force-balance residual exceeds
 :data:`rigidpts.packing.io.FORCE_BALANCE_TOL` (1e-6) warns
-:class:`rigidpts.packing.io.ForceBalanceWarning` (a ``UserWarning``): relax it with
-``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.minimize`);
+:class:`rigidpts.packing.ForceBalanceWarning` (a ``UserWarning``): relax it with
+``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.generate.minimize`);
 a sampler run allowed (``force=True``) past its estimated set-up cost warns
 :class:`rigidpts.sampling.BudgetWarning` (a ``RuntimeWarning``); a correlation sweep
 (:func:`rigidpts.sampling.correlate`) whose ``q0`` or regions are still not reliable at the

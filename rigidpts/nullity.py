@@ -7,7 +7,7 @@ Methods (``method=``, a registry: :data:`METHODS`):
 - ``"exact"``: rank of the exact integer matrix of the stored configuration, over two random
   63-bit primes with python-flint.
 - ``"generic"``: the nullity of *generic* positions with the same contacts
-  (:func:`rigidpts.rank.generic.generic_rank`: the (2,3) pebble game when the region does
+  (:func:`rigidpts.rank.generic_rank`: the (2,3) pebble game when the region does
   not wrap, random integer positions mod p for wrapped regions and the whole periodic
   system). A lower bound on the true nullity: special geometry (a crystal) can have more.
 - ``"auto"`` (default): the exact frontal pass of :mod:`rigidpts.rank.incremental`, which

@@ -176,7 +176,7 @@ def contacts_wrap(network: ContactNetwork, contacts: ArrayLike) -> bool:
 
 
 def require_network(network: ContactNetwork) -> ContactNetwork:
-    """``network`` if it has at least one non-rattler grain, else :class:`AllRattlersError`.
+    """``network`` if it has a non-rattler grain, else :class:`~rigidpts.errors.AllRattlersError`.
 
     The check every region, sweep and system builder makes first, so that a packing with
     no contact network (every grain a rattler: fewer than ``d + 1`` contacts, removed

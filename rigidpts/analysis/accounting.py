@@ -94,7 +94,7 @@ class RegionAnalysis:
     center : (float, float)
     prime : int, optional
         Prime (< 2^50) for the echelon forms (default: the second of
-        :func:`~rigidpts.rank.primes.kernel_primes`); the true nullity and the cluster ranks
+        :func:`~rigidpts.rank.kernel_primes`); the true nullity and the cluster ranks
         use another one (the first), so that :meth:`check` compares independent
         computations.
     seed : int

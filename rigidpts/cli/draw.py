@@ -1,6 +1,6 @@
 """``rigidpts draw``: picture of a packing and the classification inside a boundary.
 
-A 2D file is drawn with :func:`~rigidpts.plotting.packing.draw_packing`. A 3D file is drawn
+A 2D file is drawn with :func:`~rigidpts.plotting.draw_packing`. A 3D file is drawn
 as a slab (:func:`~rigidpts.plotting.three_d.draw_slab`: the grains cut by the plane
 ``--slab-axis`` = ``--slab-position``, default z through the centre) or, with
 ``--view scatter``, as a 3D scatter view (:func:`~rigidpts.plotting.three_d.draw_scatter`).

@@ -360,7 +360,7 @@ def minimize_ellipses(
 ) -> MinimizeResult:
     """Minimise the ellipse energy at fixed box over positions and angles.
 
-    Same parameters, loop and result as :func:`rigidpts.generate.fire.minimize` (which
+    Same parameters, loop and result as :func:`rigidpts.generate.minimize` (which
     calls this for ellipse packings): FIRE 2.0 to ``newton_switch``, rattler relaxation,
     Newton polish with a coloured finite-difference Jacobian, FIRE again with a tighter
     hand-over if Newton cannot finish, and a final relaxation of the rattlers. The residual
@@ -372,7 +372,7 @@ def minimize_ellipses(
         Start state, ``packing.shape == "ellipse"``; grains, box and aspect ratios are kept.
     tol, max_steps, dt_max, alpha0, n_delay, patience, energy_floor, newton, newton_switch,
     skin, strict
-        As in :func:`rigidpts.generate.fire.minimize`.
+        As in :func:`rigidpts.generate.minimize`.
 
     Returns
     -------

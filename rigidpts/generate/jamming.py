@@ -333,7 +333,7 @@ def refind_jamming(
     ``decision_tol`` and must come out jammed; it is the first upper state, ``phi_hi =
     packing.phi``. Each trial rescales the current jammed state affinely (positions and
     box, radii fixed) to a lower phi and minimises it to ``decision_tol``. The trial is
-    jammed, by the rule of :func:`~rigidpts.generate.jamming.find_jamming`, if it is
+    jammed, by the rule of :func:`~rigidpts.generate.find_jamming`, if it is
     force-balanced (residual ``<= decision_tol`` or the float64 floor) with
     ``U/N > energy_floor``; a jammed trial becomes the new upper state. The trial density
     is ``phi_hi - max(step_fraction * P / c, tol)`` (``P / c`` estimates the distance
@@ -344,7 +344,7 @@ def refind_jamming(
     bracket still halves near it. Stops when ``phi_hi - phi_lo <= tol``.
 
     ``on_trial`` (default None) is called after every trial as in
-    :func:`~rigidpts.generate.jamming.find_jamming`, with ``stage`` ``"rebisection"``; it
+    :func:`~rigidpts.generate.find_jamming`, with ``stage`` ``"rebisection"``; it
     does not change the result.
 
     Returns

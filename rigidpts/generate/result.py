@@ -1,6 +1,6 @@
 """The outcome of an energy minimisation, shared by both minimisers.
 
-:func:`rigidpts.generate.fire.minimize` (disks and spheres) and
+:func:`rigidpts.generate.minimize` (disks and spheres) and
 :func:`rigidpts.generate.ellipse.minimize_ellipses` (positions and angles) return the same
 :class:`MinimizeResult`; ``minimize`` hands ellipse packings to ``minimize_ellipses``, so
 the result type sits below both.
@@ -17,7 +17,7 @@ __all__ = ["MinimizeResult"]
 
 @dataclass(frozen=True, eq=False)
 class MinimizeResult:
-    """Outcome of :func:`~rigidpts.generate.fire.minimize` (and of
+    """Outcome of :func:`~rigidpts.generate.minimize` (and of
     :func:`~rigidpts.generate.ellipse.minimize_ellipses`).
 
     Attributes

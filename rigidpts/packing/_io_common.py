@@ -83,7 +83,7 @@ foreign GSD frame, :class:`PrecisionWarning`) gives 9e-4; displacing every grain
 class ForceBalanceWarning(UserWarning):
     """A packing read from a file is out of force balance (residual above
     :data:`FORCE_BALANCE_TOL`): its rigidity analysis is not meaningful until it is relaxed,
-    e.g. by ``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.minimize` in scripts).
+    e.g. by ``rigidpts minimize FILE -o OUT`` (:func:`rigidpts.generate.minimize` in scripts).
 
     Raised (as a warning) by every reader (``.npz`` and ``.gsd``; disks, spheres, ellipses),
     once per call, naming the frames and their largest residual.

@@ -394,7 +394,7 @@ def load_gsd_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> 
     """Every frame of a GSD file as a packing.
 
     Warns :class:`PrecisionWarning` if some frame lacks the float64 ``log/rigidpts/*`` state,
-    and :class:`~rigidpts.packing.io.ForceBalanceWarning` if a frame's force-balance
+    and :class:`~rigidpts.packing.ForceBalanceWarning` if a frame's force-balance
     residual exceeds :data:`~rigidpts.packing.io.FORCE_BALANCE_TOL`.
 
     Examples

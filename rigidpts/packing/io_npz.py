@@ -235,7 +235,7 @@ class _Archive:
 def load_npz_packings(path: str | os.PathLike[str], *, _stacklevel: int = 1) -> list[Packing]:
     """Every packing in an ``.npz`` file (a single-packing file gives a list of one).
 
-    Warns :class:`~rigidpts.packing.io.ForceBalanceWarning` if a packing's force-balance
+    Warns :class:`~rigidpts.packing.ForceBalanceWarning` if a packing's force-balance
     residual exceeds :data:`~rigidpts.packing.io.FORCE_BALANCE_TOL`.
 
     Examples
@@ -257,7 +257,7 @@ def load_npz_packing(path: str | os.PathLike[str], frame: int | None = None, *,
                      _stacklevel: int = 1) -> Packing:
     """One packing of an ``.npz`` file; ``frame`` is required if the file holds several.
 
-    Warns :class:`~rigidpts.packing.io.ForceBalanceWarning` as :func:`load_npz_packings`.
+    Warns :class:`~rigidpts.packing.ForceBalanceWarning` as :func:`load_npz_packings`.
 
     Examples
     --------

@@ -1,6 +1,6 @@
 """Pictures of a sphere packing: a slab (grains cut by a plane) and a 3D scatter view.
 
-Both draw the layers of :func:`~rigidpts.plotting.packing.draw_packing` (:data:`LAYERS`)
+Both draw the layers of :func:`~rigidpts.plotting.draw_packing` (:data:`LAYERS`)
 with its colours (``FILL``, ``LINE``, the cluster shades) and rules: only what a layer needs
 is computed (:func:`required_analysis`), rattlers are white, the legend names the classes
 drawn. :func:`draw_slab` draws the cross-sections (radius ``sqrt(r^2 - h^2)``) of the grains
@@ -175,7 +175,7 @@ def draw_slab(
     network : ContactNetwork
         A 3D contact network.
     size, center : float, (float, float, float)
-        The region cube, as in :func:`~rigidpts.plotting.packing.draw_packing` (defaults
+        The region cube, as in :func:`~rigidpts.plotting.draw_packing` (defaults
         from ``analysis``; ``center`` otherwise the box centre).
     axis : {0, 1, 2}
         The plane is normal to x, y or z; the picture's axes are the other two, in order.
@@ -187,7 +187,7 @@ def draw_slab(
         grains (centre to centre); ``boundary`` the region's square cross-section, if the
         plane cuts the cube; boundary grains have a dashed outline.
     ax, analysis, view, margin, force_width, legend, title
-        As in :func:`~rigidpts.plotting.packing.draw_packing`.
+        As in :func:`~rigidpts.plotting.draw_packing`.
 
     Returns
     -------

@@ -17,7 +17,7 @@ stress rows ``D^a D^b``), which has the rank of ``A(R)``. Its rank over ``Q`` is
   front, so it suits large sparse matrices (whole systems, big clusters).
 
 The first two split the matrix into independent blocks
-(:func:`rigidpts.rank.numeric.connected_blocks`); the rank is the sum of the block ranks.
+(:func:`rigidpts.rank.connected_blocks`); the rank is the sum of the block ranks.
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def integer_matrix_from_geometry(
     Returns
     -------
     rows, cols, values, shape
-        As :func:`rigidpts.rank.integer.integer_matrix_from_separations`.
+        As :func:`rigidpts.rank.integer_matrix_from_separations`.
 
     Examples
     --------
@@ -149,7 +149,7 @@ def integer_matrix(
     positions_override : array of int (N, d), or callable, optional
         Replace the positions: an integer array (then ``box_override`` is required, in the
         same units), or ``f(pos_int, box_int) -> pos_int'`` receiving the exact integer
-        state of :func:`~rigidpts.rank.integer.exact_integer_state` and returning integer
+        state of :func:`~rigidpts.rank.exact_integer_state` and returning integer
         positions in its units.
     box_override : array of int (d,), optional
         Integer box to use with ``positions_override``.
@@ -211,7 +211,7 @@ def rank_mod_p(rows: ArrayLike, cols: ArrayLike, values: Sequence[int],
     """Rank over ``F_p`` of the integer matrix given by its nonzero entries.
 
     Each value is reduced with Python's ``int % p``; the matrix is split into
-    :func:`~rigidpts.rank.numeric.connected_blocks`, and each block is a dense
+    :func:`~rigidpts.rank.connected_blocks`, and each block is a dense
     ``flint.nmod_mat``. The result is ``<=`` the rank over ``Q``.
 
     Examples
@@ -278,7 +278,7 @@ def rank_of_integer_matrix(
         As returned by :func:`integer_matrix` (values are Python ints of any size).
     method : {"modp", "fmpz", "frontal"}
         ``"modp"``: the largest rank over ``F_p`` for the given ``primes`` (default: two
-        primes from :func:`~rigidpts.rank.primes.random_primes` with ``seed``).
+        primes from :func:`~rigidpts.rank.random_primes` with ``seed``).
         ``"fmpz"``: deterministic rank over the integers. ``"frontal"``: the rank over
         ``F_p`` by one frontal pass, ``p`` the first of ``primes`` (below ``2^50``; default
         one random 50-bit prime with ``seed``), columns inserted in ``order``.

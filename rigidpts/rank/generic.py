@@ -66,7 +66,7 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
         Seed of the random positions and lattice.
     prime : int, optional
         A prime below ``2^50`` (default: the second of
-        :func:`~rigidpts.rank.primes.kernel_primes`).
+        :func:`~rigidpts.rank.kernel_primes`).
 
     Returns
     -------

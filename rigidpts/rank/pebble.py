@@ -370,7 +370,7 @@ def generic_rank_pebble(n_joints: int, u: ArrayLike, v: ArrayLike) -> int:
     """Generic rank of the plane framework with bars ``(u[e], v[e])`` (pebble game).
 
     Only for frameworks that do not wrap around the torus: on a periodic orbit graph the
-    (2,3) count is wrong; use :func:`rigidpts.rank.generic.generic_rank_randomized` there.
+    (2,3) count is wrong; use :func:`rigidpts.rank.generic_rank_randomized` there.
 
     Examples
     --------

@@ -8,7 +8,7 @@ of ``p``. Two sizes are used, each the largest its arithmetic allows:
 - :data:`FLINT_BITS` = 63: python-flint's ``nmod_mat`` takes any word-size modulus (below
   ``2**64``); 63-bit primes keep the arithmetic in one machine word with headroom.
   Used by :mod:`rigidpts.rank.exact` (dense blocks) and
-  :func:`rigidpts.rank.generic.generic_rank_randomized`.
+  :func:`rigidpts.rank.generic_rank_randomized`.
 - :data:`KERNEL_BITS` = 50: the numba kernels (:mod:`rigidpts.rank.frontal`, the banded
   echelon forms of :mod:`rigidpts.rank.echelon`) reduce ``a * b mod p`` with a
   floating-point quotient, which is exact only for ``p < 2**50``

@@ -33,7 +33,7 @@ class RankResult:
         Numeric methods: ``sigma_r / sigma_1``; ``None`` for exact methods and for rank 0.
     ambiguous : bool
         True when a numeric rank could not be told apart from its tolerance (see
-        :func:`rigidpts.rank.numeric.numeric_rank`); always False for exact methods.
+        :func:`rigidpts.rank.numeric_rank`); always False for exact methods.
     details : dict
         Back-end specific information (tolerance, primes, block sizes, ...).
 

@@ -554,7 +554,7 @@ def correlate(
         (:func:`~rigidpts.nullity.resolve_centers`, one generator for all packings).
     method, chains : sampler settings.
     seconds, target_se, steps : budget of *each* region's run, validated by
-        :func:`~rigidpts.sampling.budget.check_budget` (see :meth:`Sampler.run`;
+        :func:`~rigidpts.sampling.check_budget` (see :meth:`Sampler.run`;
         ``seconds`` and ``target_se`` together: whichever comes first).
     seed : int
         Seeds the centres and every region's chains.

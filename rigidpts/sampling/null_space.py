@@ -22,7 +22,7 @@ The sampler needs an orthonormal basis ``G`` (``n x dn``) of ``{g : A g = 0}``.
   conditioning: on the whole ``N = 900``, ``dphi = 0.01`` system its condition number is
   ``1.5e10`` and the basis misses ``A G = 0`` by ``3e-9``, far above round-off.
 - :func:`fast_null_space`: eigenvectors of the Gram matrix ``A^T A`` (dense ``n x n``) when its
-  spectrum is clean, else the SVD of :func:`rigidpts.rank.numeric.null_space`. Needs no
+  spectrum is clean, else the SVD of :func:`rigidpts.rank.null_space`. Needs no
   pivots, so it serves any ``(A, b)`` given as arrays.
 """
 
@@ -129,7 +129,7 @@ def fast_null_space(a: sp.csr_matrix, clean: float = 1e-6, *,
     accepted when the spectrum is *clean*: every eigenvalue below ``clean * L`` (only those
     are computed) is also below ``n eps L`` (a zero singular value, to round-off), so that
     every other singular value exceeds ``sqrt(clean L) >= 1e-3 sigma_1``, and ``|A G|`` is
-    at round-off. Otherwise the SVD of :func:`rigidpts.rank.numeric.null_space` decides.
+    at round-off. Otherwise the SVD of :func:`rigidpts.rank.null_space` decides.
     On packings the smallest non-zero ``sigma`` is typically ``1e-3`` to ``1e-2 sigma_1``;
     this is several times faster than the SVD. ``before_svd(m, n)``, if given, is called
     before falling back to the SVD.

@@ -268,7 +268,7 @@ def prepare_polytope(
         ``"auto"``: LP face detection unless ``f0`` certifies the interior; ``"lp"``:
         always; ``"none"``: never (every coordinate is taken to be free).
     null : {"auto", "projected", "svd"}
-        ``"svd"``: :func:`rigidpts.rank.numeric.null_space`; ``"projected"``: the sparse
+        ``"svd"``: :func:`rigidpts.rank.null_space`; ``"projected"``: the sparse
         projection onto the null space of the pivot rows (an error without ``pivots``);
         ``"auto"``: ``"projected"`` when ``pivots`` are given and every coordinate is free,
         falling back (with ``details["fallback"]`` saying why) to

@@ -80,7 +80,7 @@ class Sampler:
     Parameters
     ----------
     polytope : Polytope
-        From :func:`~rigidpts.sampling.polytope.prepare_polytope` (or use
+        From :func:`~rigidpts.sampling.prepare_polytope` (or use
         :meth:`from_arrays` / :meth:`from_system`).
     method : {"auto", "chr", "hit-and-run", "random-walk", "billiard"}
         ``"auto"`` (the default) picks the walk from the dimension once the polytope is
@@ -210,7 +210,7 @@ class Sampler:
         set-up. A region that wraps around the periodic box (not the whole system) is
         checked for boundedness by one LP in the set-up, and an unbounded one raises
         :class:`~rigidpts.errors.UnboundedEnsembleError` before any step. A ``bias`` is
-        built on the region (:func:`~rigidpts.sampling.bias.bias_terms`).
+        built on the region (:func:`~rigidpts.sampling.bias_terms`).
         """
         bias = kw.get("bias")
         if bias is not None and not isinstance(bias, BiasTerms) and not parse_bias(bias).is_flat:
@@ -394,7 +394,7 @@ class Sampler:
         ValueError
             The first run of a sampler from :meth:`from_arrays` prepares the polytope: an
             empty or unbounded one, or a failed LP (see
-            :func:`~rigidpts.sampling.polytope.prepare_polytope`).
+            :func:`~rigidpts.sampling.prepare_polytope`).
 
         A second call continues the same chains. The first run of a method in a process
         loads its compiled kernels (:func:`load_kernels`) before the clock starts, as an

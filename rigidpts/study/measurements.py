@@ -153,7 +153,7 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
 
 def _correlation_budget(name: str, params: dict[str, Any]) -> dict[str, Any]:
     """Check the sampler budget of a correlation measurement with
-    :func:`rigidpts.sampling.budget.check_budget` (the one budget rule, with its limits:
+    :func:`rigidpts.sampling.check_budget` (the one budget rule, with its limits:
     ``seconds <= MAX_SECONDS``, ``steps <= MAX_STEPS``, ``target_se >= TARGET_SE_FLOOR``);
     the integer ``chains`` (at most ``MAX_CHAINS``) and ``steps``.
 

@@ -10,7 +10,7 @@ then the new study becomes the store's study (its file replaces ``study.toml``),
 finished task the two share is kept, and the finished tasks of the old study that the new
 one does not have are moved to ``retired/`` (moved back if a later study wants them).
 ``tables/`` therefore always holds exactly the finished tasks of the store's study, and
-:func:`study_status`, the report and :func:`~rigidpts.study.store.read_frame` agree.
+:func:`study_status`, the report and :func:`~rigidpts.study.read_frame` agree.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ class RunSummary:
     ``differences`` lists how the study differs from the one the store held before (an
     extended store); ``retired`` / ``restored`` count finished task files moved out of /
     back into ``tables/`` to match the study; ``damaged`` lists the files found damaged
-    before the run (:func:`~rigidpts.study.manifest.verify_store`), set aside in
+    before the run (:func:`~rigidpts.study.verify_store`), set aside in
     ``damaged/``: their tasks were not counted as done and ran again.
     """
 
@@ -207,7 +207,7 @@ def run_study(
     Parameters
     ----------
     spec : StudySpec or path
-        The study (a path is parsed with :func:`~rigidpts.study.spec.load_spec`).
+        The study (a path is parsed with :func:`~rigidpts.study.load_spec`).
     out : path
         The store: a new or empty directory (created if missing) or a store of this study.
         Finished tasks already in it are skipped.
@@ -327,7 +327,7 @@ def study_status(out: str | Path) -> dict[str, Any]:
 
     The tasks are those of the store's study (``study.toml``); ``rows`` counts the rows of
     its finished measurement tasks, which after a run are exactly the rows of ``tables/``
-    (what :func:`~rigidpts.study.store.read_frame` reads). ``tasks_retired`` counts the
+    (what :func:`~rigidpts.study.read_frame` reads). ``tasks_retired`` counts the
     finished tasks of earlier studies set aside in ``retired/``.
 
     Every file is checked first (:func:`~rigidpts.study.manifest.check_store`, nothing is

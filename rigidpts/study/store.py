@@ -27,7 +27,7 @@ table has the same schema and ``pandas.read_parquet("DIR/tables/nullity")``,
 table in one call. Each file's schema metadata carries the task id and inputs.
 
 A file that no longer is what was written (cut short, changed, gone) is found by
-:func:`~rigidpts.study.manifest.verify_store` against the manifest; :func:`read_table`
+:func:`~rigidpts.study.verify_store` against the manifest; :func:`read_table`
 checks each file it opens against it too and raises a :class:`StudyError` naming the file.
 
 ``tables/`` holds the finished tasks of the store's study and nothing else
