@@ -61,6 +61,9 @@ __all__ = [
     "NullitySweep",
     "NullitySweeps",
     "nullity",
+    "rank_methods",
+    "register_rank_method",
+    "unregister_rank_method",
     "resolve_centers",
     "sweep_nullity",
     "validate_sizes",
@@ -428,7 +431,7 @@ def _rank_auto(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
     boundary = system.region.boundary
     res = incremental_ranks(system.network, boundary.center, [boundary.size],
                             stress_rows=system.is_whole)
-    if int(res.n_contacts[0]) != system.n_contacts:  # both derive from the same thresholds
+    if int(res.n_contacts[0]) != system.n_unknowns:  # both derive from the same thresholds
         raise AssertionError("incremental pass and region disagree on the variable contacts")
     return int(res.rank[0]), None, False
 
@@ -442,12 +445,57 @@ _RANKERS: dict[str, Callable[[ForceBalanceSystem], tuple[int, float | None, bool
 """Rank back-end per method: ``system -> (rank, gap, ambiguous)``."""
 
 METHODS = tuple(_RANKERS)
-"""The nullity methods, the default first."""
+"""The built-in nullity methods, the default first (:func:`register_rank_method` adds more)."""
+
+RankBackend = Callable[[ForceBalanceSystem], tuple[int, float | None, bool]]
+"""A rank back-end: ``system -> (rank of system.A, singular-value gap or None, ambiguous)``."""
+
+
+def register_rank_method(name: str, backend: RankBackend) -> None:
+    """Make ``method=name`` compute the rank with ``backend`` in :func:`nullity` and
+    :func:`sweep_nullity` (a sweep builds one system per size for it).
+
+    A back-end must agree with ``"exact"`` wherever the rank is unambiguous; the tests
+    ``tests/grains/test_every_model.py`` run every registered method on every grain model
+    (``docs/extending.md``).
+
+    Raises
+    ------
+    ParameterError
+        ``name`` is a built-in method, or registered to another back-end.
+
+    Examples
+    --------
+    >>> def dense(system):
+    ...     return int(np.linalg.matrix_rank(system.A.toarray())), None, False
+    >>> register_rank_method("dense-lapack", dense)
+    >>> net = overlapping_network(60, 6, seed=4)
+    >>> s = build_system(net, 4.0, (3.0, 3.0), check=False)
+    >>> nullity(s, "dense-lapack").nullity == nullity(s, "exact").nullity
+    True
+    >>> unregister_rank_method("dense-lapack")
+    """
+    if name in METHODS or (name in _RANKERS and _RANKERS[name] is not backend):
+        raise ParameterError(f"rank method {name!r} exists already")
+    _RANKERS[name] = backend
+
+
+def unregister_rank_method(name: str) -> None:
+    """Remove a method added by :func:`register_rank_method` (built-ins stay)."""
+    if name in METHODS:
+        raise ParameterError(f"{name!r} is a built-in rank method")
+    _RANKERS.pop(name, None)
+
+
+def rank_methods() -> tuple[str, ...]:
+    """Every method :func:`nullity` accepts: the built-ins, then the registered ones."""
+    return tuple(_RANKERS)
 
 
 def _check_method(method: str) -> None:
     if method not in _RANKERS:
-        raise ParameterError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+        raise ParameterError(f"unknown method {method!r}; choose one of"
+                             f" {', '.join(_RANKERS)}")
 
 
 def _check_tol(method: str, tol: float | None) -> None:
@@ -484,7 +532,7 @@ def nullity(system: ForceBalanceSystem, method: str = "auto", *,
         n_grains=system.n_grains,
         n_interior=system.n_interior,
         nominal_nullity=system.nominal_nullity,
-        nullity=system.n_contacts - rank,
+        nullity=system.n_unknowns - rank,
         gap=gap,
         ambiguous=ambiguous,
         wraps=system.wraps,
@@ -701,7 +749,8 @@ def _sweep_auto(network: ContactNetwork, sizes: NDArray, at: NDArray, center: ND
     secs = np.zeros(len(sizes))
     if (~whole).any():
         part = incremental_ranks(network, center, at[~whole])
-        if not np.array_equal(part.n_contacts, counts.n_contacts[~whole]):
+        u = network.unknowns_per_contact  # the pass counts columns: unknowns
+        if not np.array_equal(part.n_contacts, u * counts.n_contacts[~whole]):
             raise AssertionError("frontal pass and threshold counts disagree")
         rank[~whole] = part.rank
         added = np.diff(np.concatenate([[0], np.sort(part.n_contacts)]))
@@ -718,7 +767,7 @@ def _sweep_auto(network: ContactNetwork, sizes: NDArray, at: NDArray, center: ND
         n_grains=int(counts.n_grains[k]),
         n_interior=int(counts.n_interior[k]),
         nominal_nullity=int(counts.nominal_nullity[k]),
-        nullity=int(counts.n_contacts[k] - rank[k]),
+        nullity=int(network.unknowns_per_contact * counts.n_contacts[k] - rank[k]),
         gap=None,
         ambiguous=False,
         wraps=bool(counts.wraps[k]),

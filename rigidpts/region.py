@@ -261,9 +261,14 @@ class Region:
         return bool(self.boundary.size >= self.network.packing.box.max())
 
     @property
+    def unknowns_per_contact(self) -> int:
+        """Columns of ``A`` per variable contact (1: the normal force)."""
+        return self.network.unknowns_per_contact
+
+    @property
     def n_stress_rows(self) -> int:
         """Stress rows of ``A``: ``d (d + 1) / 2`` for the whole system (3 in 2D), else 0."""
-        return self.dim * (self.dim + 1) // 2 if self.is_whole else 0
+        return self.network.grains.n_stress_rows if self.is_whole else 0
 
     @cached_property
     def row_of(self) -> NDArray[np.int64]:
@@ -316,6 +321,16 @@ class Region:
         return int(len(self.contacts))
 
     @property
+    def n_unknowns(self) -> int:
+        """Columns of ``A``: ``unknowns_per_contact * n(R)``."""
+        return self.unknowns_per_contact * self.n_contacts
+
+    @cached_property
+    def unknowns(self) -> NDArray[np.int64]:
+        """Network unknown indices of the columns (:meth:`ContactNetwork.unknowns`)."""
+        return self.network.unknowns(self.contacts)
+
+    @property
     def n_grains(self) -> int:
         """m(R), the number of constraint grains."""
         return int(len(self.grains))
@@ -327,9 +342,11 @@ class Region:
 
     @property
     def nominal_nullity(self) -> int:
-        """``n - d m`` (whole system: ``n - (d m + d(d+1)/2)``; ``n - 2m`` and ``n - 2m - 3``
-        in 2D; ``n - 3m`` for ellipses)."""
-        return self.n_contacts - (self.rows_per_grain * self.n_grains + self.n_stress_rows)
+        """Unknowns minus rows, ``u n - k m`` (whole system: less ``d(d+1)/2``): ``n - 2m``
+        and ``n - 2m - 3`` for disks, ``n - 3m`` for ellipses
+        (:meth:`rigidpts.grains.GrainModel.nominal_nullity`)."""
+        return int(self.network.grains.nominal_nullity(self.n_contacts, self.n_grains,
+                                                       self.is_whole))
 
 
 @dataclass(frozen=True)
@@ -343,7 +360,7 @@ class RegionCounts:
     n_interior: NDArray[np.int64]
     """Interior grains."""
     nominal_nullity: NDArray[np.int64]
-    """``n - d m`` (whole system ``n - d m - d(d+1)/2``)."""
+    """``u n - k m`` (whole system less ``d(d+1)/2``): ``n - d m`` for central forces."""
     wraps: NDArray[np.bool_]
     """The region is a periodic framework (wraps around the torus, or the whole system)."""
     whole: NDArray[np.bool_]
@@ -364,7 +381,6 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     """
     sizes = np.asarray(sizes, dtype=float)
     box = network.packing.box
-    d = network.dim
     g_entry = entry_sizes(network, center)
     c_entry = contact_entry_sizes(network, center)
     touch = np.full(network.packing.n, np.inf)
@@ -381,7 +397,7 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
                    np.searchsorted(srt["t"], sizes, side="left"))
-    nominal = n_c - network.rows_per_grain * n_g - np.where(whole, d * (d + 1) // 2, 0)
+    nominal = network.grains.nominal_nullity(n_c, n_g, whole)
     wraps = whole | (sizes > first_wrap)
     return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
 

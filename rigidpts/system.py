@@ -5,8 +5,11 @@ Rows: ``d`` (x, y[, z]) per constraint grain, in ascending grain index; for the 
 ``ab = xx, xy, yy`` in 2D (:func:`rigidpts.network.stress_components`). Ellipses have three
 rows per grain, x, y and the torque, whose entry is the lever arm ``(p - x_g) x n`` of the
 contact point ``p`` (``-`` at end ``i``, ``+`` at end ``j``), and stress rows
-``(n^a r^b + n^b r^a) / 2`` (:meth:`rigidpts.network.ContactNetwork.row_entries`).
-Columns: one per variable contact, in ascending network order. Contact ``(i, j)`` with unit
+``(n^a r^b + n^b r^a) / 2`` (:meth:`rigidpts.network.ContactNetwork.row_entries`). The
+entries are the grain model's (:mod:`rigidpts.grains`).
+Columns: the unknowns of each variable contact (one, its normal force, for disks, spheres
+and ellipses; ``u`` per contact, contact-major, for a model with ``u`` unknowns per contact),
+in ascending network order. Contact ``(i, j)`` with unit
 normal ``n`` from ``i`` to ``j`` pushes ``i`` along ``-n`` and ``j`` along ``+n``, so grain
 ``i``'s rows get ``-n`` and grain ``j``'s rows get ``+n``.
 
@@ -38,37 +41,34 @@ def force_matrix(
     grains: NDArray[np.int64],
     stress_rows: bool = False,
 ) -> sp.csr_matrix:
-    """Sparse ``A`` for the given columns (contacts) and constraint grains (rows).
+    """Sparse ``A`` for the unknowns of the given contacts (columns) and constraint grains
+    (rows).
 
-    Both ends of every contact must be among ``grains``. With ``stress_rows`` the
-    ``d(d+1)/2`` rows ``r^a r^b / r`` (xx, xy, yy in 2D) are appended.
+    Both ends of every contact must be among ``grains``. Columns are the contacts'
+    unknowns, contact-major (one per contact for normal forces). With ``stress_rows`` the
+    ``d(d+1)/2`` stress rows (``r^a r^b / r``: xx, xy, yy in 2D) are appended.
     """
-    d, k = network.dim, network.rows_per_grain
+    k, u = network.rows_per_grain, network.unknowns_per_contact
     row_of = inverse_index(grains, network.packing.n)
     ri, rj = row_of[network.i[contacts]], row_of[network.j[contacts]]
     if np.any(ri < 0) or np.any(rj < 0):
         raise ValueError("every end of a variable contact must be a constraint grain")
+    if u != 1:
+        ri, rj = np.repeat(ri, u), np.repeat(rj, u)
     at_i, at_j = network.row_entries(contacts)
-    cols = np.arange(len(contacts))
+    cols = np.arange(u * len(contacts))
     rows = [k * ri + a for a in range(k)] + [k * rj + a for a in range(k)]
     vals = [at_i[:, a] for a in range(k)] + [at_j[:, a] for a in range(k)]
     n_rows = k * len(grains)
     if stress_rows:
-        vec, r = network.vector[contacts], network.distance[contacts]
-        nrm = network.normal[contacts]
-        both = network._round_ends.all(axis=1)[contacts] if network.shape == "ellipse" \
-            else None
-        for a, b in stress_components(d):
+        entries = network.stress_entries(contacts)
+        for col in range(entries.shape[1]):
             rows.append(np.full_like(cols, n_rows))
-            central = vec[:, a] ** 2 / r if a == b else vec[:, a] * vec[:, b] / r
-            if both is not None:  # (n^a r^b + n^b r^a) / 2, the disk entry for two circles
-                central = np.where(both, central,
-                                   0.5 * (nrm[:, a] * vec[:, b] + nrm[:, b] * vec[:, a]))
-            vals.append(central)
+            vals.append(entries[:, col])
             n_rows += 1
     return sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.tile(cols, len(rows)))),
-        shape=(n_rows, len(contacts)),
+        shape=(n_rows, len(cols)),
     )
 
 
@@ -127,6 +127,11 @@ class ForceBalanceSystem:
         return self.region.n_contacts
 
     @property
+    def n_unknowns(self) -> int:
+        """Columns of ``A``: ``unknowns_per_contact * n(R)``."""
+        return self.region.n_unknowns
+
+    @property
     def n_grains(self) -> int:
         """m(R)."""
         return self.region.n_grains
@@ -157,9 +162,12 @@ def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
     row_of = region.row_of
     fixed = np.flatnonzero(region.col_of < 0)
     ext = np.zeros((region.n_grains, network.rows_per_grain))
-    f = network.force[fixed, None]
-    for ends, entries in zip((network.i[fixed], network.j[fixed]),
-                             network.row_entries(fixed), strict=True):
+    f = network.unknown_forces[network.unknowns(fixed), None]
+    u = network.unknowns_per_contact
+    ends_i, ends_j = network.i[fixed], network.j[fixed]
+    if u != 1:
+        ends_i, ends_j = np.repeat(ends_i, u), np.repeat(ends_j, u)
+    for ends, entries in zip((ends_i, ends_j), network.row_entries(fixed), strict=True):
         rows = row_of[ends]
         on = rows >= 0
         np.add.at(ext, rows[on], (f * entries)[on])
@@ -203,15 +211,14 @@ def build_system(
             " no non-rattler grain centre"
         )
     A = force_matrix(network, region.contacts, region.grains, stress_rows=region.is_whole)
-    f0 = network.force[region.contacts]
+    f0 = network.unknown_forces[network.unknowns(region.contacts)]
     b = _rhs(network, region)
     mismatch = A @ f0 - b
     scale = float(np.mean(network.force)) if network.n_contacts else 1.0
     d, n_s = network.rows_per_grain, region.n_stress_rows
     per_grain = mismatch[:d * region.n_grains].reshape(-1, d)
-    if network.shape == "ellipse":  # torque over the semi-major axis, as the residual
-        per_grain = per_grain / np.column_stack(
-            [np.ones((region.n_grains, 2)), network.packing.reach[region.grains]])
+    # each row's residual as a force (a torque over a length), as the network's residual
+    per_grain = per_grain / network.grains.residual_scale(network.packing)[region.grains]
     per_grain = np.hypot.reduce(per_grain, axis=1)
     err = float(per_grain.max() / scale) if len(per_grain) else 0.0
     if region.is_whole:

@@ -32,8 +32,9 @@ ROOT = "rigidpts"
 # the pipeline: what each early stage may import (transitively), and what must stay above
 ALLOWED = {
     "errors": set(),
-    "packing": {"errors"},
-    "network": {"packing", "errors"},
+    "grains": {"errors"},
+    "packing": {"errors", "grains"},
+    "network": {"packing", "errors", "grains"},
 }
 GENERATE_FORBIDDEN = {"region", "system", "rank", "analysis", "sampling", "study", "scaling",
                       "plotting", "cli"}

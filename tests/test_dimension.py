@@ -182,7 +182,8 @@ def test_two_exact_samplers_agree_on_a_jammed_3d_system(jammed3):
     whole = build_system(jammed3, jammed3.packing.box.max(), jammed3.packing.box / 2)
     b = Sampler.from_system(whole, "billiard", seed=1, keep_forces=True)
     rb = b.run(steps=2000)
-    rc = Sampler.from_system(whole, "chr", seed=1).run(steps=300000)
+    # 300000 steps gave R-hat 1.057 (unreliable) with scipy 1.17 / numpy 2.4: twice as many
+    rc = Sampler.from_system(whole, "chr", seed=1).run(steps=600000)
     assert rb.nullity == rc.nullity > 0 and rb.reliable and rc.reliable
     assert abs(rb.C.mean - rc.C.mean) < 4 * np.hypot(rb.C.se, rc.C.se)
     f = b.networks().reshape(-1, whole.n_contacts)

@@ -36,7 +36,8 @@ def test_worked_example_prints_what_the_page_says(worked_example):
     assert len(got) == len(want), got
     for g, w in zip(got, want, strict=True):
         # counts exactly; the seeded, fixed-step samples to 0.2 % (round-off across BLAS)
-        assert same_line(g, w, rel=0.002), (g, w)
+        # residuals are round-off (~1e-12): equal below 1e-10 whatever the BLAS
+        assert same_line(g, w, rel=0.002, floor=1e-10), (g, w)
 
 
 def test_whole_system_row_is_q0(worked_example):

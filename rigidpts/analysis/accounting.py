@@ -114,7 +114,9 @@ class RegionAnalysis:
 
     def __init__(self, network: ContactNetwork, size: float, center: ArrayLike, *,
                  prime: int | None = None, seed: int = 0) -> None:
-        self.network = network
+        # the classes and clusters are of the columns of A: with several unknowns per
+        # contact each unknown is a column of its own (ContactNetwork.unknown_network)
+        self.network = network.unknown_network
         self.boundary = Boundary(size, tuple(np.asarray(center, dtype=float)))
         # the nullity pass (rigidpts.rank.incremental) uses the first kernel prime; the echelon
         # forms use the second, so that the check of their rank against it is independent
@@ -191,8 +193,8 @@ class RegionAnalysis:
     @property
     def n_trivial(self) -> int:
         """Rigid motions of a cluster (``d(d+1)/2``: 3 in 2D), which are also its number of
-        stress-tensor dependencies."""
-        return self.dim * (self.dim + 1) // 2
+        stress-tensor dependencies (:attr:`rigidpts.grains.GrainModel.n_rigid_motions`)."""
+        return self.network.grains.n_rigid_motions
 
     # -- local determination (red) ---------------------------------------------------------
     @cached_property

@@ -189,7 +189,9 @@ def local_determination(region: Region) -> LocalDetermination:
     ci, cj = net.i.tolist(), net.j.tolist()
     at_i, at_j = (e.tolist() for e in net.row_entries())  # as each contact acts on an end
     f0 = net.force.tolist()
-    reach = net.packing.reach
+    # each row's residual as a force (a torque over the semi-major axis): the network's
+    scale_rows = net.grains.residual_scale(net.packing)
+    scaled_rows = bool(np.any(scale_rows != 1.0))
     Ei, Ej = integer_columns(net)[:2] if n_cols else (None, None)
 
     known = [False] * n_cols
@@ -225,10 +227,11 @@ def local_determination(region: Region) -> LocalDetermination:
             for a in range(d):
                 rhs[a] -= f * entry[a]
         vec = [tuple(at_i[c] if ci[c] == g else at_j[c]) for c in unk]
-        if d == 3 and net.shape == "ellipse":  # torque over a_g: the residual is a force
-            a_g = float(reach[g])
-            rhs[2] /= a_g
-            vec = [(v[0], v[1], v[2] / a_g) for v in vec]
+        if scaled_rows:
+            w = scale_rows[g].tolist()
+            rhs = [x / w_a if w_a != 1.0 else x for x, w_a in zip(rhs, w, strict=True)]
+            vec = [tuple(x / w_a if w_a != 1.0 else x for x, w_a in zip(v, w, strict=True))
+                   for v in vec]
         sol, res = solve_local(vec, tuple(rhs))
         max_res = max(max_res, res / scale)
         for c, f in zip(unk, sol, strict=True):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rigidpts.grains import CentralForces
 from rigidpts.packing.model import Packing
 
 __all__ = ["overlapping_ellipse_packing", "as_ellipses", "ellipse_crystal"]
@@ -49,7 +50,7 @@ def as_ellipses(packing: Packing) -> Packing:
     >>> e.shape, e.rows_per_grain, e.phi == d.phi
     ('ellipse', 3, True)
     """
-    if packing.shape != "disk":
+    if packing.grains != CentralForces(2):
         raise ValueError(f"as_ellipses needs a disk packing, got {packing.shape} grains")
     return Packing(packing.positions, packing.radii, packing.box, packing.k,
                    dict(packing.metadata), np.ones(packing.n), np.zeros(packing.n))

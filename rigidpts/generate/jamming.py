@@ -621,7 +621,7 @@ def generate_trajectory(
         net = ContactNetwork.from_packing(res.packing)
         pressure = net.pressure
         # ellipse packings jam hypostatic (z < 6, stabilised at quartic order): no count
-        counted = net.shape == "ellipse" or net.n_contacts >= net.n_contacts_isostatic
+        counted = net.grains.jams_hypostatic or net.n_contacts >= net.n_contacts_isostatic
         jammed = (not res.zero_energy) and counted and pressure > 0
         if not jammed:
             warnings.warn(f"state at dphi={d:g} (n={n}, seed={seed}, {protocol}) is not "

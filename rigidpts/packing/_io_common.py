@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rigidpts.errors import InvalidPackingError, PackingFormatError
+from rigidpts.grains import default_grain_model, grain_model
 from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
@@ -38,6 +39,9 @@ __all__ = [
     "resolve_frame",
     "storable_metadata",
     "warn_force_balance",
+    "GRAIN_MODEL_KEY",
+    "stored_model_name",
+    "grain_array_values",
 ]
 
 FORMAT_VERSION = 1
@@ -46,8 +50,13 @@ FORMAT_VERSION = 1
 ELLIPSE_KEYS = ("aspect_ratios", "angles")
 """The per-grain arrays stored for ellipse packings only (both or neither)."""
 
+GRAIN_MODEL_KEY = "grain_model"
+"""The name of a registered grain model (:mod:`rigidpts.grains`), stored only for a model the
+arrays do not imply (disks, spheres and ellipses never need it, so their files are as before)."""
+
 STRUCTURAL_KEYS = frozenset(
-    {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS}
+    {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS,
+     GRAIN_MODEL_KEY}
 )
 """Names that carry the packing itself and cannot be used as metadata keys."""
 
@@ -229,6 +238,19 @@ def decode_scalar(where: str, key: str, arr: Any) -> Any:
     return value
 
 
+def stored_model_name(p: Packing) -> str | None:
+    """The grain model's name if a file must store it (a model its arrays do not imply:
+    registered models beyond disks, spheres and ellipses), else None."""
+    implied = default_grain_model(p.dim, bool(p.grains.grain_arrays))
+    return None if p.grains == implied else p.grains.name
+
+
+def grain_array_values(p: Packing) -> dict[str, NDArray[np.float64]]:
+    """The grain model's per-grain arrays (ellipses: ``aspect_ratios``, ``angles``)."""
+    return {name: np.asarray(getattr(p, name), dtype=np.float64)
+            for name in p.grains.grain_arrays}
+
+
 def make_packing(
     where: str,
     positions: Any,
@@ -238,6 +260,7 @@ def make_packing(
     metadata: dict[str, Any],
     aspect_ratios: Any = None,
     angles: Any = None,
+    model_name: str | None = None,
 ) -> Packing:
     """Build a :class:`Packing` from file data; errors name ``where`` (file and frame).
 
@@ -246,6 +269,8 @@ def make_packing(
     ``angles`` both given (one without the other is a :class:`PackingFormatError`, a
     malformed file rather than an invalid packing); their lengths, values and the
     dimension are checked by :class:`Packing` (:class:`~rigidpts.errors.InvalidPackingError`).
+    ``model_name``: a registered grain model (:func:`rigidpts.grains.grain_model`; an
+    unknown name is an :class:`~rigidpts.errors.InvalidPackingError`).
 
     Examples
     --------
@@ -288,7 +313,10 @@ def make_packing(
             f" {box_shape[0]} lengths; a {pos_shape[1]}D packing needs a box of"
             f" {pos_shape[1]}")
     try:
-        return Packing(positions, radii, box, k_value, metadata, aspect_ratios, angles)
+        model = None
+        if model_name is not None:
+            model = grain_model(str(model_name), pos_shape[1] if len(pos_shape) == 2 else 2)
+        return Packing(positions, radii, box, k_value, metadata, aspect_ratios, angles, model)
     except InvalidPackingError as exc:
         raise InvalidPackingError(f"{where}: {exc}") from exc
 

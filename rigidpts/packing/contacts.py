@@ -15,13 +15,11 @@ recursively (removing one can turn a neighbour into a rattler). They keep their 
 only their contacts leave the network, so every network array speaks of the same grains as
 the file.
 
-Ellipses (``packing.shape == "ellipse"``) touch where the Perram-Wertheim contact function
-is below 1 (:mod:`rigidpts.packing.ellipse`); their normal is the common normal of the
-touching scaled ellipses, which need not be along the centre line, and each contact has a
-contact point whose lever arms give the torque rows of ``A`` (:attr:`ContactNetwork.lever_arms`).
-Their rattlers are grains with fewer than 3 contacts, as for disks: three forces can balance
-a force and a torque when their lines of action meet in one point, which energy minima of
-hypostatic packings do produce.
+What the kinds of grain differ in (which pairs touch, the normal, the spring force, the
+lever arms, the entries of ``A``, the rattler rule) the network asks the packing's grain
+model (:mod:`rigidpts.grains`, ``packing.grains``): ellipses touch where the Perram-Wertheim
+contact function is below 1, their normal need not be along the centre line, and each
+contact has lever arms that give the torque rows of ``A`` (:attr:`ContactNetwork.lever_arms`).
 """
 
 from __future__ import annotations
@@ -35,25 +33,11 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from rigidpts.packing.ellipse import EllipseContacts, cross, shape_matrices
+from rigidpts.grains import GrainModel, stress_components, unknown_columns
 from rigidpts.packing.model import Packing
 
 __all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "stress_components", "summarize"]
-
-
-def stress_components(dim: int) -> list[tuple[int, int]]:
-    """The independent components ``(a, b)``, ``a <= b``, of a symmetric stress tensor, in
-    the order of the stress rows of ``A``: ``xx, xy, yy`` in 2D, ``xx, xy, xz, yy, yz, zz``
-    in 3D.
-
-    Examples
-    --------
-    >>> stress_components(2)
-    [(0, 0), (0, 1), (1, 1)]
-    >>> len(stress_components(3))
-    6
-    """
-    return [(a, b) for a in range(dim) for b in range(a, dim)]
+# stress_components lives in rigidpts.grains (the stress rows are the models'); re-exported
 
 
 def _norms(vectors: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -93,17 +77,10 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     vector = pos[j] + shift * box - pos[i]
     touching = _norms(vector) < radii[i] + radii[j]
     i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
-    if packing.shape == "ellipse":  # bounding circles overlap; do the ellipses?
-        touching = _ellipse_geometry(packing, i, j, vector).F < 1.0
-        i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
+    touching = packing.grains.touching(packing, i, j, vector)  # bounding spheres overlap
+    i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
     order = np.lexsort((j, i))
     return i[order], j[order], shift[order], vector[order]
-
-
-def _ellipse_geometry(packing: Packing, i: NDArray, j: NDArray,
-                      vector: NDArray) -> EllipseContacts:
-    m = shape_matrices(*packing.semi_axes.T, packing.angles)
-    return EllipseContacts.compute(m[i], m[j], vector)
 
 
 def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDArray[np.bool_]:
@@ -181,6 +158,11 @@ class ContactNetwork:
         return self.packing.dim
 
     @property
+    def grains(self) -> GrainModel:
+        """The packing's grain model (:mod:`rigidpts.grains`)."""
+        return self.packing.grains
+
+    @property
     def shape(self) -> str:
         """Grain shape of the packing: ``"disk"``, ``"sphere"`` or ``"ellipse"``."""
         return self.packing.shape
@@ -190,11 +172,32 @@ class ContactNetwork:
         """Force-balance rows per grain: ``d`` for central forces, 3 for ellipses."""
         return self.packing.rows_per_grain
 
+    @property
+    def unknowns_per_contact(self) -> int:
+        """Force unknowns (columns of ``A``) per contact: 1 for normal forces."""
+        return self.grains.unknowns_per_contact
+
     # -- per-contact geometry -------------------------------------------------------------
     @property
     def n_contacts(self) -> int:
         """Number of contacts in the network."""
         return int(len(self.i))
+
+    @property
+    def n_unknowns(self) -> int:
+        """Force unknowns of the network: ``unknowns_per_contact * n_contacts``."""
+        return self.unknowns_per_contact * self.n_contacts
+
+    def unknowns(self, contacts: NDArray[np.int64] | None = None) -> NDArray[np.int64]:
+        """Column indices of the unknowns of ``contacts`` (all by default), contact-major."""
+        sel = np.arange(self.n_contacts, dtype=np.int64) if contacts is None else contacts
+        return unknown_columns(sel, self.unknowns_per_contact)
+
+    @cached_property
+    def unknown_ends(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Grains ``i`` and ``j`` of every unknown (the contact's, repeated per unknown)."""
+        u = self.unknowns_per_contact
+        return (self.i, self.j) if u == 1 else (np.repeat(self.i, u), np.repeat(self.j, u))
 
     @cached_property
     def distance(self) -> NDArray[np.float64]:
@@ -202,61 +205,37 @@ class ContactNetwork:
         return _norms(self.vector)
 
     @cached_property
-    def ellipse_geometry(self) -> EllipseContacts | None:
-        """Perram-Wertheim contact function, contact points and normals (ellipses only)."""
-        if self.shape != "ellipse":
-            return None
-        return _ellipse_geometry(self.packing, self.i, self.j, self.vector)
+    def grain_geometry(self):  # noqa: ANN201  # the model's own type (None for most)
+        """The grain model's per-contact geometry, computed once (e.g. the Perram-Wertheim
+        contact function, contact points and normals of ellipses; None for round grains)."""
+        return self.grains.contact_geometry(self)
+
+    @property
+    def ellipse_geometry(self):  # noqa: ANN201
+        """Alias of :attr:`grain_geometry` (the name earlier releases documented)."""
+        return self.grain_geometry
 
     @cached_property
     def normal(self) -> NDArray[np.float64]:
         """Unit normal from ``i`` to ``j``, shape (n, d): along the centre line for disks
         and spheres, the common normal of the scaled ellipses at their contact point for
         ellipses."""
-        central = self.vector / self.distance[:, None]
-        if self.ellipse_geometry is None:
-            return central
-        both = self._round_ends.all(axis=1)[:, None]  # two circles: the disk normal
-        return np.where(both, central, self.ellipse_geometry.normal)
-
-    @cached_property
-    def _round_ends(self) -> NDArray[np.bool_]:
-        """Per contact: is end i, end j a circle (aspect ratio exactly 1)? Shape (n, 2)."""
-        round_ = self.packing.aspect_ratios == 1.0
-        return np.column_stack([round_[self.i], round_[self.j]])
+        return self.grains.normal(self)
 
     @cached_property
     def lever_arms(self) -> NDArray[np.float64]:
-        """Torque per unit force at each end, shape (n, 2): ``(a - x_i) x n`` and
-        ``(a - x_j) x n`` with ``a`` a point of the line of action (ellipses; zeros for
-        disks, whose forces pass through the centres; absent in 3D).
-
-        ``a`` is the centre of a circular end if the contact has one (so its lever arm is
-        exactly 0), else the Perram-Wertheim contact point; any point of the line gives the
-        same torques, and one point per contact keeps rigid rotations exact
-        (:mod:`rigidpts.rank.integer`)."""
+        """Torque per unit normal force at each end, shape (n, 2) (2D): zero for round
+        grains, whose normal forces pass through the centres; for ellipses the lever arms of
+        the line of action (:meth:`rigidpts.grains.Ellipses.lever_arms`)."""
         if self.dim != 2:
             raise AttributeError("lever arms are defined for 2D grains")
-        if self.ellipse_geometry is None:
-            return np.zeros((self.n_contacts, 2))
-        anchor = self.ellipse_geometry.point.copy()
-        ri, rj = self._round_ends.T
-        anchor[rj] = self.vector[rj]
-        anchor[ri] = 0.0
-        lever = np.column_stack([cross(anchor, self.normal),
-                                 cross(anchor - self.vector, self.normal)])
-        lever[self._round_ends] = 0.0  # exactly, not to round-off
-        return lever
+        return self.grains.lever_arms(self)
 
     @cached_property
     def contact_distance(self) -> NDArray[np.float64]:
         """``s = R_i + R_j``; for ellipses ``r / sqrt(F)``, the centre distance at which
         the pair would touch with its orientations and direction kept."""
-        s = self.packing.radii[self.i] + self.packing.radii[self.j]
-        if self.ellipse_geometry is None:
-            return s
-        both = self._round_ends.all(axis=1)
-        return np.where(both, s, self.distance / np.sqrt(self.ellipse_geometry.F))
+        return self.grains.contact_distance(self)
 
     @cached_property
     def overlap(self) -> NDArray[np.float64]:
@@ -266,26 +245,52 @@ class ContactNetwork:
     @cached_property
     def force(self) -> NDArray[np.float64]:
         """Spring force magnitudes ``f0 = (k/s)(1 - r/s)``; for ellipses
-        ``k (1 - sqrt(F)) lam (1 - lam) |u| / sqrt(F)`` (:mod:`rigidpts.packing.ellipse`)."""
-        s = self.packing.radii[self.i] + self.packing.radii[self.j]
-        central = (self.packing.k / s) * (1.0 - self.distance / s)
-        g = self.ellipse_geometry
-        if g is None:
-            return central
-        both = self._round_ends.all(axis=1)  # two circles: the disk force, bit for bit
-        return np.where(both, central, self.packing.k * (1.0 - np.sqrt(g.F)) * g.scale)
+        ``k (1 - sqrt(F)) lam (1 - lam) |u| / sqrt(F)`` (:mod:`rigidpts.grains.perram_wertheim`)."""
+        return self.grains.force(self)
+
+    @cached_property
+    def unknown_forces(self) -> NDArray[np.float64]:
+        """The packing's value of every unknown, shape (n_unknowns,): :attr:`force` for one
+        unknown per contact (a frictionless packing's tangential forces are zero)."""
+        return self.grains.unknown_forces(self)
 
     def row_entries(self, contacts: NDArray[np.int64] | None = None
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The entries of each contact's column of ``A`` on the rows of its end ``i`` and
-        of its end ``j``, shape (n, rows_per_grain) each: ``-n`` and ``+n``, followed for
-        ellipses by the torque entries ``-(p - x_i) x n`` and ``+(p - x_j) x n``."""
-        sel = slice(None) if contacts is None else contacts
-        nrm = self.normal[sel]
-        if self.shape != "ellipse":
-            return -nrm, nrm
-        lev = self.lever_arms[sel]
-        return (np.column_stack([-nrm, -lev[:, 0]]), np.column_stack([nrm, lev[:, 1]]))
+        """The entries of the columns of ``contacts``' unknowns of ``A`` on the rows of end
+        ``i`` and of end ``j``, shape (u len(contacts), rows_per_grain) each: ``-n`` and
+        ``+n``, followed for ellipses by the torque entries ``-(p - x_i) x n`` and
+        ``+(p - x_j) x n``."""
+        sel = np.arange(self.n_contacts, dtype=np.int64) if contacts is None else contacts
+        return self.grains.column_entries(self, sel)
+
+    def stress_entries(self, contacts: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+        """Entries of the columns of ``contacts``' unknowns on the stress rows, shape
+        (u len(contacts), d(d+1)/2) (:func:`stress_components` order)."""
+        sel = np.arange(self.n_contacts, dtype=np.int64) if contacts is None else contacts
+        return self.grains.stress_entries(self, sel)
+
+    @cached_property
+    def unknown_network(self) -> ContactNetwork:
+        """This network with each force unknown as a contact of its own (one unknown each):
+        the ground set of the column matroid of ``A``, on which the contact-indexed analyses
+        (determination, clusters, accounting, incremental sweeps) run unchanged. Itself when
+        there is one unknown per contact.
+
+        Its contact ``u c + a`` is unknown ``a`` of contact ``c`` (same ends, shift and
+        separation); its columns of ``A`` (exact and float) are those of this network's
+        unknowns, so every rank and count agrees with ``A(R)`` built here.
+        """
+        u = self.unknowns_per_contact
+        if u == 1:
+            return self
+        view = UnknownColumns(self)
+        p = self.packing
+        packing = Packing(p.positions, p.radii, p.box, p.k, p.metadata, p.aspect_ratios,
+                          p.angles, grain_model=view)
+        return ContactNetwork(packing, np.repeat(self.i, u), np.repeat(self.j, u),
+                              np.repeat(self.shift, u, axis=0),
+                              np.repeat(self.vector, u, axis=0), self.rattler,
+                              self.n_all_contacts)
 
     # -- per-grain structure --------------------------------------------------------------
     @property
@@ -319,7 +324,8 @@ class ContactNetwork:
 
     @cached_property
     def net_torque(self) -> NDArray[np.float64]:
-        """Sum of network contact torques on each grain, shape (N,) (2D; zero for disks)."""
+        """Sum of the torques of the network's normal forces on each grain, shape (N,) (2D;
+        zero for disks)."""
         out = np.zeros(self.packing.n)
         lev = self.lever_arms
         np.add.at(out, self.j, self.force * lev[:, 1])
@@ -332,16 +338,7 @@ class ContactNetwork:
         """``sigma_ab = (1/V) sum_c f_c r^a r^b / r``, shape (d, d); for ellipses the
         symmetric part of ``(1/V) sum_c f_c n^a r^b`` (its antisymmetric part is the sum
         of the torques, zero in equilibrium)."""
-        w = (self.force / self.distance)[:, None, None]
-        outer = self.vector[:, :, None] * self.vector[:, None, :]
-        terms = w * outer
-        if self.shape == "ellipse":
-            fn = self.force[:, None] * self.normal
-            t = fn[:, :, None] * self.vector[:, None, :]
-            t = 0.5 * (t + np.swapaxes(t, 1, 2))
-            both = self._round_ends.all(axis=1)[:, None, None]  # circles: the disk terms
-            terms = np.where(both, terms, t)
-        return np.sum(terms, axis=0) / self.packing.volume
+        return self.grains.stress_tensor(self)
 
     @property
     def pressure(self) -> float:
@@ -367,7 +364,7 @@ class ContactNetwork:
         count is ``3 N' - 2 + 1`` (3 rows per grain, 2 translations): ``z_iso`` near 6, which
         jammed ellipse packings stay below (they are hypostatic).
         """
-        return self.rows_per_grain * self.n_nonrattlers - self.dim + 1
+        return self.grains.n_isostatic_contacts(self.n_nonrattlers)
 
     @property
     def z_iso(self) -> float:
@@ -381,11 +378,8 @@ class ContactNetwork:
         semi-major axis ``a_i`` counting as a force."""
         if self.n_contacts == 0:
             return 0.0
-        net = self.net_force[~self.rattler]
-        if self.shape == "ellipse":
-            tau = self.net_torque / self.packing.reach
-            net = np.column_stack([net, tau[~self.rattler]])
-        return float(np.max(_norms(net)) / np.mean(self.force))
+        load = self.grains.grain_loads(self) / self.grains.residual_scale(self.packing)
+        return float(np.max(_norms(load[~self.rattler])) / np.mean(self.force))
 
     def to_networkx(self) -> nx.Graph:
         """A ``networkx.Graph`` for users' own graph analysis.
@@ -407,10 +401,91 @@ class ContactNetwork:
 _DERIVED = ("i", "j", "shift", "vector", "rattler", "n_all_contacts")
 
 
+class UnknownColumns(GrainModel):
+    """The grain model of :attr:`ContactNetwork.unknown_network`: every unknown of
+    ``base``'s model a contact of its own, with that unknown's column of ``A``.
+
+    Its arrays are ``base``'s, computed once: normals, contact distances and lever arms
+    repeated per unknown, the unknowns' packing values as forces, the column and stress
+    entries and the exact integer columns of the unknowns. It is not a kind of grain: files
+    and the generator see ``base``'s model.
+    """
+
+    def __init__(self, base: ContactNetwork) -> None:
+        super().__init__(base.dim)
+        self.base = base
+        self.name = f"{base.shape}-unknowns"  # type: ignore[misc]
+        self.grain_arrays = base.grains.grain_arrays  # type: ignore[misc]
+        self.jams_hypostatic = base.grains.jams_hypostatic  # type: ignore[misc]
+        self.angular = base.grains.angular  # type: ignore[misc]
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, UnknownColumns) and other.base is self.base
+
+    def __hash__(self) -> int:
+        return id(self.base)
+
+    @property
+    def rows_per_grain(self) -> int:
+        return self.base.rows_per_grain
+
+    @property
+    def n_stress_rows(self) -> int:
+        return self.base.grains.n_stress_rows
+
+    @property
+    def min_contacts(self) -> int:
+        return self.base.grains.min_contacts
+
+    def _repeat(self, values: NDArray) -> NDArray:
+        return np.repeat(values, self.base.unknowns_per_contact, axis=0)
+
+    def semi_axes(self, packing: Packing) -> NDArray[np.float64]:
+        return self.base.grains.semi_axes(self.base.packing)
+
+    def packing_fraction(self, packing: Packing) -> float:
+        return self.base.grains.packing_fraction(self.base.packing)
+
+    def normal(self, network: ContactNetwork) -> NDArray[np.float64]:
+        return self._repeat(self.base.normal)
+
+    def contact_distance(self, network: ContactNetwork) -> NDArray[np.float64]:
+        return self._repeat(self.base.contact_distance)
+
+    def force(self, network: ContactNetwork) -> NDArray[np.float64]:
+        return self.base.unknown_forces
+
+    def lever_arms(self, network: ContactNetwork) -> NDArray[np.float64]:
+        return self._repeat(self.base.lever_arms)
+
+    def column_entries(self, network: ContactNetwork, contacts: NDArray[np.int64]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        at_i, at_j = self.base.row_entries()
+        return at_i[contacts], at_j[contacts]
+
+    def stress_entries(self, network: ContactNetwork, contacts: NDArray[np.int64]
+                       ) -> NDArray[np.float64]:
+        return self.base.stress_entries()[contacts]
+
+    def integer_columns(self, network: ContactNetwork, generic_prime: int | None,
+                        seed: int | None) -> tuple[NDArray, NDArray, NDArray]:
+        return self.base.grains.integer_columns(self.base, generic_prime, seed)
+
+    def residual_scale(self, packing: Packing) -> NDArray[np.float64]:
+        return self.base.grains.residual_scale(self.base.packing)
+
+    def stress_tensor(self, network: ContactNetwork) -> NDArray[np.float64]:
+        return self.base.stress
+
+    def n_isostatic_contacts(self, n_nonrattlers: int) -> int:
+        return self.base.unknowns_per_contact * self.base.grains.n_isostatic_contacts(
+            n_nonrattlers)
+
+
 def _detect(packing: Packing) -> tuple:
     """Contacts and rattlers (fewer than ``d + 1`` contacts, recursively) of a packing."""
     i, j, shift, vector = find_contacts(packing)
-    rattler = find_rattlers(packing.n, i, j, min_contacts=packing.dim + 1)
+    rattler = find_rattlers(packing.n, i, j, min_contacts=packing.grains.min_contacts)
     keep = ~rattler[i] & ~rattler[j]
     return i[keep], j[keep], shift[keep], vector[keep], rattler, len(i)
 

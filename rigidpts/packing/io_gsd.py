@@ -32,6 +32,7 @@ from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
     ELLIPSE_KEYS,
     FORMAT_VERSION,
+    GRAIN_MODEL_KEY,
     PrecisionWarning,
     atomic_write,
     check_packings,
@@ -40,6 +41,7 @@ from rigidpts.packing._io_common import (
     make_packing,
     resolve_frame,
     storable_metadata,
+    stored_model_name,
     warn_force_balance,
 )
 from rigidpts.packing.io_gsd_ellipse import (
@@ -85,6 +87,11 @@ def box_centred_float32(positions: NDArray, box: NDArray) -> NDArray[np.float32]
     return np.where(c32 < -half, c32 + box32, c32).astype(np.float32)
 
 
+def _has_orientations(p: Packing) -> bool:
+    """The packing carries aspect ratios and angles: HOOMD type shapes and orientations."""
+    return p.grains.grain_arrays == ELLIPSE_KEYS
+
+
 def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Frame:
     """The GSD frame of ``p``; ``after_ellipse``: frame 0 of the file is an ellipse frame, so
     a round frame states its (absent) shapes and orientations instead of inheriting them."""
@@ -99,7 +106,8 @@ def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Fram
     frame.particles.position = position
     frame.particles.diameter = (2.0 * p.reach).astype(np.float32)  # 2 R for disks, spheres
     sizes = np.unique(p.radii)
-    if p.shape == "ellipse":
+    oriented = _has_orientations(p)
+    if oriented:
         set_ellipse_types(frame, p)
     elif len(sizes) <= 2:
         frame.particles.types = ["A", "B"][: len(sizes)]
@@ -107,7 +115,7 @@ def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Fram
     else:  # polydisperse: one type, the sizes live in the diameters
         frame.particles.types = ["A"]
         frame.particles.typeid = np.zeros(p.n, dtype=np.uint32)
-    if after_ellipse and p.shape != "ellipse":  # the schema would fall back to frame 0's
+    if after_ellipse and not oriented:  # the schema would fall back to frame 0's
         clear_ellipse_types(frame, p.n)
     log: dict[str, NDArray] = {
         "rigidpts/format_version": np.array([FORMAT_VERSION], dtype=np.int64),
@@ -115,9 +123,12 @@ def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Fram
         "rigidpts/radii": np.ascontiguousarray(p.radii, dtype=np.float64),
         "rigidpts/box": np.ascontiguousarray(p.box, dtype=np.float64),
     }
-    if p.shape == "ellipse":
+    if oriented:
         log.update(ellipse_log(p))
     log["rigidpts/k"] = np.array([p.k], dtype=np.float64)
+    model = stored_model_name(p)
+    if model is not None:
+        log["rigidpts/" + GRAIN_MODEL_KEY] = np.frombuffer(model.encode("utf-8"), dtype=np.uint8)
     types: dict[str, str] = {}
     for key, value in storable_metadata(p).items():
         arr = encode_scalar(key, value)
@@ -148,7 +159,7 @@ def save_gsd_packings(path: str | os.PathLike[str], packings: Sequence[Packing])
     (2, ['A', 'B'], [0.001])
     """
     packings = check_packings(packings)
-    after_ellipse = packings[0].shape == "ellipse"
+    after_ellipse = _has_orientations(packings[0])
     frames = [_frame(p, i, after_ellipse and i > 0) for i, p in enumerate(packings)]
 
     def write(tmp: Path) -> None:
@@ -303,6 +314,12 @@ class _Trajectory:
         if k is not None:
             k = k.reshape(()) if k.shape == (1,) else k
         extra = [self._chunk(index, n) if self._has(index, n) else None for n in ELLIPSE_KEYS]
+        model = None
+        if self._has(index, GRAIN_MODEL_KEY):
+            try:
+                model = self._chunk(index, GRAIN_MODEL_KEY).tobytes().decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise PackingFormatError(f"{where}: malformed {_NS}{GRAIN_MODEL_KEY}") from exc
         packing = make_packing(
             where,
             self._chunk(index, "positions"),
@@ -311,6 +328,7 @@ class _Trajectory:
             k,
             self._metadata(index, where),
             *extra,
+            model,
         )
         self._check_agreement(where, packing, box32, position, diameter, shapes)
         return packing

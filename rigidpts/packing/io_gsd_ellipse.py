@@ -305,7 +305,7 @@ def ellipses_agree(
     ``shapes`` must be None exactly when ``p`` is not an ellipse packing; otherwise the
     semi-axes must agree to ``rel_tol`` and the angles (modulo pi) to 1e-6 rad.
     """
-    if (shapes is None) != (p.shape != "ellipse"):
+    if (shapes is None) != (p.aspect_ratios is None):
         return False
     if shapes is None:
         return True

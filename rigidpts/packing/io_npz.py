@@ -26,14 +26,17 @@ from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
     ELLIPSE_KEYS,
     FORMAT_VERSION,
+    GRAIN_MODEL_KEY,
     STRUCTURAL_KEYS,
     atomic_write,
     check_packings,
     decode_scalar,
     encode_scalar,
+    grain_array_values,
     make_packing,
     resolve_frame,
     storable_metadata,
+    stored_model_name,
     warn_force_balance,
 )
 from rigidpts.packing.model import Packing
@@ -50,10 +53,12 @@ def _packing_arrays(p: Packing, prefix: str) -> dict[str, np.ndarray]:
         prefix + "radii": np.asarray(p.radii, dtype=np.float64),
         prefix + "box": np.asarray(p.box, dtype=np.float64),
     }
-    if p.shape == "ellipse":  # disks and spheres: no extra arrays, files as before
-        arrays[prefix + "aspect_ratios"] = np.asarray(p.aspect_ratios, dtype=np.float64)
-        arrays[prefix + "angles"] = np.asarray(p.angles, dtype=np.float64)
+    # the grain model's own arrays (ellipses: aspect ratios, angles; disks, spheres: none)
+    arrays.update({prefix + name: arr for name, arr in grain_array_values(p).items()})
     arrays[prefix + "k"] = np.array(p.k, dtype=np.float64)
+    name = stored_model_name(p)
+    if name is not None:
+        arrays[prefix + GRAIN_MODEL_KEY] = np.array(name)
     for key, value in storable_metadata(p).items():
         arrays[prefix + key] = encode_scalar(key, value)
     return arrays
@@ -218,7 +223,8 @@ class _Archive:
             )
         metadata: dict[str, Any] = {}
         for name in names:
-            if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k"):
+            if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k",
+                                                          GRAIN_MODEL_KEY):
                 raise PackingFormatError(f"{where}: key {name!r} is not allowed inside a frame")
             if name not in STRUCTURAL_KEYS:
                 if "/" in name:
@@ -227,8 +233,14 @@ class _Archive:
         data = {name: self.get(prefix + name) for name in _REQUIRED}
         k = self.get(prefix + "k") if "k" in names else None
         extra = [self.get(prefix + name) if name in names else None for name in ELLIPSE_KEYS]
+        model = None
+        if GRAIN_MODEL_KEY in names:
+            arr = self.get(prefix + GRAIN_MODEL_KEY)
+            if arr.ndim != 0 or arr.dtype.kind != "U":
+                raise PackingFormatError(f"{where}: {GRAIN_MODEL_KEY} must be a 0-d string")
+            model = str(arr)
         return make_packing(
-            where, data["positions"], data["radii"], data["box"], k, metadata, *extra
+            where, data["positions"], data["radii"], data["box"], k, metadata, *extra, model
         )
 
 

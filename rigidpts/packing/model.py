@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from rigidpts.errors import InvalidPackingError
+from rigidpts.grains import GrainModel, default_grain_model
 
 __all__ = ["Packing", "wrap_positions", "DIMENSIONS", "SHAPES", "require_dim", "require_shape"]
 
@@ -93,6 +94,11 @@ class Packing:
     angles : array_like, shape (N,), optional
         Ellipses only: orientation of each major axis from the x axis, in radians (any real
         value; an ellipse is symmetric under ``angle + pi``, nothing is wrapped).
+    grain_model : GrainModel, optional
+        The kind of grain (:mod:`rigidpts.grains`); by default the one the arrays imply:
+        :class:`~rigidpts.grains.Ellipses` with aspect ratios and angles, else
+        :class:`~rigidpts.grains.CentralForces` in ``d`` dimensions. Available as
+        :attr:`grains`.
 
     Raises
     ------
@@ -121,6 +127,7 @@ class Packing:
     metadata: dict[str, Any] = field(default_factory=dict)
     aspect_ratios: NDArray[np.float64] | None = None
     angles: NDArray[np.float64] | None = None
+    grain_model: GrainModel | None = None
 
     def __post_init__(self) -> None:
         pos = _as_real_array("positions", self.positions, 2)
@@ -146,6 +153,20 @@ class Packing:
         if not (np.isfinite(self.k) and self.k > 0):
             raise InvalidPackingError(f"spring constant k must be positive, got {self.k!r}")
         extra = _ellipse_arrays(self.aspect_ratios, self.angles, pos.shape)
+        model = self.grain_model
+        if model is None:
+            model = default_grain_model(dim, extra is not None)
+        elif not isinstance(model, GrainModel):
+            raise InvalidPackingError(f"grain_model must be a GrainModel, got"
+                                      f" {type(model).__name__}")
+        if model.dim != dim:
+            raise InvalidPackingError(f"grain model {model.name!r} is {model.dim}D; the"
+                                      f" positions are {dim}D")
+        if (extra is not None) != bool(model.grain_arrays):
+            raise InvalidPackingError(
+                f"{model.name} grains need the arrays {list(model.grain_arrays)}; given:"
+                f" {['aspect_ratios', 'angles'] if extra else []}")
+        object.__setattr__(self, "grain_model", model)
         reach = radii * extra[0] if extra else radii
         if box.min() <= 4.0 * reach.max():
             raise InvalidPackingError(
@@ -169,6 +190,7 @@ class Packing:
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "k", float(self.k))
         object.__setattr__(self, "metadata", dict(self.metadata))
+        model.validate(self)
 
     @property
     def n(self) -> int:
@@ -181,25 +203,33 @@ class Packing:
         return int(self.positions.shape[1])
 
     @property
+    def grains(self) -> GrainModel:
+        """The grain model (:mod:`rigidpts.grains`): rows, unknowns, contact geometry."""
+        return self.grain_model  # type: ignore[return-value]  # set in __post_init__
+
+    @property
     def shape(self) -> str:
-        """``"disk"``, ``"sphere"`` or ``"ellipse"`` (one of :data:`SHAPES`)."""
-        if self.aspect_ratios is not None:
-            return "ellipse"
-        return "disk" if self.dim == 2 else "sphere"
+        """The grain model's name: ``"disk"``, ``"sphere"`` or ``"ellipse"`` (one of
+        :data:`SHAPES`), or a registered model's."""
+        return self.grains.name
 
     @property
     def rows_per_grain(self) -> int:
         """Force-balance rows of one grain in ``A``: ``d`` (central forces: x, y[, z]) for
         disks and spheres, 3 (x, y and the torque) for ellipses, even at aspect ratio 1,
         where the torque row is identically zero."""
-        return 3 if self.shape == "ellipse" else self.dim
+        return self.grains.rows_per_grain
+
+    @property
+    def unknowns_per_contact(self) -> int:
+        """Force unknowns per contact (columns of ``A`` per contact): 1 for normal forces."""
+        return self.grains.unknowns_per_contact
 
     @property
     def semi_axes(self) -> NDArray[np.float64]:
         """Semi-major and semi-minor axis of each grain, shape (N, 2); ``(R, R)`` for
         disks and spheres."""
-        major = self.radii * self.aspect_ratios if self.shape == "ellipse" else self.radii
-        return np.column_stack([major, self.radii])
+        return self.grains.semi_axes(self)
 
     @property
     def reach(self) -> NDArray[np.float64]:
@@ -214,20 +244,18 @@ class Packing:
     @property
     def phi(self) -> float:
         """Packing fraction: total grain area (volume) over box area (volume)."""
-        if self.dim == 2:
-            return float(np.pi * np.sum(np.prod(self.semi_axes, axis=1)) / self.volume)
-        return float(4.0 / 3.0 * np.pi * np.sum(self.radii**3) / self.volume)
+        return self.grains.packing_fraction(self)
 
     def with_positions(self, positions: ArrayLike, **metadata: Any) -> Packing:
         """A packing with the same radii and box, new positions and updated metadata."""
         return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata},
-                       self.aspect_ratios, self.angles)
+                       self.aspect_ratios, self.angles, self.grain_model)
 
     def with_state(self, positions: ArrayLike, angles: ArrayLike | None,
                    **metadata: Any) -> Packing:
         """A packing with the same grains and box, new positions and (ellipses) angles."""
         return Packing(positions, self.radii, self.box, self.k, {**self.metadata, **metadata},
-                       self.aspect_ratios, angles)
+                       self.aspect_ratios, angles, self.grain_model)
 
     def scaled_to_phi(self, phi: float, **metadata: Any) -> Packing:
         """Affinely rescale positions and box (radii fixed) to packing fraction ``phi``."""
@@ -237,7 +265,7 @@ class Packing:
         factor = np.sqrt(ratio) if self.dim == 2 else np.cbrt(ratio)
         return Packing(
             self.positions * factor, self.radii, self.box * factor, self.k,
-            {**self.metadata, **metadata}, self.aspect_ratios, self.angles,
+            {**self.metadata, **metadata}, self.aspect_ratios, self.angles, self.grain_model,
         )
 
 
@@ -294,7 +322,4 @@ def _ellipse_arrays(aspect_ratios: ArrayLike | None, angles: ArrayLike | None,
         if arr.shape[0] != shape[0]:
             raise InvalidPackingError(f"{name} has {arr.shape[0]} entries but positions has"
                                       f" {shape[0]} rows")
-    if np.any(asp < 1.0):
-        raise InvalidPackingError(f"aspect ratios must be >= 1 (semi-major over semi-minor),"
-                                  f" min {float(asp.min()):g}")
     return asp, ang

@@ -215,7 +215,7 @@ def _add_legend(ax: Axes, legend_items: dict[str, str], dashed: bool) -> None:
 
 def _grain_patches(packing: Packing, idx: NDArray, pos: NDArray) -> list[Patch]:
     """Circles, or ellipses at their orientation, for grains ``idx`` drawn at ``pos``."""
-    if packing.shape != "ellipse":
+    if not packing.grains.angular:  # round grains
         return [Circle(p, r) for p, r in zip(pos, packing.radii[idx], strict=True)]
     axes = packing.semi_axes[idx]
     degrees = np.degrees(packing.angles[idx])

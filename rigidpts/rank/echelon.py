@@ -48,6 +48,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
+from rigidpts.grains import unknown_columns
 from rigidpts.network import ContactNetwork
 from rigidpts.rank.frontal import invmod, mulmod
 from rigidpts.rank.primes import KERNEL_PRIME_LIMIT, check_prime
@@ -63,12 +64,15 @@ __all__ = [
 
 
 def sweep_order(network: ContactNetwork, contacts: NDArray, center) -> NDArray[np.int64]:
-    """Positions ``0 .. len(contacts)-1`` sorted by the ``x`` of the contact midpoint
-    (grains unwrapped around ``center``): the banded elimination order."""
+    """Column positions of ``A(contacts)`` sorted by the ``x`` of the contact midpoint
+    (grains unwrapped around ``center``): the banded elimination order. Positions
+    ``0 .. len(contacts)-1``, or with ``u`` unknowns per contact their ``u`` columns each,
+    contact-major."""
     u = minimum_image_offsets(network, center)
     contacts = np.asarray(contacts, dtype=np.int64)
     mid = u[network.i[contacts], 0] + 0.5 * network.vector[contacts, 0]
-    return np.argsort(mid, kind="stable").astype(np.int64)
+    order = np.argsort(mid, kind="stable").astype(np.int64)
+    return unknown_columns(order, network.unknowns_per_contact)
 
 
 

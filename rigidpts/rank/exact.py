@@ -32,16 +32,16 @@ import flint
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rigidpts.errors import InvalidPackingError
+from rigidpts.grains import CentralForces
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import require_shape
 from rigidpts.rank.echelon import sweep_order
 from rigidpts.rank.frontal import basis_pivots_mod_p, rank_mod_p_frontal
 from rigidpts.rank.integer import (
     IntegerMatrix,
     exact_integer_state,
-    integer_columns,
-    integer_matrix_from_entries,
     integer_matrix_from_separations,
+    network_integer_matrix,
     separations_from_positions,
 )
 from rigidpts.rank.numeric import Block, connected_blocks
@@ -162,10 +162,10 @@ def integer_matrix(
     if positions_override is None:
         if box_override is not None:
             raise ValueError("box_override needs positions_override")
-        Ei, Ej, S = integer_columns(network)
-        return integer_matrix_from_entries(Ei, Ej, S, network.i, network.j, contacts, grains,
-                                           network.packing.n, stress_rows)
-    require_shape(network.packing, ("disk", "sphere"), "a positions override")
+        return network_integer_matrix(network, contacts, grains, stress_rows)
+    if not isinstance(network.grains, CentralForces):  # the columns come from positions alone
+        raise InvalidPackingError(f"a positions override needs central-force grains (disk or"
+                                  f" sphere); this packing has {network.shape} grains")
     if callable(positions_override):
         pos, box, _ = exact_integer_state(network.packing)
         pos = positions_override(pos, box)

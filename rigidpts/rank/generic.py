@@ -31,9 +31,8 @@ from rigidpts.rank.echelon import sweep_order
 from rigidpts.rank.exact import rank_mod_p
 from rigidpts.rank.frontal import rank_mod_p_frontal
 from rigidpts.rank.integer import (
-    integer_columns,
-    integer_matrix_from_entries,
     integer_matrix_from_separations,
+    network_integer_matrix,
     separations_from_positions,
 )
 from rigidpts.rank.primes import FLINT_BITS, check_prime, kernel_primes, random_primes
@@ -89,7 +88,7 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
     grains = np.asarray(grains, dtype=np.int64).ravel()
     if wraps is None:
         wraps = contacts_wrap(network, contacts)
-    if network.shape == "disk" and not wraps and not stress_rows:
+    if network.grains.pebble_game and not wraps and not stress_rows:
         from rigidpts.indexing import inverse_index
         from rigidpts.rank.pebble import pebble_game
 
@@ -97,9 +96,8 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
         u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
         return int(pebble_game(len(grains), u, v, components=False).generic_rank)
     prime = kernel_primes()[1] if prime is None else int(prime)
-    Ei, Ej, S = integer_columns(network, generic_prime=prime, seed=seed)
-    rows, cols, vals, shape = integer_matrix_from_entries(
-        Ei, Ej, S, network.i, network.j, contacts, grains, network.packing.n, stress_rows)
+    rows, cols, vals, shape = network_integer_matrix(
+        network, contacts, grains, stress_rows, generic_prime=prime, seed=seed)
     center = network.packing.box / 2 if center is None else center
     return rank_mod_p_frontal(rows, cols, vals, shape, prime,
                               sweep_order(network, contacts, center))

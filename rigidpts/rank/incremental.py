@@ -23,9 +23,8 @@ from rigidpts.rank.frontal import (
     run_frontal,
 )
 from rigidpts.rank.integer import (
-    integer_columns,
-    integer_matrix_from_entries,
     keeps_equilibrium_stress,
+    network_integer_matrix,
 )
 from rigidpts.rank.primes import (
     DEFAULT_SEED,
@@ -43,24 +42,22 @@ def _global_columns(network: ContactNetwork, stress_rows: bool, p: int, generic_
                     ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """CSC arrays (ptr, rows, values mod p) of every contact's column on global rows: the
     exact integer columns, or random ones (``generic_seed``, modulo ``p``)."""
-    if generic_seed is None:
-        Ei, Ej, S = integer_columns(network)
-    else:
-        Ei, Ej, S = integer_columns(network, generic_prime=p, seed=generic_seed)
     N = network.packing.n
-    rows, cols, vals, _ = integer_matrix_from_entries(
-        Ei, Ej, S, network.i, network.j, np.arange(network.n_contacts), np.arange(N), N,
-        stress_rows)
-    return columns_mod_p(rows, cols, vals, network.n_contacts, p)
+    rows, cols, vals, _ = network_integer_matrix(
+        network, np.arange(network.n_contacts), np.arange(N), stress_rows,
+        generic_prime=None if generic_seed is None else p, seed=generic_seed)
+    return columns_mod_p(rows, cols, vals, network.n_unknowns, p)
 
 
 @dataclass(frozen=True)
 class IncrementalRanks:
     """Exact ranks of ``A(R)`` for nested squares at one centre.
 
-    ``sizes[k]`` gives ``n_contacts[k]`` variable contacts and ``rank[k]``;
-    ``independent[c]`` says whether contact ``c`` (network index) was independent of the
-    contacts inserted before it (``False`` for contacts never inserted).
+    ``sizes[k]`` gives ``n_contacts[k]`` variable columns and ``rank[k]``;
+    ``independent[c]`` says whether column ``c`` (network index) was independent of the
+    columns inserted before it (``False`` for those never inserted). The columns are the
+    contacts, or with several unknowns per contact the unknowns
+    (:attr:`rigidpts.network.ContactNetwork.unknown_network`).
     """
 
     sizes: NDArray[np.float64]
@@ -105,6 +102,7 @@ def incremental_ranks(
     True
     """
     t0 = time.perf_counter()
+    network = network.unknown_network  # one column per contact, or per unknown
     if prime is None:
         prime = random_primes(1, seed, bits=KERNEL_BITS)[0]
     prime = check_prime(prime, KERNEL_PRIME_LIMIT, "the frontal pass's prime")
@@ -125,7 +123,7 @@ def incremental_ranks(
     rec_thr = np.where(whole, np.inf, sizes)[order_sizes]
     # records first, then inserts, then closes at equal thresholds (regions use R > entry);
     # records are emitted in ascending size, record k belonging to sizes[order_sizes[k]]
-    d, k = network.dim, network.rows_per_grain
+    k = network.rows_per_grain
     thr = np.concatenate([rec_thr, c_entry[ins]] + [g_entry[closing]] * k)
     kind = np.concatenate([
         np.full(len(sizes), EVENT_RECORD), np.full(len(ins), EVENT_INSERT),
@@ -135,7 +133,7 @@ def incremental_ranks(
                            + [k * closing + a for a in range(k)])
     order = np.lexsort((kind, thr))
     ev_type, ev_index = kind[order], index[order]
-    n_stress = d * (d + 1) // 2 if stress_rows else 0
+    n_stress = network.grains.n_stress_rows if stress_rows else 0
     n_rows = k * network.packing.n + n_stress
     generic_seed = (DEFAULT_SEED if seed is None else seed) if generic else None
     col_ptr, col_rows, col_vals = _global_columns(network, stress_rows, prime, generic_seed)

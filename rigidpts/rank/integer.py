@@ -46,15 +46,18 @@ Rows come in blocks of ``k`` per constraint grain (``k = d``, or 3 for ellipses;
 
 from __future__ import annotations
 
-import weakref
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rigidpts.grains import central as _central
+from rigidpts.grains.central import separation_stress
+from rigidpts.grains.exact import (
+    exact_integer_state,
+    exact_ints,
+    separations_from_positions,
+)
 from rigidpts.indexing import inverse_index
-from rigidpts.network import ContactNetwork, stress_components
-from rigidpts.packing.model import Packing
+from rigidpts.network import ContactNetwork
 
 __all__ = [
     "IntegerMatrix",
@@ -65,6 +68,7 @@ __all__ = [
     "integer_matrix_from_separations",
     "integer_matrix_from_entries",
     "integer_columns",
+    "network_integer_matrix",
     "keeps_equilibrium_stress",
     "EQUILIBRIUM_RESIDUAL",
 ]
@@ -76,58 +80,7 @@ generator's decision tolerance for a jammed state): its ``f0`` solves ``A f0 = b
 IntegerMatrix = tuple[NDArray[np.int64], NDArray[np.int64], list, tuple[int, int]]
 """``(rows, cols, values, shape)``: the nonzero entries, values exact Python ints."""
 
-_SEPARATIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _float_to_ratio(v: float) -> tuple[int, int]:
-    num, den = float(v).as_integer_ratio()
-    return num, den.bit_length() - 1  # den is a power of two
-
-
-def exact_integer_state(packing: Packing) -> tuple[NDArray[np.object_], NDArray[np.object_], int]:
-    """Positions and box as exact integers in units of ``2**-K``.
-
-    Returns
-    -------
-    pos_int : ndarray of Python int, shape (N, d)
-        ``2**K * positions``, exactly.
-    box_int : ndarray of Python int, shape (d,)
-        ``2**K * box``, exactly.
-    K : int
-        The smallest ``K >= 0`` making all of them integers.
-
-    Examples
-    --------
-    >>> p = Packing([[0.5, 0.25], [1.5, 0.75]], [0.5, 0.5], [3.0, 3.0])
-    >>> pos, box, k = exact_integer_state(p)
-    >>> pos.tolist(), box.tolist(), k
-    ([[2, 1], [6, 3]], [12, 12], 2)
-    """
-    flat = [_float_to_ratio(v) for v in packing.positions.ravel().tolist()]
-    boxr = [_float_to_ratio(v) for v in packing.box.tolist()]
-    k = max(e for _, e in flat + boxr)
-    pos = np.empty(len(flat), dtype=object)
-    pos[:] = [num << (k - e) for num, e in flat]
-    box = np.empty(len(boxr), dtype=object)
-    box[:] = [num << (k - e) for num, e in boxr]
-    return pos.reshape(-1, packing.dim), box, k
-
-
-def separations_from_positions(i: ArrayLike, j: ArrayLike, shift: ArrayLike, pos_int: Any,
-                               box_int: Any) -> NDArray[np.object_]:
-    """``D = X_j + shift * B - X_i`` in exact (Python int) arithmetic, shape (n, d).
-
-    Examples
-    --------
-    >>> separations_from_positions([0], [1], [[-1, 0]], [[1, 4], [9, 4]], [10, 10]).tolist()
-    [[-2, 0]]
-    """
-    X = np.asarray(pos_int, dtype=object)
-    B = np.asarray(box_int, dtype=object)
-    i = np.asarray(i, dtype=np.int64).ravel()
-    j = np.asarray(j, dtype=np.int64).ravel()
-    S = np.asarray(shift, dtype=np.int64).reshape(len(i), len(B)).astype(object)
-    return (X[j] + S * B - X[i]).reshape(len(i), len(B))
+_ints = exact_ints  # the name the tests of earlier releases import
 
 
 def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int]:
@@ -141,12 +94,7 @@ def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int
     >>> D.tolist(), K
     ([[3, 0], [0, 3], [3, 3], [-3, 3], [0, 3], [3, 0]], 2)
     """
-    cached = _SEPARATIONS.get(network)
-    if cached is None:
-        X, L, K = exact_integer_state(network.packing)
-        cached = (separations_from_positions(network.i, network.j, network.shift, X, L), K)
-        _SEPARATIONS[network] = cached
-    return cached
+    return _central.exact_separations(network)
 
 
 def random_separations(network: ContactNetwork, p: int, seed: int | None = 0
@@ -163,11 +111,7 @@ def random_separations(network: ContactNetwork, p: int, seed: int | None = 0
     >>> random_separations(ContactNetwork(p), 101, seed=1).shape
     (6, 2)
     """
-    rng = np.random.default_rng(seed)
-    d = network.dim
-    P = rng.integers(0, p, size=(network.packing.n, d)).astype(object)
-    lam = rng.integers(0, p, size=d).astype(object)
-    return separations_from_positions(network.i, network.j, network.shift, P, lam)
+    return _central.random_separations(network, p, seed)
 
 
 def integer_matrix_from_separations(
@@ -215,9 +159,7 @@ def integer_matrix_from_separations(
     D = np.asarray(D, dtype=object)
     if D.ndim != 2:
         raise ValueError("D must have shape (n, d)")
-    S = np.empty((len(D), D.shape[1] * (D.shape[1] + 1) // 2), dtype=object)
-    for k, (a, b) in enumerate(stress_components(D.shape[1])):
-        S[:, k] = D[:, a] * D[:, b]
+    S = separation_stress(D)
     return integer_matrix_from_entries(-D, D, S, i, j, contacts, grains, n_grains, stress_rows)
 
 
@@ -283,47 +225,12 @@ def integer_matrix_from_entries(
     return rows_a[order], cols_a[order], vals_a[order].tolist(), shape
 
 
-def _ints(values: NDArray[np.float64], k: int | None = None) -> tuple[NDArray, int]:
-    """Floats as exact integers ``2**K v`` (``K`` the smallest that works, or at least
-    ``k``)."""
-    flat = [_float_to_ratio(v) for v in np.asarray(values, float).ravel().tolist()]
-    K = max([e for _, e in flat] + [0 if k is None else k])
-    out = np.empty(len(flat), dtype=object)
-    out[:] = [num << (K - e) for num, e in flat]
-    return out.reshape(np.shape(values)), K
-
-
-def _cross(a: NDArray, b: NDArray) -> NDArray:
-    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-
-
-def _ellipse_columns(network: ContactNetwork, X: NDArray, B: NDArray, N: NDArray,
-                     anchor: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Entries of ellipse columns from integer positions ``X``, lattice ``B``, normals ``N``
-    and non-circular anchors ``anchor`` (relative to ``x_i``), all integer arrays."""
-    i, j = network.i, network.j
-    D = separations_from_positions(i, j, network.shift, X, B)
-    round_ = network.packing.aspect_ratios == 1.0
-    ci, cj = round_[i], round_[j]
-    N = N.copy()
-    N[ci & cj] = D[ci & cj]  # two circles: the disk column
-    A = anchor.copy()
-    A[cj] = D[cj]
-    A[ci] = 0
-    zero = np.zeros(len(i), dtype=object)
-    ti, tj = _cross(A, N), _cross(A - D, N)
-    ti[ci], tj[cj] = zero[ci], zero[cj]
-    Ei = np.column_stack([-N[:, 0], -N[:, 1], -ti]).astype(object)
-    Ej = np.column_stack([N[:, 0], N[:, 1], tj]).astype(object)
-    S = np.column_stack([2 * N[:, 0] * D[:, 0], N[:, 0] * D[:, 1] + N[:, 1] * D[:, 0],
-                         2 * N[:, 1] * D[:, 1]]).astype(object)
-    return Ei, Ej, S
-
-
 def integer_columns(network: ContactNetwork, *, generic_prime: int | None = None,
                     seed: int | None = 0) -> tuple[NDArray, NDArray, NDArray]:
-    """Exact integer entries ``(Ei, Ej, S)`` of every network contact's column (see the
-    module docstring): at end ``i``, at end ``j``, on the stress rows.
+    """Exact integer entries ``(Ei, Ej, S)`` of every network unknown's column (see the
+    module docstring): at end ``i``, at end ``j``, on the stress rows; one row per unknown
+    (per contact for normal forces), from the grain model
+    (:meth:`rigidpts.grains.GrainModel.integer_columns`).
 
     With ``generic_prime`` the geometry is random modulo that prime (positions, lattice
     and, for ellipses, normals and anchors), seeded by ``seed``: the generic matrix.
@@ -334,39 +241,27 @@ def integer_columns(network: ContactNetwork, *, generic_prime: int | None = None
     >>> Ei[0].tolist(), Ej[0].tolist(), S[0].tolist()
     ([-3, 0], [3, 0], [9, 0, 0])
     """
-    if network.shape != "ellipse":
-        if generic_prime is None:
-            D, _ = exact_separations(network)
-        else:
-            D = random_separations(network, generic_prime, seed)
-        d = D.shape[1]
-        S = np.empty((len(D), d * (d + 1) // 2), dtype=object)
-        for k, (a, b) in enumerate(stress_components(d)):
-            S[:, k] = D[:, a] * D[:, b]
-        return -D, D, S
-    if generic_prime is None:
-        cached = _ELLIPSE_COLUMNS.get(network)
-        if cached is None:
-            g = network.ellipse_geometry
-            _, K = _ints(np.concatenate([network.packing.positions.ravel(),
-                                         network.packing.box, g.point.ravel()]))
-            X, _ = _ints(network.packing.positions, K)
-            B, _ = _ints(network.packing.box, K)
-            A, _ = _ints(g.point, K)
-            N, _ = _ints(network.normal)
-            cached = _ellipse_columns(network, X, B, N, A)
-            _ELLIPSE_COLUMNS[network] = cached
-        return cached
-    rng = np.random.default_rng(seed)
-    p, n = generic_prime, network.n_contacts
-    X = rng.integers(0, p, size=(network.packing.n, 2)).astype(object)
-    B = rng.integers(0, p, size=2).astype(object)
-    N = rng.integers(0, p, size=(n, 2)).astype(object)
-    A = rng.integers(0, p, size=(n, 2)).astype(object)
-    return _ellipse_columns(network, X, B, N, A)
+    return network.grains.integer_columns(network, generic_prime, seed)
 
 
-_ELLIPSE_COLUMNS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+def network_integer_matrix(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike,
+                           stress_rows: bool = False, *, generic_prime: int | None = None,
+                           seed: int | None = 0) -> IntegerMatrix:
+    """The integer ``A(R)`` of the unknowns of ``contacts`` on the rows of ``grains``: the
+    grain model's exact (or, with ``generic_prime``, generic) columns.
+
+    Examples
+    --------
+    >>> net = ContactNetwork(k4_packing())
+    >>> rows, cols, vals, shape = network_integer_matrix(net, range(6), range(4))
+    >>> shape
+    (8, 6)
+    """
+    Ei, Ej, S = integer_columns(network, generic_prime=generic_prime, seed=seed)
+    ui, uj = network.unknown_ends
+    columns = network.unknowns(np.asarray(contacts, dtype=np.int64).ravel())
+    return integer_matrix_from_entries(Ei, Ej, S, ui, uj, columns, grains, network.packing.n,
+                                       stress_rows)
 
 
 def keeps_equilibrium_stress(network: ContactNetwork) -> bool:
@@ -378,5 +273,5 @@ def keeps_equilibrium_stress(network: ContactNetwork) -> bool:
     >>> keeps_equilibrium_stress(ContactNetwork(overlapping_ellipse_packing(40, 6.0, 1)))
     False
     """
-    return (network.shape == "ellipse" and network.n_contacts > 0
+    return (network.grains.jams_hypostatic and network.n_contacts > 0
             and network.residual <= EQUILIBRIUM_RESIDUAL)

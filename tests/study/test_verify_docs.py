@@ -18,6 +18,13 @@ def test_verify_worked_example_prints_what_the_page_says(tmp_path, monkeypatch):
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(code, str(DOC), "exec"), {})
-    # task ids, counts and byte sizes exactly: the store is deterministic
-    assert out.getvalue().splitlines() == printed.splitlines()
+    # task ids, counts and byte sizes exactly: the store is deterministic, except that a
+    # parquet file's size depends on the pyarrow version that wrote it (its footer)
+    says = re.compile(r"the manifest says (\d+)")
+    got = out.getvalue().splitlines()
+    assert [says.sub("the manifest says N", g) for g in got] == \
+        [says.sub("the manifest says N", w) for w in printed.splitlines()]
+    stated = [int(m[1]) for g in got if (m := says.search(g))]
+    rerun = sorted((tmp_path / "out/tiny/tables/nullity").glob("22ec02c139464aa0*.parquet"))
+    assert stated == [rerun[0].stat().st_size]  # the size the undamaged file has
     assert (tmp_path / "out/tiny/damaged/tables/nullity").is_dir()
