@@ -42,6 +42,11 @@ end of their budget warns :class:`rigidpts.sampling.ReliabilityWarning` (a ``Use
 
 Messages show the user's values as typed (:func:`show`): ``nan``, ``-0.5``, ``[1, 2]``, never
 ``np.float64(-0.5)``.
+
+Renamed parameters (:func:`renamed`): a keyword, CLI flag or study key that was renamed keeps
+its old name as an alias; giving both names with different values raises
+:class:`ParameterError` (or the error type of the caller, e.g. :class:`StudyError` for a study
+file).
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ __all__ = [
     "StudyError",
     "ConvergenceError",
     "ConsistencyError",
+    "renamed",
     "show",
 ]
 
@@ -130,3 +136,57 @@ def show(value: Any) -> str:
     if isinstance(value, list | tuple):
         return "[" + ", ".join(show(v) for v in value) + "]"
     return repr(value)
+
+
+def renamed(name: str, value: Any, alias: str, alias_value: Any, *,
+            error: type[RigidptsError] = ParameterError) -> Any:
+    """The value of a renamed parameter given as ``name`` or as its older alias ``alias``.
+
+    None means *not given*: the value given under either name (None if neither). Both
+    given with equal values is that value; both given with different values raises
+    ``error`` naming both. Every renamed keyword, flag and study key goes through here,
+    so they all behave alike.
+
+    Parameters
+    ----------
+    name, value : str, object
+        The current name (as the user would write it: ``"grain_aspect"``,
+        ``"--grain-aspect"``, ``"packings.grain_aspect"``) and the value given under it.
+    alias, alias_value : str, object
+        The old name and the value given under it.
+    error : type, optional
+        The exception raised on a conflict (default :class:`ParameterError`).
+
+    Returns
+    -------
+    object
+        The one value given, or None.
+
+    Raises
+    ------
+    ParameterError
+        (or ``error``) Both names given with different values.
+
+    Examples
+    --------
+    >>> renamed("grain_aspect", None, "ellipse_aspect", 1.5)
+    1.5
+    >>> renamed("grain_aspect", 1.5, "ellipse_aspect", 1.5), renamed("x", None, "y", None)
+    (1.5, None)
+    >>> renamed("grain_aspect", 2.0, "ellipse_aspect", 1.5)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: grain_aspect=2 and its alias ellipse_aspect=1.5 disagree: ...
+    """
+    if alias_value is None:
+        return value
+    if value is None:
+        return alias_value
+    try:
+        same = value is alias_value or bool(value == alias_value)
+    except (TypeError, ValueError):  # e.g. arrays, whose == is elementwise: not the same
+        same = False
+    if same:
+        return value
+    raise error(f"{name}={show(value)} and its alias {alias}={show(alias_value)} disagree:"
+                " give one of them")

@@ -2,8 +2,11 @@
 
 ``--dim 3`` makes sphere packings (the 3D mixture: half large, diameter ratio 1.4) through
 the same generator; the file then holds (N, 3) positions and a 3-vector box.
-``--shape ellipse --aspect A`` makes 2D ellipse packings (semi-major over semi-minor axis
-``A >= 1``, semi-minor axes of the disk mixture), minimised over positions and angles.
+``--shape ellipse --grain-aspect A`` makes 2D ellipse packings (semi-major over semi-minor
+axis ``A >= 1``, semi-minor axes of the disk mixture), minimised over positions and angles.
+``--box-aspect X`` makes the box ``X`` times as long in x as in y (default 1). ``--aspect``
+is the older name of ``--grain-aspect`` and works the same; both with different values is a
+``ParameterError``.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from rigidpts.cli.common import (
     summary_row,
     warn,
 )
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ParameterError, renamed
 
 __all__ = ["PACKING_SUFFIXES", "add_parser", "run", "trial_text", "warn_unconverged"]
 
@@ -48,10 +51,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="space dimension: 2 (disks, default) or 3 (spheres in a periodic box)")
     p.add_argument("--shape", choices=("disk", "sphere", "ellipse"), default=None,
                    help="grain shape: disk (the --dim 2 default), sphere (--dim 3) or ellipse"
-                   " (2D, with --aspect)")
-    p.add_argument("--aspect", type=float, default=None,
+                   " (2D, with --grain-aspect)")
+    p.add_argument("--grain-aspect", type=float, default=None, metavar="A",
                    help="ellipse aspect ratio, semi-major over semi-minor axis, >= 1 (needs"
                    " --shape ellipse)")
+    p.add_argument("--aspect", type=float, default=None, metavar="A",
+                   help="alias of --grain-aspect (its earlier name)")
+    p.add_argument("--box-aspect", type=float, default=None, metavar="X",
+                   help="the box's Lx / Ly, > 0 (default 1; in 3D Lz = Ly)")
     p.add_argument("--dphi", type=float, nargs="+", default=[0.01],
                    help="distances to jamming, each in (0, 0.3] (default 0.01)")
     p.add_argument("--seed", type=int, default=1,
@@ -105,27 +112,40 @@ def warn_unconverged(packings: list, results: list, tol: float) -> None:
              " kept, with converged = no")
 
 
-def _ellipse_aspect(args: argparse.Namespace) -> float | None:
-    """The ellipse aspect ratio asked for (None for round grains), or ParameterError."""
+def _grain_aspect(args: argparse.Namespace) -> float | None:
+    """The ellipse aspect ratio asked for (None for round grains), or ParameterError.
+
+    Messages name the flag as typed: ``--grain-aspect`` or its alias ``--aspect``."""
+    flag = "--aspect" if args.grain_aspect is None and args.aspect is not None \
+        else "--grain-aspect"
+    aspect = renamed("--grain-aspect", args.grain_aspect, "--aspect", args.aspect)
     shape = args.shape or ("disk" if args.dim == 2 else "sphere")
     if shape == "ellipse":
         if args.dim != 2:
             raise ParameterError("--shape ellipse is two-dimensional: use it with --dim 2")
-        if args.aspect is None:
-            raise ParameterError("--shape ellipse needs --aspect A (semi-major over semi-minor"
-                                 " axis, >= 1)")
-        if not (math.isfinite(args.aspect) and args.aspect >= 1.0):
-            raise ParameterError(f"--aspect must be a finite number >= 1, got {args.aspect!r}")
-        return float(args.aspect)
+        if aspect is None:
+            raise ParameterError("--shape ellipse needs --grain-aspect A (or its alias --aspect"
+                                 " A; semi-major over semi-minor axis, >= 1)")
+        if not (math.isfinite(aspect) and aspect >= 1.0):
+            raise ParameterError(f"{flag} must be a finite number >= 1, got {aspect!r}")
+        return float(aspect)
     if (shape == "disk") != (args.dim == 2):
         raise ParameterError(f"--shape {shape} does not go with --dim {args.dim}: disks are"
                              " 2D, spheres 3D")
-    if args.aspect is not None:
-        raise ParameterError("--aspect is the ellipse aspect ratio: it needs --shape ellipse")
+    if aspect is not None:
+        raise ParameterError(f"{flag} is the ellipse aspect ratio: it needs --shape ellipse")
     return None
 
 
-def _check_n(args: argparse.Namespace, ellipse_aspect: float | None) -> None:
+def _box_aspect(args: argparse.Namespace) -> float:
+    """``--box-aspect`` (default 1), or ParameterError unless it is finite and > 0."""
+    if args.box_aspect is None:
+        return 1.0
+    check_positive("--box-aspect", args.box_aspect)
+    return float(args.box_aspect)
+
+
+def _check_n(args: argparse.Namespace, grain_aspect: float | None, box_aspect: float) -> None:
     """``--n`` at least the generator's minimum for this mixture and dphi, else a
     ParameterError naming ``--n`` and the minimum (before any work)."""
     from rigidpts.errors import InvalidPackingError
@@ -135,17 +155,18 @@ def _check_n(args: argparse.Namespace, ellipse_aspect: float | None) -> None:
     if lf is not None and not (math.isfinite(lf) and 0.0 <= lf <= 1.0):
         raise ParameterError(f"--large-fraction must lie in [0, 1], got {lf:g}")
     try:
-        check_grain_count(args.n, max(args.dphi), lf, dim=args.dim,
-                          ellipse_aspect=ellipse_aspect)
+        check_grain_count(args.n, max(args.dphi), lf, box_aspect=box_aspect, dim=args.dim,
+                          grain_aspect=grain_aspect)
     except InvalidPackingError as exc:
         raise ParameterError(f"--n {args.n}: {exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
-    ellipse_aspect = _ellipse_aspect(args)
+    grain_aspect = _grain_aspect(args)
+    box_aspect = _box_aspect(args)
     check_seed("--seed", args.seed)
     check_dphi("--dphi", args.dphi)
-    _check_n(args, ellipse_aspect)
+    _check_n(args, grain_aspect, box_aspect)
     check_positive("--tol", args.tol)
     check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
 
@@ -170,14 +191,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
                                    tol=args.tol, progress=progress, on_trial=on_trial,
-                                   dim=args.dim,
-                                   **({} if ellipse_aspect is None
-                                      else {"ellipse_aspect": ellipse_aspect}))
+                                   dim=args.dim, grain_aspect=grain_aspect,
+                                   box_aspect=box_aspect)
     finally:
         bar.close()
     save_packings(args.output, traj.packings)
     rows = [summary_row(p, r.seconds) for p, r in zip(traj.packings, traj.results, strict=True)]
-    shape = "" if ellipse_aspect is None else f" ellipses aspect={ellipse_aspect:g}"
+    shape = "" if grain_aspect is None else f" ellipses grain_aspect={grain_aspect:g}"
+    if box_aspect != 1.0:
+        shape += f" box_aspect={box_aspect:g}"
     print(f"# {args.output}: N={args.n} dim={args.dim}{shape} seed={args.seed}"
           f" phi_J={traj.phi_J:.8f}"
           f" (bisection {traj.jamming.seconds:.2f} s, {traj.jamming.steps} FIRE steps);"

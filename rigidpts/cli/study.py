@@ -238,7 +238,7 @@ def report_cmd(args: argparse.Namespace) -> int:
 def _is_ellipse_study(out: str) -> bool:
     from rigidpts.study.runner import load_study
 
-    return load_study(out).ellipse_aspect is not None
+    return load_study(out).grain_aspect is not None
 
 
 def _phase_report(args: argparse.Namespace) -> int:

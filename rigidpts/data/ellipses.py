@@ -13,16 +13,39 @@ from __future__ import annotations
 
 import numpy as np
 
+from rigidpts.errors import renamed
 from rigidpts.packing.model import Packing
 
 __all__ = ["overlapping_ellipse_packing", "as_ellipses", "ellipse_crystal"]
 
 
-def overlapping_ellipse_packing(n: int, side: float, seed: int, aspect: float = 1.5,
-                                large_fraction: float = 1 / 3) -> Packing:
+def overlapping_ellipse_packing(n: int, side: float, seed: int,
+                                grain_aspect: float | None = None,
+                                large_fraction: float = 1 / 3, *,
+                                aspect: float | None = None) -> Packing:
     """``n`` ellipses (semi-minor axes 0.5 and 0.7, the last ``round(n large_fraction)``
-    large; semi-major ``aspect`` times that; uniformly random angles) at uniformly random
-    positions in a periodic square of side ``side``.
+    large; semi-major ``grain_aspect`` times that; uniformly random angles) at uniformly
+    random positions in a periodic square of side ``side``.
+
+    Parameters
+    ----------
+    n : int
+        Number of ellipses.
+    side : float
+        Side of the periodic square.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    grain_aspect : float, optional
+        Semi-major over semi-minor axis (default None: 1.5).
+    large_fraction : float
+        Fraction of large ellipses.
+    aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    Packing
+        Overlapping ellipses, not in equilibrium.
 
     Examples
     --------
@@ -30,11 +53,13 @@ def overlapping_ellipse_packing(n: int, side: float, seed: int, aspect: float = 
     >>> p.shape, p.n, float(p.aspect_ratios[0])
     ('ellipse', 40, 1.5)
     """
+    grain_aspect = renamed("grain_aspect", grain_aspect, "aspect", aspect)
+    grain_aspect = 1.5 if grain_aspect is None else grain_aspect
     rng = np.random.default_rng(seed)
     pos = rng.uniform(0, side, (n, 2))
     radii = np.full(n, 0.5)
     radii[n - round(n * large_fraction):] = 0.7
-    return Packing(pos, radii, [side, side], aspect_ratios=np.full(n, float(aspect)),
+    return Packing(pos, radii, [side, side], aspect_ratios=np.full(n, float(grain_aspect)),
                    angles=rng.uniform(0, np.pi, n))
 
 
@@ -55,8 +80,9 @@ def as_ellipses(packing: Packing) -> Packing:
                    dict(packing.metadata), np.ones(packing.n), np.zeros(packing.n))
 
 
-def ellipse_crystal(nx: int = 4, ny: int = 6, aspect: float = 2.0) -> Packing:
-    """Equal ellipses (semi-axes ``aspect / 2`` and ``1/2``, all along x) on a rectangular
+def ellipse_crystal(nx: int = 4, ny: int = 6, grain_aspect: float | None = None, *,
+                    aspect: float | None = None) -> Packing:
+    """Equal ellipses (semi-axes ``grain_aspect / 2`` and ``1/2``, all along x) on a rectangular
     lattice filling a periodic box, each pressed on the four ends of its axes by its lattice
     neighbours (centre distances 15/16 of touching, exact in binary).
 
@@ -66,16 +92,32 @@ def ellipse_crystal(nx: int = 4, ny: int = 6, aspect: float = 2.0) -> Packing:
     stress rows (xx and yy independent, xy empty) the whole system has rank
     ``2N - nx - ny + 2``, so ``dn = nx + ny - 2`` against ``dn_nom = 2N - 3N - 3``.
 
+    Parameters
+    ----------
+    nx, ny : int
+        Ellipses along x and along y.
+    grain_aspect : float, optional
+        Semi-major over semi-minor axis (default None: 2).
+    aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    Packing
+        The crystal, ``nx * ny`` ellipses.
+
     Examples
     --------
     >>> net = ContactNetwork(ellipse_crystal())
     >>> net.n_contacts, int(net.rattler.sum()), float(abs(net.lever_arms).max())
     (48, 0, 0.0)
     """
+    grain_aspect = renamed("grain_aspect", grain_aspect, "aspect", aspect)
+    grain_aspect = 2.0 if grain_aspect is None else grain_aspect
     b = 0.5
-    sx, sy = aspect * 15 / 16, 15 / 16
+    sx, sy = grain_aspect * 15 / 16, 15 / 16
     gx, gy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     pos = np.column_stack([gx.ravel() * sx + 0.25, gy.ravel() * sy + 0.25])
     n = len(pos)
     return Packing(pos, np.full(n, b), [nx * sx, ny * sy],
-                   aspect_ratios=np.full(n, float(aspect)), angles=np.zeros(n))
+                   aspect_ratios=np.full(n, float(grain_aspect)), angles=np.zeros(n))

@@ -42,10 +42,9 @@ from rigidpts.generate.starts import (
     PHI_START,
     PHI_START_ELLIPSE,
     GenerateParameterError,
-    check_dim,
-    check_ellipse_aspect,
     min_grains,
     random_packing,
+    resolve_grains,
     resolve_large_fraction,
 )
 from rigidpts.generate.starts import check_common as _check_common
@@ -105,7 +104,9 @@ def _check_dphi(dphi: float) -> float:
 
 
 def check_grain_count(n: int, dphi_max: float, large_fraction: float | None = None,
-                      size_ratio: float = 1.4, aspect: float = 1.0, *, dim: int = 2,
+                      size_ratio: float = 1.4, box_aspect: float | None = None, *,
+                      dim: int = 2, grain_aspect: float | None = None,
+                      shape: str | None = None, aspect: float | None = None,
                       ellipse_aspect: float | None = None) -> int:
     """``n`` if the generator can make ``n`` grains up to ``phi_J + dphi_max``, else
     :class:`GenerateParameterError`.
@@ -116,6 +117,24 @@ def check_grain_count(n: int, dphi_max: float, large_fraction: float | None = No
     (:func:`~rigidpts.generate.starts.min_grains`). With the default mixtures and
     ``dphi <= 0.1`` that is N >= 8 disks, N >= 19 spheres, N >= 12 ellipses of aspect 1.5.
 
+    Parameters
+    ----------
+    n : int
+        Number of grains.
+    dphi_max : float
+        The largest distance to jamming of the run.
+    large_fraction, size_ratio, box_aspect, dim, grain_aspect, shape
+        As in :func:`random_packing`.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    int
+        ``n``.
+
     Examples
     --------
     >>> check_grain_count(8, 0.01)
@@ -125,10 +144,13 @@ def check_grain_count(n: int, dphi_max: float, large_fraction: float | None = No
     ...
     rigidpts.generate.starts.GenerateParameterError: n=7 grains is too few for this mixture: ...
     """
-    phi_start = PHI_START_ELLIPSE if ellipse_aspect is not None else PHI_START[check_dim(dim)]
+    dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
+                                                   aspect=aspect,
+                                                   ellipse_aspect=ellipse_aspect)
+    phi_start = PHI_START_ELLIPSE if grain_aspect is not None else PHI_START[dim]
     phi_top = phi_start + float(dphi_max)
-    need = min_grains(phi_top, large_fraction, size_ratio, aspect, dim=dim,
-                      ellipse_aspect=ellipse_aspect)
+    need = min_grains(phi_top, large_fraction, size_ratio, box_aspect, dim=dim,
+                      grain_aspect=grain_aspect)
     if n < need:
         raise GenerateParameterError(
             f"n={n} grains is too few for this mixture: at densities up to {phi_top:g} (the"
@@ -184,7 +206,7 @@ def find_jamming(
     *,
     tol: float = 1e-7,
     size_ratio: float = 1.4,
-    aspect: float = 1.0,
+    box_aspect: float | None = None,
     phi_start: float | None = None,
     phi_low: float | None = None,
     decision_tol: float = 1e-6,
@@ -192,16 +214,19 @@ def find_jamming(
     final_tol: float = 1e-12,
     max_steps: int = 1_000_000,
     dim: int = 2,
-    ellipse_aspect: float | None = None,
+    grain_aspect: float | None = None,
+    shape: str | None = None,
     on_trial: TrialCallback | None = None,
+    aspect: float | None = None,
+    ellipse_aspect: float | None = None,
 ) -> JammingResult:
     """Jamming density of one random quench, by bisection on phi with warm starts.
 
     Parameters
     ----------
-    n, seed, large_fraction, size_ratio, aspect, dim, ellipse_aspect
+    n, seed, large_fraction, size_ratio, box_aspect, dim, grain_aspect, shape
         As in :func:`random_packing` (``large_fraction`` defaults to 1/3 in 2D and 1/2 in
-        3D; ``dim=3`` makes a sphere packing in a periodic box; ``ellipse_aspect=A`` an
+        3D; ``dim=3`` makes a sphere packing in a periodic box; ``grain_aspect=A`` an
         ellipse packing, minimised over positions and angles).
     tol : float
         Stop when ``phi_hi - phi_lo <= tol``.
@@ -230,11 +255,15 @@ def find_jamming(
         ``steps`` (all so far), ``trials`` and ``seconds``. Once ``phi_lo`` is set the width
         halves every trial until it is ``<= tol``. The search is the same with or without
         it, bit for bit.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
 
     Raises
     ------
     InvalidPackingError
-        Bad ``n``, ``large_fraction``, ``size_ratio``, ``aspect`` or ``tol``.
+        Bad ``n``, ``large_fraction``, ``size_ratio``, ``box_aspect`` or ``tol``.
     ConvergenceError
         If no jammed state exists below phi = 1.2 or no unjammed one above 0.3.
 
@@ -247,15 +276,16 @@ def find_jamming(
     >>> res3.packing.dim, 0.55 < res3.phi_J < 0.7
     (3, True)
     """
-    dim = check_dim(dim)
-    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
+    dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
+                                                   aspect=aspect,
+                                                   ellipse_aspect=ellipse_aspect)
     large_fraction = resolve_large_fraction(large_fraction, dim)
-    ellipses = ellipse_aspect is not None
+    ellipses = grain_aspect is not None
     if phi_start is None:
         phi_start = PHI_START_ELLIPSE if ellipses else PHI_START[dim]
     if phi_low is None:
         phi_low = PHI_LOW_ELLIPSE if ellipses else PHI_LOW[dim]
-    _check_common(n, large_fraction, size_ratio, aspect)
+    _check_common(n, large_fraction, size_ratio, box_aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
         raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
     start = time.perf_counter()
@@ -264,8 +294,8 @@ def find_jamming(
     trials = 0
     phi_hi = phi_start
     while True:  # initial quench: must be jammed
-        quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio, aspect,
-                                         dim=dim, ellipse_aspect=ellipse_aspect),
+        quench = minimize(random_packing(n, phi_hi, seed, large_fraction, size_ratio,
+                                         box_aspect, dim=dim, grain_aspect=grain_aspect),
                           tol=decision_tol, **opts)
         steps += quench.steps
         report_trial(on_trial, "quench", phi_hi, _is_jammed(quench, decision_tol), None,
@@ -496,13 +526,16 @@ def generate_trajectory(
     tol: float = 1e-12,
     progress: ProgressCallback | None = None,
     size_ratio: float = 1.4,
-    aspect: float = 1.0,
+    box_aspect: float | None = None,
     jamming_tol: float = 1e-7,
     max_steps: int = 1_000_000,
     protocol: str = "compress",
     dim: int = 2,
-    ellipse_aspect: float | None = None,
+    grain_aspect: float | None = None,
+    shape: str | None = None,
     on_trial: TrialCallback | None = None,
+    aspect: float | None = None,
+    ellipse_aspect: float | None = None,
 ) -> Trajectory:
     """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
 
@@ -520,7 +553,7 @@ def generate_trajectory(
 
     Parameters
     ----------
-    n, seed, large_fraction, size_ratio, aspect
+    n, seed, large_fraction, size_ratio, box_aspect, shape
         As in :func:`random_packing`; ``large_fraction`` defaults to 1/3 in 2D and 1/2 in
         3D (the O'Hern et al. 2003 mixture, diameter ratio 1.4, half large).
     dphis : sequence of float
@@ -543,14 +576,18 @@ def generate_trajectory(
     dim : {2, 3}
         Space dimension: disks in a periodic rectangle (2) or spheres in a periodic box (3).
         The packings then have (N, dim) positions; nothing else changes.
-    ellipse_aspect : float, optional
-        Ellipses of this aspect ratio (>= 1, ``dim=2`` only) instead of disks; None (the
-        default) keeps disks and spheres.
+    grain_aspect : float, optional
+        Ellipses of this aspect ratio (semi-major over semi-minor axis, >= 1, ``dim=2``
+        only) instead of disks; None (the default) keeps disks and spheres.
     on_trial : callable, optional
         Progress inside the phi_J search (default None): passed to :func:`find_jamming`
         and, for ``"decompress"``, to
         :func:`refind_jamming` (``stage`` ``"rebisection"``).
         It does not change the packings.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
 
     Returns
     -------
@@ -558,9 +595,10 @@ def generate_trajectory(
         Every packing's metadata holds ``phi_J`` (the reference of ``dphi``),
         ``phi_J_first_quench`` (:func:`find_jamming`'s; equal to ``phi_J`` for
         ``"compress"``), ``dphi`` (nominal), ``dphi_realised`` (``phi - phi_J``),
-        ``protocol``, ``seed``, ``k``, ``large_fraction``, ``size_ratio``, ``aspect``,
-        ``residual``, ``fire_steps``, ``converged``, ``pressure`` and ``jammed`` (``P > 0``,
-        ``n_contacts >= d(N'-1)+1`` and energy left; if False a warning is issued too).
+        ``protocol``, ``seed``, ``k``, ``large_fraction``, ``size_ratio``, ``aspect`` (the
+        box's ``Lx / Ly``, as files have always stored it), ``residual``, ``fire_steps``,
+        ``converged``, ``pressure`` and ``jammed`` (``P > 0``, ``n_contacts >= d(N'-1)+1``
+        and energy left; if False a warning is issued too).
 
     Raises
     ------
@@ -571,7 +609,7 @@ def generate_trajectory(
         (:func:`check_grain_count`: 8 disks, 19 spheres for the default mixtures and
         ``dphi <= 0.1``).
     InvalidPackingError
-        Bad ``n``, ``large_fraction``, ``size_ratio`` or ``aspect``.
+        Bad ``n``, ``large_fraction``, ``size_ratio`` or ``box_aspect``.
     ConvergenceError
         As :func:`find_jamming`; for ``"decompress"`` also if the top state is not jammed.
 
@@ -589,18 +627,20 @@ def generate_trajectory(
     >>> t3.packings[0].positions.shape, t3.packings[0].metadata["jammed"]
     ((64, 3), True)
     """
-    dim = check_dim(dim)
-    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
+    dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
+                                                   aspect=aspect,
+                                                   ellipse_aspect=ellipse_aspect)
     large_fraction = resolve_large_fraction(large_fraction, dim)
-    _check_common(n, large_fraction, size_ratio, aspect)
+    _check_common(n, large_fraction, size_ratio, box_aspect)
     dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
-    check_grain_count(n, max(dlist), large_fraction, size_ratio, aspect, dim=dim,
-                      ellipse_aspect=ellipse_aspect)
+    check_grain_count(n, max(dlist), large_fraction, size_ratio, box_aspect, dim=dim,
+                      grain_aspect=grain_aspect)
     unique = sorted(set(dlist), reverse=protocol == "decompress")
     total = len(unique) + 1
     first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
-                               size_ratio=size_ratio, aspect=aspect, max_steps=max_steps,
-                               dim=dim, ellipse_aspect=ellipse_aspect, on_trial=on_trial)
+                               size_ratio=size_ratio, box_aspect=box_aspect,
+                               max_steps=max_steps, dim=dim, grain_aspect=grain_aspect,
+                               on_trial=on_trial)
     state = first.packing
     if protocol == "decompress":
         top = minimize(state.scaled_to_phi(first.phi_J + unique[0]), tol=tol,
@@ -630,7 +670,7 @@ def generate_trajectory(
         meta = {"phi_J": phi_j, "phi_J_first_quench": first.phi_J, "dphi": d,
                 "dphi_realised": res.packing.phi - phi_j, "seed": seed, "k": res.packing.k,
                 "large_fraction": float(large_fraction), "size_ratio": float(size_ratio),
-                "aspect": float(aspect), "residual": res.residual, "fire_steps": res.steps,
+                "aspect": float(box_aspect), "residual": res.residual, "fire_steps": res.steps,
                 "converged": res.converged, "pressure": pressure, "jammed": bool(jammed),
                 "protocol": protocol}
         packing = res.packing.with_positions(res.packing.positions, **meta)
@@ -656,8 +696,9 @@ def generate_packing(
 ) -> Packing:
     """One jammed packing at ``phi_J + dphi``: ``generate_trajectory(n, [dphi], ...)``.
 
-    Keyword arguments (``dim``, ``protocol``, ``jamming_tol``, ``ellipse_aspect``, ...) go
-    to :func:`generate_trajectory`; ``dim=3`` gives spheres, ``ellipse_aspect=A`` ellipses.
+    Keyword arguments (``dim``, ``protocol``, ``jamming_tol``, ``grain_aspect``,
+    ``box_aspect``, ``shape``, ...) go to :func:`generate_trajectory`; ``dim=3`` gives
+    spheres, ``grain_aspect=A`` ellipses.
 
     Examples
     --------

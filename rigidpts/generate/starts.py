@@ -17,7 +17,13 @@ phi_J (measured)          ~0.84                   ~0.64-0.65
 The 2D values are those the generator always had, so a 2D call gives the same packing bit
 for bit.
 
-Ellipses (``ellipse_aspect=A``, 2D only): the same mixture, with ``radii`` the semi-minor
+Names: ``box_aspect`` is the box's ``Lx / Ly``; ``grain_aspect`` the grains' semi-major over
+semi-minor axis (ellipses); ``shape`` names the grain (``"disk"``, ``"sphere"``,
+``"ellipse"``) and must agree with ``dim`` and ``grain_aspect``
+(:func:`resolve_grains`). The earlier keywords ``aspect`` (the box) and ``ellipse_aspect``
+(the grain) are aliases of ``box_aspect`` and ``grain_aspect``.
+
+Ellipses (``grain_aspect=A``, 2D only): the same mixture, with ``radii`` the semi-minor
 axes (0.5 and 0.7) and every semi-major axis ``A`` times that. Their phi_J rises from ~0.84
 (A = 1) to ~0.90 near A = 1.5 and stays near there up to A = 2, so the quench starts at
 :data:`PHI_START_ELLIPSE` = 0.95 (above every phi_J of that range) and the bisection's first
@@ -30,7 +36,7 @@ import math
 
 import numpy as np
 
-from rigidpts.errors import InvalidPackingError, ParameterError, show
+from rigidpts.errors import InvalidPackingError, ParameterError, renamed, show
 from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
@@ -40,12 +46,18 @@ __all__ = [
     "PHI_LOW_ELLIPSE",
     "PHI_START",
     "PHI_START_ELLIPSE",
+    "SHAPES",
     "check_dim",
-    "check_ellipse_aspect",
+    "check_grain_aspect",
+    "check_shape",
     "min_grains",
     "random_packing",
+    "resolve_grains",
     "resolve_large_fraction",
 ]
+
+SHAPES = ("disk", "sphere", "ellipse")
+"""The grain shapes the generator makes: disks (2D), spheres (3D), ellipses (2D)."""
 
 SMALL_RADIUS = 0.5
 
@@ -66,8 +78,9 @@ PHI_LOW_ELLIPSE = 0.8
 
 
 class GenerateParameterError(ParameterError, InvalidPackingError):
-    """A generation argument (``dphis``, ``tol``, ``jamming_tol``, ``protocol``, ``dim``)
-    outside its documented domain: a :class:`~rigidpts.errors.ParameterError`, and also an
+    """A generation argument (``dphis``, ``tol``, ``jamming_tol``, ``protocol``, ``dim``,
+    ``shape``, ``grain_aspect``) outside its documented domain: a
+    :class:`~rigidpts.errors.ParameterError`, and also an
     :class:`~rigidpts.errors.InvalidPackingError`, which is what these checks raised before."""
 
 
@@ -93,34 +106,118 @@ def check_dim(dim: object) -> int:
     return int(dim)
 
 
-def check_ellipse_aspect(ellipse_aspect: float | None, dim: int) -> float | None:
-    """``ellipse_aspect`` as a float (None stays None) if it is finite and >= 1 with
+def check_grain_aspect(grain_aspect: float | None, dim: int) -> float | None:
+    """``grain_aspect`` as a float (None stays None) if it is finite and >= 1 with
     ``dim == 2``, else raise :class:`GenerateParameterError`.
 
     Examples
     --------
-    >>> check_ellipse_aspect(None, 3), check_ellipse_aspect(1.5, 2)
+    >>> check_grain_aspect(None, 3), check_grain_aspect(1.5, 2)
     (None, 1.5)
-    >>> check_ellipse_aspect(1.5, 3)
+    >>> check_grain_aspect(1.5, 3)
     Traceback (most recent call last):
     ...
-    rigidpts.generate.starts.GenerateParameterError: ellipse_aspect needs dim=2, got dim=3
+    rigidpts.generate.starts.GenerateParameterError: grain_aspect needs dim=2, got dim=3
     """
-    if ellipse_aspect is None:
+    if grain_aspect is None:
         return None
-    if isinstance(ellipse_aspect, bool) or not isinstance(ellipse_aspect,
-                                                          int | float | np.integer
-                                                          | np.floating):
+    if isinstance(grain_aspect, bool) or not isinstance(grain_aspect,
+                                                        int | float | np.integer
+                                                        | np.floating):
         raise GenerateParameterError(
-            f"ellipse_aspect must be a number >= 1, got {show(ellipse_aspect)}")
-    value = float(ellipse_aspect)
+            f"grain_aspect must be a number >= 1, got {show(grain_aspect)}")
+    value = float(grain_aspect)
     if not (math.isfinite(value) and value >= 1.0):
         raise GenerateParameterError(
-            f"ellipse_aspect must be finite and >= 1, got {show(ellipse_aspect)}")
+            f"grain_aspect must be finite and >= 1, got {show(grain_aspect)}")
     if dim != 2:
         raise GenerateParameterError(
-            f"ellipse_aspect needs dim=2, got dim={dim}")
+            f"grain_aspect needs dim=2, got dim={dim}")
     return value
+
+
+check_ellipse_aspect = check_grain_aspect  # its name before issue 25 (not in __all__)
+
+
+def check_shape(shape: str | None, dim: int, grain_aspect: float | None) -> None:
+    """Raise :class:`GenerateParameterError` unless ``shape`` (None: not named) is the grain
+    that ``dim`` and ``grain_aspect`` make: ``"ellipse"`` with a ``grain_aspect`` (2D),
+    else ``"disk"`` in 2D and ``"sphere"`` in 3D.
+
+    The shape only names the grain; ``dim`` (default 2) and ``grain_aspect`` make it, so
+    ``shape="sphere"`` needs ``dim=3`` and ``shape="ellipse"`` a ``grain_aspect``, as
+    ``rigidpts generate --shape`` and a study's ``shape`` key do.
+
+    Examples
+    --------
+    >>> check_shape("ellipse", 2, 1.5), check_shape(None, 3, None)
+    (None, None)
+    >>> check_shape("sphere", 2, None)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.generate.starts.GenerateParameterError: shape='sphere' does not go with dim=2: ...
+    """
+    if shape is None:
+        return
+    if shape not in SHAPES:
+        raise GenerateParameterError(
+            f"shape must be 'disk', 'sphere' or 'ellipse', got {show(shape)}")
+    made = "ellipse" if grain_aspect is not None else "disk" if dim == 2 else "sphere"
+    if shape == made:
+        return
+    if shape == "ellipse":
+        raise GenerateParameterError(
+            "shape='ellipse' is two-dimensional: it needs dim=2" if dim != 2 else
+            "shape='ellipse' needs grain_aspect=A (semi-major over semi-minor axis, >= 1)")
+    if grain_aspect is not None:
+        raise GenerateParameterError(
+            f"grain_aspect is the ellipse aspect ratio: it needs shape='ellipse', not"
+            f" shape={show(shape)}")
+    raise GenerateParameterError(
+        f"shape={show(shape)} does not go with dim={dim}: disks are 2D, spheres 3D")
+
+
+def resolve_grains(dim: int = 2, shape: str | None = None, box_aspect: float | None = None,
+                   grain_aspect: float | None = None, *, aspect: float | None = None,
+                   ellipse_aspect: float | None = None) -> tuple[int, float, float | None]:
+    """The checked ``(dim, box_aspect, grain_aspect)`` of a generator call: the old names
+    mapped to the new (:func:`rigidpts.errors.renamed`), ``box_aspect`` defaulted to 1,
+    ``dim`` (:func:`check_dim`), ``grain_aspect`` (:func:`check_grain_aspect`) and
+    ``shape`` (:func:`check_shape`) checked.
+
+    Parameters
+    ----------
+    dim, shape, box_aspect, grain_aspect
+        As in :func:`random_packing`.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    tuple
+        ``(dim, box_aspect, grain_aspect)``: an int, a float and a float or None.
+
+    Raises
+    ------
+    GenerateParameterError
+        An old and a new name given with different values, or a bad ``dim``,
+        ``grain_aspect`` or ``shape``.
+
+    Examples
+    --------
+    >>> resolve_grains(2, "ellipse", ellipse_aspect=1.5), resolve_grains(3, aspect=2)
+    ((2, 1.0, 1.5), (3, 2, None))
+    """
+    box_aspect = renamed("box_aspect", box_aspect, "aspect", aspect,
+                         error=GenerateParameterError)
+    grain_aspect = renamed("grain_aspect", grain_aspect, "ellipse_aspect", ellipse_aspect,
+                           error=GenerateParameterError)
+    dim = check_dim(dim)
+    grain_aspect = check_grain_aspect(grain_aspect, dim)
+    check_shape(shape, dim, grain_aspect)
+    return dim, 1.0 if box_aspect is None else box_aspect, grain_aspect
 
 
 def resolve_large_fraction(large_fraction: float | None, dim: int) -> float:
@@ -136,7 +233,7 @@ def resolve_large_fraction(large_fraction: float | None, dim: int) -> float:
     return DEFAULT_LARGE_FRACTION[check_dim(dim)] if large_fraction is None else large_fraction
 
 
-def check_common(n: int, large_fraction: float, size_ratio: float, aspect: float) -> None:
+def check_common(n: int, large_fraction: float, size_ratio: float, box_aspect: float) -> None:
     """The checks every generator entry point makes on the mixture and the box shape."""
     if isinstance(n, bool) or not isinstance(n, int | np.integer):
         raise InvalidPackingError(f"n must be an integer, got {n!r}")
@@ -146,57 +243,76 @@ def check_common(n: int, large_fraction: float, size_ratio: float, aspect: float
         raise InvalidPackingError(f"large_fraction must lie in [0, 1], got {large_fraction!r}")
     if not (math.isfinite(size_ratio) and size_ratio >= 1.0):
         raise InvalidPackingError(f"size_ratio must be >= 1, got {size_ratio!r}")
-    if not (math.isfinite(aspect) and aspect > 0.0):
-        raise InvalidPackingError(f"aspect ratio Lx/Ly must be positive, got {aspect!r}")
+    if not (math.isfinite(box_aspect) and box_aspect > 0.0):
+        raise InvalidPackingError(
+            f"box_aspect (the box's Lx/Ly) must be positive, got {box_aspect!r}")
 
 
 def _radii_and_box(n: int, phi: float, large_fraction: float, size_ratio: float,
-                   aspect: float, dim: int, ellipse_aspect: float | None
+                   box_aspect: float, dim: int, grain_aspect: float | None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """The radii (small first) and the box of :func:`random_packing`."""
     n_large = round(n * large_fraction)
     radii = np.full(n, SMALL_RADIUS)
     radii[n - n_large:] = SMALL_RADIUS * size_ratio
-    if ellipse_aspect is not None:
-        area = math.pi * float(np.sum(radii * (radii * ellipse_aspect))) / phi
-        ly = math.sqrt(area / aspect)
-        box = np.array([aspect * ly, ly])
+    if grain_aspect is not None:
+        area = math.pi * float(np.sum(radii * (radii * grain_aspect))) / phi
+        ly = math.sqrt(area / box_aspect)
+        box = np.array([box_aspect * ly, ly])
     elif dim == 2:
         area = math.pi * float(np.sum(radii**2)) / phi
-        ly = math.sqrt(area / aspect)
-        box = np.array([aspect * ly, ly])
+        ly = math.sqrt(area / box_aspect)
+        box = np.array([box_aspect * ly, ly])
     else:
         volume = 4.0 / 3.0 * math.pi * float(np.sum(radii**3)) / phi
-        ly = math.cbrt(volume / aspect)
-        box = np.array([aspect * ly, ly, ly])
+        ly = math.cbrt(volume / box_aspect)
+        box = np.array([box_aspect * ly, ly, ly])
     return radii, box
 
 
 def min_grains(phi: float, large_fraction: float | None = None, size_ratio: float = 1.4,
-               aspect: float = 1.0, *, dim: int = 2, ellipse_aspect: float | None = None
-               ) -> int:
+               box_aspect: float | None = None, *, dim: int = 2,
+               grain_aspect: float | None = None, shape: str | None = None,
+               aspect: float | None = None, ellipse_aspect: float | None = None) -> int:
     """Smallest N from which :func:`random_packing` at density ``phi`` (and at every
     lower one) has a box that fits the grains: ``min(L) > 4 max(a)``, twice the largest
     contact distance, as :class:`~rigidpts.packing.Packing` requires for minimum-image
     contacts. Every larger N fits too (the box grows with N, the largest grain does not).
 
+    Parameters
+    ----------
+    phi : float
+        The densest packing fraction the grains must fit at.
+    large_fraction, size_ratio, box_aspect, dim, grain_aspect, shape
+        As in :func:`random_packing`.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    int
+        The smallest number of grains.
+
     Examples
     --------
-    >>> min_grains(0.91), min_grains(0.73, dim=3), min_grains(0.96, ellipse_aspect=1.5)
+    >>> min_grains(0.91), min_grains(0.73, dim=3), min_grains(0.96, grain_aspect=1.5)
     (8, 17, 11)
     >>> random_packing(8, 0.91, seed=0).n
     8
     """
-    dim = check_dim(dim)
-    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
+    dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
+                                                   aspect=aspect,
+                                                   ellipse_aspect=ellipse_aspect)
     large_fraction = resolve_large_fraction(large_fraction, dim)
-    check_common(2, large_fraction, size_ratio, aspect)
-    widest = SMALL_RADIUS * (size_ratio if large_fraction > 0 else 1.0) * (ellipse_aspect or 1)
+    check_common(2, large_fraction, size_ratio, box_aspect)
+    widest = SMALL_RADIUS * (size_ratio if large_fraction > 0 else 1.0) * (grain_aspect or 1)
     n, last_bad = 2, 1
     while True:
-        radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, aspect, dim,
-                                    ellipse_aspect)
-        reach = float(radii.max()) * (ellipse_aspect or 1.0)
+        radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, box_aspect, dim,
+                                    grain_aspect)
+        reach = float(radii.max()) * (grain_aspect or 1.0)
         if box.min() <= 4.0 * reach:
             last_bad = n
         elif reach >= widest:
@@ -210,34 +326,72 @@ def random_packing(
     seed: int,
     large_fraction: float | None = None,
     size_ratio: float = 1.4,
-    aspect: float = 1.0,
+    box_aspect: float | None = None,
     *,
     dim: int = 2,
+    grain_aspect: float | None = None,
+    shape: str | None = None,
+    aspect: float | None = None,
     ellipse_aspect: float | None = None,
 ) -> Packing:
     """N bidisperse disks (``dim=2``) or spheres (``dim=3``) at uniformly random positions
-    (overlapping, not minimised); ellipses with ``ellipse_aspect``.
+    (overlapping, not minimised); ellipses with ``grain_aspect``.
 
     ``round(n * large_fraction)`` grains (Python rounding) have radius ``0.5 * size_ratio``
     and are the last indices; the rest have radius 0.5. ``large_fraction`` defaults to 1/3
     in 2D and 1/2 in 3D. The box has area ``pi sum R^2 / phi`` (2D) or volume
-    ``(4 pi / 3) sum R^3 / phi`` (3D), ``Lx / Ly = aspect`` and, in 3D, ``Lz = Ly``.
+    ``(4 pi / 3) sum R^3 / phi`` (3D), ``Lx / Ly = box_aspect`` and, in 3D, ``Lz = Ly``.
     Positions come from ``numpy.random.default_rng(seed)``, so a seed gives the same packing
     bit for bit.
 
-    With ``ellipse_aspect=A`` (2D only) the grains are ellipses: ``radii`` are the semi-minor
+    With ``grain_aspect=A`` (2D only) the grains are ellipses: ``radii`` are the semi-minor
     axes (as above), every aspect ratio is ``A``, the box has area ``pi sum(a b) / phi``,
     and the angles are uniform in ``[0, pi)``, drawn from the same generator after the
     positions (so the positions are the disk start's, in units of the box).
+
+    Parameters
+    ----------
+    n : int
+        Number of grains, >= 2.
+    phi : float
+        Packing fraction, in (0, 2).
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    large_fraction : float, optional
+        Fraction of large grains, in [0, 1] (default 1/3 in 2D, 1/2 in 3D).
+    size_ratio : float
+        Large over small radius, >= 1.
+    box_aspect : float, optional
+        The box's ``Lx / Ly`` (> 0; default None: 1).
+    dim : {2, 3}
+        Space dimension: disks or ellipses (2), spheres (3).
+    grain_aspect : float, optional
+        Ellipses of this aspect ratio (semi-major over semi-minor axis, >= 1, ``dim=2``
+        only); None (the default): disks and spheres.
+    shape : {"disk", "sphere", "ellipse"}, optional
+        Names the grain; it must agree with ``dim`` and ``grain_aspect``
+        (:func:`check_shape`). None (the default): whatever they make.
+    aspect : float, optional
+        Alias of ``box_aspect`` (its name before issue 25).
+    ellipse_aspect : float, optional
+        Alias of ``grain_aspect`` (its name before issue 25).
+
+    Returns
+    -------
+    Packing
+        Metadata ``seed``, ``k``, ``large_fraction``, ``size_ratio``, ``aspect`` (the box's
+        ``Lx / Ly``) and, for ellipses, ``ellipse_aspect`` (the grains'): the keys files
+        have always held.
 
     Raises
     ------
     InvalidPackingError
         ``n < 2``, ``phi`` not in (0, 2), ``large_fraction`` outside [0, 1],
-        ``size_ratio < 1``, ``aspect <= 0``, or a box too small for the grains.
+        ``size_ratio < 1``, ``box_aspect <= 0``, or a box too small for the grains.
     GenerateParameterError
-        ``dim`` not 2 or 3, or ``ellipse_aspect`` not finite and >= 1 or with ``dim=3``
-        (also an ``InvalidPackingError``).
+        ``dim`` not 2 or 3, ``grain_aspect`` not finite and >= 1 or with ``dim=3``, a
+        ``shape`` that disagrees with them, or an old and a new name given with different
+        values (also an ``InvalidPackingError``).
 
     Examples
     --------
@@ -247,25 +401,27 @@ def random_packing(
     >>> q = random_packing(64, 0.64, seed=1, dim=3)
     >>> q.dim, int((q.radii > 0.5).sum()), round(q.phi, 12), q.box.shape
     (3, 32, 0.64, (3,))
-    >>> e = random_packing(16, 0.9, seed=1, ellipse_aspect=1.5)
+    >>> e = random_packing(16, 0.9, seed=1, shape="ellipse", grain_aspect=1.5)
     >>> e.shape, float(e.aspect_ratios[0]), round(e.phi, 12)
     ('ellipse', 1.5, 0.9)
     """
-    dim = check_dim(dim)
-    ellipse_aspect = check_ellipse_aspect(ellipse_aspect, dim)
+    dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
+                                                   aspect=aspect,
+                                                   ellipse_aspect=ellipse_aspect)
     large_fraction = resolve_large_fraction(large_fraction, dim)
-    check_common(n, large_fraction, size_ratio, aspect)
+    check_common(n, large_fraction, size_ratio, box_aspect)
     if not (math.isfinite(phi) and 0.0 < phi < 2.0):
         raise InvalidPackingError(f"phi must lie in (0, 2), got {phi!r}")
     n = int(n)
-    radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, aspect, dim,
-                                ellipse_aspect)
+    radii, box = _radii_and_box(n, phi, large_fraction, size_ratio, box_aspect, dim,
+                                grain_aspect)
     rng = np.random.default_rng(seed)
     pos = rng.random((n, dim)) * box
+    # the stored keys keep their names (files and stores of earlier versions read the same)
     meta = {"seed": seed, "k": 1.0, "large_fraction": float(large_fraction),
-            "size_ratio": float(size_ratio), "aspect": float(aspect)}
-    if ellipse_aspect is None:
+            "size_ratio": float(size_ratio), "aspect": float(box_aspect)}
+    if grain_aspect is None:
         return Packing(pos, radii, box, 1.0, meta)
     angles = rng.random(n) * math.pi
-    meta["ellipse_aspect"] = ellipse_aspect
-    return Packing(pos, radii, box, 1.0, meta, np.full(n, ellipse_aspect), angles)
+    meta["ellipse_aspect"] = grain_aspect
+    return Packing(pos, radii, box, 1.0, meta, np.full(n, grain_aspect), angles)

@@ -2,8 +2,9 @@
 
 The paper's claim (Section on ellipses): hypostatic ellipse packings have exactly as many
 contacts as independent constraints, so the point-to-set length is the system size, as long
-as ``z < 6``; above, underdetermined forces appear. A study with ``aspect = [...]`` in
-``[packings]`` and ``[measure.nullity]`` (sizes ``"all"``, exact R0) measures it.
+as ``z < 6``; above, underdetermined forces appear. A study with ``grain_aspect = [...]``
+(or its alias ``aspect``) in ``[packings]`` and ``[measure.nullity]`` (sizes ``"all"``, exact
+R0) measures it. The tables' column ``aspect`` is the grain aspect ratio (its name is kept).
 
 Per state (one packing at one dphi) :func:`phase_states` gives
 
@@ -54,8 +55,8 @@ def _aspects(out: str | Path) -> dict[str, float]:
     from rigidpts.study.tasks import expand
 
     spec = load_study(out)
-    if spec.ellipse_aspect is None:
-        raise ValueError(f"{out} is not an ellipse study (no aspect in [packings])")
+    if spec.grain_aspect is None:
+        raise ValueError(f"{out} is not an ellipse study (no grain_aspect in [packings])")
     return {t.id: t.inputs["ellipse_aspect"] for t in expand(spec)[0]}
 
 

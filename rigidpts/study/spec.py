@@ -15,7 +15,10 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     large_fraction = "1/3"       # a float or a fraction string (default 1/3; 1/2 in 3D)
     dphi = [0.001, 0.01, 0.1]
     # dim = 2                    # 3: sphere packings (periodic cube, cubic regions)
-    # aspect = [1.2, 1.5, 2.0]   # ellipses (2D) of these aspect ratios (semi-major/minor)
+    # grain_aspect = [1.2, 1.5]  # ellipses (2D) of these aspect ratios (semi-major/minor)
+    # shape = "ellipse"          # optional: names the grain ("disk", "sphere", "ellipse");
+    #                            # it must agree with dim and grain_aspect
+    # box_aspect = 1.0           # the box's Lx / Ly (default 1)
     # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
     # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
 
@@ -35,6 +38,10 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     seconds = 5.0                # budget per region (and/or target_se = 0.002)
     sizes = [4, 8, 12]           # any measurement may override sizes, centers, n, dphi
 
+``aspect`` is the older name of ``grain_aspect`` and still reads the same (studies and
+stores written with it are the same study); giving both with different values is a
+:class:`~rigidpts.errors.StudyError`.
+
 Validation errors are :class:`~rigidpts.errors.StudyError` (also a ``ValueError``) with the
 offending key in the message.
 """
@@ -48,7 +55,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from rigidpts.errors import StudyError, show
+from rigidpts.errors import StudyError, renamed, show
 
 __all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS",
            "canonical_study", "study_differences"]
@@ -57,7 +64,9 @@ SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 """Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
-                 "jamming_tol", "format", "protocol", "dim", "aspect"}
+                 "jamming_tol", "format", "protocol", "dim", "grain_aspect", "aspect",
+                 "box_aspect", "shape"}
+_SHAPES = ("disk", "sphere", "ellipse")
 _BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
 
@@ -81,7 +90,11 @@ class MeasureSpec:
 
 @dataclass(frozen=True)
 class StudySpec:
-    """A parsed study file (see the module docstring for the TOML layout)."""
+    """A parsed study file (see the module docstring for the TOML layout).
+
+    ``grain_aspect`` holds the ellipse aspect ratios (None: disks or spheres) and
+    ``box_aspect`` the box's ``Lx / Ly``; :attr:`shape` names the grain.
+    """
 
     name: str
     n: tuple[int, ...]
@@ -97,10 +110,24 @@ class StudySpec:
     protocols: tuple[str, ...] = ("compress",)
     format: str = "npz"
     dim: int = 2
-    ellipse_aspect: tuple[float, ...] | None = None
+    grain_aspect: tuple[float, ...] | None = None
+    box_aspect: float = 1.0
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def shape(self) -> str:
+        """The grain: ``"ellipse"`` with ``grain_aspect``, else ``"disk"`` (2D) or
+        ``"sphere"`` (3D)."""
+        if self.grain_aspect is not None:
+            return "ellipse"
+        return "disk" if self.dim == 2 else "sphere"
+
+    @property
+    def ellipse_aspect(self) -> tuple[float, ...] | None:
+        """Alias of :attr:`grain_aspect` (its name before issue 25), read-only."""
+        return self.grain_aspect
 
     @property
     def protocol(self) -> str:
@@ -238,6 +265,40 @@ def _biases(where: str, value: Any) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _grain_aspects(pk: dict[str, Any], dim: int) -> tuple[float, ...] | None:
+    """``packings.grain_aspect`` (or its alias ``packings.aspect``) checked against ``dim``
+    and ``packings.shape``: the ellipse aspect ratios, or None for disks and spheres."""
+    key = "packings.aspect" if "grain_aspect" not in pk and "aspect" in pk \
+        else "packings.grain_aspect"  # messages name the key the file uses
+    aspect = renamed("packings.grain_aspect", pk.get("grain_aspect"), "packings.aspect",
+                     pk.get("aspect"), error=StudyError)
+    if aspect is not None:
+        values = aspect if isinstance(aspect, list) else [aspect]
+        if not values or len(set(values)) != len(values) or any(
+                isinstance(a, bool) or not isinstance(a, int | float)
+                or not (math.isfinite(a) and a >= 1.0) for a in values):
+            _fail(key, "must be an ellipse aspect ratio >= 1 or a list of"
+                  f" distinct ones, got {aspect!r}")
+        if dim != 2:
+            _fail(key, "ellipses are two-dimensional: remove dim = 3")
+        aspect = tuple(float(a) for a in values)
+    shape = pk.get("shape")
+    if shape is not None:
+        made = "ellipse" if aspect is not None else "disk" if dim == 2 else "sphere"
+        if shape not in _SHAPES:
+            _fail("packings.shape", f'must be "disk", "sphere" or "ellipse", got {show(shape)}')
+        if shape == "ellipse" and dim != 2:
+            _fail("packings.shape", "ellipses are two-dimensional: remove dim = 3")
+        if shape == "ellipse" and aspect is None:
+            _fail("packings.shape", '"ellipse" needs grain_aspect = A or a list (semi-major'
+                  " over semi-minor axis, >= 1)")
+        if shape != made:
+            _fail("packings.shape", f"{show(shape)} does not go with dim = {dim}"
+                  + (f" and {key.split('.')[1]} = {show(list(aspect))}" if aspect else "")
+                  + ": disks are 2D, spheres 3D, ellipses 2D with grain_aspect")
+    return aspect
+
+
 def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     """A :class:`StudySpec` from the parsed TOML tables.
 
@@ -275,17 +336,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     dim = pk.get("dim", 2)
     if dim not in (2, 3) or isinstance(dim, bool):
         _fail("packings.dim", f"must be 2 (disks) or 3 (spheres), got {dim!r}")
-    aspect = pk.get("aspect")
-    if aspect is not None:
-        values = aspect if isinstance(aspect, list) else [aspect]
-        if not values or len(set(values)) != len(values) or any(
-                isinstance(a, bool) or not isinstance(a, int | float)
-                or not (math.isfinite(a) and a >= 1.0) for a in values):
-            _fail("packings.aspect", "must be an ellipse aspect ratio >= 1 or a list of"
-                  f" distinct ones, got {aspect!r}")
-        if dim != 2:
-            _fail("packings.aspect", "ellipses are two-dimensional: remove dim = 3")
-        aspect = tuple(float(a) for a in values)
+    aspect = _grain_aspects(pk, dim)
+    box_aspect = _positive("packings.box_aspect", pk.get("box_aspect", 1.0))
     bd = data.get("boundaries", {})
     if not isinstance(bd, dict):
         _fail("boundaries", "must be a table")
@@ -323,7 +375,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         protocols=protocols,
         format=fmt,
         dim=dim,
-        ellipse_aspect=aspect,
+        grain_aspect=aspect,
+        box_aspect=box_aspect,
         measurements=measurements,
         description=str(data.get("description", "")),
         source=data,
@@ -380,8 +433,12 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
                      "format": spec.format,
                      # 2D stays implicit: studies written before dim compare equal
                      **({} if spec.dim == 2 else {"dim": spec.dim}),
-                     **({} if spec.ellipse_aspect is None
-                        else {"aspect": list(spec.ellipse_aspect)})},
+                     # the grain aspect keeps its first key, "aspect": studies written
+                     # with it (and their stores) stay the same study
+                     **({} if spec.grain_aspect is None
+                        else {"aspect": list(spec.grain_aspect)}),
+                     # a square box stays implicit: studies before box_aspect compare equal
+                     **({} if spec.box_aspect == 1.0 else {"box_aspect": spec.box_aspect})},
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),

@@ -124,8 +124,11 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
     """One trajectory per (N, seed), seed-major: a run stopped early (``max_seconds``)
     holds the first seeds of every N, a balanced smaller ensemble."""
     out = []
-    shapes = [{}] if spec.ellipse_aspect is None else \
-        [{"ellipse_aspect": a} for a in spec.ellipse_aspect]
+    # task inputs keep their first keys (ellipse_aspect: the grain's), so the ids of stores
+    # written before the renaming are the ids of the same tasks now; a square box adds none
+    shapes = [{}] if spec.grain_aspect is None else \
+        [{"ellipse_aspect": a} for a in spec.grain_aspect]
+    box = {} if spec.box_aspect == 1.0 else {"box_aspect": spec.box_aspect}
     for seed in spec.seeds:
         for n in spec.n:
             for shape in shapes:
@@ -136,7 +139,7 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
                               "tol": spec.tol, "jamming_tol": spec.jamming_tol,
                               "protocol": protocol, "format": spec.format,
                               # 2D disk tasks carry no dim: their ids are those they had
-                              **({} if spec.dim == 2 else {"dim": spec.dim}), **shape}
+                              **({} if spec.dim == 2 else {"dim": spec.dim}), **shape, **box}
                     out.append(Task(task_id(inputs), "packing", inputs))
     return out
 
@@ -243,8 +246,8 @@ def _run_packing(task: Task) -> TaskResult:
                                dim=inp.get("dim", 2),
                                tol=inp["tol"], size_ratio=inp["size_ratio"],
                                jamming_tol=inp["jamming_tol"], protocol=inp["protocol"],
-                               **({"ellipse_aspect": inp["ellipse_aspect"]}
-                                  if "ellipse_aspect" in inp else {}))
+                               grain_aspect=inp.get("ellipse_aspect"),
+                               box_aspect=inp.get("box_aspect"))
     packings = [p.with_positions(p.positions, packing_id=task.id) for p in traj.packings]
     return TaskResult(task.id, task.kind, _packing_rows(task, traj),
                       time.perf_counter() - t0, packings)
