@@ -2,8 +2,9 @@
 
 Each case is one quench (seed 1, N = 900 by default): phi_J bisected to 1e-7, then the
 states at ``phi_J + dphi`` (default dphi = 0.01), for ellipses of aspect ratio 1.0, 1.5 and
-2.0 (``ellipse_aspect``: FIRE over positions and angles, PW contacts) and for the disk
-generator (``ellipse_aspect=None``, the reference). Each case runs in a fresh subprocess
+2.0 (``grain_aspect``: FIRE over positions and angles, PW contacts) and for the disk
+generator (``grain_aspect=None``, the reference; the result rows keep their key
+``ellipse_aspect``). Each case runs in a fresh subprocess
 after a small warm-up (numba compile time excluded). The table gives phi_J, the bisection's
 FIRE steps and wall seconds, the states' seconds, final residual and status, the
 contact number z of the non-rattlers and the rattler fraction, and the CPU time relative to
@@ -38,9 +39,9 @@ def run_case(n: int, aspect: float | None, dphis: list[float], seed: int) -> dic
     from rigidpts.network import ContactNetwork
 
     warnings.simplefilter("ignore", RuntimeWarning)
-    generate_trajectory(32, [0.01], 0, jamming_tol=1e-3, ellipse_aspect=aspect)  # numba cache
+    generate_trajectory(32, [0.01], 0, jamming_tol=1e-3, grain_aspect=aspect)  # numba cache
     wall, cpu = time.perf_counter(), time.process_time()
-    traj = generate_trajectory(n, dphis, seed, ellipse_aspect=aspect)
+    traj = generate_trajectory(n, dphis, seed, grain_aspect=aspect)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     jam = traj.jamming
     states = []
