@@ -40,7 +40,7 @@ def overlapping_ellipse_packing(n: int, side: float, seed: int,
     large_fraction : float
         Fraction of large ellipses.
     aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------
@@ -99,7 +99,7 @@ def ellipse_crystal(nx: int = 4, ny: int = 6, grain_aspect: float | None = None,
     grain_aspect : float, optional
         Semi-major over semi-minor axis (default None: 2).
     aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------

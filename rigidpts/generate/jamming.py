@@ -126,9 +126,9 @@ def check_grain_count(n: int, dphi_max: float, large_fraction: float | None = No
     large_fraction, size_ratio, box_aspect, dim, grain_aspect, shape
         As in :func:`random_packing`.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------
@@ -256,9 +256,9 @@ def find_jamming(
         halves every trial until it is ``<= tol``. The search is the same with or without
         it, bit for bit.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Raises
     ------
@@ -585,9 +585,9 @@ def generate_trajectory(
         :func:`refind_jamming` (``stage`` ``"rebisection"``).
         It does not change the packings.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------

@@ -136,7 +136,7 @@ def check_grain_aspect(grain_aspect: float | None, dim: int) -> float | None:
     return value
 
 
-check_ellipse_aspect = check_grain_aspect  # its name before issue 25 (not in __all__)
+check_ellipse_aspect = check_grain_aspect  # its earlier name (not in __all__)
 
 
 def check_shape(shape: str | None, dim: int, grain_aspect: float | None) -> None:
@@ -190,9 +190,9 @@ def resolve_grains(dim: int = 2, shape: str | None = None, box_aspect: float | N
     dim, shape, box_aspect, grain_aspect
         As in :func:`random_packing`.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------
@@ -286,9 +286,9 @@ def min_grains(phi: float, large_fraction: float | None = None, size_ratio: floa
     large_fraction, size_ratio, box_aspect, dim, grain_aspect, shape
         As in :func:`random_packing`.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------
@@ -372,9 +372,9 @@ def random_packing(
         Names the grain; it must agree with ``dim`` and ``grain_aspect``
         (:func:`check_shape`). None (the default): whatever they make.
     aspect : float, optional
-        Alias of ``box_aspect`` (its name before issue 25).
+        Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
-        Alias of ``grain_aspect`` (its name before issue 25).
+        Alias of ``grain_aspect`` (its earlier name).
 
     Returns
     -------

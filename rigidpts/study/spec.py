@@ -126,7 +126,7 @@ class StudySpec:
 
     @property
     def ellipse_aspect(self) -> tuple[float, ...] | None:
-        """Alias of :attr:`grain_aspect` (its name before issue 25), read-only."""
+        """Alias of :attr:`grain_aspect` (its earlier name), read-only."""
         return self.grain_aspect
 
     @property
