@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from rigidpts.data import as_ellipses, overlapping_ellipse_packing
+from rigidpts.grains import Ellipses
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.ellipse import EllipseContacts, contact_function, shape_matrices
 from rigidpts.system import build_system
@@ -114,7 +115,7 @@ def test_torque_rows_are_the_lever_arms_of_the_contact_point():
     net = ContactNetwork(p)
     g = net.ellipse_geometry
     li, lj = g.lever_arms(net.vector)
-    rnd = net._round_ends
+    rnd = Ellipses.round_ends(net)  # per contact: is end i, end j a circle
     np.testing.assert_allclose(net.lever_arms[:, 0], np.where(rnd[:, 0], 0, li), atol=1e-14)
     np.testing.assert_allclose(net.lever_arms[:, 1], np.where(rnd[:, 1], 0, lj), atol=1e-14)
     # Newton's third law for torques: tau_i + tau_j + r x F_j = 0 for every contact
