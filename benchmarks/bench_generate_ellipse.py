@@ -33,7 +33,6 @@ def run_case(n: int, aspect: float | None, dphis: list[float], seed: int) -> dic
     """One trajectory (in this process) and its measurements."""
     import warnings
 
-    from rigidpts.generate.ellipse import ellipse_network
     from rigidpts.generate.jamming import generate_trajectory
     from rigidpts.network import ContactNetwork
 
@@ -45,12 +44,8 @@ def run_case(n: int, aspect: float | None, dphis: list[float], seed: int) -> dic
     jam = traj.jamming
     states = []
     for p, r in zip(traj.packings, traj.results, strict=True):
-        if aspect is None:
-            net = ContactNetwork.from_packing(p)
-            z, rattlers, residual = net.z, float(net.rattler.mean()), net.residual
-        else:
-            enet = ellipse_network(p)
-            z, rattlers, residual = enet.z, float(enet.rattler.mean()), enet.residual
+        net = ContactNetwork.from_packing(p)  # disks and ellipses alike
+        z, rattlers, residual = net.z, float(net.rattler.mean()), net.residual
         states.append({"dphi": p.metadata["dphi"], "seconds": r.seconds, "steps": r.steps,
                        "newton_steps": r.newton_steps, "residual": residual,
                        "status": r.status, "z": z, "rattler_fraction": rattlers,

@@ -34,9 +34,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-__all__ = ["box_tuple"]
+from rigidpts.grains import _central_kernels as _central
+from rigidpts.grains import _ellipse_kernels as _ellipse
+
+__all__ = ["box_tuple", "generalised_forces", "safe_skin"]
 
 # Status codes of the numba loop.
 _CONVERGED, _MAX_STEPS, _STAGNATED, _ZERO_ENERGY = 0, 1, 2, 3
@@ -51,6 +54,13 @@ def box_tuple(box: np.ndarray) -> tuple[float, ...]:
     (3.0, 4.0, 5.0)
     """
     return tuple(float(b) for b in box)
+
+
+def safe_skin(packing, skin: float) -> float:
+    """The Verlet skin of ``packing`` (a :class:`~rigidpts.packing.model.Packing`), shrunk in
+    tiny boxes so every listed pair is closer than L/2 (one image) and never negative."""
+    room = 0.5 * float(packing.box.min()) - 2.0 * float(packing.reach.max())
+    return float(max(0.0, min(skin, 0.9 * room)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -161,110 +171,12 @@ def _neighbor_list(pos, radii, box, skin):
 
 
 @njit(cache=True)
-def _forces(pos, radii, box, k, pi, pj, po, out):
-    """Fill ``out`` with -dU/dx; return (energy, sum of contact forces, contacts)."""
-    out[:] = 0.0
-    return _forces_range(pos, radii, box, k, pi, pj, po, out, 0, pi.shape[0])
-
-
-@njit(cache=True)
-def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
-    """The pair forces of the pairs ``lo <= p < hi``, added into ``out`` (not zeroed);
-    returns (energy, sum of contact forces, contacts). :func:`_forces` is the whole list,
-    :func:`_forces_parallel` one chunk per thread."""
-    d = len(box)
-    energy = 0.0
-    fsum = 0.0
-    nc = 0
-    for p in range(lo, hi):
-        i = pi[p]
-        j = pj[p]
-        r2 = 0.0
-        for a in range(d):
-            va = (pos[j, a] + po[p, a]) - pos[i, a]
-            r2 += va * va
-        s = radii[i] + radii[j]
-        if r2 >= s * s:
-            continue
-        r = math.sqrt(r2)
-        dd = 1.0 - r / s
-        f = (k / s) * dd
-        energy += 0.5 * k * dd * dd
-        fsum += f
-        nc += 1
-        w = f / r  # same rounding as reference.grain_forces: (f / r) * vec
-        for a in range(d):
-            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
-            out[j, a] += pa
-            out[i, a] -= pa
-    return energy, fsum, nc
-
-
-@njit(cache=True, parallel=True)
-def _forces_parallel(pos, radii, box, k, pi, pj, po, out, buf):
-    """:func:`_forces` in ``T = buf.shape[0]`` chunks, run in parallel over numba's
-    threads (T of them in :func:`_fire`); ``buf`` (T, N, d) is scratch.
-
-    Chunk ``c`` takes the pairs ``[m c / T, m (c + 1) / T)`` of the list (m pairs) and
-    accumulates into ``buf[c]``; then ``out = buf[0] + buf[1] + ...`` and the energy, force
-    sum and contact count are summed over the chunks in the same order. Deterministic for
-    a given ``T``; equal to :func:`_forces` up to summation order (bit for bit if T = 1).
-    Only the chunk loop runs in parallel (one parallel region per call); the reduction is
-    a serial O(T N d) pass.
-    """
-    t = buf.shape[0]
-    if t == 0:  # no chunks: the serial kernel
-        return _forces(pos, radii, box, k, pi, pj, po, out)
-    d = len(box)
-    m = pi.shape[0]
-    part_e = np.empty(t, np.float64)
-    part_f = np.empty(t, np.float64)
-    part_n = np.empty(t, np.int64)
-    for c in prange(t):
-        lo = (m * c) // t
-        hi = (m * (c + 1)) // t
-        b = buf[c]
-        for i in range(b.shape[0]):
-            for a in range(d):
-                b[i, a] = 0.0
-        e, f, n_c = _forces_range(pos, radii, box, k, pi, pj, po, b, lo, hi)
-        part_e[c] = e
-        part_f[c] = f
-        part_n[c] = n_c
-    for i in range(out.shape[0]):
-        for a in range(d):
-            acc = buf[0, i, a]
-            for c in range(1, t):
-                acc += buf[c, i, a]
-            out[i, a] = acc
-    energy = part_e[0]
-    fsum = part_f[0]
-    nc = part_n[0]
-    for c in range(1, t):
-        energy += part_e[c]
-        fsum += part_f[c]
-        nc += part_n[c]
-    return energy, fsum, nc
-
-
-@njit(cache=True)
 def _dot_row(x, y, i, d):
     """``x[i] . y[i]`` over ``d`` axes, summed from 0.0 (the rounding of ``ax bx + ay by``)."""
     s = 0.0
     for a in range(d):
         s += x[i, a] * y[i, a]
     return s
-
-
-@njit(cache=True)
-def _max_norm(x, box):
-    d = len(box)
-    m = 0.0
-    for i in range(x.shape[0]):
-        v = _dot_row(x, x, i, d)
-        if v > m:
-            m = v
-    return math.sqrt(m)
 
 
 @njit(cache=True)
@@ -281,62 +193,62 @@ def _wrap_inplace(pos, box):
 
 
 @njit(cache=True)
-def _pinned_residual(frc, mobile, box, energy, fsum, nc):
-    """Zero the immobile grains' forces; returns (energy, residual, mean force)."""
-    for i in range(frc.shape[0]):
-        if not mobile[i]:
-            for a in range(len(box)):
-                frc[i, a] = 0.0
+def _pinned_residual(frc, mobile, scale, energy, fsum, nc):
+    """Zero the immobile grains' generalised forces; returns (energy, residual, mean force).
+
+    The residual is ``max_g sqrt(sum_c (G_gc / scale_gc)^2) / mean(f)``: ``scale`` is 1 for
+    a force and the semi-major axis for a torque, so every row is a force (the measure of
+    :attr:`rigidpts.network.ContactNetwork.residual`, here over all grains and pairs). Each
+    row's sum starts from ``0.0`` (``x / 1.0`` is ``x``), the rounding of ``x*x + y*y``.
+    """
+    m = 0.0
+    for g in range(frc.shape[0]):
+        v = 0.0
+        for c in range(frc.shape[1]):
+            if not mobile[g]:
+                frc[g, c] = 0.0
+            t = frc[g, c] / scale[g, c]
+            v += t * t
+        if v > m:
+            m = v
     if nc == 0:
         return energy, 0.0, 0.0
     mean_f = fsum / nc
-    return energy, _max_norm(frc, box) / mean_f, mean_f
+    return energy, math.sqrt(m) / mean_f, mean_f
 
 
-@njit(cache=True)
-def _eval(pos, radii, box, k, pi, pj, po, frc, mobile):
-    """Forces with the immobile grains' zeroed; returns (energy, residual, mean force)."""
-    energy, fsum, nc = _forces(pos, radii, box, k, pi, pj, po, frc)
-    return _pinned_residual(frc, mobile, box, energy, fsum, nc)
+@njit(inline="always")
+def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+               alpha0, n_delay, skin, patience, energy_floor, floor_abs, best, forces, buf):
+    """FIRE 2.0 from rest over the generalised coordinates ``q`` (N, c); ``best`` receives
+    the lowest-residual state. Returns (status, steps, best residual).
 
-
-@njit(cache=True)
-def _eval_parallel(pos, radii, box, k, pi, pj, po, frc, mobile, buf):
-    """:func:`_eval` with :func:`_forces_parallel` (``buf``: its (T, N, d) scratch)."""
-    energy, fsum, nc = _forces_parallel(pos, radii, box, k, pi, pj, po, frc, buf)
-    return _pinned_residual(frc, mobile, box, energy, fsum, nc)
-
-
-@njit(cache=True)
-def _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf):
-    """:func:`_eval` if ``buf`` has no chunks (the serial reference), else
-    :func:`_eval_parallel` over ``buf.shape[0]`` chunks."""
-    if buf.shape[0] == 0:
-        return _eval(pos, radii, box, k, pi, pj, po, frc, mobile)
-    return _eval_parallel(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
-
-
-@njit(cache=True)
-def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, skin,
-          patience, energy_floor, floor_abs, best, chunks=0):
-    """FIRE 2.0 from rest; ``pos`` is the state, ``best`` receives the lowest-residual one.
-
-    Only grains with ``mobile`` set move. ``chunks = 0`` evaluates the forces with the
-    serial :func:`_forces`, ``chunks = T >= 1`` with :func:`_forces_parallel` over T chunks
-    (the vector updates stay serial either way). Returns (status, steps, best residual).
+    The first ``d = len(box)`` columns of ``q`` are positions (wrapped, listed, and the
+    Verlet displacement), the others (an ellipse's angle) only move. ``mass`` (N, c) is the
+    mass of each coordinate (1 for a position, the moment of inertia for an angle): FIRE runs
+    in the mass-weighted coordinates ``sqrt(m) q``, so the power is ``G.v``, the norms are
+    ``|v|^2 = sum m v^2`` and ``|G|^2 = sum G^2 / m``, and the mixing is
+    ``v <- (1 - alpha) v + alpha (|v| / |G|) G / m``. ``forces(q, params, box, k, pi, pj,
+    po, out, state, buf)`` is the grain's pair kernel (``state``: per-pair scratch, -1 after
+    every list rebuild); ``scale`` is the residual's (:func:`_pinned_residual`). Only grains
+    with ``mobile`` set move. Inlined into each specialisation below, so the kernel is a
+    compile-time constant of a cached function (a jitted function passed as an argument
+    cannot be cached: numba treats it as a dynamic global).
     """
     f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
     dt_min = 0.02 * dt_max
-    n = pos.shape[0]
+    n = q.shape[0]
+    nq = q.shape[1]
     d = len(box)
-    vel = np.zeros_like(pos)
-    frc = np.zeros_like(pos)
-    disp = np.zeros_like(pos)
-    buf = np.empty((max(chunks, 0), n, d), np.float64)  # no chunks: the serial kernel
-    _wrap_inplace(pos, box)
-    pi, pj, po = _neighbor_list(pos, radii, box, skin)
-    energy, res, mean_f = _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
-    best[:, :] = pos
+    vel = np.zeros_like(q)
+    frc = np.zeros_like(q)
+    disp = np.zeros((n, d))
+    _wrap_inplace(q, box)
+    pi, pj, po = _neighbor_list(q, reach, box, skin)
+    state = -np.ones(pi.shape[0])
+    energy, fsum, nc = forces(q, params, box, k, pi, pj, po, frc, state, buf)
+    energy, res, mean_f = _pinned_residual(frc, mobile, scale, energy, fsum, nc)
+    best[:, :] = q
     if mean_f == 0.0 or energy <= energy_floor * n:
         return _ZERO_ENERGY, 0, 0.0
     best_res = res
@@ -353,7 +265,7 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
     for step in range(1, max_steps + 1):
         power = 0.0
         for i in range(n):
-            power += _dot_row(frc, vel, i, d)
+            power += _dot_row(frc, vel, i, nq)
         if power > 0.0:
             n_pos += 1
             if n_pos > n_delay:
@@ -365,38 +277,42 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
                 dt = max(dt * f_dec, dt_min)
                 alpha = alpha0
             for i in range(n):  # half a step back uphill, then stop
-                for a in range(d):
-                    pos[i, a] -= 0.5 * dt * vel[i, a]
-                    disp[i, a] -= 0.5 * dt * vel[i, a]
+                for a in range(nq):
+                    q[i, a] -= 0.5 * dt * vel[i, a]
+                    if a < d:
+                        disp[i, a] -= 0.5 * dt * vel[i, a]
                     vel[i, a] = 0.0
         vnorm2 = 0.0
         fnorm2 = 0.0
         for i in range(n):
-            for a in range(d):
-                vel[i, a] += dt * frc[i, a]  # semi-implicit Euler, m = 1
-                vnorm2 += vel[i, a] * vel[i, a]
-                fnorm2 += frc[i, a] * frc[i, a]
+            for a in range(nq):
+                vel[i, a] += dt * frc[i, a] / mass[i, a]  # semi-implicit Euler
+                vnorm2 += mass[i, a] * vel[i, a] * vel[i, a]
+                fnorm2 += frc[i, a] * frc[i, a] / mass[i, a]
         mix = alpha * math.sqrt(vnorm2 / fnorm2) if fnorm2 > 0.0 else 0.0
         maxd2 = 0.0
         for i in range(n):
-            for a in range(d):
-                vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a]
-                pos[i, a] += dt * vel[i, a]
-                disp[i, a] += dt * vel[i, a]
+            for a in range(nq):
+                vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a] / mass[i, a]
+                q[i, a] += dt * vel[i, a]
+                if a < d:
+                    disp[i, a] += dt * vel[i, a]
             d2 = _dot_row(disp, disp, i, d)
             if d2 > maxd2:
                 maxd2 = d2
         if maxd2 > half_skin2:  # someone moved half a skin: new pairs may be in range
-            _wrap_inplace(pos, box)  # between rebuilds the list's image offsets stay valid
-            pi, pj, po = _neighbor_list(pos, radii, box, skin)
+            _wrap_inplace(q, box)  # between rebuilds the list's image offsets stay valid
+            pi, pj, po = _neighbor_list(q, reach, box, skin)
+            state = -np.ones(pi.shape[0])
             disp[:, :] = 0.0
-        energy, res, mean_f = _eval_with(pos, radii, box, k, pi, pj, po, frc, mobile, buf)
+        energy, fsum, nc = forces(q, params, box, k, pi, pj, po, frc, state, buf)
+        energy, res, mean_f = _pinned_residual(frc, mobile, scale, energy, fsum, nc)
         if mean_f == 0.0 or energy <= energy_floor * n:
-            best[:, :] = pos
+            best[:, :] = q
             return _ZERO_ENERGY, step, 0.0
         if res < best_res:
             best_res = res
-            best[:, :] = pos
+            best[:, :] = q
             if res <= tol:
                 return _CONVERGED, step, best_res
         if res < 0.5 * mark_res or energy < (1.0 - 1e-10) * mark_energy:
@@ -406,3 +322,63 @@ def _fire(pos, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, s
             if step - mark_step > (patience // 40 if near_floor else patience):
                 return _STAGNATED, step, best_res
     return _MAX_STEPS, max_steps, best_res
+
+
+# ---------------------------------------------------------------------------------------
+# The one FIRE loop, specialised per pair kernel: each is its own cached compile, so a run
+# compiles only the kernels it uses (a 2D run never the threaded 3D sum).
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def _fire_central(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+                  alpha0, n_delay, skin, patience, energy_floor, floor_abs, best, buf):
+    """:func:`_fire_loop` with the serial central-force kernel (disks, spheres)."""
+    return _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+                      alpha0, n_delay, skin, patience, energy_floor, floor_abs, best,
+                      _central.fire_forces, buf)
+
+
+@njit(cache=True)
+def _fire_central_threaded(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
+                           dt_max, alpha0, n_delay, skin, patience, energy_floor, floor_abs,
+                           best, buf):
+    """:func:`_fire_loop` with the threaded central-force kernel over ``buf.shape[0]``
+    chunks (spheres, ``N >= 512``)."""
+    return _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+                      alpha0, n_delay, skin, patience, energy_floor, floor_abs, best,
+                      _central.fire_forces_threaded, buf)
+
+
+@njit(cache=True)
+def _fire_ellipse(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+                  alpha0, n_delay, skin, patience, energy_floor, floor_abs, best, buf):
+    """:func:`_fire_loop` with the Perram-Wertheim kernel (ellipses, ``q = (x, y, theta)``)."""
+    return _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
+                      alpha0, n_delay, skin, patience, energy_floor, floor_abs, best,
+                      _ellipse.fire_forces, buf)
+
+
+def _fire(pos: np.ndarray, radii: np.ndarray, box: tuple[float, ...], k: float,
+          mobile: np.ndarray, tol: float, max_steps: int, dt_max: float, alpha0: float,
+          n_delay: int, skin: float, patience: int, energy_floor: float, floor_abs: float,
+          best: np.ndarray, chunks: int = 0) -> tuple[int, int, float]:
+    """FIRE of central-force grains at unit masses: ``pos`` (N, d) is the state, ``best``
+    receives the lowest-residual one; ``chunks = 0`` sums the forces serially,
+    ``chunks = T >= 1`` threaded over T chunks. Returns (status, steps, best residual)."""
+    ones = np.ones_like(pos)
+    run = _fire_central_threaded if chunks > 0 else _fire_central
+    buf = np.empty((max(chunks, 0), *pos.shape))
+    return run(pos, radii, radii, box, k, ones, ones, mobile, tol, max_steps, dt_max, alpha0,
+               n_delay, skin, patience, energy_floor, floor_abs, best, buf)
+
+
+def generalised_forces(q: np.ndarray, params: object, reach: np.ndarray,
+                       box: tuple[float, ...], k: float, skin: float, forces
+                       ) -> tuple[float, np.ndarray]:
+    """Energy and generalised forces ``-dU/dq`` (shape of ``q``) of the pair kernel
+    ``forces`` over a fresh Verlet list (no warm start), outside FIRE."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    pi, pj, po = _neighbor_list(q, reach, box, skin)
+    out = np.zeros_like(q)
+    energy, _, _ = forces(q, params, box, k, pi, pj, po, out, -np.ones(pi.shape[0]),
+                          np.empty((0, *q.shape)))
+    return float(energy), out

@@ -1,31 +1,43 @@
-"""Energy minimisation of a disk or sphere packing: FIRE 2.0 in numba, then a Newton polish.
+"""Energy minimisation of a packing, any grain kind: one FIRE 2.0 in numba, then Newton.
 
-The dimension is the packing's (``packing.dim``, 2 or 3): the kernels, the cell lists (9
-neighbour cells in 2D, 27 in 3D) and the Hessian of the Newton polish are written once
-for any d.
-
-The numba kernels (:mod:`rigidpts.generate._fire_kernels`) are the fast path;
-:mod:`rigidpts.packing.reference` holds the plain O(N^2) formulas the tests compare them
-against. Units: small-grain diameter, ``k`` and the grain mass are 1, so one time unit is
-``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/5 of the fastest vibration period
-(stability limit of the integrator ``2/omega_max ~ 0.6``).
+One minimiser for disks, spheres and ellipses, as jax-md's ``fire_descent`` works on any
+state: FIRE runs over generalised coordinates ``q`` (the positions, (N, d), plus the angle
+of each grain that has one: ellipses, ``q = (x, y, theta)``) with a mass per coordinate
+(1 for a position, the moment of inertia ``I = (a^2 + b^2)/4`` of a uniform ellipse for an
+angle) and the grain's pair kernel, which returns the generalised forces ``-dU/dq``. What
+the minimiser needs from the grain kind (kernel, coordinates, masses, residual scale,
+Newton Hessian) is decided in one place, :func:`_grain_hooks`. The loop itself is
+:func:`rigidpts.generate._fire_kernels._fire_loop`; the pair kernels are
+:mod:`rigidpts.grains._central_kernels` (harmonic disks and spheres, any d: the cell lists
+have 9 neighbour cells in 2D, 27 in 3D) and :mod:`rigidpts.grains._ellipse_kernels`
+(Perram-Wertheim ellipses); :mod:`rigidpts.packing.reference` holds the plain O(N^2)
+formulas the tests compare them against. Units: small-grain diameter, ``k`` and the grain
+mass are 1, so one time unit is ``d sqrt(m/k)``; FIRE's ``dt_max = 0.4`` is about 1/5 of
+the fastest vibration period (stability limit of the integrator ``2/omega_max ~ 0.6``).
 
 FIRE (Bitzek et al. 2006) with the FIRE 2.0 modifications of Guenole et al. (2020): a
 semi-implicit Euler step, an initial delay before ``dt`` can shrink, and half a step back
-uphill when the power ``F.v`` turns negative. The convergence measure inside the loop is the
-one of :attr:`rigidpts.network.ContactNetwork.residual` evaluated over all grains,
-``max_i |F_i| / mean_c f_c``; the reported residual is always the network's own, computed on
-the returned :class:`~rigidpts.packing.model.Packing`.
+uphill when the power ``G.v`` turns negative, in the mass-weighted coordinates ``sqrt(m) q``.
+The convergence measure inside the loop is the one of
+:attr:`rigidpts.network.ContactNetwork.residual` evaluated over all grains,
+``max_g |G_g| / mean_c f_c`` with a torque divided by the grain's semi-major axis; the
+reported residual is always the network's own, computed on the returned
+:class:`~rigidpts.packing.model.Packing`.
 
 FIRE converges only linearly, and close to jamming the softest modes make it slow. Once the
 residual is small (``newton_switch``) the contact network no longer changes and a few
-Newton steps ``H dx = F`` on the non-rattlers (sparse LU, one grain pinned to remove the
-translations) bring the residual to the float64 floor; see ``docs/generation.md``.
+Newton steps ``H dq = G`` on the non-rattlers (sparse LU, one grain's position pinned to
+remove the translations; the angles of round grains, which feel no torque, are not
+unknowns) bring the residual to the float64 floor; see ``docs/generation.md``. ``H`` is
+analytic for central forces (:func:`_hessian`) and a coloured finite-difference Hessian for
+ellipses (:func:`rigidpts.generate.ellipse.newton_matrix`), whose full Newton step near
+jamming often overshoots the residual while still lowering the energy: for them a step is
+halved up to three times, and one that lowers the energy is kept.
 
 Threads: sphere packings with ``N >= 512`` (:data:`_PARALLEL_MIN_N`) evaluate the forces of
 their FIRE loops (the main rounds and the rattler relaxation) on
 ``T = numba.get_num_threads()`` threads (:func:`_fire_chunks`,
-:func:`rigidpts.generate._fire_kernels._forces_parallel`); everything else, disks always,
+:func:`rigidpts.grains._central_kernels._forces_parallel`); everything else, disks always,
 runs the serial kernel. The threaded forces add the same pair terms in another order, so
 a 3D minimisation is reproducible bit for bit for a fixed ``NUMBA_NUM_THREADS`` but differs
 from the serial one by round-off (which FIRE can amplify into a slightly different path to
@@ -42,6 +54,8 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -50,21 +64,24 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from rigidpts.errors import ConvergenceError
+from rigidpts.generate import ellipse
 from rigidpts.generate._fire_kernels import (
     _CONVERGED,
     _MAX_STEPS,
     _ZERO_ENERGY,
-    _fire,
-    _forces,
-    _neighbor_list,
+    _fire_central,
+    _fire_central_threaded,
+    _fire_ellipse,
     box_tuple,
+    generalised_forces,
+    safe_skin,
 )
-from rigidpts.generate.ellipse import minimize_ellipses
 from rigidpts.generate.result import MinimizeResult
+from rigidpts.grains import _central_kernels, _ellipse_kernels
 from rigidpts.network import ContactNetwork
-from rigidpts.packing.model import Packing
+from rigidpts.packing.model import Packing, require_shape
 
-__all__ = ["MinimizeResult", "energy_and_forces", "minimize"]
+__all__ = ["MinimizeResult", "energy_and_forces", "minimize", "minimize_ellipses"]
 
 
 # Smallest sphere packing whose FIRE forces run threaded. One FIRE step of a 3D packing
@@ -89,17 +106,78 @@ def _fire_chunks(packing: Packing) -> int:
     return t if t > 1 else 0
 
 
+@dataclass(frozen=True, eq=False)
+class _GrainHooks:
+    """What the one FIRE and its Newton polish need from a kind of grain.
+
+    ``fire`` is the FIRE loop specialised for the grain's pair kernel ``kernel`` (see
+    :mod:`rigidpts.generate._fire_kernels`), ``params`` the kernel's per-grain parameters,
+    ``reach`` the bounding radius of the neighbour list, ``mass`` and ``scale`` (N, c) the
+    mass and the residual scale of each coordinate, ``buf`` the kernel's thread buffers.
+    ``coords`` and ``with_coords`` map a packing to its coordinates ``q`` and back;
+    ``network_forces`` gives the generalised forces of a contact network, ``hessian`` the
+    Newton matrix over the free coordinates, ``fixed`` (N, c) the coordinates that are never
+    Newton unknowns, ``tries`` the full step and its halvings the Newton polish tries, and
+    ``descent`` whether a step that only lowers the energy is kept.
+    """
+
+    fire: Callable
+    kernel: Callable
+    params: object
+    reach: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    scale: NDArray[np.float64]
+    buf: NDArray[np.float64]
+    coords: Callable[[Packing], NDArray[np.float64]]
+    with_coords: Callable[[Packing, NDArray[np.float64]], Packing]
+    network_forces: Callable[[ContactNetwork], NDArray[np.float64]]
+    hessian: Callable[[Packing, ContactNetwork, NDArray[np.bool_]], sp.csc_matrix]
+    fixed: NDArray[np.bool_]
+    tries: int
+    descent: bool
+
+
+def _grain_hooks(packing: Packing) -> _GrainHooks:
+    """The grain kind's part of the minimiser, the one place that asks what the grains are."""
+    if packing.shape == "ellipse":  # (x, y, theta): Perram-Wertheim pairs, forces and torques
+        major, minor = ellipse.axes(packing)
+        ones = np.ones(packing.n)
+        return _GrainHooks(
+            fire=_fire_ellipse, kernel=_ellipse_kernels.fire_forces, params=(major, minor),
+            reach=major,
+            mass=np.column_stack([ones, ones, _ellipse_kernels.inertia(major, minor)]),
+            scale=np.column_stack([ones, ones, major]), buf=np.empty((0, packing.n, 3)),
+            coords=ellipse.coordinates,
+            with_coords=lambda p, q: p.with_state(q[:, :2], q[:, 2]),
+            network_forces=lambda net: np.column_stack([net.net_force, net.net_torque]),
+            hessian=ellipse.newton_matrix,
+            fixed=np.column_stack([np.zeros((packing.n, 2), bool),
+                                   packing.aspect_ratios == 1.0]),  # round: no torque
+            tries=4, descent=True)
+    chunks = _fire_chunks(packing)  # disks and spheres: central forces on the positions
+    shape = (packing.n, packing.dim)
+    return _GrainHooks(
+        fire=_fire_central_threaded if chunks else _fire_central,
+        kernel=_central_kernels.fire_forces, params=packing.radii, reach=packing.radii,
+        mass=np.ones(shape), scale=np.ones(shape), buf=np.empty((chunks, *shape)),
+        coords=lambda p: np.array(p.positions, dtype=np.float64, order="C"),
+        with_coords=lambda p, q: p.with_positions(q), network_forces=lambda net: net.net_force,
+        hessian=_central_hessian, fixed=np.zeros(shape, bool), tries=1, descent=False)
+
+
 def _safe_skin(packing: Packing, skin: float) -> float:
     """Shrink the skin in tiny boxes so every listed pair is closer than L/2 (one image)."""
-    room = 0.5 * float(packing.box.min()) - 2.0 * float(packing.radii.max())
-    return float(min(skin, 0.9 * room))
+    return safe_skin(packing, skin)
 
 
 def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArray[np.float64]]:
-    """Total energy and the force ``-dU/dx_i`` on every grain, via the numba kernels.
+    """Total energy and the generalised force ``-dU/dq`` on every grain, via numba.
 
-    Same quantities as :func:`rigidpts.packing.reference.energy` and
-    :func:`~rigidpts.packing.reference.grain_forces`, in O(N).
+    For disks and spheres the forces ``-dU/dx_i``, (N, d): the same quantities as
+    :func:`rigidpts.packing.reference.energy` and
+    :func:`~rigidpts.packing.reference.grain_forces`, in O(N). For ellipses (N, 3): the
+    forces and the torque ``-dU/dtheta`` (:func:`rigidpts.generate.ellipse.\
+ellipse_energy_forces_torques` splits them).
 
     Examples
     --------
@@ -114,12 +192,19 @@ def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArr
     >>> energy_and_forces(q)[1].round(6).tolist()
     [[0.0, 0.0, -0.1], [0.0, 0.0, 0.1]]
     """
-    pos = np.ascontiguousarray(packing.positions)
-    box = box_tuple(packing.box)
-    pi, pj, po = _neighbor_list(pos, packing.radii, box, _safe_skin(packing, skin))
-    out = np.zeros_like(pos)
-    energy, _, _ = _forces(pos, packing.radii, box, packing.k, pi, pj, po, out)
-    return float(energy), out
+    hooks = _grain_hooks(packing)
+    return generalised_forces(hooks.coords(packing), hooks.params, hooks.reach,
+                              box_tuple(packing.box), packing.k, safe_skin(packing, skin),
+                              hooks.kernel)
+
+
+def _central_hessian(packing: Packing, net: ContactNetwork, free: NDArray[np.bool_]
+                     ) -> sp.csc_matrix:
+    """:func:`_hessian` over the free coordinates: the non-rattlers but the first."""
+    h, _ = _hessian(net)
+    d = net.dim
+    assert int(free.sum()) == h.shape[0] - d  # the first non-rattler is pinned
+    return h[d:, d:]
 
 
 def _hessian(net: ContactNetwork) -> tuple[sp.csc_matrix, NDArray[np.int64]]:
@@ -178,40 +263,92 @@ def _factor(h: sp.spmatrix, dim: int) -> spla.SuperLU:
                      options={"SymmetricMode": True})
 
 
-def _newton_polish(packing: Packing, tol: float, max_iter: int) -> tuple[Packing, float, int]:
-    """Newton steps on the network forces while they lower the residual and not the
-    energy merit; returns the best state, its residual and the accepted step count."""
+def _newton_polish(packing: Packing, hooks: _GrainHooks, tol: float, max_iter: int
+                   ) -> tuple[Packing, float, int]:
+    """Newton steps ``H dq = G`` on the network's generalised forces, with the energy as
+    merit; returns the lowest-residual state seen, its residual and the accepted steps.
+
+    A step is taken if it lowers the residual without raising the energy, or (grains with
+    ``hooks.descent``: ellipses) lowers the energy, halved up to ``hooks.tries - 1`` times
+    until it does. Near jamming the full ellipse step from a FIRE state at residual ~1e-5
+    often overshoots the residual while still lowering the energy; the iteration then
+    converges from the lower-energy state.
+    """
     net = ContactNetwork.from_packing(packing)
     d = packing.dim
-    best, best_res, accepted = packing, net.residual, 0
-    best_energy = energy_and_forces(packing)[0]
+    cur, best, best_res, accepted = packing, packing, net.residual, 0
+    cur_res = best_res
+    cur_energy = energy_and_forces(packing)[0]
     for _ in range(max_iter):
         if best_res <= tol or net.n_contacts == 0:
             break
-        h, idx = _hessian(net)
-        rhs = net.net_force[idx].ravel()
-        # Pin the first non-rattler: the forces sum to zero, so the reduced system is
-        # consistent and (for a rigid network) non-singular.
+        grains = np.flatnonzero(~net.rattler)
+        free = ~hooks.fixed
+        free[net.rattler] = False
+        free[grains[0], :d] = False  # pin one grain: the forces sum to zero (translations)
+        h = hooks.hessian(cur, net, free)
+        rhs = hooks.network_forces(net)[free]
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", spla.MatrixRankWarning)
-                dx = _factor(h[d:, d:], d).solve(rhs[d:])
+                dq = _factor(h, d).solve(rhs)
         except (RuntimeError, spla.MatrixRankWarning):
             break
         # Reject non-finite, ascent, or large steps (a wrong contact set far from the
         # minimum): FIRE then takes over again.
-        if not np.all(np.isfinite(dx)) or rhs[d:] @ dx <= 0 or np.abs(dx).max() > 0.05:
+        if not np.all(np.isfinite(dq)) or rhs @ dq <= 0 or np.abs(dq).max() > 0.05:
             break
-        pos = np.array(best.positions)
-        pos[idx[1:]] += dx.reshape(-1, d)
-        trial = best.with_positions(pos)
-        tnet = ContactNetwork.from_packing(trial)
-        t_energy = energy_and_forces(trial)[0]
-        if not (tnet.residual < best_res and t_energy <= best_energy * (1 + 1e-9)):
+        step = np.zeros(free.shape)
+        step[free] = dq
+        q0 = hooks.coords(cur)
+        for _halve in range(hooks.tries):
+            trial = hooks.with_coords(cur, q0 + step)
+            tnet = ContactNetwork.from_packing(trial)
+            t_energy = energy_and_forces(trial)[0]
+            if (tnet.residual < cur_res and t_energy <= cur_energy * (1 + 1e-9)) or \
+                    (hooks.descent and t_energy < cur_energy * (1 - 1e-12)):
+                break
+            step *= 0.5
+        else:
             break
-        best, best_res, net, accepted = trial, tnet.residual, tnet, accepted + 1
-        best_energy = t_energy
+        cur, cur_res, cur_energy, net = trial, tnet.residual, t_energy, tnet
+        accepted += 1
+        if cur_res < best_res:
+            best, best_res = cur, cur_res
     return best, best_res, accepted
+
+
+def _run_fire(packing: Packing, hooks: _GrainHooks, mobile: NDArray[np.bool_], tol: float,
+              budget: int, opts: dict) -> tuple[int, int, Packing]:
+    """One FIRE round from ``packing`` at rest; returns (status, steps, best state)."""
+    q = hooks.coords(packing)
+    best = np.empty_like(q)
+    code, taken, _ = hooks.fire(q, hooks.params, hooks.reach, box_tuple(packing.box),
+                                packing.k, hooks.mass, hooks.scale, mobile, tol, budget,
+                                opts["dt_max"], opts["alpha0"], opts["n_delay"], opts["skin"],
+                                opts["patience"], opts["energy_floor"], opts["floor_abs"],
+                                best, hooks.buf)
+    return code, taken, hooks.with_coords(packing, best)
+
+
+def _relax_rattlers(packing: Packing, hooks: _GrainHooks, tol: float, budget: int,
+                    opts: dict) -> tuple[Packing, int]:
+    """FIRE on the rattlers alone (the network frozen) until they carry no force.
+
+    Their contacts are outside the network, so this leaves the residual unchanged while
+    making the whole packing, rattlers included, force-balanced.
+    """
+    net = ContactNetwork.from_packing(packing)
+    if net.n_all_contacts == net.n_contacts or budget <= 0:
+        return packing, 0
+    local = {**opts, "patience": 1_000, "energy_floor": 0.0}
+    _, taken, relaxed = _run_fire(packing, hooks, np.ascontiguousarray(net.rattler), tol,
+                                  min(budget, 20_000), local)
+    still = ContactNetwork.from_packing(relaxed)
+    # Keep the relaxed state only if it leaves the network alone.
+    if still.n_contacts == net.n_contacts and np.array_equal(still.rattler, net.rattler):
+        return relaxed, taken
+    return packing, taken
 
 
 def minimize(
@@ -291,44 +428,39 @@ def minimize(
     >>> minimize(q).status
     'zero_energy'
 
-    Ellipse packings (``packing.shape == "ellipse"``) go to
-    :func:`rigidpts.generate.ellipse.minimize_ellipses`, over positions and angles.
+    Ellipse packings the same way, over positions and angles:
+
+    >>> e = Packing([[1.0, 2.0], [2.0, 2.0]], [0.5, 0.5], [5.0, 5.0],
+    ...             aspect_ratios=[1.5, 1.5], angles=[0.0, 1.0])
+    >>> minimize(e).status
+    'zero_energy'
     """
-    if packing.shape == "ellipse":  # positions and angles: rigidpts.generate.ellipse
-        return minimize_ellipses(
-            packing, tol=tol, max_steps=max_steps, dt_max=dt_max, alpha0=alpha0,
-            n_delay=n_delay, patience=patience, energy_floor=energy_floor, newton=newton,
-            newton_switch=newton_switch, skin=skin, strict=strict)
     if not (tol > 0 and dt_max > 0 and max_steps > 0):
         raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
                          f" {max_steps}")
     start = time.perf_counter()
-    pos = np.array(packing.positions, dtype=np.float64, order="C")
-    best = np.empty_like(pos)
-    radii, box, k = packing.radii, box_tuple(packing.box), packing.k
+    hooks = _grain_hooks(packing)
     floor_abs = _floor_force(packing)
-    skin = _safe_skin(packing, skin)
+    opts = {"dt_max": dt_max, "alpha0": alpha0, "n_delay": n_delay, "patience": patience,
+            "energy_floor": energy_floor, "floor_abs": floor_abs,
+            "skin": _safe_skin(packing, skin)}
     everyone = np.ones(packing.n, dtype=np.bool_)
-    chunks = _fire_chunks(packing)
     current = packing
     steps, newton_steps, code = 0, 0, _MAX_STEPS
     switch = max(tol, newton_switch) if newton else tol
     while steps < max_steps:
-        code, taken, _ = _fire(pos, radii, box, k, everyone, switch, max_steps - steps,
-                               dt_max, alpha0, n_delay, skin, patience, energy_floor,
-                               floor_abs, best, chunks)
+        code, taken, current = _run_fire(current, hooks, everyone, switch, max_steps - steps,
+                                         opts)
         steps += taken
-        current = packing.with_positions(best)
         if code == _ZERO_ENERGY:
             break
         # Rattlers still pressing on the network would spoil the network's Newton step.
-        current, taken = _relax_rattlers(current, tol, max_steps - steps, dt_max, alpha0,
-                                         n_delay, skin, floor_abs)
+        current, taken = _relax_rattlers(current, hooks, tol, max_steps - steps, opts)
         steps += taken
         net = ContactNetwork.from_packing(current)
         res = net.residual
         if newton and res > tol:
-            current, res, acc = _newton_polish(current, tol, max_iter=12)
+            current, res, acc = _newton_polish(current, hooks, tol, max_iter=12)
             newton_steps += acc
             net = ContactNetwork.from_packing(current) if acc else net
         mean_f = float(net.force.mean()) if net.n_contacts else 0.0
@@ -338,10 +470,8 @@ def minimize(
             break  # FIRE stalled or out of budget, and Newton cannot go lower
         # FIRE's all-grain residual can sit below the network's: tighten, even below tol.
         switch = max(0.01 * tol, 0.1 * min(switch, res))
-        pos = np.array(current.positions, dtype=np.float64, order="C")
     if code != _ZERO_ENERGY:
-        current, taken = _relax_rattlers(current, tol, max_steps - steps, dt_max, alpha0,
-                                         n_delay, skin, floor_abs)
+        current, taken = _relax_rattlers(current, hooks, tol, max_steps - steps, opts)
         steps += taken
     net = ContactNetwork.from_packing(current)
     residual = net.residual
@@ -356,7 +486,7 @@ def minimize(
     else:
         status = "max_steps" if code == _MAX_STEPS else "stagnated"
     converged = status in ("zero_energy", "converged")
-    current = current.with_positions(current.positions, residual=residual)
+    current = current.with_state(current.positions, current.angles, residual=residual)
     result = MinimizeResult(current, steps, residual, energy, time.perf_counter() - start,
                             converged, status, newton_steps)
     if strict and not converged:
@@ -366,26 +496,22 @@ def minimize(
     return result
 
 
-def _relax_rattlers(packing: Packing, tol: float, budget: int, dt_max: float, alpha0: float,
-                    n_delay: int, skin: float, floor_abs: float) -> tuple[Packing, int]:
-    """FIRE on the rattlers alone (the network frozen) until they carry no force.
+def minimize_ellipses(packing: Packing, **options) -> MinimizeResult:
+    """:func:`minimize` for an ellipse packing (kept for the callers of the former ellipse
+    minimiser); ``options`` are those of :func:`minimize`.
 
-    Their contacts are outside the network, so this leaves the residual unchanged while
-    making the whole packing, rattlers included, force-balanced.
+    Raises
+    ------
+    InvalidPackingError
+        ``packing`` is not an ellipse packing.
+
+    Examples
+    --------
+    >>> p = Packing([[1.0, 2.0], [2.0, 2.0]], [0.5, 0.5], [5.0, 5.0],
+    ...             aspect_ratios=[1.5, 1.5], angles=[0.0, 1.0])
+    >>> r = minimize_ellipses(p)
+    >>> r.converged, r.status, r.energy
+    (True, 'zero_energy', 0.0)
     """
-    net = ContactNetwork.from_packing(packing)
-    if net.n_all_contacts == net.n_contacts or budget <= 0:
-        return packing, 0
-    pos = np.array(packing.positions, dtype=np.float64, order="C")
-    best = np.empty_like(pos)
-    mobile = np.ascontiguousarray(net.rattler)
-    _, taken, _ = _fire(pos, packing.radii, box_tuple(packing.box), packing.k, mobile, tol,
-                        min(budget, 20_000),
-                        dt_max, alpha0, n_delay, skin, 1_000, 0.0, floor_abs, best,
-                        _fire_chunks(packing))
-    relaxed = packing.with_positions(best)
-    still = ContactNetwork.from_packing(relaxed)
-    # Keep the relaxed state only if it leaves the network alone.
-    if still.n_contacts == net.n_contacts and np.array_equal(still.rattler, net.rattler):
-        return relaxed, taken
-    return packing, taken
+    require_shape(packing, ("ellipse",), "the ellipse minimiser")
+    return minimize(packing, **options)

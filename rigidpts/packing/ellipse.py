@@ -28,7 +28,7 @@ ellipses is still one scalar force on a fixed line of action, and ``A`` gains on
 per grain whose entries are the lever arms ``(p - x_g) x n``.
 
 This module is the plain NumPy reference, vectorised over pairs; the generator's numba
-kernel (:mod:`rigidpts.generate._ellipse_kernels`) computes the same quantities and the tests
+kernel (:mod:`rigidpts.grains._ellipse_kernels`) computes the same quantities and the tests
 compare the two.
 """
 

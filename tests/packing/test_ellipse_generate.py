@@ -7,17 +7,22 @@ import warnings
 import numpy as np
 import pytest
 
-from rigidpts.generate._ellipse_kernels import reference_energy_forces_torques
 from rigidpts.generate._fire_kernels import _fire, box_tuple
-from rigidpts.generate.ellipse import (
-    ellipse_energy_forces_torques,
-    ellipse_network,
+from rigidpts.generate.ellipse import ellipse_energy_forces_torques
+from rigidpts.generate.fire import (
+    _floor_force,
+    _safe_skin,
+    energy_and_forces,
+    minimize,
     minimize_ellipses,
 )
-from rigidpts.generate.fire import _floor_force, _safe_skin, energy_and_forces, minimize
 from rigidpts.generate.jamming import find_jamming, generate_packing
 from rigidpts.generate.starts import GenerateParameterError, random_packing
+from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
+from rigidpts.packing.reference import (
+    ellipse_energy_forces_torques as reference_energy_forces_torques,
+)
 
 
 def _reference(p: Packing):
@@ -97,14 +102,14 @@ def test_aspect_one_is_the_disk_energy():
 def test_minimize_reaches_the_reported_residual():
     p = random_packing(48, 0.93, seed=4, ellipse_aspect=1.5)
     r = minimize_ellipses(p)
-    net = ellipse_network(r.packing)
+    net = ContactNetwork(r.packing)
     assert r.status in ("converged", "floor")
     assert r.residual <= 1e-12 or r.status == "floor"
     assert net.residual == r.residual == r.packing.metadata["residual"]
     mean_f = net.force.mean()
     keep = ~net.rattler
     assert np.abs(net.net_force[keep]).max() <= r.residual * mean_f * (1 + 1e-12)
-    assert np.abs(net.torque[keep] / r.packing.reach[keep]).max() <= r.residual * mean_f * (
+    assert np.abs(net.net_torque[keep] / r.packing.reach[keep]).max() <= r.residual * mean_f * (
         1 + 1e-12)
     # All pairs, rattlers included (they were relaxed): every grain is force-free.
     _, f, t = ellipse_energy_forces_torques(r.packing)
@@ -131,7 +136,7 @@ def test_two_ellipses_unjam():
 @pytest.mark.parametrize("aspect_ratio", [1.2, 1.5])
 def test_jammed_ellipses_are_hypostatic(aspect_ratio):
     res = find_jamming(48, seed=2, tol=1e-4, ellipse_aspect=aspect_ratio)
-    net = ellipse_network(res.packing)
+    net = ContactNetwork(res.packing)
     assert 0.85 < res.phi_J < 0.93
     assert 4.0 < net.z < 6.0
     assert res.packing.shape == "ellipse"
@@ -176,6 +181,6 @@ def test_generate_packing_ellipses():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # hypostatic: maybe "not jammed"
         p = generate_packing(32, 0.01, seed=3, jamming_tol=1e-4, ellipse_aspect=1.5)
-    net = ellipse_network(p)
+    net = ContactNetwork(p)
     assert p.shape == "ellipse" and net.residual <= 1e-12
     assert p.metadata["dphi"] == 0.01 and 4.0 < net.z < 6.0

@@ -150,14 +150,47 @@ def test_single_ellipse_touched_at_a_known_point(t):
         assert abs(lever_j[0]) < tol  # the disk's normal passes through its centre
 
 
+def _kernel_network(p):
+    """Contacts, rattlers, forces, normals, lever arms and residual of an ellipse packing
+    from the generator's numba pair kernel alone (:mod:`rigidpts.grains._ellipse_kernels`,
+    pairs from the generator's cell list), for comparison with ContactNetwork."""
+    from types import SimpleNamespace
+
+    from rigidpts.generate._fire_kernels import _neighbor_list, box_tuple
+    from rigidpts.generate.ellipse import axes, coordinates
+    from rigidpts.grains._ellipse_kernels import _pair, _shapes, fire_forces
+    from rigidpts.network import find_rattlers
+
+    q, (major, minor), box = coordinates(p), axes(p), box_tuple(p.box)
+    pi, pj, po = _neighbor_list(q, major, box, 0.0)
+    shp = _shapes(q[:, 2].copy(), major, minor)
+    rows = np.array([_pair(q, shp, major, p.k, pi[c], pj[c], po[c, 0], po[c, 1], -1.0)
+                     for c in range(len(pi))]).reshape(-1, 9)
+    hit = rows[:, 0] < 1.0
+    rattler = find_rattlers(p.n, pi[hit], pj[hit], 3)
+    keep = hit & ~rattler[pi] & ~rattler[pj]
+    order = np.lexsort((pj[keep], pi[keep]))
+    i, j, off, rows = pi[keep][order], pj[keep][order], po[keep][order], rows[keep][order]
+    nrm, pt, r = rows[:, 2:4], rows[:, 4:6], rows[:, 6:8]
+    arm_i = pt[:, 0] * nrm[:, 1] - pt[:, 1] * nrm[:, 0]
+    arm_j = (pt[:, 0] - r[:, 0]) * nrm[:, 1] - (pt[:, 1] - r[:, 1]) * nrm[:, 0]
+    gen = np.zeros_like(q)  # the kernel's generalised forces over the network contacts
+    fire_forces(q, (major, minor), box, p.k, i, j, np.ascontiguousarray(off), gen,
+                -np.ones(len(i)), np.empty((0, *q.shape)))
+    norm = np.sqrt(np.sum(gen[:, :2] ** 2, axis=1) + (gen[:, 2] / major) ** 2)
+    residual = float(np.max(norm[~rattler]) / np.mean(rows[:, 1]))
+    return SimpleNamespace(i=i, j=j, rattler=rattler, force=rows[:, 1], normal=nrm,
+                           arm_i=arm_i, arm_j=arm_j, residual=residual)
+
+
 def test_generator_kernel_and_contact_network_agree():
     """The numba kernel of the generator and the NumPy reference of ContactNetwork are two
     implementations of the same contacts, forces, normals and lever arms."""
-    from rigidpts.generate.ellipse import ellipse_network, minimize_ellipses
+    from rigidpts.generate import minimize
     from rigidpts.generate.starts import random_packing
 
-    p = minimize_ellipses(random_packing(48, 0.93, seed=7, ellipse_aspect=1.7)).packing
-    fast, ref = ellipse_network(p), ContactNetwork(p)
+    p = minimize(random_packing(48, 0.93, seed=7, ellipse_aspect=1.7)).packing
+    fast, ref = _kernel_network(p), ContactNetwork(p)
     assert np.array_equal(fast.i, ref.i) and np.array_equal(fast.j, ref.j)
     assert np.array_equal(fast.rattler, ref.rattler)
     np.testing.assert_allclose(fast.force, ref.force, rtol=1e-10)

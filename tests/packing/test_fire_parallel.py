@@ -1,9 +1,9 @@
 """The threaded 3D force kernel against the serial one, and the minimiser's choice of them.
 
-:func:`rigidpts.generate._fire_kernels._forces_parallel` splits the half Verlet list into T
+:func:`rigidpts.grains._central_kernels._forces_parallel` splits the half Verlet list into T
 contiguous chunks with one force buffer each and adds the buffers in a fixed order: the
 result depends on T, never on the thread schedule, and differs from the serial
-:func:`~rigidpts.generate._fire_kernels._forces` by round-off only (bit for bit at T = 1).
+:func:`~rigidpts.grains._central_kernels._forces` by round-off only (bit for bit at T = 1).
 
 The minimisations below force the threaded kernel (``chunks = 2``) on small systems but
 run it on one numba thread: the chunks, hence the bits, are the same on any number of
@@ -18,14 +18,9 @@ import numpy as np
 import pytest
 
 import rigidpts.generate.fire as fire
-from rigidpts.generate._fire_kernels import (
-    _fire,
-    _forces,
-    _forces_parallel,
-    _neighbor_list,
-    box_tuple,
-)
+from rigidpts.generate._fire_kernels import _fire, _neighbor_list, box_tuple
 from rigidpts.generate.starts import random_packing
+from rigidpts.grains._central_kernels import _forces, _forces_parallel
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 

@@ -1,0 +1,1 @@
+"""Grain models: what disks, spheres and ellipses differ in (issue 25)."""
