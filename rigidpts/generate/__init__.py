@@ -10,9 +10,11 @@ It sits above :mod:`rigidpts.network` (the Newton polish of :mod:`~rigidpts.gene
 uses the contact network), so :mod:`rigidpts.packing` stays the model and its files.
 
 - :mod:`rigidpts.generate.starts`: the mixture per dimension and the random starts;
-- :mod:`rigidpts.generate.result`: :class:`MinimizeResult`, the outcome of both minimisers;
-- :mod:`rigidpts.generate.fire`: FIRE 2.0 with cell/Verlet lists, the sparse Newton polish
-  (ellipse packings go to :mod:`rigidpts.generate.ellipse`, over positions and angles);
+- :mod:`rigidpts.generate.result`: :class:`MinimizeResult`, the outcome of the minimiser;
+- :mod:`rigidpts.generate.fire`: one FIRE 2.0 for every grain kind, over generalised
+  coordinates (positions, and an ellipse's angle) with cell/Verlet lists, the sparse Newton
+  polish; the grain kind's part is chosen in one place, ``fire._grain_hooks``
+  (:mod:`rigidpts.generate.ellipse` holds the ellipses' energy and Newton Hessian);
 - :mod:`rigidpts.generate.jamming`: random starts, phi_J bisection (and the decompression
   protocol's own jamming point, :func:`refind_jamming`), dphi trajectories;
 - :mod:`rigidpts.generate.protocols`: the per-dphi report of both protocols (spread of P,

@@ -193,21 +193,39 @@ def _wrap_inplace(pos, box):
 
 
 @njit(cache=True)
-def _pinned_residual(frc, mobile, scale, energy, fsum, nc):
+def _row_dot(x, y, i, box):
+    """``x[i] . y[i]``: the ``d = len(box)`` position axes (a compile-time count) then the
+    other coordinates ``d <= c < nq``, summed from 0.0 in that order."""
+    d = len(box)
+    nq = x.shape[1]
+    s = 0.0
+    for a in range(d):
+        s += x[i, a] * y[i, a]
+    for c in range(d, nq):
+        s += x[i, c] * y[i, c]
+    return s
+
+
+@njit(cache=True)
+def _pinned_residual(frc, mobile, scale, box, energy, fsum, nc):
     """Zero the immobile grains' generalised forces; returns (energy, residual, mean force).
 
-    The residual is ``max_g sqrt(sum_c (G_gc / scale_gc)^2) / mean(f)``: ``scale`` is 1 for
-    a force and the semi-major axis for a torque, so every row is a force (the measure of
-    :attr:`rigidpts.network.ContactNetwork.residual`, here over all grains and pairs). Each
-    row's sum starts from ``0.0`` (``x / 1.0`` is ``x``), the rounding of ``x*x + y*y``.
+    The residual is ``max_g sqrt(|F_g|^2 + sum_c (G_gc / scale_gc)^2) / mean(f)`` with
+    ``F`` the force (the first ``d = len(box)`` columns) and ``G_gc`` the other generalised
+    forces, divided by a length ``scale`` (N, c - d) so that every row is a force (for an
+    ellipse's torque, its semi-major axis): the measure of
+    :attr:`rigidpts.network.ContactNetwork.residual`, here over all grains and pairs.
     """
+    d = len(box)
+    nq = frc.shape[1]
     m = 0.0
     for g in range(frc.shape[0]):
-        v = 0.0
-        for c in range(frc.shape[1]):
-            if not mobile[g]:
+        if not mobile[g]:
+            for c in range(nq):
                 frc[g, c] = 0.0
-            t = frc[g, c] / scale[g, c]
+        v = _dot_row(frc, frc, g, d)
+        for c in range(d, nq):
+            t = frc[g, c] / scale[g, c - d]
             v += t * t
         if v > m:
             m = v
@@ -224,16 +242,19 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
     the lowest-residual state. Returns (status, steps, best residual).
 
     The first ``d = len(box)`` columns of ``q`` are positions (wrapped, listed, and the
-    Verlet displacement), the others (an ellipse's angle) only move. ``mass`` (N, c) is the
-    mass of each coordinate (1 for a position, the moment of inertia for an angle): FIRE runs
-    in the mass-weighted coordinates ``sqrt(m) q``, so the power is ``G.v``, the norms are
+    Verlet displacement), with the unit mass; the others (an ellipse's angle) only move,
+    with the masses ``mass`` (N, c - d) (for an angle the moment of inertia). FIRE runs in
+    the mass-weighted coordinates ``sqrt(m) q``: the power is ``G.v``, the norms are
     ``|v|^2 = sum m v^2`` and ``|G|^2 = sum G^2 / m``, and the mixing is
     ``v <- (1 - alpha) v + alpha (|v| / |G|) G / m``. ``forces(q, params, box, k, pi, pj,
     po, out, state, buf)`` is the grain's pair kernel (``state``: per-pair scratch, -1 after
     every list rebuild); ``scale`` is the residual's (:func:`_pinned_residual`). Only grains
-    with ``mobile`` set move. Inlined into each specialisation below, so the kernel is a
-    compile-time constant of a cached function (a jitted function passed as an argument
-    cannot be cached: numba treats it as a dynamic global).
+    with ``mobile`` set move. The position loops run over the compile-time ``d``, as the
+    disk and sphere loop always did, so disks and spheres round exactly as before.
+
+    Inlined into each specialisation below, so the kernel is a compile-time constant of a
+    cached function: a jitted function passed as an argument is a dynamic global to numba,
+    and a function taking one is recompiled in every process (measured).
     """
     f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
     dt_min = 0.02 * dt_max
@@ -247,7 +268,7 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
     pi, pj, po = _neighbor_list(q, reach, box, skin)
     state = -np.ones(pi.shape[0])
     energy, fsum, nc = forces(q, params, box, k, pi, pj, po, frc, state, buf)
-    energy, res, mean_f = _pinned_residual(frc, mobile, scale, energy, fsum, nc)
+    energy, res, mean_f = _pinned_residual(frc, mobile, scale, box, energy, fsum, nc)
     best[:, :] = q
     if mean_f == 0.0 or energy <= energy_floor * n:
         return _ZERO_ENERGY, 0, 0.0
@@ -265,7 +286,7 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
     for step in range(1, max_steps + 1):
         power = 0.0
         for i in range(n):
-            power += _dot_row(frc, vel, i, nq)
+            power += _row_dot(frc, vel, i, box)
         if power > 0.0:
             n_pos += 1
             if n_pos > n_delay:
@@ -277,26 +298,35 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
                 dt = max(dt * f_dec, dt_min)
                 alpha = alpha0
             for i in range(n):  # half a step back uphill, then stop
-                for a in range(nq):
+                for a in range(d):
                     q[i, a] -= 0.5 * dt * vel[i, a]
-                    if a < d:
-                        disp[i, a] -= 0.5 * dt * vel[i, a]
+                    disp[i, a] -= 0.5 * dt * vel[i, a]
                     vel[i, a] = 0.0
+                for c in range(d, nq):
+                    q[i, c] -= 0.5 * dt * vel[i, c]
+                    vel[i, c] = 0.0
         vnorm2 = 0.0
         fnorm2 = 0.0
         for i in range(n):
-            for a in range(nq):
-                vel[i, a] += dt * frc[i, a] / mass[i, a]  # semi-implicit Euler
-                vnorm2 += mass[i, a] * vel[i, a] * vel[i, a]
-                fnorm2 += frc[i, a] * frc[i, a] / mass[i, a]
+            for a in range(d):
+                vel[i, a] += dt * frc[i, a]  # semi-implicit Euler, m = 1
+                vnorm2 += vel[i, a] * vel[i, a]
+                fnorm2 += frc[i, a] * frc[i, a]
+            for c in range(d, nq):
+                m = mass[i, c - d]
+                vel[i, c] += dt * frc[i, c] / m
+                vnorm2 += m * vel[i, c] * vel[i, c]
+                fnorm2 += frc[i, c] * frc[i, c] / m
         mix = alpha * math.sqrt(vnorm2 / fnorm2) if fnorm2 > 0.0 else 0.0
         maxd2 = 0.0
         for i in range(n):
-            for a in range(nq):
-                vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a] / mass[i, a]
+            for a in range(d):
+                vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a]
                 q[i, a] += dt * vel[i, a]
-                if a < d:
-                    disp[i, a] += dt * vel[i, a]
+                disp[i, a] += dt * vel[i, a]
+            for c in range(d, nq):
+                vel[i, c] = (1.0 - alpha) * vel[i, c] + mix * frc[i, c] / mass[i, c - d]
+                q[i, c] += dt * vel[i, c]
             d2 = _dot_row(disp, disp, i, d)
             if d2 > maxd2:
                 maxd2 = d2
@@ -306,7 +336,7 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
             state = -np.ones(pi.shape[0])
             disp[:, :] = 0.0
         energy, fsum, nc = forces(q, params, box, k, pi, pj, po, frc, state, buf)
-        energy, res, mean_f = _pinned_residual(frc, mobile, scale, energy, fsum, nc)
+        energy, res, mean_f = _pinned_residual(frc, mobile, scale, box, energy, fsum, nc)
         if mean_f == 0.0 or energy <= energy_floor * n:
             best[:, :] = q
             return _ZERO_ENERGY, step, 0.0
@@ -364,10 +394,10 @@ def _fire(pos: np.ndarray, radii: np.ndarray, box: tuple[float, ...], k: float,
     """FIRE of central-force grains at unit masses: ``pos`` (N, d) is the state, ``best``
     receives the lowest-residual one; ``chunks = 0`` sums the forces serially,
     ``chunks = T >= 1`` threaded over T chunks. Returns (status, steps, best residual)."""
-    ones = np.ones_like(pos)
+    none = np.empty((pos.shape[0], 0))  # no coordinates but the positions
     run = _fire_central_threaded if chunks > 0 else _fire_central
     buf = np.empty((max(chunks, 0), *pos.shape))
-    return run(pos, radii, radii, box, k, ones, ones, mobile, tol, max_steps, dt_max, alpha0,
+    return run(pos, radii, radii, box, k, none, none, mobile, tol, max_steps, dt_max, alpha0,
                n_delay, skin, patience, energy_floor, floor_abs, best, buf)
 
 

@@ -112,8 +112,9 @@ class _GrainHooks:
 
     ``fire`` is the FIRE loop specialised for the grain's pair kernel ``kernel`` (see
     :mod:`rigidpts.generate._fire_kernels`), ``params`` the kernel's per-grain parameters,
-    ``reach`` the bounding radius of the neighbour list, ``mass`` and ``scale`` (N, c) the
-    mass and the residual scale of each coordinate, ``buf`` the kernel's thread buffers.
+    ``reach`` the bounding radius of the neighbour list, ``mass`` and ``scale`` (N, c - d)
+    the mass and the residual's length scale of each coordinate but the positions (whose
+    mass and scale are 1), ``buf`` the kernel's thread buffers.
     ``coords`` and ``with_coords`` map a packing to its coordinates ``q`` and back;
     ``network_forces`` gives the generalised forces of a contact network, ``hessian`` the
     Newton matrix over the free coordinates, ``fixed`` (N, c) the coordinates that are never
@@ -141,12 +142,11 @@ def _grain_hooks(packing: Packing) -> _GrainHooks:
     """The grain kind's part of the minimiser, the one place that asks what the grains are."""
     if packing.shape == "ellipse":  # (x, y, theta): Perram-Wertheim pairs, forces and torques
         major, minor = ellipse.axes(packing)
-        ones = np.ones(packing.n)
         return _GrainHooks(
             fire=_fire_ellipse, kernel=_ellipse_kernels.fire_forces, params=(major, minor),
             reach=major,
-            mass=np.column_stack([ones, ones, _ellipse_kernels.inertia(major, minor)]),
-            scale=np.column_stack([ones, ones, major]), buf=np.empty((0, packing.n, 3)),
+            mass=_ellipse_kernels.inertia(major, minor)[:, None], scale=major[:, None].copy(),
+            buf=np.empty((0, packing.n, 3)),
             coords=ellipse.coordinates,
             with_coords=lambda p, q: p.with_state(q[:, :2], q[:, 2]),
             network_forces=lambda net: np.column_stack([net.net_force, net.net_torque]),
@@ -159,7 +159,8 @@ def _grain_hooks(packing: Packing) -> _GrainHooks:
     return _GrainHooks(
         fire=_fire_central_threaded if chunks else _fire_central,
         kernel=_central_kernels.fire_forces, params=packing.radii, reach=packing.radii,
-        mass=np.ones(shape), scale=np.ones(shape), buf=np.empty((chunks, *shape)),
+        mass=np.empty((packing.n, 0)), scale=np.empty((packing.n, 0)),
+        buf=np.empty((chunks, *shape)),
         coords=lambda p: np.array(p.positions, dtype=np.float64, order="C"),
         with_coords=lambda p, q: p.with_positions(q), network_forces=lambda net: net.net_force,
         hessian=_central_hessian, fixed=np.zeros(shape, bool), tries=1, descent=False)

@@ -1,9 +1,7 @@
-"""The outcome of an energy minimisation, shared by both minimisers.
+"""The outcome of an energy minimisation, for every grain kind.
 
-:func:`rigidpts.generate.minimize` (disks and spheres) and
-:func:`rigidpts.generate.ellipse.minimize_ellipses` (positions and angles) return the same
-:class:`MinimizeResult`; ``minimize`` hands ellipse packings to ``minimize_ellipses``, so
-the result type sits below both.
+:func:`rigidpts.generate.minimize` (one FIRE for disks, spheres and ellipses) returns it;
+the result type sits below the minimiser, for its callers to import alone.
 """
 
 from __future__ import annotations
@@ -17,8 +15,7 @@ __all__ = ["MinimizeResult"]
 
 @dataclass(frozen=True, eq=False)
 class MinimizeResult:
-    """Outcome of :func:`~rigidpts.generate.minimize` (and of
-    :func:`~rigidpts.generate.ellipse.minimize_ellipses`).
+    """Outcome of :func:`~rigidpts.generate.minimize`, any grain kind.
 
     Attributes
     ----------
