@@ -177,8 +177,8 @@ def energy_and_forces(packing: Packing, skin: float = 0.3) -> tuple[float, NDArr
     For disks and spheres the forces ``-dU/dx_i``, (N, d): the same quantities as
     :func:`rigidpts.packing.reference.energy` and
     :func:`~rigidpts.packing.reference.grain_forces`, in O(N). For ellipses (N, 3): the
-    forces and the torque ``-dU/dtheta`` (:func:`rigidpts.generate.ellipse.\
-ellipse_energy_forces_torques` splits them).
+    forces and the torque ``-dU/dtheta``, as
+    :func:`~rigidpts.generate.ellipse.ellipse_energy_forces_torques` returns them apart.
 
     Examples
     --------
