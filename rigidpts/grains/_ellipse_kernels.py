@@ -54,18 +54,25 @@ def _shape(a, b, th):
 
 
 @njit(cache=True)
+def _solve(i00, i01, i11, j00, j01, j11, rx, ry, lam):
+    """``C(lam) = (1 - lam) M_i + lam M_j`` (entries, determinant) and ``u = C^-1 r``."""
+    c00 = (1.0 - lam) * i00 + lam * j00
+    c01 = (1.0 - lam) * i01 + lam * j01
+    c11 = (1.0 - lam) * i11 + lam * j11
+    det = c00 * c11 - c01 * c01
+    ux = (c11 * rx - c01 * ry) / det
+    uy = (c00 * ry - c01 * rx) / det
+    return c00, c01, c11, det, ux, uy
+
+
+@njit(cache=True)
 def _pw(i00, i01, i11, j00, j01, j11, rx, ry, lam):
     """Perram-Wertheim ``F``, ``lam*`` and ``u = C(lam*)^-1 r`` of one pair."""
     d00 = j00 - i00
     d01 = j01 - i01
     d11 = j11 - i11
     for _ in range(_NEWTON_STEPS):
-        c00 = (1.0 - lam) * i00 + lam * j00
-        c01 = (1.0 - lam) * i01 + lam * j01
-        c11 = (1.0 - lam) * i11 + lam * j11
-        det = c00 * c11 - c01 * c01
-        ux = (c11 * rx - c01 * ry) / det
-        uy = (c00 * ry - c01 * rx) / det
+        c00, c01, c11, det, ux, uy = _solve(i00, i01, i11, j00, j01, j11, rx, ry, lam)
         g = rx * ux + ry * uy
         dux = d00 * ux + d01 * uy
         duy = d01 * ux + d11 * uy
@@ -87,12 +94,7 @@ def _pw(i00, i01, i11, j00, j01, j11, rx, ry, lam):
         lam = new
         if done:
             break
-    c00 = (1.0 - lam) * i00 + lam * j00
-    c01 = (1.0 - lam) * i01 + lam * j01
-    c11 = (1.0 - lam) * i11 + lam * j11
-    det = c00 * c11 - c01 * c01
-    ux = (c11 * rx - c01 * ry) / det
-    uy = (c00 * ry - c01 * rx) / det
+    _, _, _, _, ux, uy = _solve(i00, i01, i11, j00, j01, j11, rx, ry, lam)
     return lam * (1.0 - lam) * (rx * ux + ry * uy), lam, ux, uy
 
 
