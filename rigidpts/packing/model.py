@@ -30,7 +30,8 @@ from scipy.spatial import cKDTree
 from rigidpts.errors import InvalidPackingError
 from rigidpts.grains import GrainModel, default_grain_model
 
-__all__ = ["Packing", "wrap_positions", "DIMENSIONS", "SHAPES", "require_dim", "require_shape"]
+__all__ = ["Packing", "wrap_positions", "DIMENSIONS", "SHAPES", "require_dim", "require_shape",
+           "require_grains"]
 
 DIMENSIONS = (2, 3)
 """The space dimensions a :class:`Packing` can have."""
@@ -305,6 +306,25 @@ def require_shape(packing: Packing, shapes: tuple[str, ...], what: str) -> None:
     if packing.shape not in shapes:
         raise InvalidPackingError(f"{what} needs {' or '.join(shapes)} grains; this packing"
                                   f" has {packing.shape} grains")
+
+
+def require_grains(packing: Packing, model: type[GrainModel], what: str) -> None:
+    """Raise :class:`InvalidPackingError` unless the packing's grain model is a ``model``.
+
+    For the stages that exist for one grain model only (``what`` names the stage).
+
+    Examples
+    --------
+    >>> from rigidpts.grains import Ellipses
+    >>> p = Packing([[0.5, 0.5], [1.4, 0.5]], [0.5, 0.5], [3.0, 3.0])
+    >>> require_grains(p, Ellipses, "the ellipse energy")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.InvalidPackingError: the ellipse energy needs Ellipses grains; this ...
+    """
+    if not isinstance(packing.grains, model):
+        raise InvalidPackingError(f"{what} needs {model.__name__} grains; this packing has"
+                                  f" {packing.shape} grains")
 
 
 def _ellipse_arrays(aspect_ratios: ArrayLike | None, angles: ArrayLike | None,
