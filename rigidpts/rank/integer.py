@@ -49,8 +49,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.grains import central as _central
-from rigidpts.grains.central import separation_stress
+from rigidpts.grains.central import exact_separations, random_separations, separation_stress
 from rigidpts.grains.exact import (
     exact_integer_state,
     exact_ints,
@@ -81,37 +80,6 @@ IntegerMatrix = tuple[NDArray[np.int64], NDArray[np.int64], list, tuple[int, int
 """``(rows, cols, values, shape)``: the nonzero entries, values exact Python ints."""
 
 _ints = exact_ints  # the name the tests of earlier releases import
-
-
-def exact_separations(network: ContactNetwork) -> tuple[NDArray[np.object_], int]:
-    """Exact integer separations ``D = 2^K d`` of every contact, and ``K`` (cached per
-    network; nothing is rounded anywhere).
-
-    Examples
-    --------
-    >>> p = k4_packing()
-    >>> D, K = exact_separations(ContactNetwork(p))
-    >>> D.tolist(), K
-    ([[3, 0], [0, 3], [3, 3], [-3, 3], [0, 3], [3, 0]], 2)
-    """
-    return _central.exact_separations(network)
-
-
-def random_separations(network: ContactNetwork, p: int, seed: int | None = 0
-                       ) -> NDArray[np.object_]:
-    """Separations ``P_j + shift * Lambda - P_i`` for random positions ``P`` and a random
-    lattice ``Lambda`` in ``F_p``: the same combinatorics and periodic shifts, generic
-    geometry. The rank of these columns is the generic rank with probability at least
-    ``1 - (r + d + 1) / p`` (Schwartz-Zippel: an ``r x r`` minor has degree at most
-    ``r + d + 1`` in the coordinates, stress entries being quadratic).
-
-    Examples
-    --------
-    >>> p = k4_packing()
-    >>> random_separations(ContactNetwork(p), 101, seed=1).shape
-    (6, 2)
-    """
-    return _central.random_separations(network, p, seed)
 
 
 def integer_matrix_from_separations(
