@@ -98,6 +98,10 @@ class GrainModel(ABC):
     forces: Laman's theorem)."""
     angular: ClassVar[bool] = False
     """Grains have an orientation (a rotational coordinate in the generator)."""
+    nonnegative_unknowns: ClassVar[bool] = True
+    """Every unknown is a normal (repulsive) force, so the force network ensemble is the
+    polytope ``{f >= 0 : A f = b}``; a model with tangential unknowns needs its friction
+    cone instead, and the samplers refuse it."""
 
     def __init__(self, dim: int) -> None:
         self._dim = int(dim)

@@ -418,6 +418,7 @@ class UnknownColumns(GrainModel):
         self.grain_arrays = base.grains.grain_arrays  # type: ignore[misc]
         self.jams_hypostatic = base.grains.jams_hypostatic  # type: ignore[misc]
         self.angular = base.grains.angular  # type: ignore[misc]
+        self.nonnegative_unknowns = base.grains.nonnegative_unknowns  # type: ignore[misc]
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, UnknownColumns) and other.base is self.base

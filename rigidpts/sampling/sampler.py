@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.errors import UnboundedEnsembleError
+from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
 from rigidpts.sampling.budget import (
@@ -211,7 +211,18 @@ class Sampler:
         checked for boundedness by one LP in the set-up, and an unbounded one raises
         :class:`~rigidpts.errors.UnboundedEnsembleError` before any step. A ``bias`` is
         built on the region (:func:`~rigidpts.sampling.bias_terms`).
+
+        Raises
+        ------
+        ParameterError
+            The grain model has unknowns that are not non-negative normal forces (tangential
+            forces: their ensemble is bounded by friction cones, not by ``f >= 0``).
         """
+        model = system.network.grains
+        if not model.nonnegative_unknowns:
+            raise ParameterError(f"the force network ensemble {{f >= 0 : A f = b}} needs every"
+                                 f" unknown to be a normal force; {model.name} grains have"
+                                 f" {model.unknowns_per_contact} unknowns per contact")
         bias = kw.get("bias")
         if bias is not None and not isinstance(bias, BiasTerms) and not parse_bias(bias).is_flat:
             kw["bias"] = bias_terms(bias, system)

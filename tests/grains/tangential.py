@@ -50,6 +50,7 @@ class TangentialDisks(GrainModel):
 
     name: ClassVar[str] = NAME
     unknowns_per_contact: ClassVar[int] = 2
+    nonnegative_unknowns: ClassVar[bool] = False  # f_t takes either sign
 
     def __init__(self, dim: int = 2) -> None:
         if dim != 2:

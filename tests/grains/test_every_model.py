@@ -138,3 +138,19 @@ def test_isostatic_count_is_rows_less_translations_plus_one(name):
         rows = model.rows_per_grain * n - model.dim + 1
         iso = model.n_isostatic_contacts(n)
         assert model.unknowns_per_contact * iso >= rows > model.unknowns_per_contact * (iso - 1)
+
+
+def test_samplers_take_only_models_whose_unknowns_are_normal_forces(grain_case):
+    """``{f >= 0 : A f = b}`` is the ensemble of normal forces only: a model with
+    tangential unknowns (either sign) is refused before any work, the others sampled."""
+    from rigidpts.errors import ParameterError
+    from rigidpts.sampling import Sampler
+
+    _, net = grain_case
+    s = build_system(net, 0.5 * float(net.packing.box.min()), net.packing.box / 2)
+    if net.grains.nonnegative_unknowns:
+        assert Sampler.from_system(s, "chr", seed=1).run(steps=50).nullity == nullity(
+            s, "exact").nullity
+    else:
+        with pytest.raises(ParameterError, match="unknowns per contact"):
+            Sampler.from_system(s, "chr", seed=1)
