@@ -14,11 +14,14 @@ Records are block means of ``block_len`` consecutive states of each observable a
 square (the latter gives the per-state variance, hence an ESS in states whatever the block
 length). Random numbers are drawn in Python from one ``numpy.random.Generator`` per chain
 and handed to the kernels, so a chain's path depends only on its seed, not on threads or
-on how a run is cut into calls.
+on how a run is cut into calls. Kernel calls are *slices* whose length follows from the
+measured cost per step (:mod:`rigidpts.sampling.slicing`), so that a deadline is kept
+however slow one step is.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +30,8 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import ConsistencyError
 from rigidpts.sampling.polytope import Polytope, Rounding
-from rigidpts.sampling.truncated import truncated_exponential, truncated_normal
+from rigidpts.sampling.slicing import Slicer
+from rigidpts.sampling.truncated import truncated_exponential, truncated_normal_stream
 
 __all__ = ["OBSERVABLES", "Blocks", "Engine", "FaceBias", "uniform_streams"]
 
@@ -145,19 +149,20 @@ def _close_step(f, y, W, x, f0, acc, since, refresh, consts, obs, bacc, bpos, no
 
 
 @njit(cache=True)
-def _biased_step(lo, hi, lin, quad, u):
+def _biased_step(lo, hi, lin, quad, u, state):
     """An exact draw of ``t`` on ``[lo, hi]`` with density ``∝ exp(-lin t - quad t^2)``.
 
     The conditional of a biased measure on a chord (``quad >= 0``): a truncated exponential
     drawn from the uniform ``u``, or for ``quad > 0`` a truncated normal with mean
-    ``-lin / (2 quad)`` and sd ``1 / sqrt(2 quad)`` (its proposals come from numba's
-    generator, seeded per chain and call by :meth:`Engine.chain_seeds`). A ``quad`` so
+    ``-lin / (2 quad)`` and sd ``1 / sqrt(2 quad)`` (its proposals come from the chain's
+    SplitMix64 stream ``state``, :attr:`Engine.streams`, read in order whatever the slices).
+    A ``quad`` so
     small that the sd overflows changes the log density by less than ``1e-300 (hi-lo)^2``
     on the chord: it is dropped."""
     if quad > 0.0:
         sd = 1.0 / np.sqrt(2.0 * quad)
         if np.isfinite(sd):
-            return truncated_normal(-lin / (2.0 * quad), sd, lo, hi)
+            return truncated_normal_stream(-lin / (2.0 * quad), sd, lo, hi, state)
     return truncated_exponential(lin, lo, hi, u)
 
 
@@ -302,6 +307,9 @@ class Engine:
         self.steps = 0
         self.accepted = np.zeros(self.K, dtype=np.int64)
         self.seconds = 0.0
+        self.streams = self._chain_streams()
+        self.slicer = Slicer()
+        self.timed_out = False
 
     randoms_per_step = 1
 
@@ -309,14 +317,15 @@ class Engine:
         r = self.randoms_per_step
         return np.stack([g.random((n_steps, r)) for g in self.rngs])
 
-    def chain_seeds(self) -> NDArray[np.int64]:
-        """Per chain, a seed for numba's generator for this kernel call, drawn from the
-        chain's own generator (so a chain's path still depends only on its seed), or -1
-        where nothing is drawn there: only the truncated normal of a quadratic bias uses
-        it, and the flat walks keep their streams unchanged."""
+    def _chain_streams(self) -> NDArray[np.uint64]:
+        """Per chain, the state (one ``uint64``) of the SplitMix64 stream of the truncated
+        normal of a quadratic bias, seeded by one draw from the chain's generator when the
+        engine is built (before any step, so at a place of the chain's stream that does not
+        depend on the slices); zeros, and no draw, for the other measures, so that their
+        streams are those of the flat walks."""
         if self.qc <= 0.0:
-            return np.full(self.K, -1, dtype=np.int64)
-        return np.array([g.integers(0, 2**32) for g in self.rngs], dtype=np.int64)
+            return np.zeros((self.K, 1), dtype=np.uint64)
+        return np.array([[g.integers(0, 2**63)] for g in self.rngs], dtype=np.uint64)
 
     def _draw_directions(self, n_steps: int) -> NDArray[np.float64]:
         """Per step ``dn`` standard normals (an isotropic direction) and one uniform: the
@@ -336,8 +345,25 @@ class Engine:
         return out
 
     def advance(self, n_steps: int, block_len: int, keep_y: bool = False,
-                keep_f: bool = False) -> Blocks:
-        """Run every chain ``n_steps`` (a multiple of ``block_len``) steps; return the records."""
+                keep_f: bool = False, *, deadline: float | None = None,
+                stops: tuple[int, int] | None = None) -> Blocks:
+        """Run every chain ``n_steps`` (a multiple of ``block_len``) steps; return the records.
+
+        The steps run in slices (one kernel call each) whose length follows from the
+        measured cost per step (:class:`~rigidpts.sampling.slicing.Slicer`); the slices
+        never change the result.
+
+        Parameters
+        ----------
+        deadline : float, optional
+            A :func:`time.perf_counter` value: stop early, at a point allowed by ``stops``,
+            once the next allowed point cannot be reached before it at the measured cost
+            (:attr:`timed_out` is then True and the records are those of the steps run).
+        stops : (int, int), optional
+            ``(first, every)``: the step counts within this call where an early stop is
+            allowed, ``first, first + every, ...`` (the sampler allows whole pairs of
+            records, so that a timed run replays with ``steps=``). Default: every block.
+        """
         if n_steps % block_len or np.any(self.bpos):
             raise ValueError("advance whole blocks only")
         nb = n_steps // block_len
@@ -347,17 +373,37 @@ class Engine:
         snap_y = np.zeros((K, nb if keep_y else 0, dn))
         snap_f = np.zeros((K, nb if keep_f else 0, n_act))
         nout = np.zeros(K, dtype=np.int64)
-        per_call = max(block_len, MAX_BUFFER // max(self.randoms_per_step, 1))
+        per_call = max(1, MAX_BUFFER // max(self.randoms_per_step, 1))
+        first, every = stops if stops is not None else (0, block_len)
+        self.timed_out = False
         done = 0
         while done < n_steps:
-            m = min(per_call, n_steps - done)
+            limit = min(per_call, n_steps - done)
+            left = None if deadline is None else deadline - time.perf_counter()
+            m = 0
+            if left is not None:
+                to_stop = first - done if done <= first else -(done - first) % every
+                if to_stop == 0:  # the run may stop here: can it reach the next such point?
+                    if not self.slicer.fits(min(every, n_steps - done), left):
+                        self.timed_out = True
+                        break
+                elif not self.slicer.fits(to_stop, left):
+                    m = min(to_stop, limit)  # the deadline comes first: straight to that point
+            if m == 0:
+                m = self.slicer.next_length(limit, left)
+            t0 = time.perf_counter()
             u = self._draw(m)
             err = self._kernel(m, block_len, u, nout, out_mean, out_sq, snap_y, snap_f)
+            self.slicer.record(m, time.perf_counter() - t0)
             if err == ERR_UNBOUNDED:
                 raise ConsistencyError("a chord of the polytope is unbounded: the force network"
                                        " ensemble {f >= 0 : A f = b} is not bounded")
             done += m
-        self.steps += n_steps
+        self.steps += done
+        if done < n_steps:  # stopped early, at a whole block
+            nb = done // block_len
+            out_mean, out_sq = out_mean[:, :nb], out_sq[:, :nb]
+            snap_y, snap_f = snap_y[:, :nb], snap_f[:, :nb]
         return Blocks(out_mean, out_sq, snap_y if keep_y else None, snap_f if keep_f else None)
 
     def _kernel(self, n_steps, block_len, u, nout, out_mean, out_sq, snap_y, snap_f) -> int:

@@ -97,12 +97,10 @@ def _project_q(f, Wt, q):
 @njit(cache=True)
 def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w, wsum,
                consts, refresh, block_len, u, out_mean, out_sq, snap_y, snap_f, gw, hw, qc,
-               biased, seed):
+               biased, stream):
     n = f.shape[0]
     dn = Wt.shape[0]
     obs = np.zeros(N_OBS)
-    if seed >= 0:
-        np.random.seed(seed)  # noqa: NPY002 (numba's generator: the truncated normal)
     _observe(acc, consts, obs)
     for s in range(u.shape[0]):
         k = int(u[s, 0] * dn)
@@ -115,7 +113,7 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
             hi = lo
         if biased:  # log p(f + t w_k) = -t (g.w_k + 2 qc (f - h).w_k) - t^2 qc |w_k|^2
             t = _biased_step(lo, hi, gw[k] + 2.0 * qc * (q[k] - hw[k]), qc * M[k, k],
-                             u[s, 1])
+                             u[s, 1], stream)
         else:
             t = lo + u[s, 1] * (hi - lo)
         for i in range(n):
@@ -134,13 +132,13 @@ def _chr_chain(f, y, q, acc, since, bacc, bpos, nout, Wt, ninv, W, M, x, f0, f0w
 @njit(cache=True)
 def _chr_serial(F, Y, Q, ACC, SINCE, BACC, BPOS, NOUT, Wt, ninv, W, M, x, f0, f0w, wsum,
                 consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc,
-                biased, SEEDS):
+                biased, STREAMS):
     err = 0
     for c in range(F.shape[0]):
         e = _chr_chain(F[c], Y[c], Q[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                        NOUT[c:c + 1], Wt, ninv, W, M, x, f0, f0w, wsum, consts, refresh,
                        block_len, U[c], OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw,
-                       qc, biased, SEEDS[c])
+                       qc, biased, STREAMS[c])
         err = max(err, e)
     return err
 
@@ -148,13 +146,13 @@ def _chr_serial(F, Y, Q, ACC, SINCE, BACC, BPOS, NOUT, Wt, ninv, W, M, x, f0, f0
 @njit(cache=True, parallel=True)
 def _chr_parallel(F, Y, Q, ACC, SINCE, BACC, BPOS, NOUT, Wt, ninv, W, M, x, f0, f0w, wsum,
                   consts, refresh, block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc,
-                  biased, SEEDS):
+                  biased, STREAMS):
     errs = np.zeros(F.shape[0], dtype=np.int64)
     for c in prange(F.shape[0]):
         errs[c] = _chr_chain(F[c], Y[c], Q[c], ACC[c], SINCE[c:c + 1], BACC[c],
                              BPOS[c:c + 1], NOUT[c:c + 1], Wt, ninv, W, M, x, f0, f0w, wsum,
                              consts, refresh, block_len, U[c], OUT_MEAN[c], OUT_SQ[c],
-                             SNAP_Y[c], SNAP_F[c], gw, hw, qc, biased, SEEDS[c])
+                             SNAP_Y[c], SNAP_F[c], gw, hw, qc, biased, STREAMS[c])
     return errs.max()
 
 
@@ -195,7 +193,7 @@ class CoordinateHitAndRun(Engine):
                       self.Wt, self.ninv, self.W, self.M, self.x, self.f0, self.f0w,
                       self.wsum, self.consts, self.refresh, block_len, u, out_mean, out_sq,
                       snap_y, snap_f, self.gw, self.hw, self.qc, self.biased,
-                      self.chain_seeds()))
+                      self.streams))
 
 
 def chr_reference(poly: Polytope, W: NDArray, y: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:

@@ -31,12 +31,10 @@ __all__ = ["HitAndRun", "hit_and_run_reference"]
 
 @njit(cache=True)
 def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh, block_len, u,
-              out_mean, out_sq, snap_y, snap_f, gw, hw, qc, biased, seed):
+              out_mean, out_sq, snap_y, snap_f, gw, hw, qc, biased, stream):
     dn, n = Wt.shape
     obs = np.zeros(N_OBS)
     v = np.zeros(n)
-    if seed >= 0:
-        np.random.seed(seed)  # noqa: NPY002 (numba's generator: the truncated normal)
     _observe(acc, consts, obs)
     for s in range(u.shape[0]):
         v[:] = 0.0
@@ -74,7 +72,7 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
             for k in range(dn):
                 gv += u[s, k] * gw[k]
                 hv += u[s, k] * hw[k]
-            t = _biased_step(lo, hi, gv + 2.0 * qc * (fv - hv), qc * v2, u[s, dn])
+            t = _biased_step(lo, hi, gv + 2.0 * qc * (fv - hv), qc * v2, u[s, dn], stream)
         else:
             t = lo + u[s, dn] * (hi - lo)
         for i in range(n):
@@ -90,26 +88,26 @@ def _hr_chain(f, y, acc, since, bacc, bpos, nout, Wt, W, x, f0, consts, refresh,
 
 @njit(cache=True)
 def _hr_serial(F, Y, ACC, SINCE, BACC, BPOS, NOUT, Wt, W, x, f0, consts, refresh, block_len,
-               U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, SEEDS):
+               U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, STREAMS):
     err = 0
     for c in range(F.shape[0]):
         e = _hr_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                       NOUT[c:c + 1], Wt, W, x, f0, consts, refresh, block_len, U[c],
                       OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw, qc, biased,
-                      SEEDS[c])
+                      STREAMS[c])
         err = max(err, e)
     return err
 
 
 @njit(cache=True, parallel=True)
 def _hr_parallel(F, Y, ACC, SINCE, BACC, BPOS, NOUT, Wt, W, x, f0, consts, refresh,
-                 block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, SEEDS):
+                 block_len, U, OUT_MEAN, OUT_SQ, SNAP_Y, SNAP_F, gw, hw, qc, biased, STREAMS):
     errs = np.zeros(F.shape[0], dtype=np.int64)
     for c in prange(F.shape[0]):
         errs[c] = _hr_chain(F[c], Y[c], ACC[c], SINCE[c:c + 1], BACC[c], BPOS[c:c + 1],
                             NOUT[c:c + 1], Wt, W, x, f0, consts, refresh, block_len, U[c],
                             OUT_MEAN[c], OUT_SQ[c], SNAP_Y[c], SNAP_F[c], gw, hw, qc,
-                            biased, SEEDS[c])
+                            biased, STREAMS[c])
     return errs.max()
 
 
@@ -133,7 +131,7 @@ class HitAndRun(Engine):
         return int(fn(self.F, self.Y, self.acc, self.since, self.bacc, self.bpos, nout,
                       self.Wt, self.W, self.x, self.f0, self.consts, self.refresh,
                       block_len, u, out_mean, out_sq, snap_y, snap_f, self.gw, self.hw,
-                      self.qc, self.biased, self.chain_seeds()))
+                      self.qc, self.biased, self.streams))
 
 
 def hit_and_run_reference(poly: Polytope, W: NDArray, y: NDArray,

@@ -177,6 +177,7 @@ class Sampler:
         self.observable = observable
         self.setup_seconds = polytope.setup_seconds if prepared else 0.0
         self.sampling_seconds = 0.0
+        self._evaluation_seconds = 0.0  # the longest evaluation of the records after a chunk
         self.pilot_samples = 0
         self.engine: Engine | None = None
         self.rounding: Rounding | None = None
@@ -470,10 +471,21 @@ class Sampler:
             nb = min(nb, self.records.max_records + 2 - have)
             chunk = nb * self.block_len
             t0 = time.perf_counter()
-            blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces)
+            deadline = None
+            if seconds is not None:  # the kernels are sliced to end before it (engine.advance)
+                deadline = t0 + (seconds - self.seconds) - self._evaluation_seconds
+            # an early stop only at whole pairs of records (a replay with steps= then runs the
+            # same records), and never before the first pair
+            pair = 2 * self.block_len
+            stops = (pair, pair) if have == 0 else ((have % 2) * self.block_len, pair)
+            blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces,
+                                 deadline=deadline, stops=stops)
+            t1 = time.perf_counter()
             self.records.append(blocks)
             est, burn = self.records.estimates(self.burn_fraction, self.window)
-            self.sampling_seconds += time.perf_counter() - t0
+            t2 = time.perf_counter()
+            self._evaluation_seconds = max(self._evaluation_seconds, t2 - t1)
+            self.sampling_seconds += t2 - t0
             obs = est[self.observable]
             self.trace.append((self.seconds, est["C"].mean, est["C"].se))
             if self.progress is not None:
@@ -491,7 +503,7 @@ class Sampler:
                 break
             if steps is not None and eng.steps - start_steps >= steps:
                 break
-            if seconds is not None and self.seconds >= seconds:
+            if seconds is not None and (self.seconds >= seconds or eng.timed_out):
                 break
             chunk = max(eng.steps // 2, 2 * self.block_len)
             if target_se is not None and obs.se > 0 and obs.reliable:

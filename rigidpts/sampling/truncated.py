@@ -57,6 +57,10 @@ Truncated normal, ``N(mean, sd^2)`` restricted to ``[lo, hi]``
 
 Random numbers of :func:`truncated_normal` come from numba's own generator (``np.random``
 inside ``@njit``, one per thread, distinct from NumPy's global state); :func:`seed` seeds it.
+The samplers' kernels use :func:`truncated_normal_stream` instead, whose proposals come from
+a per-chain SplitMix64 stream (:func:`splitmix_uniform`) held in a one-element ``uint64``
+array: its state lives with the chain, not with a thread, so a chain's draws do not depend
+on how its steps are cut into kernel calls nor on which thread runs it.
 :func:`truncated_exponential` takes its uniform as an argument and draws nothing. The
 normal mass of an interval, ``log P(lo <= X <= hi)``, is
 :func:`rigidpts.sampling.normal_mass.log_normal_mass`.
@@ -83,6 +87,8 @@ from rigidpts.errors import ConsistencyError, ParameterError
 
 __all__ = [
     "seed",
+    "splitmix_uniform",
+    "truncated_normal_stream",
     "truncated_exponential",
     "truncated_exponential_reference",
     "truncated_normal",
@@ -278,6 +284,51 @@ def seed(s: int) -> None:
     np.random.seed(s)  # noqa: NPY002 (numba's own generator, see module doc)
 
 
+_SM_GAMMA = np.uint64(0x9E3779B97F4A7C15)
+_SM_MUL1 = np.uint64(0xBF58476D1CE4E5B9)
+_SM_MUL2 = np.uint64(0x94D049BB133111EB)
+_SHIFT = (np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11))
+
+
+@njit(cache=True)
+def splitmix_uniform(state):
+    """A uniform double in ``[0, 1)`` from the SplitMix64 stream ``state`` (a ``uint64``
+    array of length 1, advanced in place; Steele, Lea & Flood 2014, the seeding generator of
+    xoshiro), 53 random bits.
+
+    Examples
+    --------
+    >>> a, b = np.array([7], dtype=np.uint64), np.array([7], dtype=np.uint64)
+    >>> x = [splitmix_uniform(a) for _ in range(3)]
+    >>> x == [splitmix_uniform(b) for _ in range(3)], all(0.0 <= v < 1.0 for v in x)
+    (True, True)
+    """
+    z = state[0] + _SM_GAMMA
+    state[0] = z
+    z = (z ^ (z >> _SHIFT[0])) * _SM_MUL1
+    z = (z ^ (z >> _SHIFT[1])) * _SM_MUL2
+    z = z ^ (z >> _SHIFT[2])
+    return float(z >> _SHIFT[3]) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _uniform(state):
+    """A uniform in ``[0, 1)``: from ``state`` (length 1), or numba's generator (length 0)."""
+    if state.shape[0] == 0:
+        return np.random.random()  # noqa: NPY002 (numba's own generator, see module doc)
+    return splitmix_uniform(state)
+
+
+@njit(cache=True)
+def _normal(state):
+    """A standard normal: from ``state`` by Box-Muller (no cached second value, so that the
+    one-element array is the whole state), or numba's generator (length 0)."""
+    if state.shape[0] == 0:
+        return np.random.standard_normal()  # noqa: NPY002
+    r = math.sqrt(-2.0 * math.log(1.0 - splitmix_uniform(state)))  # 1 - u in (0, 1]
+    return r * math.cos(2.0 * math.pi * splitmix_uniform(state))
+
+
 @njit(cache=True)
 def _standardize(x, mean, sd):
     """``(x - mean) / sd`` without overflow in ``x - mean`` (``x = ±inf`` stays infinite)."""
@@ -331,44 +382,44 @@ def _tail_plan(a, w):
 
 
 @njit(cache=True)
-def _tail_offset(a, w):
+def _tail_offset(a, w, state):
     """``s = z - a`` for ``z ~ N(0, 1)`` restricted to ``[a, a + w]``, ``0 <= a < inf``.
 
     Returns ``(s, trials)``."""
     method, _, delta = _tail_plan(a, w)
     if method == HALF_NORMAL:
         for n in range(1, MAX_TRIALS + 1):
-            s = abs(np.random.standard_normal()) - a  # noqa: NPY002
+            s = abs(_normal(state)) - a
             if s >= 0.0 and s <= w:
                 return s, n
     elif method == UNIFORM:
         for n in range(1, MAX_TRIALS + 1):
-            s = w * np.random.random()  # noqa: NPY002
-            if np.random.random() < math.exp(-s * (a + 0.5 * s)):  # noqa: NPY002
+            s = w * _uniform(state)
+            if _uniform(state) < math.exp(-s * (a + 0.5 * s)):
                 return s, n
     else:
         alpha = a + delta
         sc = min(delta, w)
         c = 0.5 * (sc - delta) ** 2
         for n in range(1, MAX_TRIALS + 1):
-            s = min(_exp_offset(alpha, w, np.random.random()), w)  # noqa: NPY002
-            if np.random.random() < math.exp(c - 0.5 * (s - delta) ** 2):  # noqa: NPY002
+            s = min(_exp_offset(alpha, w, _uniform(state)), w)
+            if _uniform(state) < math.exp(c - 0.5 * (s - delta) ** 2):
                 return s, n
     raise ConsistencyError("truncated normal: no acceptance in 10^6 trials")
 
 
 @njit(cache=True)
-def _central(mean, sd, lo, a, b, w):
+def _central(mean, sd, lo, a, b, w, state):
     """``N(mean, sd^2)`` restricted to ``[lo, hi]`` when ``a < 0 < b``: ``(x, trials)``."""
     if w < SQRT_2PI:  # lo is finite here
         for n in range(1, MAX_TRIALS + 1):
-            s = w * np.random.random()  # noqa: NPY002
+            s = w * _uniform(state)
             z = a + s
-            if np.random.random() < math.exp(-0.5 * z * z):  # noqa: NPY002
+            if _uniform(state) < math.exp(-0.5 * z * z):
                 return lo + sd * s, n
     else:
         for n in range(1, MAX_TRIALS + 1):
-            z = np.random.standard_normal()  # noqa: NPY002
+            z = _normal(state)
             if z >= a and z <= b:
                 return mean + sd * z, n
     raise ConsistencyError("truncated normal: no acceptance in 10^6 trials")
@@ -377,6 +428,12 @@ def _central(mean, sd, lo, a, b, w):
 @njit(cache=True)
 def _truncated_normal_trials(mean, sd, lo, hi):
     """:func:`truncated_normal` and the number of proposals it took (0 for a point)."""
+    return _trials(mean, sd, lo, hi, np.zeros(0, dtype=np.uint64))
+
+
+@njit(cache=True)
+def _trials(mean, sd, lo, hi, state):
+    """The draw and its number of proposals, from ``state`` (see :func:`_uniform`)."""
     _check_normal(mean, sd, lo, hi)
     if lo == hi:
         return lo, 0
@@ -386,15 +443,15 @@ def _truncated_normal_trials(mean, sd, lo, hi):
     if a >= 0.0:
         if a == np.inf:  # further out than the double range: all mass at lo
             return lo, 0
-        s, n = _tail_offset(a, w)
+        s, n = _tail_offset(a, w, state)
         x = lo + sd * s
     elif b <= 0.0:
         if b == -np.inf:
             return hi, 0
-        s, n = _tail_offset(-b, w)
+        s, n = _tail_offset(-b, w, state)
         x = hi - sd * s
     else:
-        x, n = _central(mean, sd, lo, a, b, w)
+        x, n = _central(mean, sd, lo, a, b, w, state)
     return min(max(x, lo), hi), n
 
 
@@ -437,3 +494,18 @@ def truncated_normal(mean: float, sd: float, lo: float, hi: float) -> float:
     1.0
     """
     return _truncated_normal_trials(mean, sd, lo, hi)[0]
+
+
+@njit(cache=True)
+def truncated_normal_stream(mean: float, sd: float, lo: float, hi: float, state) -> float:
+    """:func:`truncated_normal` with its proposals from the SplitMix64 stream ``state`` (a
+    ``uint64`` array of length 1, advanced in place): the samplers' per-chain draw.
+
+    Examples
+    --------
+    >>> st = np.array([3], dtype=np.uint64)
+    >>> x = [truncated_normal_stream(0.0, 1.0, 1.0, 2.0, st) for _ in range(2000)]
+    >>> bool(1.0 <= min(x) and max(x) <= 2.0), bool(abs(np.mean(x) - 1.3827) < 0.02)
+    (True, True)
+    """
+    return _trials(mean, sd, lo, hi, state)[0]

@@ -1,0 +1,116 @@
+"""The slicing rule: how many steps one kernel call of a walk may take, from its measured cost.
+
+A walk's compiled kernel cannot look at the clock, so a time budget is only as good as the
+longest kernel call. Every :class:`~rigidpts.sampling._kernels.Engine` therefore runs its
+steps in *slices* (one kernel call each) whose length follows from the cost per step
+measured so far (:class:`Slicer`):
+
+- the first slice of a walk is :data:`FIRST_SLICE` step (its cost is not known yet);
+- each slice is at most :data:`GROWTH` times the previous one (geometric growth, so a cost
+  that rises, e.g. more reflections per billiard step, is seen before it matters);
+- a slice is planned to last at most :data:`SLICE_FRACTION` of the time left before the
+  deadline (at least :data:`MIN_SLICE_SECONDS`, so that the approach to the deadline does
+  not degenerate into thousands of tiny calls) and at most :data:`MAX_SLICE_SECONDS` in any
+  case (a run without a deadline still returns to Python, and sees Ctrl-C, about once a
+  second);
+- the cost per step is the larger of the mean over the walk's life and that of the last
+  slice (a conservative estimate: a walk that slows down is believed at once).
+
+With a deadline, a run stops at the first point where it may stop (a whole pair of
+records: see :meth:`~rigidpts.sampling._kernels.Engine.advance`) from which the next such
+point cannot be reached before the deadline at the measured cost. The overrun is then at
+most one slice planned at ``SLICE_FRACTION`` of the time left, times the factor by which the
+cost per step was underestimated, plus one pair of records: with the default 5 % and a
+cost misjudged by a factor 2, 10 % of the time left at most, and far less in practice
+(the time left shrinks as the deadline nears).
+
+The slices change nothing but the wall-clock points where Python regains control: every
+walk reads its random numbers in order from per-chain streams, so a chain's path after
+``S`` steps is the same however the ``S`` steps are cut into calls (tested in
+``tests/sampling/test_slicing.py``).
+
+Examples
+--------
+>>> s = Slicer()
+>>> s.next_length(10**6, None)           # nothing measured: one step
+1
+>>> s.record(1, 1e-3)                     # one step took 1 ms
+>>> s.next_length(10**6, None)           # doubles
+2
+>>> s.record(64, 64e-3)                   # 64 steps at 1 ms
+>>> s.next_length(10**6, None), s.next_length(10**6, 1.0)    # doubles; 5 % of 1 s
+(128, 50)
+>>> s.next_length(10**6, 0.1), s.next_length(10**6, 0.004)   # the 10 ms floor; all that is left
+(10, 4)
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["FIRST_SLICE", "GROWTH", "MAX_SLICE_SECONDS", "MIN_SLICE_SECONDS", "SLICE_FRACTION",
+           "Slicer"]
+
+FIRST_SLICE = 1
+"""Steps of a walk's first kernel call (its cost per step is not known before)."""
+GROWTH = 2.0
+"""A slice is at most this many times the previous one."""
+SLICE_FRACTION = 0.05
+"""A slice is planned to last at most this fraction of the time left before the deadline."""
+MIN_SLICE_SECONDS = 0.01
+"""...but need not be planned shorter than this (when that much time is left)."""
+MAX_SLICE_SECONDS = 1.0
+"""A slice is planned to last at most this long, deadline or not."""
+
+
+class Slicer:
+    """The measured cost per step of one walk and the length of its next slice.
+
+    Attributes
+    ----------
+    steps, seconds : int, float
+        Steps (per chain) and seconds of every slice so far.
+    last : int
+        The length of the last slice (0 before the first).
+    """
+
+    def __init__(self) -> None:
+        self.steps = 0
+        self.seconds = 0.0
+        self.last = 0
+        self._last_cost = 0.0
+
+    def __repr__(self) -> str:
+        return (f"Slicer(steps={self.steps}, seconds={self.seconds:.3g}, last={self.last},"
+                f" cost={self.cost:.3g} s/step)")
+
+    @property
+    def cost(self) -> float:
+        """Seconds per step: the larger of the mean so far and the last slice's (0 before
+        anything was measured)."""
+        mean = self.seconds / self.steps if self.steps else 0.0
+        return max(mean, self._last_cost)
+
+    def record(self, steps: int, seconds: float) -> None:
+        """Account one slice of ``steps`` steps that took ``seconds``."""
+        self.steps += int(steps)
+        self.seconds += float(seconds)
+        self.last = int(steps)
+        self._last_cost = float(seconds) / max(int(steps), 1)
+
+    def next_length(self, limit: int, time_left: float | None) -> int:
+        """Steps of the next slice (``1 <= length <= limit``), ``time_left`` the seconds
+        before the deadline (None: no deadline)."""
+        if self.last == 0 or self.cost <= 0.0:
+            return max(1, min(FIRST_SLICE, limit))
+        planned = MAX_SLICE_SECONDS
+        if time_left is not None:
+            planned = min(planned, max(SLICE_FRACTION * time_left,
+                                       min(MIN_SLICE_SECONDS, time_left)))
+        by_time = math.floor(max(planned, 0.0) / self.cost)
+        grown = math.floor(GROWTH * self.last)
+        return int(max(1, min(limit, grown, by_time)))
+
+    def fits(self, steps: int, time_left: float) -> bool:
+        """Whether ``steps`` more steps are expected to end within ``time_left`` seconds."""
+        return steps * self.cost <= time_left
