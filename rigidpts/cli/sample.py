@@ -112,11 +112,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 @contextmanager
 def cli_names() -> Iterator[None]:
-    """Re-raise a library ParameterError with the command-line names (``--force``)."""
+    """Re-raise a library ParameterError with the command-line names (``--force``,
+    ``--seconds``, ``--steps``)."""
     try:
         yield
     except ParameterError as exc:
-        raise ParameterError(str(exc).replace("force=True", "--force")) from None
+        msg = str(exc)
+        for lib, cli in (("force=True", "--force"), ("time budget of seconds=",
+                                                      "time budget of --seconds "),
+                         ("Raise seconds", "Raise --seconds"),
+                         ("a budget in steps", "--steps")):
+            msg = msg.replace(lib, cli)
+        raise ParameterError(msg) from None
 
 
 def check_sampler_args(args: argparse.Namespace,
@@ -170,6 +177,10 @@ def run(args: argparse.Namespace) -> int:
     sampler = Sampler.from_system(system, args.method, chains=args.chains, seed=args.seed,
                                   force=args.force, parallel=args.parallel, bias=args.bias,
                                   **({} if args.step is None else {"step": args.step}))
+    loading = sampler.load_kernels()  # one-time machine code: outside the budget
+    # reading the file and building the region are set-up: --seconds covers them too
+    region_seconds = time.perf_counter() - t0 - loading
+    sampler.setup_seconds += region_seconds
     caught: list[int] = []
     sampler.stop = lambda: bool(caught)
     sampler.progress = _progress_printer()
@@ -182,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
     out = {"size": float(system.region.boundary.size), **result.to_dict(),
            "file": args.file, "dim": packing.dim, "shape": packing.shape,
            "center": list(system.region.boundary.center),
-           "n_grains": system.n_grains, "wall_seconds": time.perf_counter() - t0}
+           "n_grains": system.n_grains, "region_seconds": region_seconds,
+           "kernel_load_seconds": loading, "wall_seconds": time.perf_counter() - t0}
     if args.json:
         print_json(out)
         return code

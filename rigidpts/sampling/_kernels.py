@@ -236,6 +236,9 @@ class Engine:
         Sampler options passed to it as keywords (e.g. ``("step",)``).
     ``reports_acceptance``
         Its results report the acceptance rate (a Metropolis walk).
+    ``gram_matrix``
+        Its set-up computes the force-space Gram matrix ``W W^T`` (O(n^2 dn), in the set-up
+        cost model :func:`~rigidpts.sampling.budget.estimate_setup`).
     :meth:`start_block`
         States per record at the start of a run.
     """
@@ -249,6 +252,7 @@ class Engine:
     auto_from: int | None = None
     options: tuple[str, ...] = ()
     reports_acceptance = False
+    gram_matrix = False
 
     @classmethod
     def takes(cls, order: int) -> bool:

@@ -258,6 +258,7 @@ class BilliardWalk(Engine):
     linear_bias = False  # under a linear bias the method runs as ReflectiveHMC
     quadratic_bias = False
     auto_from = AUTO_BILLIARD_FROM
+    gram_matrix = True  # W W^T up to GRAM_MAX moving contacts
 
     def __init__(self, poly: Polytope, rounding: Rounding, y0: NDArray, rngs: list, *,
                  tau: float | None = None, max_reflections: int | None = None,

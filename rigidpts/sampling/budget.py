@@ -35,7 +35,8 @@ problem size:
            = SPARSE_PER_N15_DN * n^1.5 * dn    sparse: LU fill ~ n^1.5, one solve per dn
     svd    = SVD_PER_MN2 * m * n^2             null space by the SVD (fallback, m rows)
     start  = START_PER_NDN2 * n * dn^2         analytic centre, rounding, chr/hit-and-run
-    total  = OVERHEAD + prep + eigh + start    (the fast path, estimated before any set-up)
+    gram   = GRAM_PER_N2DN * n^2 * dn          billiard and hmc: W W^T (n <= GRAM_MAX)
+    total  = OVERHEAD + prep + eigh + start + gram   (the fast path, before any set-up)
 
 The constants were measured by ``benchmarks/bench_sampler.py --setup-cost`` on this project's
 machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.json``): the
@@ -49,11 +50,22 @@ BLAS threads help only on idle cores: when the cores are shared, oversubscribed 
 threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
 one thread), so set ``OPENBLAS_NUM_THREADS=1`` (or ``OMP_NUM_THREADS=1``) on a busy machine.
 
-The sampler checks twice: before any set-up, that ``elapsed + total`` fits the time budget;
-and, when the Gram spectrum is not clean and the SVD fallback is needed, that ``elapsed +
-svd + start`` still fits. Otherwise it raises :class:`~rigidpts.errors.ParameterError` with
-the estimate, before the expensive step; with ``force=True`` it warns
-(:class:`BudgetWarning`) and goes on.
+``GRAM_PER_N2DN`` was measured by ``benchmarks/bench_budget.py`` (the billiard's ``W W^T``
+on one BLAS thread, ``n = 2000 .. 6000``: 6.6e-10 .. 8.1e-10 per ``n^2 dn``; 12 s at
+``n = 6000, dn = 500``). The set-up runs under the BLAS policy of
+:mod:`rigidpts.sampling.blas` (one thread unless asked), the policy the constants were
+measured under.
+
+The sampler checks three times: before any set-up, that ``elapsed + total`` fits the time
+budget; when the Gram spectrum is not clean and the SVD fallback is needed, that ``elapsed
++ svd + start`` still fits; and once the null space is known, that ``elapsed + start +
+gram`` at the exact ``dn`` still fits. Otherwise it raises
+:class:`~rigidpts.errors.ParameterError` with the estimate, before the expensive step (the
+command line names its options: "... is estimated at ~40 s, more than the time budget of
+--seconds 30 ... Raise --seconds to >= 60, give --steps, ..."); with ``force=True``
+(``--force``) it warns (:class:`BudgetWarning`) and goes on. The sampling after the set-up
+keeps the deadline itself: its kernel calls are sliced by their measured cost
+(:mod:`rigidpts.sampling.slicing`).
 
 Examples
 --------
@@ -79,7 +91,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rigidpts.errors import ParameterError, show
-from rigidpts.sampling.billiard import AUTO_BILLIARD_FROM
+from rigidpts.sampling.billiard import AUTO_BILLIARD_FROM, GRAM_MAX
 from rigidpts.sampling.engines import engine_for, methods
 
 __all__ = [
@@ -92,6 +104,7 @@ __all__ = [
     "BudgetWarning",
     "ReliabilityWarning",
     "EIGH_PER_N3",
+    "GRAM_PER_N2DN",
     "OVERHEAD",
     "PREP_PER_N",
     "SPARSE_PER_N15_DN",
@@ -126,6 +139,7 @@ SVD_PER_MN2 = 4.5e-10       # SVD null space, per m n^2     [3.8e-10, 5.4e-10], 
 START_PER_NDN2 = 7.4e-10    # analytic centre + rounding    [5.3e-10, 1.8e-9], dn >= 50
 PREP_PER_N = 4.8e-5         # face check and start, per n   [1.6e-7, 6.5e-5], n >= 1000
 SPARSE_PER_N15_DN = 7.8e-9  # sparse null space, per n^1.5 dn  [4.6e-9, 2.0e-8], dn >= 20
+GRAM_PER_N2DN = 7.5e-10     # billiard W W^T, per n^2 dn  [6.6e-10, 8.1e-10], n >= 2000
 OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 
@@ -247,9 +261,10 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
 class SetupEstimate:
     """Estimated seconds of each set-up stage of one sampler (see the module docstring).
 
-    ``total`` is the fast path (``overhead + prep + eigh + start``, ``eigh`` the null space:
-    the sparse projection or the dense Gram eigenvectors); ``svd`` is the extra cost when
-    that null space is not accepted and the SVD runs too.
+    ``total`` is the fast path (``overhead + prep + eigh + start + gram``, ``eigh`` the null
+    space: the sparse projection or the dense Gram eigenvectors; ``gram`` the billiard's
+    force-space Gram matrix); ``svd`` is the extra cost when that null space is not
+    accepted and the SVD runs too.
     """
 
     n_contacts: int
@@ -260,16 +275,17 @@ class SetupEstimate:
     eigh: float
     svd: float
     start: float
+    gram: float = 0.0
 
     @property
     def total(self) -> float:
         """Seconds of the set-up on the fast path."""
-        return self.overhead + self.prep + self.eigh + self.start
+        return self.overhead + self.prep + self.eigh + self.start + self.gram
 
 
 def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
                    rounding: bool = True, prepared: bool = False,
-                   sparse: bool = False) -> SetupEstimate:
+                   sparse: bool = False, gram: bool = False) -> SetupEstimate:
     """Estimated set-up seconds of a sampler on ``n_contacts`` unknowns and ``n_rows``
     equations with null-space dimension ``nullity``.
 
@@ -286,6 +302,9 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
     sparse : bool
         The null space is the sparse projection (a region of a packing, with exact pivots),
         not the dense Gram eigenvectors.
+    gram : bool
+        The walk precomputes the force-space Gram matrix ``W W^T`` (the billiard and hmc
+        engines up to :data:`~rigidpts.sampling.billiard.GRAM_MAX` contacts).
 
     Examples
     --------
@@ -302,11 +321,12 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
     dn = min(max(int(nullity), 0), n)
     m = n - dn if n_rows is None else max(int(n_rows), 0)
     start = START_PER_NDN2 * n * dn * dn if rounding and dn > 0 else 0.0
+    g = GRAM_PER_N2DN * n * n * dn if gram and n <= GRAM_MAX else 0.0
     if prepared:
-        return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start)
+        return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start, g)
     null = SPARSE_PER_N15_DN * n**1.5 * dn if sparse else EIGH_PER_N3 * n**3
     return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, null, SVD_PER_MN2 * m * n * n,
-                         start)
+                         start, g)
 
 
 def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: bool,
@@ -337,19 +357,19 @@ def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: 
     >>> check_setup(76.0, 0.0, 10.0, force=False, what="set-up of n = 8600")
     Traceback (most recent call last):
     ...
-    rigidpts.errors.ParameterError: set-up of n = 8600 is estimated at 76 s, more than the ...
+    rigidpts.errors.ParameterError: set-up of n = 8600 is estimated at ~76 s, more than the ...
     """
     if limit is None or elapsed + estimate <= limit:
         return
     spent = f" after {elapsed:.3g} s already spent" if elapsed > 0.005 else ""
-    msg = (f"{what} is estimated at {estimate:.3g} s{spent}, more than the time budget of"
-           f" {limit:g} s (model in rigidpts.sampling.budget)")
+    msg = (f"{what} is estimated at ~{estimate:.3g} s{spent}, more than the time budget of"
+           f" seconds={limit:g} (set-up cost model of rigidpts.sampling.budget)")
     if force:
         warnings.warn(msg + "; going on because force=True: the run will exceed its budget",
                       BudgetWarning, stacklevel=3)
         return
-    raise ParameterError(msg + f". Give seconds >= {1.5 * (elapsed + estimate):.2g}, a"
-                         " budget in steps, a smaller region, or force=True to run anyway")
+    raise ParameterError(msg + f". Raise seconds to >= {1.5 * (elapsed + estimate):.2g}, give"
+                         " a budget in steps, a smaller region, or force=True to run anyway")
 
 
 # -- the sampler's options ------------------------------------------------------------------

@@ -75,7 +75,7 @@ from rigidpts.network import ContactNetwork
 from rigidpts.nullity import resolve_centers, sweep_nullity
 from rigidpts.sampling.bias import Bias, parse_bias
 from rigidpts.sampling.budget import Budget, ReliabilityWarning, check_budget, estimate_setup
-from rigidpts.sampling.engines import check_method, method_rounds
+from rigidpts.sampling.engines import check_method, engine_for, method_rounds
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.sampler import Sampler, SampleResult, check_options
 from rigidpts.system import build_system
@@ -133,6 +133,8 @@ class RegionSample:
     bounded: bool = True  # False: a wrapped region with an unbounded ensemble (C is NaN)
     whole: bool = False  # the whole system: the packing's one run, shared with its q0
     steps: int = 0  # main-run steps per chain of this region's run
+    setup_seconds: float = 0.0  # of ``seconds``: the region, its null space and rounding
+    sampling_seconds: float = 0.0  # of ``seconds``: the walk (burn-in included)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready record."""
@@ -325,7 +327,8 @@ def _record(g: int, center, size: float, counts, result: SampleResult, fscale: f
         C_model_nominal=float(model_C(n, max(n - min(2 * m, n), 0))),
         ess=result.C.ess, rhat=result.C.rhat, reliable=result.reliable,
         samples=result.samples, seconds=seconds, exact=result.exact, method=result.method,
-        whole=whole, steps=result.steps)
+        whole=whole, steps=result.steps, setup_seconds=result.setup_seconds,
+        sampling_seconds=result.sampling_seconds)
 
 
 @dataclass
@@ -365,7 +368,7 @@ def _plan(nets: list[ContactNetwork], sizes: NDArray, center: ArrayLike | None,
 
 
 def _check_costs(regions: list[_Region], limit: float | None, method: str,
-                 force: bool) -> None:
+                 force: bool, order: int = 0) -> None:
     """Refuse the sweep before any sampling when a region's set-up is estimated above the
     per-region time budget (:mod:`rigidpts.sampling.budget`); ``force``: the samplers warn."""
     if limit is None or force:
@@ -373,8 +376,9 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
     rounding = method_rounds(method)
     over = []
     for r in regions:
+        gram = engine_for(method, int(r.counts.nullity), order).gram_matrix
         est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding,
-                             sparse=True).total
+                             sparse=True, gram=gram).total
         if est > limit:
             over.append((est, r))
     if over:
@@ -417,6 +421,8 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
     sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
                                   **options)
     t0 += sampler.load_kernels()  # a cold cache compiles here: not the region's time
+    # building the region is set-up too: it counts against the region's time budget
+    sampler.setup_seconds += time.perf_counter() - t0
     res = run_region(sampler, budget.seconds, budget.target_se, budget.steps, whole=r.whole)
     last = None
     if sampler.engine is not None:
@@ -477,7 +483,9 @@ def _run_regions(regions: list[_Region], options: dict[str, Any], seed: int, bud
                 q0_rows.append({"packing": r.g, "C": res.C.mean, "C_se": res.C.se,
                                 "nullity": res.nullity, "samples": res.samples,
                                 "steps": res.steps,
-                                "seconds": secs, "reliable": bool(res.reliable),
+                                "seconds": secs, "setup_seconds": res.setup_seconds,
+                                "sampling_seconds": res.sampling_seconds,
+                                "reliable": bool(res.reliable),
                                 "method": res.method,
                                 "extended": res.extended})
             else:
@@ -627,7 +635,7 @@ def correlate(
         resolve_centers(net, center, centers, centers_random, np.random.default_rng(seed))
     sizes = np.asarray(sizes, dtype=float).ravel()
     regions = _plan(nets, sizes, center, centers, centers_random, seed, q0)
-    _check_costs(regions, budget.time_limit, method, force)
+    _check_costs(regions, budget.time_limit, method, force, bias.order)
     t_start = time.perf_counter()
     options = {"method": method, "chains": chains, "force": force, "parallel": parallel,
                "bias": None if bias.is_flat else str(bias)}

@@ -48,6 +48,14 @@ class SampleResult:
     """The run was stopped early by :attr:`Sampler.stop` (e.g. a signal)."""
     extended: bool = False
     """The run went on past its budget to reach a reliable error (a sweep's ``q0``)."""
+    setup_estimate: float | None = None
+    """Seconds the set-up cost model estimated before the set-up
+    (:func:`~rigidpts.sampling.budget.estimate_setup`; None for a prepared polytope)."""
+
+    @property
+    def sampling_seconds(self) -> float:
+        """Seconds of sampling (burn-in included): ``seconds - setup_seconds``."""
+        return max(self.seconds - self.setup_seconds, 0.0)
 
     def __repr__(self) -> str:
         how = "exact" if self.exact else f"{self.samples} samples"
@@ -121,6 +129,8 @@ class SampleResult:
             "eta2": short(self.estimates["eta2"]),
             "mean_force": short(self.estimates["mean_force"]),
             "setup_seconds": self.setup_seconds,
+            "sampling_seconds": self.sampling_seconds,
+            "setup_estimate_seconds": self.setup_estimate,
             "pilot_samples": self.pilot_samples,
             "chains": self.chains,
             "converged": self.converged,

@@ -38,6 +38,7 @@ from scipy.linalg import solve_triangular
 from rigidpts.errors import UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
+from rigidpts.sampling.blas import blas_limits, resolve_blas_threads
 from rigidpts.sampling.budget import (
     METHODS,
     Budget,
@@ -127,6 +128,10 @@ class Sampler:
         last states of a smaller nested region extended by ``f0``); each must solve
         ``A f = b`` and be strictly positive on the face. The rounding is computed as
         usual; burn-in is still discarded and diagnosed.
+    blas_threads : int, optional
+        BLAS threads of the set-up's dense and sparse solves (:mod:`rigidpts.sampling.blas`):
+        by default ``RIGIDPTS_BLAS_THREADS`` if set, else 1 (a time budget must hold on a
+        loaded machine); ``0`` leaves the BLAS as configured.
 
     Examples
     --------
@@ -144,8 +149,10 @@ class Sampler:
                  refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
                  window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
                  observable: str = "C", force: bool = False, start: ArrayLike | None = None,
-                 bias: Any = None):
+                 bias: Any = None, blas_threads: int | None = None):
         check_options(method, chains, step, rounding, burn_fraction, window, observable)
+        resolve_blas_threads(blas_threads)  # a bad value (or environment) before any work
+        self.blas_threads = blas_threads
         prepared = isinstance(polytope, Polytope)
         self.bias, self._terms = resolve_bias(bias, polytope.n if prepared
                                               else polytope.A.shape[1])
@@ -176,6 +183,7 @@ class Sampler:
         self.start = None if start is None else np.atleast_2d(np.asarray(start, dtype=float))
         self.observable = observable
         self.setup_seconds = polytope.setup_seconds if prepared else 0.0
+        self.setup_estimated: float | None = None  # the estimate before the first set-up
         self.sampling_seconds = 0.0
         self._evaluation_seconds = 0.0  # the longest evaluation of the records after a chunk
         self.pilot_samples = 0
@@ -270,10 +278,16 @@ class Sampler:
             return estimate_setup(0, 0, prepared=True)
         if self._poly is not None:
             return estimate_setup(self._poly.n_free, self._poly.dn, rounding=self._rounds,
-                                  prepared=True)
+                                  prepared=True, gram=self._gram(self._poly.dn))
         A = self._problem.A
-        return estimate_setup(A.shape[1], self._problem.nullity_bound, A.shape[0],
-                              rounding=self._rounds, sparse=self._problem.pivots is not None)
+        bound = self._problem.nullity_bound
+        return estimate_setup(A.shape[1], bound, A.shape[0], rounding=self._rounds,
+                              sparse=self._problem.pivots is not None, gram=self._gram(bound))
+
+    def _gram(self, nullity: int) -> bool:
+        """Whether the walk run at this dimension computes the Gram matrix ``W W^T``."""
+        walk = self._walk or engine_for(self.requested_method, nullity, self._order)
+        return bool(walk.gram_matrix)
 
     def _resolve(self, nullity: int) -> None:
         """Pick the engine (the registry's :func:`~rigidpts.sampling.engines.engine_for`)."""
@@ -426,25 +440,32 @@ class Sampler:
     def _setup(self, limit: float | None, force: bool) -> None:
         """Budget check, preparation (with a second check before an SVD) and rounding."""
         est = self.setup_estimate()
+        if self.setup_estimated is None:
+            self.setup_estimated = est.total
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
         self.load_kernels()  # untimed: one-time machine code, not this run's work
-        if self._poly is None:
-            t0 = time.perf_counter()
+        with blas_limits(self.blas_threads):  # one documented BLAS policy for the set-up
+            if self._poly is None:
+                t0 = time.perf_counter()
 
-            def before_svd(m: int, n: int) -> None:
-                e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
-                check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0, limit,
-                            force=force, what=f"the SVD null space of the {m} x {n} matrix"
-                            " (its Gram spectrum is not clean) and the rounding")
+                def before_svd(m: int, n: int) -> None:
+                    e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
+                    check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0,
+                                limit, force=force, what=f"the SVD null space of the {m} x {n}"
+                                " matrix (its Gram spectrum is not clean) and the rounding")
 
-            self._prepare(before_svd if limit is not None else None)
-        if self._walk is None:
-            self._resolve(self._poly.dn)
-        if self._poly.dn > 0:
-            self._start()
-            self.records.block_len = self._initial_block()
+                self._prepare(before_svd if limit is not None else None)
+            if self._walk is None:
+                self._resolve(self._poly.dn)
+            if self._poly.dn > 0:
+                rest = self.setup_estimate()  # at the exact dn, before the rounding
+                check_setup(rest.total, self.seconds, limit, force=force,
+                            what=f"the rounding and start ({rest.n_contacts} free contacts,"
+                                 f" dn = {rest.nullity}, {self._walk.name})")
+                self._start()
+                self.records.block_len = self._initial_block()
 
     def _sample(self, budget: Budget, until_reliable: bool = False) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
@@ -538,7 +559,7 @@ class Sampler:
             block_len=self.block_len, chains=self.K, acceptance=acceptance,
             rounding_spread=self.rounding.spread if self.rounding else None,
             polytope=self.poly.info(), forces_mean=fmean, forces_se=fse,
-            steps=int(eng.steps), partial=partial)
+            steps=int(eng.steps), partial=partial, setup_estimate=self.setup_estimated)
 
     def _exact(self) -> SampleResult:
         """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""
@@ -554,7 +575,8 @@ class Sampler:
             trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
-            forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
+            forces_se=np.zeros(self.poly.n) if self.keep_forces else None,
+            setup_estimate=self.setup_estimated)
 
     def __repr__(self) -> str:
         # never prepares the polytope: before the first run only n and the bound n - m exist
