@@ -76,6 +76,7 @@ from rigidpts.sampling._kernels import (
 )
 from rigidpts.sampling.polytope import Polytope, Rounding
 from rigidpts.sampling.reflection import BIG, FASTMATH, _end_step, _first_hit, _gram_row
+from rigidpts.sampling.slicing import check_setup_deadline
 
 __all__ = ["AUTO_BILLIARD_FROM", "GRAM_MAX", "TAU_FACTOR", "BilliardWalk", "billiard_reference",
            "default_tau"]
@@ -202,6 +203,20 @@ def _bw_parallel(F, Y, ACC, SINCE, BACC, BPOS, NOUT, ACCEPTED, STATS, Wt, W, M, 
     return errs.max()
 
 
+GRAM_BLOCK = 512  # rows of W W^T per product: the set-up's deadline is checked between
+
+
+def _gram_matrix(W: NDArray) -> NDArray:
+    """``W W^T`` in row blocks (O(n^2 dn): 12 s at n = 6000, dn = 500 on one BLAS thread),
+    checking the set-up's deadline between blocks."""
+    n = W.shape[0]
+    M = np.empty((n, n))
+    for i in range(0, n, GRAM_BLOCK):
+        M[i:i + GRAM_BLOCK] = W[i:i + GRAM_BLOCK] @ W.T
+        check_setup_deadline("the billiard's Gram matrix")
+    return M
+
+
 def default_tau(poly: Polytope, rounding: Rounding, y0: NDArray) -> float:
     """``TAU_FACTOR sqrt(dn)`` times the unit of ``y`` (1 when rounded; see the module).
 
@@ -277,7 +292,7 @@ class BilliardWalk(Engine):
         self.Wt = np.ascontiguousarray(self.W.T)
         self.diag = np.einsum("ij,ij->i", self.W, self.W)
         self.gram = len(self.act) <= GRAM_MAX
-        self.M = np.ascontiguousarray(self.W @ self.W.T) if self.gram else np.zeros((0, 0))
+        self.M = _gram_matrix(self.W) if self.gram else np.zeros((0, 0))
         self.stats = np.zeros((self.K, 2), dtype=np.int64)
         self.randoms_per_step = dn + 1
 

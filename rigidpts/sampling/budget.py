@@ -36,7 +36,10 @@ problem size:
     svd    = SVD_PER_MN2 * m * n^2             null space by the SVD (fallback, m rows)
     start  = START_PER_NDN2 * n * dn^2         analytic centre, rounding, chr/hit-and-run
     gram   = GRAM_PER_N2DN * n^2 * dn          billiard and hmc: W W^T (n <= GRAM_MAX)
-    total  = OVERHEAD + prep + eigh + start + gram   (the fast path, before any set-up)
+    first  = FLY_PER_NDN2 * n * dn^2 * 2 K     billiard and hmc above GRAM_MAX: the first
+                                               pair of records of K chains (Gram rows on
+                                               the fly, ~dn reflections of O(n dn) a step)
+    total  = OVERHEAD + prep + eigh + start + gram + first   (before any set-up)
 
 The constants were measured by ``benchmarks/bench_sampler.py --setup-cost`` on this project's
 machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.json``): the
@@ -48,13 +51,20 @@ space). The measured values scatter by a factor of ~2 around the medians (machin
 A faster machine makes the estimate pessimistic, a slower or loaded one optimistic. More
 BLAS threads help only on idle cores: when the cores are shared, oversubscribed BLAS
 threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
-one thread), so set ``OPENBLAS_NUM_THREADS=1`` (or ``OMP_NUM_THREADS=1``) on a busy machine.
+one thread), which is why the set-up runs on one BLAS thread unless asked
+(:mod:`rigidpts.sampling.blas`).
 
-``GRAM_PER_N2DN`` was measured by ``benchmarks/bench_budget.py`` (the billiard's ``W W^T``
-on one BLAS thread, ``n = 2000 .. 6000``: 6.6e-10 .. 8.1e-10 per ``n^2 dn``; 12 s at
-``n = 6000, dn = 500``). The set-up runs under the BLAS policy of
-:mod:`rigidpts.sampling.blas` (one thread unless asked), the policy the constants were
-measured under.
+``GRAM_PER_N2DN`` was measured with the billiard's ``W W^T`` on one BLAS thread (``n = 2000
+.. 6000``: 6.6e-10 .. 8.1e-10 per ``n^2 dn``; 12 s at ``n = 6000, dn = 500``), and
+``FLY_PER_NDN2`` by ``benchmarks/bench_budget.py`` on the whole ``N = 4096`` system (``n =
+8726, dn = 699``: the first pair of records of 4 chains took 33.7 s, 4.2 s a chain-step on
+the loaded machine). The first pair is counted as set-up because a run cannot stop before
+it (a timed run stops at whole pairs of records, so that ``steps=`` replays it); for the
+other walks a step costs at most ``O(n dn)`` and the term is negligible. The set-up runs
+under the BLAS policy of :mod:`rigidpts.sampling.blas` (one thread unless asked), the
+policy the constants were measured under. Since an estimate can be off several times on a
+loaded machine, the set-up's loops also check the run's deadline and give up
+(``ParameterError``) once it has passed (:func:`~rigidpts.sampling.slicing.setup_deadline`).
 
 The sampler checks three times: before any set-up, that ``elapsed + total`` fits the time
 budget; when the Gram spectrum is not clean and the SVD fallback is needed, that ``elapsed
@@ -104,6 +114,7 @@ __all__ = [
     "BudgetWarning",
     "ReliabilityWarning",
     "EIGH_PER_N3",
+    "FLY_PER_NDN2",
     "GRAM_PER_N2DN",
     "OVERHEAD",
     "PREP_PER_N",
@@ -140,6 +151,7 @@ START_PER_NDN2 = 7.4e-10    # analytic centre + rounding    [5.3e-10, 1.8e-9], d
 PREP_PER_N = 4.8e-5         # face check and start, per n   [1.6e-7, 6.5e-5], n >= 1000
 SPARSE_PER_N15_DN = 7.8e-9  # sparse null space, per n^1.5 dn  [4.6e-9, 2.0e-8], dn >= 20
 GRAM_PER_N2DN = 7.5e-10     # billiard W W^T, per n^2 dn  [6.6e-10, 8.1e-10], n >= 2000
+FLY_PER_NDN2 = 9.9e-10      # billiard step, Gram rows on the fly, per n dn^2 chain-step
 OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 
@@ -261,9 +273,10 @@ def check_budget(seconds: float | None = None, steps: int | None = None,
 class SetupEstimate:
     """Estimated seconds of each set-up stage of one sampler (see the module docstring).
 
-    ``total`` is the fast path (``overhead + prep + eigh + start + gram``, ``eigh`` the null
-    space: the sparse projection or the dense Gram eigenvectors; ``gram`` the billiard's
-    force-space Gram matrix); ``svd`` is the extra cost when that null space is not
+    ``total`` is the fast path (``overhead + prep + eigh + start + gram + first``, ``eigh``
+    the null space: the sparse projection or the dense Gram eigenvectors; ``gram`` the
+    billiard's force-space Gram matrix; ``first`` the first pair of records of a billiard
+    that computes its Gram rows on the fly); ``svd`` is the extra cost when that null space is not
     accepted and the SVD runs too.
     """
 
@@ -276,16 +289,18 @@ class SetupEstimate:
     svd: float
     start: float
     gram: float = 0.0
+    first: float = 0.0
 
     @property
     def total(self) -> float:
         """Seconds of the set-up on the fast path."""
-        return self.overhead + self.prep + self.eigh + self.start + self.gram
+        return self.overhead + self.prep + self.eigh + self.start + self.gram + self.first
 
 
 def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
                    rounding: bool = True, prepared: bool = False,
-                   sparse: bool = False, gram: bool = False) -> SetupEstimate:
+                   sparse: bool = False, gram: bool = False,
+                   chains: int = 0) -> SetupEstimate:
     """Estimated set-up seconds of a sampler on ``n_contacts`` unknowns and ``n_rows``
     equations with null-space dimension ``nullity``.
 
@@ -304,7 +319,11 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
         not the dense Gram eigenvectors.
     gram : bool
         The walk precomputes the force-space Gram matrix ``W W^T`` (the billiard and hmc
-        engines up to :data:`~rigidpts.sampling.billiard.GRAM_MAX` contacts).
+        engines: up to :data:`~rigidpts.sampling.billiard.GRAM_MAX` contacts it is
+        precomputed, above they compute its rows on the fly, and the first pair of
+        records of ``chains`` chains is counted).
+    chains : int
+        The chains of the run (for the first pair of records, see ``gram``).
 
     Examples
     --------
@@ -322,11 +341,13 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
     m = n - dn if n_rows is None else max(int(n_rows), 0)
     start = START_PER_NDN2 * n * dn * dn if rounding and dn > 0 else 0.0
     g = GRAM_PER_N2DN * n * n * dn if gram and n <= GRAM_MAX else 0.0
+    first = FLY_PER_NDN2 * n * dn * dn * 2 * max(int(chains), 0) if gram and n > GRAM_MAX \
+        else 0.0
     if prepared:
-        return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start, g)
+        return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start, g, first)
     null = SPARSE_PER_N15_DN * n**1.5 * dn if sparse else EIGH_PER_N3 * n**3
     return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, null, SVD_PER_MN2 * m * n * n,
-                         start, g)
+                         start, g, first)
 
 
 def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: bool,

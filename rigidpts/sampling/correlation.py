@@ -368,7 +368,7 @@ def _plan(nets: list[ContactNetwork], sizes: NDArray, center: ArrayLike | None,
 
 
 def _check_costs(regions: list[_Region], limit: float | None, method: str,
-                 force: bool, order: int = 0) -> None:
+                 force: bool, order: int = 0, chains: int = 0) -> None:
     """Refuse the sweep before any sampling when a region's set-up is estimated above the
     per-region time budget (:mod:`rigidpts.sampling.budget`); ``force``: the samplers warn."""
     if limit is None or force:
@@ -378,7 +378,7 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
     for r in regions:
         gram = engine_for(method, int(r.counts.nullity), order).gram_matrix
         est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding,
-                             sparse=True, gram=gram).total
+                             sparse=True, gram=gram, chains=chains).total
         if est > limit:
             over.append((est, r))
     if over:
@@ -635,7 +635,7 @@ def correlate(
         resolve_centers(net, center, centers, centers_random, np.random.default_rng(seed))
     sizes = np.asarray(sizes, dtype=float).ravel()
     regions = _plan(nets, sizes, center, centers, centers_random, seed, q0)
-    _check_costs(regions, budget.time_limit, method, force, bias.order)
+    _check_costs(regions, budget.time_limit, method, force, bias.order, chains)
     t_start = time.perf_counter()
     options = {"method": method, "chains": chains, "force": force, "parallel": parallel,
                "bias": None if bias.is_flat else str(bias)}

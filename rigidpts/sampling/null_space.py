@@ -40,12 +40,16 @@ from numpy.typing import ArrayLike, NDArray
 from rigidpts.errors import ConsistencyError
 from rigidpts.rank.numeric import null_space
 from rigidpts.rank.result import RankResult
+from rigidpts.sampling.slicing import check_setup_deadline
 
-__all__ = ["PROJECTED_TOL", "projected_null_space", "fast_null_space"]
+__all__ = ["PROJECTED_TOL", "SOLVE_BLOCK", "projected_null_space", "fast_null_space"]
 
 PROJECTED_TOL = 1e-10
 """Largest accepted ``max |A G| / max |A|`` of a projected basis (round-off is ~1e-13)."""
 MAX_PROJECTIONS = 3
+SOLVE_BLOCK = 64
+"""Right-hand sides per sparse triangular solve of the projection: between two blocks the
+set-up checks its deadline (:func:`~rigidpts.sampling.slicing.check_setup_deadline`)."""
 
 
 def projected_null_space(a: sp.csr_matrix, rows: ArrayLike, *, seed: int = 0
@@ -104,8 +108,15 @@ def projected_null_space(a: sp.csr_matrix, rows: ArrayLike, *, seed: int = 0
         details["lu_nnz"] = int(lu.L.nnz + lu.U.nnz)
         details["lu_seconds"] = time.perf_counter() - t0
         residual = np.inf
+        check_setup_deadline("the sparse LU of the null space")
         while residual > PROJECTED_TOL and details["projections"] < MAX_PROJECTIONS:
-            Y = np.linalg.qr(Y - ap.T @ lu.solve(ap @ Y))[0]
+            rhs = ap @ Y
+            z = np.empty_like(rhs)
+            for j in range(0, dn, SOLVE_BLOCK):  # blocks: the deadline is checked between
+                block = np.ascontiguousarray(rhs[:, j:j + SOLVE_BLOCK])
+                z[:, j:j + SOLVE_BLOCK] = lu.solve(block)
+                check_setup_deadline("the sparse solves of the null space")
+            Y = np.linalg.qr(Y - ap.T @ z)[0]
             details["projections"] += 1
             residual = float(np.max(np.abs(a @ Y), initial=0.0) / scale)
     elif dn:

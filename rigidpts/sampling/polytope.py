@@ -50,6 +50,7 @@ from rigidpts.errors import ConsistencyError, ParameterError
 from rigidpts.rank.numeric import null_space
 from rigidpts.rank.result import RankResult
 from rigidpts.sampling.null_space import fast_null_space, projected_null_space
+from rigidpts.sampling.slicing import check_setup_deadline
 
 __all__ = ["Polytope", "Rounding", "analytic_center", "is_bounded", "prepare_polytope",
            "relative_residual", "rounding_from_hessian", "rounding_from_samples",
@@ -329,7 +330,9 @@ def prepare_polytope(
         if len(zero):
             fallback = "implicit zeros: the pivots describe A, not its face"
         else:
+            check_setup_deadline("the face check")
             rows, _ = pivots()
+            check_setup_deadline("the exact pivots")
             seconds["pivots"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             try:
@@ -353,6 +356,7 @@ def prepare_polytope(
     elif G is None:
         G = np.zeros((0, 0))
     seconds["null_space"] = time.perf_counter() - t0
+    check_setup_deadline("the null space")
 
     t0 = time.perf_counter()
     if ref is not None and np.all(ref[free] > 0) and np.all(ref[zero] == 0):
@@ -455,6 +459,7 @@ def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
     s = x.copy()
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+        check_setup_deadline("the analytic centre")  # O(n dn^2) per Newton step
         inv = 1.0 / s
         g = G.T @ inv
         Gs = G * inv[:, None]

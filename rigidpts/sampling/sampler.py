@@ -8,7 +8,10 @@ the target standard error of the chosen observable (only once that error is *rel
 ``N >= 50 tau`` per chain and split R-hat below ``max_rhat``), or a number of steps.
 
 Clock: ``seconds`` counts everything from the start of the preparation (face LP, null space,
-interior point), the pilot and rounding, and all sampling including burn-in.
+interior point), the pilot and rounding, and all sampling including burn-in. Within a chunk
+the engine runs its kernel in slices sized by the measured cost per step and stops at the
+deadline (:mod:`rigidpts.sampling.slicing`), so a time budget holds however slow one step
+is; the set-up runs under the BLAS policy of :mod:`rigidpts.sampling.blas`.
 
 The budget is the contract (:mod:`rigidpts.sampling.budget`): :meth:`Sampler.run` checks
 its budget, then estimates the set-up from the problem size before doing it, and refuses
@@ -35,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.errors import UnboundedEnsembleError
+from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
 from rigidpts.sampling.blas import blas_limits, resolve_blas_threads
@@ -64,6 +67,7 @@ from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
+from rigidpts.sampling.slicing import setup_deadline
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
@@ -278,11 +282,13 @@ class Sampler:
             return estimate_setup(0, 0, prepared=True)
         if self._poly is not None:
             return estimate_setup(self._poly.n_free, self._poly.dn, rounding=self._rounds,
-                                  prepared=True, gram=self._gram(self._poly.dn))
+                                  prepared=True, gram=self._gram(self._poly.dn),
+                                  chains=self.K)
         A = self._problem.A
         bound = self._problem.nullity_bound
         return estimate_setup(A.shape[1], bound, A.shape[0], rounding=self._rounds,
-                              sparse=self._problem.pivots is not None, gram=self._gram(bound))
+                              sparse=self._problem.pivots is not None, gram=self._gram(bound),
+                              chains=self.K)
 
     def _gram(self, nullity: int) -> bool:
         """Whether the walk run at this dimension computes the Gram matrix ``W W^T``."""
@@ -398,8 +404,9 @@ class Sampler:
         "reliable"}``); with either set, chunks last about :data:`CHECK_SECONDS`.
         The result's ``steps`` (per chain) replays the run: a fresh sampler with the same
         seed and options run with ``steps=result.steps`` gives bit-identical estimates
-        (with a flat or linear bias; the truncated normal of ``gauss`` reseeds numba's
-        generator per kernel call, so there only runs with the same chunks replay).
+        (under every measure: the walks read their random streams in order, so the slices
+        of :mod:`rigidpts.sampling.slicing` never change a chain, and a timed run stops
+        only at whole pairs of records).
 
         Raises
         ------
@@ -416,11 +423,12 @@ class Sampler:
         import would.
         """
         budget = check_budget(seconds, steps, target_se, required=True)
+        forced = self.force if force is None else bool(force)
         if self.engine is None:
-            self._setup(budget.time_limit, self.force if force is None else bool(force))
+            self._setup(budget.time_limit, forced)
         if self.poly.dn == 0:
             return self._exact()
-        return self._sample(budget, until_reliable)
+        return self._sample(budget, until_reliable, forced)
 
     def load_kernels(self) -> float:
         """Load (compile on a cold cache) the kernels this sampler's walk can use, once per
@@ -446,7 +454,11 @@ class Sampler:
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
         self.load_kernels()  # untimed: one-time machine code, not this run's work
-        with blas_limits(self.blas_threads):  # one documented BLAS policy for the set-up
+        # the estimate can be off on a loaded machine: the set-up's loops check the deadline
+        # too, and give up (ParameterError) once it has passed; force=True: no deadline
+        deadline = (None if limit is None or force
+                    else time.perf_counter() + limit - self.seconds)
+        with blas_limits(self.blas_threads), setup_deadline(deadline, limit, est.total):
             if self._poly is None:
                 t0 = time.perf_counter()
 
@@ -467,8 +479,18 @@ class Sampler:
                 self._start()
                 self.records.block_len = self._initial_block()
 
-    def _sample(self, budget: Budget, until_reliable: bool = False) -> SampleResult:
+    def _sample(self, budget: Budget, until_reliable: bool = False,
+                force: bool = False) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
+        if seconds is not None and self.records.count == 0 and self.seconds >= seconds \
+                and not force:
+            # no room for the first pair of records, the least a result needs
+            raise ParameterError(
+                f"the set-up took {self.setup_seconds:.3g} s (estimated at"
+                f" ~{self.setup_estimated or 0.0:.3g} s by the set-up cost model), the whole"
+                f" time budget of seconds={seconds:g}: no step fits. Raise seconds to >="
+                f" {2.0 * self.setup_seconds:.2g}, give a budget in steps, a smaller region,"
+                " or force=True to run anyway")
         eng = self.engine
         start_steps = eng.steps
         chunk = 32 * self.block_len

@@ -29,6 +29,13 @@ walk reads its random numbers in order from per-chain streams, so a chain's path
 ``S`` steps is the same however the ``S`` steps are cut into calls (tested in
 ``tests/sampling/test_slicing.py``).
 
+The set-up before the first step is not a kernel: it is estimated before it starts
+(:mod:`rigidpts.sampling.budget`), and its long loops (the right-hand sides of the sparse
+null space, the Newton steps of the analytic centre, the row blocks of the billiard's Gram
+matrix) call :func:`check_setup_deadline` between their pieces, which gives up with a
+:class:`~rigidpts.errors.ParameterError` once the run's deadline has passed (the estimate
+can be off several times on a loaded machine).
+
 Examples
 --------
 >>> s = Slicer()
@@ -46,10 +53,17 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from rigidpts.errors import ParameterError
 
 __all__ = ["FIRST_SLICE", "GROWTH", "MAX_SLICE_SECONDS", "MIN_SLICE_SECONDS", "SLICE_FRACTION",
-           "Slicer"]
+           "Slicer", "check_setup_deadline", "setup_deadline"]
 
 FIRST_SLICE = 1
 """Steps of a walk's first kernel call (its cost per step is not known before)."""
@@ -114,3 +128,69 @@ class Slicer:
     def fits(self, steps: int, time_left: float) -> bool:
         """Whether ``steps`` more steps are expected to end within ``time_left`` seconds."""
         return steps * self.cost <= time_left
+
+
+# -- the set-up's deadline -----------------------------------------------------------------
+# The set-up (null space, centring, rounding, Gram matrix) is a handful of long library
+# calls, not a kernel that can be sliced; it is estimated before it starts
+# (rigidpts.sampling.budget), and, because an estimate can be off on a loaded machine, its
+# loops also check the run's deadline between their pieces (blocks of right-hand sides,
+# Newton steps, row blocks) and give up with a ParameterError once it has passed.
+
+@dataclass(frozen=True)
+class _SetupClock:
+    deadline: float
+    limit: float
+    started: float
+    estimate: float
+
+
+_SETUP: contextvars.ContextVar[_SetupClock | None] = contextvars.ContextVar("setup_clock",
+                                                                           default=None)
+
+
+@contextlib.contextmanager
+def setup_deadline(deadline: float | None, limit: float | None = None,
+                   estimate: float = 0.0) -> Iterator[None]:
+    """Within the block, :func:`check_setup_deadline` raises once ``deadline`` (a
+    :func:`time.perf_counter` value) has passed; None: no deadline (``force=True``).
+    ``limit`` (the time budget) and ``estimate`` (the set-up's estimate) are for the
+    message."""
+    if deadline is None:
+        yield
+        return
+    clock = _SetupClock(deadline, float(limit if limit is not None else 0.0),
+                        time.perf_counter(), float(estimate))
+    token = _SETUP.set(clock)
+    try:
+        yield
+    finally:
+        _SETUP.reset(token)
+
+
+def check_setup_deadline(stage: str) -> None:
+    """Give up the set-up (``ParameterError``) if the deadline of the enclosing
+    :func:`setup_deadline` has passed; ``stage`` names where, for the message.
+
+    Examples
+    --------
+    >>> check_setup_deadline("anything")            # no deadline: nothing happens
+    >>> with setup_deadline(time.perf_counter() - 1.0, 2.0, 0.5):
+    ...     check_setup_deadline("the sparse null space")
+    Traceback (most recent call last):
+    ...
+    rigidpts.errors.ParameterError: the set-up ran out of the time budget of seconds=2 ...
+    """
+    clock = _SETUP.get()
+    if clock is None:
+        return
+    now = time.perf_counter()
+    if now <= clock.deadline:
+        return
+    spent = now - clock.started
+    raise ParameterError(
+        f"the set-up ran out of the time budget of seconds={clock.limit:g} in {stage} after"
+        f" {spent:.3g} s of set-up (estimated at ~{clock.estimate:.3g} s by the set-up cost"
+        " model: this machine is slower now, e.g. loaded). Raise seconds to >="
+        f" {max(3.0 * clock.estimate, 2.0 * clock.limit):.2g}, give a budget in steps, a"
+        " smaller region, or force=True to run anyway")

@@ -110,7 +110,7 @@ def test_slicer_rule():
         m = s.next_length(10**6, None)
         lengths.append(m)
         s.record(m, m * 1e-6)  # 1 us per step
-    assert all(b <= GROWTH * a for a, b in zip(lengths, lengths[1:]))
+    assert all(b <= GROWTH * a for a, b in zip(lengths, lengths[1:], strict=False))
     assert lengths[-1] == GROWTH ** 11  # still doubling: 2048 steps are 2 ms
     # the time left caps a slice at SLICE_FRACTION of it, and never below MIN_SLICE_SECONDS
     s.record(10**6, 1.0)  # now 1 us per step, the last slice as costly
@@ -163,7 +163,7 @@ def test_slow_walk_keeps_its_time_budget_and_replays(slow_walk):
     # structure: one step first, then each slice at most twice the last, and none planned
     # longer than MIN_SLICE_SECONDS or SLICE_FRACTION of the whole budget
     assert calls[0] == 1
-    assert all(b <= GROWTH * a for a, b in zip(calls, calls[1:]))
+    assert all(b <= GROWTH * a for a, b in zip(calls, calls[1:], strict=False))
     assert max(calls) * cost <= max(SLICE_FRACTION * seconds, MIN_SLICE_SECONDS) + 2 * cost
     # the bound the rule gives: the budget, plus one slice misjudged by a factor 2, plus
     # one pair of records (2 blocks of dn = 2 steps) to reach a point where a run may stop
