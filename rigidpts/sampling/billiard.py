@@ -61,6 +61,8 @@ makes many incremental moves, and a re-projection costs no more than one directi
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
@@ -212,8 +214,11 @@ def _gram_matrix(W: NDArray) -> NDArray:
     n = W.shape[0]
     M = np.empty((n, n))
     for i in range(0, n, GRAM_BLOCK):
+        t0 = time.perf_counter()
         M[i:i + GRAM_BLOCK] = W[i:i + GRAM_BLOCK] @ W.T
-        check_setup_deadline("the billiard's Gram matrix")
+        more = i + GRAM_BLOCK < n  # can the next block still end in time?
+        check_setup_deadline("the billiard's Gram matrix",
+                             (time.perf_counter() - t0) if more else 0.0)
     return M
 
 

@@ -113,9 +113,12 @@ def projected_null_space(a: sp.csr_matrix, rows: ArrayLike, *, seed: int = 0
             rhs = ap @ Y
             z = np.empty_like(rhs)
             for j in range(0, dn, SOLVE_BLOCK):  # blocks: the deadline is checked between
+                tb = time.perf_counter()
                 block = np.ascontiguousarray(rhs[:, j:j + SOLVE_BLOCK])
                 z[:, j:j + SOLVE_BLOCK] = lu.solve(block)
-                check_setup_deadline("the sparse solves of the null space")
+                more = j + SOLVE_BLOCK < dn  # can the next block still end in time?
+                check_setup_deadline("the sparse solves of the null space",
+                                     (time.perf_counter() - tb) if more else 0.0)
             Y = np.linalg.qr(Y - ap.T @ z)[0]
             details["projections"] += 1
             residual = float(np.max(np.abs(a @ Y), initial=0.0) / scale)

@@ -458,8 +458,10 @@ def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
     c = np.zeros(dn)
     s = x.copy()
     it = 0
+    newton = 0.0  # seconds of the last Newton step: can the next one end in time?
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-        check_setup_deadline("the analytic centre")  # O(n dn^2) per Newton step
+        check_setup_deadline("the analytic centre", newton)  # O(n dn^2) per Newton step
+        t_step = time.perf_counter()
         inv = 1.0 / s
         g = G.T @ inv
         Gs = G * inv[:, None]
@@ -479,6 +481,7 @@ def analytic_center(x: NDArray, G: NDArray, max_iter: int = 100,
             t *= 0.5
         c += t * step
         s = x + G @ c
+        newton = time.perf_counter() - t_step
     inv = 1.0 / s
     Gs = G * inv[:, None]
     return c, Gs.T @ Gs, it

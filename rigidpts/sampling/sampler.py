@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_triangular
 
-from rigidpts.errors import ParameterError, UnboundedEnsembleError
+from rigidpts.errors import UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
 from rigidpts.sampling.blas import blas_limits, resolve_blas_threads
@@ -67,7 +67,7 @@ from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
-from rigidpts.sampling.slicing import setup_deadline
+from rigidpts.sampling.slicing import setup_deadline, setup_grace
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
@@ -428,7 +428,7 @@ class Sampler:
             self._setup(budget.time_limit, forced)
         if self.poly.dn == 0:
             return self._exact()
-        return self._sample(budget, until_reliable, forced)
+        return self._sample(budget, until_reliable)
 
     def load_kernels(self) -> float:
         """Load (compile on a cold cache) the kernels this sampler's walk can use, once per
@@ -457,7 +457,7 @@ class Sampler:
         # the estimate can be off on a loaded machine: the set-up's loops check the deadline
         # too, and give up (ParameterError) once it has passed; force=True: no deadline
         deadline = (None if limit is None or force
-                    else time.perf_counter() + limit - self.seconds)
+                    else time.perf_counter() + limit - self.seconds + setup_grace(limit))
         with blas_limits(self.blas_threads), setup_deadline(deadline, limit, est.total):
             if self._poly is None:
                 t0 = time.perf_counter()
@@ -479,18 +479,8 @@ class Sampler:
                 self._start()
                 self.records.block_len = self._initial_block()
 
-    def _sample(self, budget: Budget, until_reliable: bool = False,
-                force: bool = False) -> SampleResult:
+    def _sample(self, budget: Budget, until_reliable: bool = False) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
-        if seconds is not None and self.records.count == 0 and self.seconds >= seconds \
-                and not force:
-            # no room for the first pair of records, the least a result needs
-            raise ParameterError(
-                f"the set-up took {self.setup_seconds:.3g} s (estimated at"
-                f" ~{self.setup_estimated or 0.0:.3g} s by the set-up cost model), the whole"
-                f" time budget of seconds={seconds:g}: no step fits. Raise seconds to >="
-                f" {2.0 * self.setup_seconds:.2g}, give a budget in steps, a smaller region,"
-                " or force=True to run anyway")
         eng = self.engine
         start_steps = eng.steps
         chunk = 32 * self.block_len

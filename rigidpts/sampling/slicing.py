@@ -33,8 +33,9 @@ The set-up before the first step is not a kernel: it is estimated before it star
 (:mod:`rigidpts.sampling.budget`), and its long loops (the right-hand sides of the sparse
 null space, the Newton steps of the analytic centre, the row blocks of the billiard's Gram
 matrix) call :func:`check_setup_deadline` between their pieces, which gives up with a
-:class:`~rigidpts.errors.ParameterError` once the run's deadline has passed (the estimate
-can be off several times on a loaded machine).
+:class:`~rigidpts.errors.ParameterError` once the run's deadline has passed by
+:func:`setup_grace` (5 % of the budget, at least 0.5 s: the estimate can be off several
+times on a loaded machine).
 
 Examples
 --------
@@ -62,8 +63,9 @@ from dataclasses import dataclass
 
 from rigidpts.errors import ParameterError
 
-__all__ = ["FIRST_SLICE", "GROWTH", "MAX_SLICE_SECONDS", "MIN_SLICE_SECONDS", "SLICE_FRACTION",
-           "Slicer", "check_setup_deadline", "setup_deadline"]
+__all__ = ["FIRST_SLICE", "GROWTH", "MAX_SLICE_SECONDS", "MIN_SLICE_SECONDS",
+           "SETUP_GRACE_FRACTION", "SETUP_GRACE_SECONDS", "SLICE_FRACTION", "Slicer",
+           "check_setup_deadline", "setup_deadline", "setup_grace"]
 
 FIRST_SLICE = 1
 """Steps of a walk's first kernel call (its cost per step is not known before)."""
@@ -131,6 +133,25 @@ class Slicer:
 
 
 # -- the set-up's deadline -----------------------------------------------------------------
+SETUP_GRACE_FRACTION = 0.05
+"""The set-up gives up this fraction of the budget past it (see :func:`setup_grace`)..."""
+SETUP_GRACE_SECONDS = 0.5
+"""...or this many seconds past it, whichever is longer."""
+
+
+def setup_grace(limit: float) -> float:
+    """Seconds past the time budget ``limit`` at which a late set-up gives up: a set-up that
+    ends a little late still gives a result (its first pair of records, at once), a
+    hopeless one gives up with a clear message instead of running on.
+
+    Examples
+    --------
+    >>> setup_grace(30.0), setup_grace(1.0)
+    (1.5, 0.5)
+    """
+    return max(SETUP_GRACE_FRACTION * float(limit), SETUP_GRACE_SECONDS)
+
+
 # The set-up (null space, centring, rounding, Gram matrix) is a handful of long library
 # calls, not a kernel that can be sliced; it is estimated before it starts
 # (rigidpts.sampling.budget), and, because an estimate can be off on a loaded machine, its
@@ -168,9 +189,11 @@ def setup_deadline(deadline: float | None, limit: float | None = None,
         _SETUP.reset(token)
 
 
-def check_setup_deadline(stage: str) -> None:
+def check_setup_deadline(stage: str, upcoming: float = 0.0) -> None:
     """Give up the set-up (``ParameterError``) if the deadline of the enclosing
-    :func:`setup_deadline` has passed; ``stage`` names where, for the message.
+    :func:`setup_deadline` has passed, or will have passed after ``upcoming`` more seconds
+    (the measured cost of the loop's next piece, e.g. its last block); ``stage`` names
+    where, for the message.
 
     Examples
     --------
@@ -185,7 +208,7 @@ def check_setup_deadline(stage: str) -> None:
     if clock is None:
         return
     now = time.perf_counter()
-    if now <= clock.deadline:
+    if now + upcoming <= clock.deadline:
         return
     spent = now - clock.started
     raise ParameterError(

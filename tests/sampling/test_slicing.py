@@ -38,6 +38,7 @@ from rigidpts.sampling.slicing import (
     MIN_SLICE_SECONDS,
     SLICE_FRACTION,
     Slicer,
+    setup_grace,
 )
 from tests.conftest import banked_packing
 from tests.sampling._polytopes import polygon
@@ -222,6 +223,26 @@ def test_the_rounding_is_checked_again_at_the_exact_dimension(monkeypatch):
     with pytest.raises(ParameterError, match=r"rounding and start .*dn = 29.* estimated at ~"):
         s.run(seconds=1.0)
     assert s.poly.dn == 29 and s.engine is None
+
+
+def test_a_late_setup_gives_up_past_its_grace(monkeypatch):
+    """A set-up slower than its estimate (here: a sleep before the preparation) gives up at
+    its next check once the budget plus its grace has passed; with force=True it runs."""
+    import rigidpts.sampling.sampler as sampler_module
+
+    real = sampler_module.prepare_polytope
+
+    def slow(*args, **kw):
+        time.sleep(0.3 + setup_grace(0.3) + 0.1)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(sampler_module, "prepare_polytope", slow)
+    A, b, _ = polygon()
+    with pytest.raises(ParameterError, match=r"ran out of the time budget of seconds=0.3 in"
+                                             r" the null space .* Raise seconds"):
+        Sampler.from_arrays(A, b, seed=0).run(seconds=0.3)
+    res = Sampler.from_arrays(A, b, seed=0, force=True).run(seconds=0.3)
+    assert res.setup_seconds > 0.3 and res.steps > 0  # forced: the first pair at once
 
 
 # -- the BLAS policy ------------------------------------------------------------------------
