@@ -17,6 +17,7 @@ with the other core loaded by a busy loop ("loaded").
 
     python benchmarks/bench_budget.py [--n 100 400 1600 4096] [--budgets 5 15 30]
     python benchmarks/bench_budget.py --blas [--n 4096]
+    python benchmarks/bench_budget.py --n 4096 --budgets 60 --append   # add rows
 
 Writes benchmarks/results/bench_budget.json (the ``--blas`` rows under ``"blas"``; a run
 of one mode keeps the other's rows).
@@ -175,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--blas", action="store_true", help="measure the BLAS policy instead")
     ap.add_argument("--timeout", type=float, default=600.0, help="per --blas set-up")
+    ap.add_argument("--append", action="store_true",
+                    help="add the rows to those of the JSON instead of replacing them")
     args = ap.parse_args(argv)
     old = json.loads(OUT.read_text()) if OUT.exists() else {}
     result = {"machine": {"platform": platform.platform(), "python": platform.python_version(),
@@ -183,10 +186,12 @@ def main(argv: list[str] | None = None) -> int:
                           "note": "2 cores shared with other jobs; wall time noisy"},
               "dphi": DPHI, "rows": old.get("rows", []), "blas": old.get("blas", [])}
     if args.blas:
-        result["blas"] = [r for n in args.n for r in blas_rows(n, args.timeout)]
+        new = [r for n in args.n for r in blas_rows(n, args.timeout)]
+        result["blas"] = (result["blas"] if args.append else []) + new
     else:
         print(HEADER)
-        result["rows"] = budget_rows(args.n, args.budgets, args.seed)
+        new = budget_rows(args.n, args.budgets, args.seed)
+        result["rows"] = (result["rows"] if args.append else []) + new
         measured = [r["ratio"] for r in result["rows"]]
         print(f"largest wall/T: {max(measured):.3f} over {len(measured)} runs"
               f" ({sum(r['refused'] for r in result['rows'])} refused up front)")

@@ -34,7 +34,7 @@ The set-up before the first step is not a kernel: it is estimated before it star
 null space, the Newton steps of the analytic centre, the row blocks of the billiard's Gram
 matrix) call :func:`check_setup_deadline` between their pieces, which gives up with a
 :class:`~rigidpts.errors.ParameterError` once the run's deadline has passed by
-:func:`setup_grace` (5 % of the budget, at least 0.5 s: the estimate can be off several
+:func:`setup_grace` (5 % of the budget, at least 0.4 s: the estimate can be off several
 times on a loaded machine).
 
 Examples
@@ -135,7 +135,7 @@ class Slicer:
 # -- the set-up's deadline -----------------------------------------------------------------
 SETUP_GRACE_FRACTION = 0.05
 """The set-up gives up this fraction of the budget past it (see :func:`setup_grace`)..."""
-SETUP_GRACE_SECONDS = 0.5
+SETUP_GRACE_SECONDS = 0.4
 """...or this many seconds past it, whichever is longer."""
 
 
@@ -147,7 +147,7 @@ def setup_grace(limit: float) -> float:
     Examples
     --------
     >>> setup_grace(30.0), setup_grace(1.0)
-    (1.5, 0.5)
+    (1.5, 0.4)
     """
     return max(SETUP_GRACE_FRACTION * float(limit), SETUP_GRACE_SECONDS)
 
