@@ -188,6 +188,7 @@ class Sampler:
         self.observable = observable
         self.setup_seconds = polytope.setup_seconds if prepared else 0.0
         self.setup_estimated: float | None = None  # the estimate before the first set-up
+        self._first_pair = 0.0  # estimated seconds of the first record pair (budget.first)
         self.sampling_seconds = 0.0
         self._evaluation_seconds = 0.0  # the longest evaluation of the records after a chunk
         self.pilot_samples = 0
@@ -428,6 +429,12 @@ class Sampler:
             self._setup(budget.time_limit, forced)
         if self.poly.dn == 0:
             return self._exact()
+        if self.records.count == 0 and self._first_pair > 0:
+            # the first pair of records cannot be cut (a billiard computing its Gram rows on
+            # the fly takes seconds a step): it must fit in what the set-up left
+            check_setup(self._first_pair, self.seconds, budget.time_limit, force=forced,
+                        what=f"the first pair of records ({self.K} chains, {self.method},"
+                             f" dn = {self.poly.dn}, Gram rows on the fly)")
         return self._sample(budget, until_reliable)
 
     def load_kernels(self) -> float:
@@ -476,6 +483,7 @@ class Sampler:
                 check_setup(rest.total, self.seconds, limit, force=force,
                             what=f"the rounding and start ({rest.n_contacts} free contacts,"
                                  f" dn = {rest.nullity}, {self._walk.name})")
+                self._first_pair = rest.first
                 self._start()
                 self.records.block_len = self._initial_block()
 

@@ -245,6 +245,29 @@ def test_a_late_setup_gives_up_past_its_grace(monkeypatch):
     assert res.setup_seconds > 0.3 and res.steps > 0  # forced: the first pair at once
 
 
+def test_the_first_record_pair_must_fit_in_what_the_setup_left(monkeypatch):
+    """A billiard above GRAM_MAX (here GRAM_MAX = 0) cannot cut its first pair of records:
+    when a slow rounding leaves less than its estimate, the run is refused before it."""
+    import rigidpts.sampling.sampler as sampler_module
+
+    monkeypatch.setattr(budget_module, "GRAM_MAX", 0)
+    A, b, _ = polygon()
+    s = Sampler.from_arrays(A, b, method="billiard", chains=2, seed=0)
+    per = 1.0 / (s.setup_estimate().n_contacts * 4 * 2 * 2)  # first pair: 1 s at dn = 2
+    monkeypatch.setattr(budget_module, "FLY_PER_NDN2", per)
+    assert s.setup_estimate().first == pytest.approx(1.0)
+    real = sampler_module.analytic_center
+
+    def slow(*args, **kw):  # a rounding slower than its estimate
+        time.sleep(0.8)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(sampler_module, "analytic_center", slow)
+    with pytest.raises(ParameterError, match=r"first pair of records .* estimated at ~1 s"):
+        s.run(seconds=1.6)  # 1.0 s estimated before the rounding fits; 0.8 s + 1.0 s does not
+    assert s.engine is not None and s.steps == 0
+
+
 # -- the BLAS policy ------------------------------------------------------------------------
 
 def _blas_threads():
