@@ -14,7 +14,9 @@ measured so far (:class:`Slicer`):
   case (a run without a deadline still returns to Python, and sees Ctrl-C, about once a
   second);
 - the cost per step is the larger of the mean over the walk's life and that of the last
-  slice (a conservative estimate: a walk that slows down is believed at once).
+  slice (a conservative estimate: a walk that slows down is believed at once); whether a
+  run may go on to its next stopping point is decided on the costliest slice so far per
+  step (:attr:`Slicer.peak`), since one billiard step varies several-fold in cost.
 
 With a deadline, a run stops at the first point where it may stop (a whole pair of
 records: see :meth:`~rigidpts.sampling._kernels.Engine.advance`) from which the next such
@@ -88,6 +90,8 @@ class Slicer:
         Steps (per chain) and seconds of every slice so far.
     last : int
         The length of the last slice (0 before the first).
+    peak : float
+        The largest seconds per step of one slice so far (:meth:`fits` decides on it).
     """
 
     def __init__(self) -> None:
@@ -95,6 +99,7 @@ class Slicer:
         self.seconds = 0.0
         self.last = 0
         self._last_cost = 0.0
+        self.peak = 0.0
 
     def __repr__(self) -> str:
         return (f"Slicer(steps={self.steps}, seconds={self.seconds:.3g}, last={self.last},"
@@ -113,6 +118,7 @@ class Slicer:
         self.seconds += float(seconds)
         self.last = int(steps)
         self._last_cost = float(seconds) / max(int(steps), 1)
+        self.peak = max(self.peak, self._last_cost)
 
     def next_length(self, limit: int, time_left: float | None) -> int:
         """Steps of the next slice (``1 <= length <= limit``), ``time_left`` the seconds
@@ -128,8 +134,11 @@ class Slicer:
         return int(max(1, min(limit, grown, by_time)))
 
     def fits(self, steps: int, time_left: float) -> bool:
-        """Whether ``steps`` more steps are expected to end within ``time_left`` seconds."""
-        return steps * self.cost <= time_left
+        """Whether ``steps`` more steps are expected to end within ``time_left`` seconds, at
+        the costliest slice's rate per step so far (:attr:`peak`): a stop is decided on the
+        worst case seen, since one step of a billiard varies several-fold in cost (its
+        trajectory length is exponential)."""
+        return steps * max(self.cost, self.peak) <= time_left
 
 
 # -- the set-up's deadline -----------------------------------------------------------------
