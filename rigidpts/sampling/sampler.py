@@ -8,7 +8,10 @@ the target standard error of the chosen observable (only once that error is *rel
 ``N >= 50 tau`` per chain and split R-hat below ``max_rhat``), or a number of steps.
 
 Clock: ``seconds`` counts everything from the start of the preparation (face LP, null space,
-interior point), the pilot and rounding, and all sampling including burn-in.
+interior point), the pilot and rounding, and all sampling including burn-in. Within a chunk
+the engine runs its kernel in slices sized by the measured cost per step and stops at the
+deadline (:mod:`rigidpts.sampling.slicing`), so a time budget holds however slow one step
+is; the set-up runs under the BLAS policy of :mod:`rigidpts.sampling.blas`.
 
 The budget is the contract (:mod:`rigidpts.sampling.budget`): :meth:`Sampler.run` checks
 its budget, then estimates the set-up from the problem size before doing it, and refuses
@@ -38,6 +41,7 @@ from scipy.linalg import solve_triangular
 from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
 from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
+from rigidpts.sampling.blas import blas_limits, resolve_blas_threads
 from rigidpts.sampling.budget import (
     METHODS,
     Budget,
@@ -63,6 +67,7 @@ from rigidpts.sampling.problem import Problem, resolve_bias, warm_coordinates
 from rigidpts.sampling.random_walk import DEFAULT_STEP
 from rigidpts.sampling.records import ChainRecords
 from rigidpts.sampling.result import SampleResult
+from rigidpts.sampling.slicing import setup_deadline, setup_grace
 
 __all__ = [
     "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
@@ -127,6 +132,10 @@ class Sampler:
         last states of a smaller nested region extended by ``f0``); each must solve
         ``A f = b`` and be strictly positive on the face. The rounding is computed as
         usual; burn-in is still discarded and diagnosed.
+    blas_threads : int, optional
+        BLAS threads of the set-up's dense and sparse solves (:mod:`rigidpts.sampling.blas`):
+        by default ``RIGIDPTS_BLAS_THREADS`` if set, else 1 (a time budget must hold on a
+        loaded machine); ``0`` leaves the BLAS as configured.
 
     Examples
     --------
@@ -144,8 +153,10 @@ class Sampler:
                  refresh: int | None = None, parallel: bool = False, keep_forces: bool = False,
                  window: str = "sokal", max_records: int = 4096, max_rhat: float = 1.05,
                  observable: str = "C", force: bool = False, start: ArrayLike | None = None,
-                 bias: Any = None):
+                 bias: Any = None, blas_threads: int | None = None):
         check_options(method, chains, step, rounding, burn_fraction, window, observable)
+        resolve_blas_threads(blas_threads)  # a bad value (or environment) before any work
+        self.blas_threads = blas_threads
         prepared = isinstance(polytope, Polytope)
         self.bias, self._terms = resolve_bias(bias, polytope.n if prepared
                                               else polytope.A.shape[1])
@@ -176,7 +187,10 @@ class Sampler:
         self.start = None if start is None else np.atleast_2d(np.asarray(start, dtype=float))
         self.observable = observable
         self.setup_seconds = polytope.setup_seconds if prepared else 0.0
+        self.setup_estimated: float | None = None  # the estimate before the first set-up
+        self._first_pair = 0.0  # estimated seconds of the first record pair (budget.first)
         self.sampling_seconds = 0.0
+        self._evaluation_seconds = 0.0  # the longest evaluation of the records after a chunk
         self.pilot_samples = 0
         self.engine: Engine | None = None
         self.rounding: Rounding | None = None
@@ -280,10 +294,18 @@ class Sampler:
             return estimate_setup(0, 0, prepared=True)
         if self._poly is not None:
             return estimate_setup(self._poly.n_free, self._poly.dn, rounding=self._rounds,
-                                  prepared=True)
+                                  prepared=True, gram=self._gram(self._poly.dn),
+                                  chains=self.K)
         A = self._problem.A
-        return estimate_setup(A.shape[1], self._problem.nullity_bound, A.shape[0],
-                              rounding=self._rounds, sparse=self._problem.pivots is not None)
+        bound = self._problem.nullity_bound
+        return estimate_setup(A.shape[1], bound, A.shape[0], rounding=self._rounds,
+                              sparse=self._problem.pivots is not None, gram=self._gram(bound),
+                              chains=self.K)
+
+    def _gram(self, nullity: int) -> bool:
+        """Whether the walk run at this dimension computes the Gram matrix ``W W^T``."""
+        walk = self._walk or engine_for(self.requested_method, nullity, self._order)
+        return bool(walk.gram_matrix)
 
     def _resolve(self, nullity: int) -> None:
         """Pick the engine (the registry's :func:`~rigidpts.sampling.engines.engine_for`)."""
@@ -394,8 +416,9 @@ class Sampler:
         "reliable"}``); with either set, chunks last about :data:`CHECK_SECONDS`.
         The result's ``steps`` (per chain) replays the run: a fresh sampler with the same
         seed and options run with ``steps=result.steps`` gives bit-identical estimates
-        (with a flat or linear bias; the truncated normal of ``gauss`` reseeds numba's
-        generator per kernel call, so there only runs with the same chunks replay).
+        (under every measure: the walks read their random streams in order, so the slices
+        of :mod:`rigidpts.sampling.slicing` never change a chain, and a timed run stops
+        only at whole pairs of records).
 
         Raises
         ------
@@ -412,10 +435,17 @@ class Sampler:
         import would.
         """
         budget = check_budget(seconds, steps, target_se, required=True)
+        forced = self.force if force is None else bool(force)
         if self.engine is None:
-            self._setup(budget.time_limit, self.force if force is None else bool(force))
+            self._setup(budget.time_limit, forced)
         if self.poly.dn == 0:
             return self._exact()
+        if self.records.count == 0 and self._first_pair > 0:
+            # the first pair of records cannot be cut (a billiard computing its Gram rows on
+            # the fly takes seconds a step): it must fit in what the set-up left
+            check_setup(self._first_pair, self.seconds, budget.time_limit, force=forced,
+                        what=f"the first pair of records ({self.K} chains, {self.method},"
+                             f" dn = {self.poly.dn}, Gram rows on the fly)")
         return self._sample(budget, until_reliable)
 
     def load_kernels(self) -> float:
@@ -436,25 +466,37 @@ class Sampler:
     def _setup(self, limit: float | None, force: bool) -> None:
         """Budget check, preparation (with a second check before an SVD) and rounding."""
         est = self.setup_estimate()
+        if self.setup_estimated is None:
+            self.setup_estimated = est.total
         check_setup(est.total, self.seconds, limit, force=force,
                     what=f"the set-up ({est.n_contacts} contacts, {est.n_rows} equations,"
                          f" dn >= {est.nullity})")
         self.load_kernels()  # untimed: one-time machine code, not this run's work
-        if self._poly is None:
-            t0 = time.perf_counter()
+        # the estimate can be off on a loaded machine: the set-up's loops check the deadline
+        # too, and give up (ParameterError) once it has passed; force=True: no deadline
+        deadline = (None if limit is None or force
+                    else time.perf_counter() + limit - self.seconds + setup_grace(limit))
+        with blas_limits(self.blas_threads), setup_deadline(deadline, limit, est.total):
+            if self._poly is None:
+                t0 = time.perf_counter()
 
-            def before_svd(m: int, n: int) -> None:
-                e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
-                check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0, limit,
-                            force=force, what=f"the SVD null space of the {m} x {n} matrix"
-                            " (its Gram spectrum is not clean) and the rounding")
+                def before_svd(m: int, n: int) -> None:
+                    e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
+                    check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0,
+                                limit, force=force, what=f"the SVD null space of the {m} x {n}"
+                                " matrix (its Gram spectrum is not clean) and the rounding")
 
-            self._prepare(before_svd if limit is not None else None)
-        if self._walk is None:
-            self._resolve(self._poly.dn)
-        if self._poly.dn > 0:
-            self._start()
-            self.records.block_len = self._initial_block()
+                self._prepare(before_svd if limit is not None else None)
+            if self._walk is None:
+                self._resolve(self._poly.dn)
+            if self._poly.dn > 0:
+                rest = self.setup_estimate()  # at the exact dn, before the rounding
+                check_setup(rest.total, self.seconds, limit, force=force,
+                            what=f"the rounding and start ({rest.n_contacts} free contacts,"
+                                 f" dn = {rest.nullity}, {self._walk.name})")
+                self._first_pair = rest.first
+                self._start()
+                self.records.block_len = self._initial_block()
 
     def _sample(self, budget: Budget, until_reliable: bool = False) -> SampleResult:
         seconds, target_se, steps = budget.time_limit, budget.target_se, budget.steps
@@ -481,10 +523,21 @@ class Sampler:
             nb = min(nb, self.records.max_records + 2 - have)
             chunk = nb * self.block_len
             t0 = time.perf_counter()
-            blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces)
+            deadline = None
+            if seconds is not None:  # the kernels are sliced to end before it (engine.advance)
+                deadline = t0 + (seconds - self.seconds) - self._evaluation_seconds
+            # an early stop only at whole pairs of records (a replay with steps= then runs the
+            # same records), and never before the first pair
+            pair = 2 * self.block_len
+            stops = (pair, pair) if have == 0 else ((have % 2) * self.block_len, pair)
+            blocks = eng.advance(chunk, self.block_len, keep_f=self.keep_forces,
+                                 deadline=deadline, stops=stops)
+            t1 = time.perf_counter()
             self.records.append(blocks)
             est, burn = self.records.estimates(self.burn_fraction, self.window)
-            self.sampling_seconds += time.perf_counter() - t0
+            t2 = time.perf_counter()
+            self._evaluation_seconds = max(self._evaluation_seconds, t2 - t1)
+            self.sampling_seconds += t2 - t0
             obs = est[self.observable]
             self.trace.append((self.seconds, est["C"].mean, est["C"].se))
             if self.progress is not None:
@@ -502,7 +555,7 @@ class Sampler:
                 break
             if steps is not None and eng.steps - start_steps >= steps:
                 break
-            if seconds is not None and self.seconds >= seconds:
+            if seconds is not None and (self.seconds >= seconds or eng.timed_out):
                 break
             chunk = max(eng.steps // 2, 2 * self.block_len)
             if target_se is not None and obs.se > 0 and obs.reliable:
@@ -537,7 +590,7 @@ class Sampler:
             block_len=self.block_len, chains=self.K, acceptance=acceptance,
             rounding_spread=self.rounding.spread if self.rounding else None,
             polytope=self.poly.info(), forces_mean=fmean, forces_se=fse,
-            steps=int(eng.steps), partial=partial)
+            steps=int(eng.steps), partial=partial, setup_estimate=self.setup_estimated)
 
     def _exact(self) -> SampleResult:
         """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""
@@ -553,7 +606,8 @@ class Sampler:
             trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
-            forces_se=np.zeros(self.poly.n) if self.keep_forces else None)
+            forces_se=np.zeros(self.poly.n) if self.keep_forces else None,
+            setup_estimate=self.setup_estimated)
 
     def __repr__(self) -> str:
         # never prepares the polytope: before the first run only n and the bound n - m exist
