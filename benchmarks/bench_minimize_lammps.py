@@ -32,7 +32,8 @@ A LAMMPS run is capped at ``--cap-factor`` (10) times rigidpts' time for the sam
 at least ``--min-cap`` seconds and at most ``--max-cap``; a capped run reports how far it got.
 At 1e-12 the float64 round-off floor (``1.5 ulp(L/2) / <f>``, docs/generation.md) lies above
 the tolerance from a few thousand disks on; rigidpts then stops at the floor
-(``status == "floor"``) and LAMMPS is asked for the residual rigidpts reached instead.
+(``status == "floor"``), LAMMPS is timed to the residual rigidpts reached, and then goes on
+towards ``tol`` in what is left of the cap (``"push"`` in the JSON: how far it got).
 
 LAMMPS lives in its own virtual environment and is never a project dependency:
 
@@ -213,39 +214,46 @@ class LammpsWorker:
         self.proc.wait(timeout=60)
 
 
-def lammps_min(worker: LammpsWorker, start, style: str, target: float, mean_f: float,
-               cap: float, max_rounds: int = 8) -> dict:
-    """Minimise with LAMMPS ``style`` from ``start`` until rigidpts' residual <= target."""
+def lammps_min(worker: LammpsWorker, start, style: str, target: float, tol: float,
+               mean_f: float, cap: float, max_rounds: int = 8) -> dict:
+    """Minimise with LAMMPS ``style`` from ``start`` until rigidpts' residual <= ``target``;
+    if that is above ``tol`` (rigidpts stopped at the round-off floor), go on towards
+    ``tol`` in the time left and report under ``"push"`` how far LAMMPS got."""
     from rigidpts.network import ContactNetwork
 
     modify = FIRE_MODIFY if style == "fire" else "line quadratic"
-    ftol = target * mean_f
     total = {"seconds": 0.0, "cpu_seconds": 0.0, "iterations": 0, "evaluations": 0}
-    rounds, residual = [], float("inf")
-    for r in range(max_rounds):
-        left = cap - total["seconds"]
-        if left < 1.0:
-            break
-        out = worker.tmp / "x.npy"
-        got = worker.ask(cmd="run", style=style, modify=modify, reset=(r == 0), ftol=ftol,
-                         timeout=left, maxiter=10_000_000, timestep=FIRE_TIMESTEP,
-                         log=str(worker.tmp / "log.lammps"), out=str(out))
-        for key in total:
-            total[key] += got[key]
-        net = ContactNetwork.from_packing(start.with_positions(np.load(out)))
-        previous, residual = residual, net.residual
-        rounds.append({"ftol": ftol, "stop": got["stop"], "iterations": got["iterations"],
-                       "evaluations": got["evaluations"], "seconds": got["seconds"],
-                       "residual": residual, "mean_force": float(net.force.mean()),
-                       "fmax": got["fmax"]})
-        if residual <= target:
-            break
-        if "walltime" in got["stop"] or residual > 0.9 * previous:
-            break  # out of time, or another round brought nothing: LAMMPS got this far
-        # max |F| <= ftol held (or the line search stopped); tighten towards the target.
-        ftol = min(ftol, got["fmax"]) * min(0.9, 0.98 * target / residual)
-    return {**total, "residual": residual, "reached": bool(residual <= target),
-            "rounds": rounds, "cap_seconds": cap}
+    rounds: list[dict] = []
+    match: dict | None = None
+    residual = float("inf")
+    for goal in (target, tol) if target > tol else (target,):
+        ftol = goal * mean_f
+        while len(rounds) < max_rounds and cap - total["seconds"] >= 1.0:
+            out = worker.tmp / "x.npy"
+            got = worker.ask(cmd="run", style=style, modify=modify, reset=not rounds,
+                             ftol=ftol, timeout=cap - total["seconds"], maxiter=10_000_000,
+                             timestep=FIRE_TIMESTEP, log=str(worker.tmp / "log.lammps"),
+                             out=str(out))
+            for key in total:
+                total[key] += got[key]
+            net = ContactNetwork.from_packing(start.with_positions(np.load(out)))
+            previous, residual = residual, net.residual
+            rounds.append({"goal": goal, "ftol": ftol, "stop": got["stop"],
+                           "iterations": got["iterations"],
+                           "evaluations": got["evaluations"], "seconds": got["seconds"],
+                           "residual": residual, "mean_force": float(net.force.mean()),
+                           "fmax": got["fmax"]})
+            if residual <= goal or "walltime" in got["stop"] or residual > 0.9 * previous:
+                break  # reached; or out of time, or a round brought nothing: this far
+            # max |F| <= ftol held (or the line search stopped): tighten towards the goal.
+            ftol = min(ftol, got["fmax"]) * min(0.9, 0.98 * goal / residual)
+        if match is None:
+            match = {**total, "residual": residual, "reached": bool(residual <= target)}
+            if not match["reached"]:
+                break
+    assert match is not None
+    push = {**total, "residual": min(r["residual"] for r in rounds)} if target > tol else None
+    return {**match, "push": push, "rounds": rounds, "cap_seconds": cap}
 
 
 def rigidpts_min(start, tol: float) -> dict:
@@ -295,7 +303,7 @@ def run_size(n: int, seed: int, tols: list[float], args, tmp: Path) -> dict:
             cap = min(args.max_cap, max(args.min_cap, args.cap_factor * ours["seconds"]))
             case = {"tol": tol, "target": target, "rigidpts": ours}
             for style in ("fire", "cg"):
-                got = lammps_min(worker, start, style, target, ours["mean_force"], cap)
+                got = lammps_min(worker, start, style, target, tol, ours["mean_force"], cap)
                 got["ratio_wall"] = got["seconds"] / ours["seconds"]
                 got["ratio_cpu"] = got["cpu_seconds"] / ours["cpu_seconds"]
                 case[f"lammps_{style}"] = got
@@ -313,21 +321,25 @@ def print_table(results: list[dict]) -> None:
     LAMMPS' CPU time over rigidpts' (wall-time ratios are in the JSON)."""
     print(f"{'N':>7} {'tol':>6} {'target':>8} | {'rigidpts s':>10} {'steps':>7} {'resid':>8}"
           f" | {'FIRE s':>8} {'steps':>7} {'resid':>8} {'x':>6} | {'CG s':>8} {'evals':>7}"
-          f" {'resid':>8} {'x':>6}")
+          f" {'resid':>8} {'x':>6} | {'push F':>7} {'push CG':>7}")
 
     def cell(x: dict, steps: str) -> str:
         mark = "" if x["reached"] else ">"
         return (f"{x['cpu_seconds']:>8.2f} {x[steps]:>7} {x['residual']:>8.1e}"
                 f" {mark + format(x['ratio_cpu'], '.2f'):>6}")
 
+    def push(x: dict) -> str:
+        return f"{x['push']['residual']:.1e}" if x.get("push") else "-"
+
     for r in results:
         for key, c in r["tols"].items():
             o, f, g = c["rigidpts"], c["lammps_fire"], c["lammps_cg"]
             print(f"{r['n']:>7} {key:>6} {c['target']:>8.1e} | {o['cpu_seconds']:>10.2f}"
                   f" {o['steps']:>7} {o['residual']:>8.1e} | {cell(f, 'iterations')} |"
-                  f" {cell(g, 'evaluations')}")
+                  f" {cell(g, 'evaluations')} | {push(f):>7} {push(g):>7}")
     print("CPU seconds; x = LAMMPS CPU / rigidpts CPU ('>': LAMMPS stopped above the target,"
-          " at the time cap)")
+          " at the time cap); push = lowest residual LAMMPS reached towards tol within the cap"
+          " when rigidpts stopped at the float64 floor above tol")
 
 
 def machine(lammps_python: str) -> dict:
@@ -352,7 +364,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--min-cap", type=float, default=30.0)
     ap.add_argument("--max-cap", type=float, default=600.0)
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--table", type=Path, help="only print the table of this JSON")
+    ap.add_argument("--append", action="store_true",
+                    help="keep the other sizes already in --out (a size measured again"
+                         " replaces its entry)")
     args = ap.parse_args(argv)
+    if args.table:
+        print_table(json.loads(args.table.read_text())["results"])
+        return 0
     if not Path(args.lammps_python).exists():
         print(f"{args.lammps_python} not found: python3 -m venv /tmp/lammpsvenv &&"
               " /tmp/lammpsvenv/bin/pip install lammps mpich numpy", file=sys.stderr)
@@ -365,11 +384,20 @@ def main(argv: list[str] | None = None) -> int:
            "dphi": DPHI, "tols": args.tols, "lammps_fire_modify": FIRE_MODIFY,
            "lammps_fire_timestep": FIRE_TIMESTEP, "cap_factor": args.cap_factor,
            "min_cap": args.min_cap, "max_cap": args.max_cap, "results": []}
+    kept, measured = [], []
+    if args.append and args.out.exists():
+        kept = [r for r in json.loads(args.out.read_text())["results"]
+                if r["n"] not in args.sizes]
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
-            t = time.perf_counter()
-            doc["results"].append(run_size(n, args.seed, args.tols, args, Path(tmp)))
+            t, load = time.perf_counter(), os.getloadavg()
+            result = run_size(n, args.seed, args.tols, args, Path(tmp))
+            result["settings"] = {"tols": args.tols, "cap_factor": args.cap_factor,
+                                  "min_cap": args.min_cap, "max_cap": args.max_cap,
+                                  "load_average_before": load}
+            measured.append(result)
             print(f"N={n}: {time.perf_counter() - t:.0f} s", file=sys.stderr, flush=True)
+            doc["results"] = sorted(kept + measured, key=lambda r: r["n"])
             args.out.parent.mkdir(parents=True, exist_ok=True)
             args.out.write_text(json.dumps(doc, indent=1))
     print_table(doc["results"])
