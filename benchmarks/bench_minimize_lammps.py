@@ -381,9 +381,8 @@ def main(argv: list[str] | None = None) -> int:
 
     minimize(random_packing(16, 0.9, 0))  # load the numba cache before timing
     doc = {"machine": machine(args.lammps_python), "phi_J_estimate": PHI_J_ESTIMATE,
-           "dphi": DPHI, "tols": args.tols, "lammps_fire_modify": FIRE_MODIFY,
-           "lammps_fire_timestep": FIRE_TIMESTEP, "cap_factor": args.cap_factor,
-           "min_cap": args.min_cap, "max_cap": args.max_cap, "results": []}
+           "dphi": DPHI, "lammps_fire_modify": FIRE_MODIFY,
+           "lammps_fire_timestep": FIRE_TIMESTEP, "results": []}  # tols, caps: per result
     kept, measured = [], []
     if args.append and args.out.exists():
         kept = [r for r in json.loads(args.out.read_text())["results"]
