@@ -55,7 +55,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
@@ -374,6 +374,43 @@ def _relax_rattlers(packing: Packing, hooks: _GrainHooks, tol: float, budget: in
     return packing, taken
 
 
+SPATIAL_SORT_MIN_N = 8192
+"""From this many grains :func:`minimize` numbers the grains along the rows of a cell grid
+while it works (and returns them in the caller's order), as LAMMPS sorts its atoms: the pair
+loops then read memory in order. Measured at N = 16384 (one start, loaded 2-core machine):
+102 -> 98 ns of CPU per grain and step, and 46.8 -> 37.9 s in all (27852 -> 23679 steps, a
+path changed by round-off). Below it the order is the caller's, so results there are bit for
+bit those of earlier versions; above it the pair sums run in another order (round-off)."""
+
+
+def spatial_order(packing: Packing) -> NDArray[np.int64]:
+    """Grain order along the rows of a grid of cells of side ``2 max(reach)`` (the last axis
+    slowest), stable within a cell.
+
+    Examples
+    --------
+    >>> p = Packing([[5.5, 0.5], [0.5, 0.5], [0.5, 5.5]], [0.5] * 3, [8.0, 8.0])
+    >>> spatial_order(p).tolist()
+    [1, 0, 2]
+    """
+    side = 2.0 * float(packing.reach.max())
+    cells = np.maximum((packing.box // side).astype(np.int64), 1)
+    idx = np.minimum((packing.positions / packing.box * cells).astype(np.int64), cells - 1)
+    key = np.zeros(packing.n, dtype=np.int64)
+    for axis in range(packing.dim - 1, -1, -1):
+        key = key * cells[axis] + idx[:, axis]
+    return np.argsort(key, kind="stable").astype(np.int64)
+
+
+def permuted(packing: Packing, order: NDArray[np.int64]) -> Packing:
+    """The same packing with grain ``k`` the former grain ``order[k]`` (every per-grain
+    array permuted alike; metadata, box and grain model kept)."""
+    per_grain = {name: getattr(packing, name)[order] for name in packing.grains.grain_arrays}
+    return Packing(packing.positions[order], packing.radii[order], packing.box, packing.k,
+                   packing.metadata, per_grain.get("aspect_ratios"), per_grain.get("angles"),
+                   packing.grain_model)
+
+
 def minimize(
     packing: Packing,
     *,
@@ -462,6 +499,20 @@ def minimize(
         raise ValueError(f"tol, dt_max and max_steps must be positive, got {tol}, {dt_max},"
                          f" {max_steps}")
     start = time.perf_counter()
+    order = spatial_order(packing) if packing.n >= SPATIAL_SORT_MIN_N else None
+    if order is not None and np.any(order != np.arange(packing.n)):
+        # grains numbered along the cell rows: the pair loops then read memory in order
+        res = minimize(permuted(packing, order), tol=tol, max_steps=max_steps, dt_max=dt_max,
+                       alpha0=alpha0, n_delay=n_delay, patience=patience,
+                       energy_floor=energy_floor, newton=newton, newton_switch=newton_switch,
+                       skin=skin, strict=strict)
+        back = np.empty_like(order)
+        back[order] = np.arange(packing.n)
+        mine = permuted(res.packing, back)
+        residual = ContactNetwork.from_packing(mine).residual  # summed in the caller's order
+        mine = mine.with_state(mine.positions, mine.angles, residual=residual)
+        return replace(res, packing=mine, residual=residual,
+                       seconds=time.perf_counter() - start)
     hooks = _grain_hooks(packing)
     floor_abs = _floor_force(packing)
     opts = {"dt_max": dt_max, "alpha0": alpha0, "n_delay": n_delay, "patience": patience,
