@@ -68,6 +68,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    " 3D)")
     p.add_argument("--tol", type=float, default=1e-12,
                    help="force-balance residual target (default 1e-12)")
+    p.add_argument("--search", choices=("auto", "bisection", "secant"), default="auto",
+                   help="phi_J search: bisection (halves the bracket), secant (aims at the"
+                   " phi_J estimated from the pressure of the jammed trials; its bracket is"
+                   " 1e-3 x the smallest dphi, at least 1e-7) or auto (default: bisection up"
+                   " to N = 4096, secant above); the header names the one that ran")
     p.add_argument("-o", "--output", required=True, help="output file (.npz or .gsd)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (it shows the states done and, during the phi_J"
@@ -185,14 +190,17 @@ def run(args: argparse.Namespace) -> int:
     def on_trial(info: dict) -> None:  # inside the phi_J search: one postfix per trial
         bar.set_postfix_str(trial_text(info))
 
+    from rigidpts.generate.jamming import default_jamming_tol, resolve_search
+
+    search = resolve_search(args.search, args.n)
     bar.set_postfix_str(f"quench: minimising the random start of N={args.n} (then the phi_J"
-                        " bisection)")
+                        f" {search} search)")
     t0 = time.perf_counter()
     try:
         traj = generate_trajectory(args.n, args.dphi, args.seed, args.large_fraction,
                                    tol=args.tol, progress=progress, on_trial=on_trial,
                                    dim=args.dim, grain_aspect=grain_aspect,
-                                   box_aspect=box_aspect)
+                                   box_aspect=box_aspect, search=search)
     finally:
         bar.close()
     save_packings(args.output, traj.packings)
@@ -202,7 +210,9 @@ def run(args: argparse.Namespace) -> int:
         shape += f" box_aspect={box_aspect:g}"
     print(f"# {args.output}: N={args.n} dim={args.dim}{shape} seed={args.seed}"
           f" phi_J={traj.phi_J:.8f}"
-          f" (bisection {traj.jamming.seconds:.2f} s, {traj.jamming.steps} FIRE steps);"
+          f" (search={search}, bracket {default_jamming_tol(search, args.n, args.dphi):.0e},"
+          f" {traj.jamming.bisections} trials, {traj.jamming.seconds:.2f} s,"
+          f" {traj.jamming.steps} FIRE steps);"
           f" total {time.perf_counter() - t0:.2f} s")
     print_table(rows, INFO_COLUMNS)
     warn_unconverged(traj.packings, traj.results, args.tol)

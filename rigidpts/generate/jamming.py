@@ -62,11 +62,33 @@ __all__ = [
     "random_packing",
     "refind_jamming",
     "branch_source",
+    "default_jamming_tol",
+    "resolve_search",
 ]
 
 DPHI_MAX = 0.3
 
 PROTOCOLS = ("compress", "decompress")
+
+SEARCHES = ("auto", "bisection", "secant")
+"""The phi_J searches of :func:`find_jamming`; ``"auto"`` picks one by N
+(:func:`resolve_search`)."""
+
+AUTO_BISECTION_MAX_N = 4096
+"""``search="auto"`` runs the bisection up to this N (every stored result, doc number and
+study store was made with it there) and the secant search above it."""
+
+SECANT_LANDING = 0.03
+"""The secant search aims each jammed trial at ``SECANT_LANDING`` times the estimated
+distance to jamming above the estimated phi_J (measured: 0.03 needed fewer FIRE steps
+than 0.1 and 0.3 at N = 1024, and landing right on the estimate cost one trial 2.4e5
+steps; docs/generation.md)."""
+
+RELATIVE_JAMMING_TOL = 1e-3
+"""The secant search's default bracket width in :func:`generate_trajectory`:
+``max(1e-7, RELATIVE_JAMMING_TOL * min(dphis))``, so every dphi >= 1e-4 is known to a
+relative ``RELATIVE_JAMMING_TOL / 2`` (and to ``5e-8 / dphi``, as with the bisection's
+1e-7, below)."""
 
 ProgressCallback = Callable[[int, int, dict[str, Any]], None]
 
@@ -94,6 +116,40 @@ def report_trial(on_trial: TrialCallback | None, stage: str, phi: float, jammed:
               "phi_hi": phi_hi, "width": None if phi_lo is None else phi_hi - phi_lo,
               "tol": tol, "trial_steps": trial_steps, "steps": steps, "trials": trials,
               "seconds": time.perf_counter() - start})
+
+
+def resolve_search(search: str, n: int) -> str:
+    """The search that runs: ``"bisection"`` or ``"secant"`` as given; ``"auto"`` is the
+    bisection for ``n <= AUTO_BISECTION_MAX_N`` (4096) and the secant search above.
+
+    Examples
+    --------
+    >>> resolve_search("auto", 4096), resolve_search("auto", 4097), resolve_search("secant", 64)
+    ('bisection', 'secant', 'secant')
+    """
+    if search not in SEARCHES:
+        raise GenerateParameterError(
+            f"search must be 'auto', 'bisection' or 'secant', got {show(search)}")
+    if search == "auto":
+        return "bisection" if n <= AUTO_BISECTION_MAX_N else "secant"
+    return search
+
+
+def default_jamming_tol(search: str, n: int, dphis: Sequence[float]) -> float:
+    """``jamming_tol=None`` of :func:`generate_trajectory`: 1e-7 for the bisection (the
+    value every stored result used), ``max(1e-7, RELATIVE_JAMMING_TOL * min(dphis))`` for
+    the secant search, so each dphi is known to a relative ``max(5e-4, 5e-8 / dphi)``.
+
+    Examples
+    --------
+    >>> default_jamming_tol("auto", 900, [0.01]), default_jamming_tol("auto", 16384, [0.01, 0.1])
+    (1e-07, 1e-05)
+    >>> default_jamming_tol("secant", 64, [1e-6, 0.01])
+    1e-07
+    """
+    if resolve_search(search, n) == "bisection":
+        return 1e-7
+    return max(1e-7, RELATIVE_JAMMING_TOL * min(float(d) for d in dphis))
 
 
 def _check_dphi(dphi: float) -> float:
@@ -181,6 +237,9 @@ class JammingResult:
     chain : tuple of Packing
         :func:`refind_jamming` only (else empty): the jammed
         states of its decompression, the start state first, phi decreasing.
+    search : str
+        The search that ran: ``"bisection"`` or ``"secant"`` (:func:`find_jamming`),
+        ``"rebisection"`` (:func:`refind_jamming`).
     """
 
     phi_J: float
@@ -191,6 +250,7 @@ class JammingResult:
     seconds: float
     bisections: int
     chain: tuple[Packing, ...] = ()
+    search: str = "bisection"
 
 
 def _is_jammed(result: MinimizeResult, decision_tol: float) -> bool:
@@ -219,8 +279,10 @@ def find_jamming(
     on_trial: TrialCallback | None = None,
     aspect: float | None = None,
     ellipse_aspect: float | None = None,
+    search: str = "auto",
 ) -> JammingResult:
-    """Jamming density of one random quench, by bisection on phi with warm starts.
+    """Jamming density of one random quench, by bisection (or a secant search on the
+    pressure) on phi with warm starts.
 
     Parameters
     ----------
@@ -254,16 +316,29 @@ def find_jamming(
         (None likewise), ``tol``, ``trial_steps`` (FIRE steps of that minimisation),
         ``steps`` (all so far), ``trials`` and ``seconds``. Once ``phi_lo`` is set the width
         halves every trial until it is ``<= tol``. The search is the same with or without
-        it, bit for bit.
+        it, bit for bit. The secant search reports ``stage`` ``"secant"``; its width does
+        not halve (each trial aims at the estimated phi_J).
     aspect : float, optional
         Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
         Alias of ``grain_aspect`` (its earlier name).
+    search : {"auto", "bisection", "secant"}
+        ``"bisection"``: the search above, bit for bit as before. ``"secant"``: from each
+        jammed trial at ``phi_hi`` with pressure ``P`` the distance to jamming is estimated
+        as ``P / s`` (``s`` the secant slope of P(phi) through the last two jammed trials,
+        ``c = P_SLOPES[dim]`` before there are two), and the next trial aims at
+        ``SECANT_LANDING * P / s`` (at least ``tol / 2``) above the estimated phi_J, never
+        below the bracket's midpoint once a trial has unjammed. Once ``P / s <= tol / 2``
+        the trial at ``phi_hi - tol`` closes the bracket if it unjams. Same decision rule,
+        same result type: ``phi_hi`` jammed, ``phi_lo`` unjammed, ``phi_hi - phi_lo <= tol``.
+        ``"auto"`` (default): the bisection for ``n <= 4096``, the secant search above
+        (:func:`resolve_search`). See ``docs/generation.md`` for the measured costs.
 
     Raises
     ------
     InvalidPackingError
-        Bad ``n``, ``large_fraction``, ``size_ratio``, ``box_aspect`` or ``tol``.
+        Bad ``n``, ``large_fraction``, ``size_ratio``, ``box_aspect``, ``tol`` or
+        ``search``.
     ConvergenceError
         If no jammed state exists below phi = 1.2 or no unjammed one above 0.3.
 
@@ -275,6 +350,9 @@ def find_jamming(
     >>> res3 = find_jamming(64, seed=3, tol=1e-4, dim=3)
     >>> res3.packing.dim, 0.55 < res3.phi_J < 0.7
     (3, True)
+    >>> sec = find_jamming(64, seed=3, tol=1e-5, search="secant")
+    >>> sec.search, sec.phi_hi - sec.phi_lo <= 1e-5
+    ('secant', True)
     """
     dim, box_aspect, grain_aspect = resolve_grains(dim, shape, box_aspect, grain_aspect,
                                                    aspect=aspect,
@@ -288,6 +366,7 @@ def find_jamming(
     _check_common(n, large_fraction, size_ratio, box_aspect)
     if not (math.isfinite(tol) and 0.0 < tol < 0.1):
         raise GenerateParameterError(f"tol must lie in (0, 0.1), got {show(tol)}")
+    search = resolve_search(search, n)
     start = time.perf_counter()
     opts = {"max_steps": max_steps, "energy_floor": energy_floor}
     steps = 0
@@ -306,6 +385,9 @@ def find_jamming(
         if phi_hi > 1.2:
             raise ConvergenceError(f"no jammed state found up to phi = 1.2 (n={n}, seed={seed})")
     state = quench.packing
+    if search == "secant":
+        return _secant_search(state, phi_hi, tol, decision_tol, final_tol, opts, start,
+                              steps, on_trial)
     phi_lo = phi_low
     verified_lo = False
     while not verified_lo or phi_hi - phi_lo > tol:
@@ -328,9 +410,65 @@ def find_jamming(
     return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials)
 
 
+def _secant_search(state: Packing, phi_hi: float, tol: float, decision_tol: float,
+                   final_tol: float, opts: dict[str, Any], start: float, steps: int,
+                   on_trial: TrialCallback | None, max_trials: int = 500) -> JammingResult:
+    """``find_jamming(search="secant")`` from the jammed quench ``state`` at ``phi_hi``.
+
+    Why it needs fewer trials near phi_J: for harmonic grains P is linear in phi - phi_J
+    just above jamming, so the secant of P(phi) through two jammed trials puts phi_J within
+    a few per cent of the distance in one step; P(phi) is convex (P/dphi grows with dphi),
+    so the estimate errs towards jammed. Each jammed trial near phi_J costs 10^4-10^5
+    FIRE steps and unjammed ones a few hundred, so the trials land a little *above* the
+    estimate (``SECANT_LANDING`` of the distance) and the bracket is closed by one cheap
+    unjammed trial at ``phi_hi - tol``. Termination: every jammed trial lowers ``phi_hi``
+    by at least ``tol / 2`` and every unjammed one at least halves the bracket; after
+    ``max_trials`` trials a ConvergenceError is raised.
+    """
+    slope0 = P_SLOPES[state.dim]
+    jammed_points = [(phi_hi, ContactNetwork.from_packing(state).pressure)]
+    phi_lo: float | None = None
+    trials = 0
+    while phi_lo is None or phi_hi - phi_lo > tol:
+        if trials == max_trials:
+            raise ConvergenceError(f"secant search: bracket [{phi_lo}, {phi_hi}] still wider"
+                                   f" than {tol:g} after {max_trials} trials")
+        slope = slope0
+        if len(jammed_points) >= 2:
+            (phi_a, p_a), (phi_b, p_b) = jammed_points[-2:]
+            secant = (p_a - p_b) / (phi_a - phi_b)
+            # a rearrangement between the two trials can make the secant useless: keep
+            # it only within a factor 4 of the prior slope
+            if math.isfinite(secant) and slope0 / 4 <= secant <= 4 * slope0:
+                slope = secant
+        distance = jammed_points[-1][1] / slope
+        if distance <= 0.5 * tol:
+            phi = phi_hi - tol  # the closing trial: unjammed closes the bracket
+        else:
+            phi = phi_hi - max(distance - max(SECANT_LANDING * distance, 0.5 * tol),
+                               0.5 * tol)
+        if phi_lo is not None:
+            phi = max(phi, 0.5 * (phi_lo + phi_hi))
+        if phi < 0.3:
+            raise ConvergenceError(f"still jammed at phi = {phi_hi:.3f} (secant search)")
+        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        steps += trial.steps
+        trials += 1
+        jammed = _is_jammed(trial, decision_tol)
+        if jammed:
+            state, phi_hi = trial.packing, phi
+            jammed_points.append((phi, ContactNetwork.from_packing(state).pressure))
+        else:
+            phi_lo = phi
+        report_trial(on_trial, "secant", phi, jammed, phi_lo, phi_hi, tol, trial.steps,
+                     steps, trials, start)
+    return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
+                     search="secant")
+
+
 def _polished(state: Packing, phi_lo: float, phi_hi: float, final_tol: float,
               opts: dict[str, Any], start: float, steps: int, trials: int,
-              chain: tuple[Packing, ...] = ()) -> JammingResult:
+              chain: tuple[Packing, ...] = (), search: str = "bisection") -> JammingResult:
     """The jammed ``state`` at ``phi_hi`` polished to ``final_tol``, as a JammingResult."""
     final = minimize(state, tol=final_tol, **opts)
     steps += final.steps
@@ -342,7 +480,7 @@ def _polished(state: Packing, phi_lo: float, phi_hi: float, final_tol: float,
     packing = best.with_positions(best.positions, phi_J=phi_j, dphi=phi_hi - phi_j,
                                   residual=residual, fire_steps=final.steps)
     return JammingResult(phi_j, phi_lo, phi_hi, packing, steps, time.perf_counter() - start,
-                         trials, chain)
+                         trials, chain, search)
 
 
 def refind_jamming(
@@ -446,7 +584,7 @@ def refind_jamming(
         report_trial(on_trial, "rebisection", phi, jammed, phi_lo, phi_hi, tol,
                      trial.steps, steps, trials, start)
     return _polished(state, phi_lo, phi_hi, final_tol, opts, start, steps, trials,
-                     tuple(chain))
+                     tuple(chain), search="rebisection")
 
 
 def branch_source(chain: Sequence[Packing], phi: float) -> Packing:
@@ -496,7 +634,7 @@ class Trajectory:
     protocol: str = "compress"
 
 
-def _check_trajectory_args(dphis: Sequence[float], tol: float, jamming_tol: float,
+def _check_trajectory_args(dphis: Sequence[float], tol: float, jamming_tol: float | None,
                            protocol: str) -> list[float]:
     if isinstance(dphis, int | float):
         raise GenerateParameterError("dphis must be a sequence of floats, not a single number")
@@ -505,6 +643,8 @@ def _check_trajectory_args(dphis: Sequence[float], tol: float, jamming_tol: floa
         raise GenerateParameterError("dphis is empty")
     if not (math.isfinite(tol) and tol > 0):
         raise GenerateParameterError(f"tol must be positive, got {show(tol)}")
+    if jamming_tol is None:  # the default of the search, always <= min(dphis)
+        jamming_tol = 1e-7
     if not (math.isfinite(jamming_tol) and 0.0 < jamming_tol < 0.1):
         raise GenerateParameterError(
             f"jamming_tol must lie in (0, 0.1), got {show(jamming_tol)}")
@@ -527,7 +667,7 @@ def generate_trajectory(
     progress: ProgressCallback | None = None,
     size_ratio: float = 1.4,
     box_aspect: float | None = None,
-    jamming_tol: float = 1e-7,
+    jamming_tol: float | None = None,
     max_steps: int = 1_000_000,
     protocol: str = "compress",
     dim: int = 2,
@@ -536,6 +676,7 @@ def generate_trajectory(
     on_trial: TrialCallback | None = None,
     aspect: float | None = None,
     ellipse_aspect: float | None = None,
+    search: str = "auto",
 ) -> Trajectory:
     """Jammed packings at ``phi_J + dphi`` for every dphi, all from one quench.
 
@@ -567,8 +708,13 @@ def generate_trajectory(
         ``"decompress"`` after the re-bisection) and after each state (``i = 2 .. total``),
         ``total = len(set(dphis)) + 1``. ``info`` has ``stage`` ("jamming" or "state"),
         ``phi``, ``dphi``, ``phi_J``, ``residual``, ``pressure``, ``steps`` and ``seconds``.
-    jamming_tol : float
-        Bisection tolerance of :func:`find_jamming` (and of the re-bisection), in (0, 0.1).
+    jamming_tol : float, optional
+        Bracket width of :func:`find_jamming` (and of the re-bisection), in (0, 0.1).
+        None (default): 1e-7 when the bisection runs (as always before), and
+        ``max(1e-7, 1e-3 * min(dphis))`` when the secant search runs
+        (:func:`default_jamming_tol`): every dphi >= 1e-4 is then known to a relative
+        5e-4 (``phi_J`` is the bracket's midpoint, within ``jamming_tol / 2`` of the
+        jamming point of the state at ``phi_hi``).
     max_steps : int
         FIRE budget per state.
     protocol : {"compress", "decompress"}
@@ -588,6 +734,9 @@ def generate_trajectory(
         Alias of ``box_aspect`` (its earlier name).
     ellipse_aspect : float, optional
         Alias of ``grain_aspect`` (its earlier name).
+    search : {"auto", "bisection", "secant"}
+        The phi_J search of :func:`find_jamming` (default ``"auto"``: the bisection for
+        ``n <= 4096``, so those results are unchanged, the secant search above).
 
     Returns
     -------
@@ -632,7 +781,10 @@ def generate_trajectory(
                                                    ellipse_aspect=ellipse_aspect)
     large_fraction = resolve_large_fraction(large_fraction, dim)
     _check_common(n, large_fraction, size_ratio, box_aspect)
+    search = resolve_search(search, n)
     dlist = _check_trajectory_args(dphis, tol, jamming_tol, protocol)
+    if jamming_tol is None:
+        jamming_tol = default_jamming_tol(search, n, dlist)
     check_grain_count(n, max(dlist), large_fraction, size_ratio, box_aspect, dim=dim,
                       grain_aspect=grain_aspect)
     unique = sorted(set(dlist), reverse=protocol == "decompress")
@@ -640,7 +792,7 @@ def generate_trajectory(
     first = jam = find_jamming(n, seed, large_fraction, tol=jamming_tol,
                                size_ratio=size_ratio, box_aspect=box_aspect,
                                max_steps=max_steps, dim=dim, grain_aspect=grain_aspect,
-                               on_trial=on_trial)
+                               on_trial=on_trial, search=search)
     state = first.packing
     if protocol == "decompress":
         top = minimize(state.scaled_to_phi(first.phi_J + unique[0]), tol=tol,

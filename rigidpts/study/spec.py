@@ -21,6 +21,8 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     # box_aspect = 1.0           # the box's Lx / Ly (default 1)
     # size_ratio = 1.4, tol = 1e-12, jamming_tol = 1e-7, format = "npz" ("gsd")
     # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
+    # search = "secant"          # phi_J search: "bisection" (when not named), "secant",
+    #                            # "auto" (bisection up to N = 4096, secant above)
 
     [boundaries]
     sizes = "all"                # every integer below min(L), then max(L); a list; or
@@ -65,7 +67,7 @@ SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
                  "jamming_tol", "format", "protocol", "dim", "grain_aspect", "aspect",
-                 "box_aspect", "shape"}
+                 "box_aspect", "shape", "search"}
 _SHAPES = ("disk", "sphere", "ellipse")
 _BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
@@ -112,6 +114,8 @@ class StudySpec:
     dim: int = 2
     grain_aspect: tuple[float, ...] | None = None
     box_aspect: float = 1.0
+    # None: not named, the bisection (what every study before ran; task ids unchanged)
+    search: str | None = None
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
@@ -338,6 +342,9 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         _fail("packings.dim", f"must be 2 (disks) or 3 (spheres), got {dim!r}")
     aspect = _grain_aspects(pk, dim)
     box_aspect = _positive("packings.box_aspect", pk.get("box_aspect", 1.0))
+    search = pk.get("search")
+    if search is not None and search not in ("auto", "bisection", "secant"):
+        _fail("packings.search", f'must be "auto", "bisection" or "secant", got {search!r}')
     bd = data.get("boundaries", {})
     if not isinstance(bd, dict):
         _fail("boundaries", "must be a table")
@@ -377,6 +384,7 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         dim=dim,
         grain_aspect=aspect,
         box_aspect=box_aspect,
+        search=search,
         measurements=measurements,
         description=str(data.get("description", "")),
         source=data,
@@ -438,7 +446,9 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
                      **({} if spec.grain_aspect is None
                         else {"aspect": list(spec.grain_aspect)}),
                      # a square box stays implicit: studies before box_aspect compare equal
-                     **({} if spec.box_aspect == 1.0 else {"box_aspect": spec.box_aspect})},
+                     **({} if spec.box_aspect == 1.0 else {"box_aspect": spec.box_aspect}),
+                     # a search not named stays implicit: studies before it compare equal
+                     **({} if spec.search is None else {"search": spec.search})},
         "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),

@@ -129,6 +129,9 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
     shapes = [{}] if spec.grain_aspect is None else \
         [{"ellipse_aspect": a} for a in spec.grain_aspect]
     box = {} if spec.box_aspect == 1.0 else {"box_aspect": spec.box_aspect}
+    # a study that does not name its phi_J search runs the bisection, and its tasks carry
+    # no "search": their ids (and results) are those of every store written before
+    search = {} if spec.search is None else {"search": spec.search}
     for seed in spec.seeds:
         for n in spec.n:
             for shape in shapes:
@@ -139,7 +142,8 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
                               "tol": spec.tol, "jamming_tol": spec.jamming_tol,
                               "protocol": protocol, "format": spec.format,
                               # 2D disk tasks carry no dim: their ids are those they had
-                              **({} if spec.dim == 2 else {"dim": spec.dim}), **shape, **box}
+                              **({} if spec.dim == 2 else {"dim": spec.dim}), **shape, **box,
+                              **search}
                     out.append(Task(task_id(inputs), "packing", inputs))
     return out
 
@@ -247,7 +251,8 @@ def _run_packing(task: Task) -> TaskResult:
                                tol=inp["tol"], size_ratio=inp["size_ratio"],
                                jamming_tol=inp["jamming_tol"], protocol=inp["protocol"],
                                grain_aspect=inp.get("ellipse_aspect"),
-                               box_aspect=inp.get("box_aspect"))
+                               box_aspect=inp.get("box_aspect"),
+                               search=inp.get("search", "bisection"))
     packings = [p.with_positions(p.positions, packing_id=task.id) for p in traj.packings]
     return TaskResult(task.id, task.kind, _packing_rows(task, traj),
                       time.perf_counter() - t0, packings)
