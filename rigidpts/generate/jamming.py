@@ -259,6 +259,14 @@ def _is_jammed(result: MinimizeResult, decision_tol: float) -> bool:
                                         and result.residual <= decision_tol)
 
 
+def _trial(state: Packing, phi: float, decision_tol: float,
+           opts: dict[str, Any]) -> tuple[MinimizeResult, bool]:
+    """One trial of a phi_J search: ``state`` rescaled affinely to ``phi``, minimised to
+    ``decision_tol``, and whether it came out jammed."""
+    trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+    return trial, _is_jammed(trial, decision_tol)
+
+
 def find_jamming(
     n: int,
     seed: int,
@@ -392,10 +400,9 @@ def find_jamming(
     verified_lo = False
     while not verified_lo or phi_hi - phi_lo > tol:
         phi = phi_lo if not verified_lo else 0.5 * (phi_lo + phi_hi)
-        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        trial, jammed = _trial(state, phi, decision_tol, opts)
         steps += trial.steps
         trials += 1
-        jammed = _is_jammed(trial, decision_tol)
         if jammed:
             state, phi_hi = trial.packing, phi
             if not verified_lo:
@@ -451,10 +458,9 @@ def _secant_search(state: Packing, phi_hi: float, tol: float, decision_tol: floa
             phi = max(phi, 0.5 * (phi_lo + phi_hi))
         if phi < 0.3:
             raise ConvergenceError(f"still jammed at phi = {phi_hi:.3f} (secant search)")
-        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        trial, jammed = _trial(state, phi, decision_tol, opts)
         steps += trial.steps
         trials += 1
-        jammed = _is_jammed(trial, decision_tol)
         if jammed:
             state, phi_hi = trial.packing, phi
             jammed_points.append((phi, ContactNetwork.from_packing(state).pressure))
@@ -571,10 +577,9 @@ def refind_jamming(
             raise ConvergenceError(
                 f"re-bisection: bracket [{phi_lo}, {phi_hi}] still wider than {tol:g} after "
                 f"{max_trials} trials")
-        trial = minimize(state.scaled_to_phi(phi), tol=decision_tol, **opts)
+        trial, jammed = _trial(state, phi, decision_tol, opts)
         steps += trial.steps
         trials += 1
-        jammed = _is_jammed(trial, decision_tol)
         if jammed:
             state, phi_hi = trial.packing, phi
             chain.append(state)
