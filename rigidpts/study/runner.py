@@ -328,7 +328,8 @@ def study_status(out: str | Path) -> dict[str, Any]:
     The tasks are those of the store's study (``study.toml``); ``rows`` counts the rows of
     its finished measurement tasks, which after a run are exactly the rows of ``tables/``
     (what :func:`~rigidpts.study.read_frame` reads). ``tasks_retired`` counts the
-    finished tasks of earlier studies set aside in ``retired/``.
+    finished tasks of earlier studies set aside in ``retired/``. It may be called while a
+    run writes to the store: a task counts as done once its file is in the manifest.
 
     Every file is checked first (:func:`~rigidpts.study.manifest.check_store`, nothing is
     changed): a damaged one is a :class:`~rigidpts.errors.StudyError` that names it and
@@ -356,9 +357,12 @@ def study_status(out: str | Path) -> dict[str, Any]:
     for t in packs + meas:
         row = tables.setdefault(table_of(t), {"total": 0, "done": 0, "failed": 0, "rows": 0})
         row["total"] += 1
-        if t.id in done.get(table_of(t), set()):
+        rel = f"tables/{table_of(t)}/{t.id}.parquet"
+        # a running study writes a task's file, then its manifest entry: a file not yet
+        # listed (or listed after the check read the manifest) is still being written
+        if t.id in done.get(table_of(t), set()) and rel in check.rows:
             row["done"] += 1
-            row["rows"] += check.rows[f"tables/{table_of(t)}/{t.id}.parquet"]
+            row["rows"] += check.rows[rel]
         elif t.id in failed:
             row["failed"] += 1
     total = sum(r["total"] for r in tables.values())

@@ -160,3 +160,22 @@ def test_report_figures(tiny_store, tmp_path, capsys):
         assert (figs / f"{name}.png").stat().st_size > 0
         assert (figs / f"{name}.pdf").stat().st_size > 0
     assert (figs / "report.json").exists() and (figs / "r0_per_packing.csv").exists()
+
+
+def test_status_of_a_store_being_written(tiny_store, monkeypatch):
+    """A running study writes a task's Parquet file before its manifest entry; status then
+    counts that task as not done yet instead of failing (it raised KeyError)."""
+    from rigidpts.study import manifest
+
+    real = manifest.check_store
+
+    def manifest_behind(out, *a, **kw):  # one finished file not yet in the manifest
+        result = real(out, *a, **kw)
+        rel = sorted(k for k in result[0].rows if k.startswith("tables/nullity/"))[0]
+        del result[0].rows[rel]
+        return result
+
+    monkeypatch.setattr(manifest, "check_store", manifest_behind)
+    st = study_status(tiny_store)
+    assert st["tables"]["nullity"]["done"] == st["tables"]["nullity"]["total"] - 1
+    assert st["tasks_done"] == TINY_TASKS - 1
