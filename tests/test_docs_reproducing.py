@@ -6,6 +6,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reproducing.md"
 NUMBER = r"([0-9.]+)"
 
@@ -45,3 +47,29 @@ def test_paper_choices_column_is_the_reports_paper_rows():
         got = paper[choice]
         printed = f"{got['value']:.3f} [{got['ci_low']:.3f}, {got['ci_high']:.3f}]"
         assert row[2].startswith(printed), (row[2], printed)
+
+
+def test_window_and_collapse_tables_are_the_committed_results():
+    """The alpha-window and collapse rows of "The scaling function and the connected
+    correlation" are connected.json's values at N = 900 and 300, to the printed digits."""
+    import json
+
+    res = {r["n"]: r for r in json.loads((DOC.parent / "reproduction" / "connected" /
+                                          "connected.json").read_text())}
+    text = DOC.read_text().split("## The scaling function and the connected correlation")[1]
+    text = text.split("## What is explained")[0]
+    windows = {("all" if w["y_max"] == "inf" else w["y_max"]): w for w in res[900]["windows"]}
+    for top in (1.5, 2, 3, 4, "all"):
+        w = windows[top]
+        label = "all (y <= 6)" if top == "all" else f"y <= {top:g}"
+        row = next(line for line in text.splitlines() if line.startswith(f"| {label} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert float(cells[2].split()[0]) == pytest.approx(w["alpha"], abs=0.006), label
+        assert float(cells[4]) == pytest.approx(w["chi2_dof"], abs=0.006), label
+    scores = {n: {s["variant"]: s["chi2"] for s in res[n]["connected"]["collapse"]}
+              for n in (300, 900)}
+    assert f"| h vs `R <P>_g^1/2` | {scores[900]['h vs R P^1/2']:.2f}" in text
+    assert f"| h vs `R / <R0>_g` | {scores[900]['h vs R/R0']:.2f}" in text
+    assert f"| {scores[300]['h vs R/R0']:.2f} [" in text
+    tail = res[900]["connected"]["tail"]
+    assert f"`xi = {tail['stretched']['xi']:.2f} R0`" in text

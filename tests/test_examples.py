@@ -140,3 +140,40 @@ def test_q0_unbiased_summarises_paired_differences():
     assert s["packings"] == 2 and s["mean_difference"] == pytest.approx(2e-3)
     assert s["se_difference"] == pytest.approx(1e-3)          # sd 1.41e-3 over sqrt(2)
     assert s["max_abs_z"] == pytest.approx(3e-3 / 5e-4) and s["extended"] == 1
+
+
+def test_connected_correlation_reads_the_per_packing_tables(tmp_path):
+    """A synthetic ensemble built as q0_p + (1 - q0_p) exp(-R/R0): the example finds
+    the collapse in h against R/R0, the jump at L paired, and writes its three files."""
+    import pandas as pd
+
+    cc = load("connected_correlation")
+    rng = np.random.default_rng(5)
+    corr, r0 = [], []
+    L = 20.0
+    for seed in range(8):
+        for dphi in (0.005, 0.01, 0.02, 0.05):
+            P, R0 = 0.3 * dphi, 0.5 * dphi**-0.5
+            q0 = 0.6 + 3 * dphi + 0.02 * rng.standard_normal()
+            r0.append({"n": 64, "seed": seed, "dphi": dphi, "R0": R0, "at_system": 0.0,
+                       "pressure": P, "box_max": L})
+            for R in [*range(1, 18), L]:
+                C = q0 if R == L else q0 + (1 - q0) * math.exp(-R / R0)
+                C += 0.003 * rng.standard_normal()
+                corr.append({"n": 64, "seed": seed, "dphi": dphi, "pressure": P,
+                             "size": float(R), "box_max": L, "center_index": 0, "C": C,
+                             "C_se": 0.003, "eta_bar2": 0.1 * (1 - C) * R, "eta_bar2_se": 0.01,
+                             "reliable": True})
+    out = tmp_path / "out"
+    out.mkdir()
+    pd.DataFrame(corr).to_csv(out / cc.CORR, index=False)
+    pd.DataFrame(r0).to_csv(out / cc.R0S, index=False)
+    assert cc.main(["--n-boot", "20", "--out", str(out)]) == 0
+    (r,) = json.loads((out / "connected.json").read_text())
+    scores = {s["variant"]: s["chi2"] for s in r["connected"]["collapse"]}
+    assert scores["h vs R/R0"] < scores["C vs R/R0"] / 5 and scores["h vs R/R0"] < 5
+    for row in r["connected"]["whole_vs_largest"]:
+        assert row["R_1"] == 17.0 and row["jump"] == pytest.approx(row["q0"] - row["C_R1"])
+    assert len(r["windows"]) == 8
+    assert (out / "connected.png").stat().st_size > 1000
+    assert "## N = 64 (8 packings)" in (out / "connected.md").read_text()

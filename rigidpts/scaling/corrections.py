@@ -22,7 +22,9 @@ measures how much, on the per-packing tables (``X = P``, ``Y = R0``: shape
   the fraction of bootstrap resamples in which each model has the lowest;
 - :func:`censored_fit`: every state its own point, with states whose ``R0`` is the system
   (every sweep centre saturated) entering as censored (``R0`` at least what was seen), a
-  Tobit likelihood, instead of dropping their dphi.
+  Tobit likelihood, instead of dropping their dphi;
+- :func:`region_shift_fits`: ``nu`` with the region rule shifted by a fraction of a grain
+  (exactly ``R0 - delta`` per state with the exact thresholds).
 
 Intervals are percentile bootstraps over packings (rows resampled whole); with fewer than
 :data:`~rigidpts.scaling.fits.MIN_PACKINGS` packings there is none, and ``ci_reason`` says so.
@@ -50,9 +52,9 @@ from rigidpts.scaling.fits import (
     too_few_packings,
 )
 
-__all__ = ["MODELS", "CensoredFit", "LocalSlope", "ModelFit", "censored_fit",
-           "corrections_markdown", "corrections_summary", "fit_models", "local_slopes",
-           "log_covariance", "model_r0"]
+__all__ = ["MODELS", "REGION_SHIFTS", "CensoredFit", "LocalSlope", "ModelFit",
+           "censored_fit", "corrections_markdown", "corrections_summary", "fit_models",
+           "local_slopes", "log_covariance", "model_r0", "region_shift_fits"]
 
 MODELS = ("power", "offset", "correction")
 """The models of :func:`fit_models`, in order of their number of parameters."""
@@ -455,7 +457,54 @@ def corrections_summary(avg: Any, n: int, choices: Any = None, *, window: int = 
                      for k, v in fit_models(P, R0, used, n_boot=n_boot, seed=seed).items()}
     out["censored"] = censored_fit(P, R0, S >= 1.0, n_boot=n_boot, seed=seed).to_dict()
     out["partly_saturated_states"] = int(np.sum((S > 0) & (S < 1)))
+    out["region_shift"] = region_shift_fits(P, R0, used, exact=ch.r0 != "grid",
+                                            n_boot=n_boot, seed=seed)
     return out
+
+
+REGION_SHIFTS = (-1.0, -0.5, 0.5, 1.0)
+"""Shifts ``delta`` of the region rule (in small-grain diameters) of :func:`region_shift_fits`:
+``+1`` is about "every grain touching the square" for the small grains (``+1.4`` for the
+large), ``-1`` "every grain whose disk lies inside"."""
+
+
+def region_shift_fits(P: ArrayLike, R0: ArrayLike, used: ArrayLike, *, exact: bool = True,
+                      shifts: tuple[float, ...] = REGION_SHIFTS, n_boot: int = 1000,
+                      seed: int = 0) -> list[dict[str, Any]]:
+    """``nu`` when the region rule counts the grains whose centre lies in the square of side
+    ``R + delta`` instead of ``R`` (``delta`` a fraction of a grain): the region of size
+    ``R`` under the shifted rule is the region of size ``R + delta`` under the paper's, so
+    with the exact thresholds ``R0`` becomes ``R0 - delta`` exactly, state by state, and
+    the sweeps need not be redone. With grid ``R0`` (``exact=False``) the shift is not a
+    relabelling of the sizes measured; each row then gives the reason instead.
+
+    Examples
+    --------
+    >>> P = np.tile(np.logspace(-4, -1, 8), (6, 1))
+    >>> R0 = 0.5 * P**-0.5 + 1.0            # a power law seen through a shifted rule
+    >>> rows = region_shift_fits(P, R0, np.ones(8, bool), shifts=(1.0,), n_boot=20)
+    >>> rows[0]["delta"], round(rows[0]["nu"], 6)
+    (1.0, 0.5)
+    """
+    from rigidpts.scaling.fits import exponent_fit
+
+    P, R0 = np.asarray(P, float), np.asarray(R0, float)
+    rows = []
+    for delta in shifts:
+        if not exact:
+            rows.append({"delta": float(delta), "nu": math.nan, "ci": [math.nan, math.nan],
+                         "ci_reason": "", "reason": "needs the exact R0 thresholds "
+                         "(r0 = 'exact'): a grid R0 does not shift with the rule"})
+            continue
+        shifted = R0 - delta
+        f = exponent_fit(P, np.where(shifted > 0, shifted, np.nan), used, n_boot=n_boot,
+                         seed=seed)
+        seen = geometry_average(shifted)[np.asarray(used, bool)]
+        seen = seen[np.isfinite(seen)]
+        rows.append({"delta": float(delta), "nu": f.value, "ci": list(f.ci),
+                     "ci_reason": f.ci_reason, "reason": "",
+                     "R0_min": float(seen.min()) if len(seen) else math.nan})
+    return rows
 
 
 def _ci(ci: list[float]) -> str:
@@ -496,6 +545,19 @@ def corrections_markdown(summaries: list[dict[str, Any]]) -> str:
                 f" {_ci(m['ci'].get('nu', [math.nan] * 2))} | {extra or '—'} |"
                 f" {m['chi2']:.1f} | {m['aic']:.1f} | {m['bic']:.1f} | {m['aic_wins']:.2f} |"
                 f" {m['bic_wins']:.2f} |")
+    if any(r.get("region_shift") for r in summaries):
+        lines += ["", head + "| N | region rule | nu [95 % CI] | smallest <R0 - delta>_g |",
+                  sep + "|---|---|---|---|"]
+        for r in summaries:
+            lines.append(cell(r) + f"| {r['n']} | side R (the paper's) | {r['all']['nu']:.3f}"
+                         f" {_ci(r['all']['ci'])} | |")
+            for row in r.get("region_shift", []):
+                if row["reason"]:
+                    lines.append(cell(r) + f"| {r['n']} | side R {row['delta']:+g} | — "
+                                 f"({row['reason']}) | |")
+                    continue
+                lines.append(cell(r) + f"| {r['n']} | side R {row['delta']:+g} | "
+                             f"{row['nu']:.3f} {_ci(row['ci'])} | {row['R0_min']:.2f} |")
     lines += ["", head + "| N | P window | nu_eff [95 % CI] |", sep + "|---|---|---|"]
     for r in summaries:
         for s in r["local"]:

@@ -22,7 +22,12 @@ Rules (the paper's, made explicit):
 - ``mu``: the slope in R of ``<gamma>_g = <dn - dn_nom>_g`` (sizes ``R >= 2`` at which no
   region wraps around the box) scales as ``<P>_g^-mu``.
 - ``G0``, ``b``, ``alpha``: fit of ``P^(1/2) eta_bar^2`` against ``y = R P^(1/2)`` over the
-  sampled sub-regions (the whole system, with its stress rows, is left out).
+  sampled sub-regions (the whole system, with its stress rows, is left out). The same fit
+  in linear G with each point's error, against the fitting window ``y <= y_max``, is
+  ``g_windows`` in the JSON (:mod:`rigidpts.scaling.scaling_function`).
+- ``connected`` (JSON): the collapse of ``(C - q0)/(1 - q0)`` against ``R/R0`` and its
+  alternatives, the decay of the collapsed curve and the whole system against the largest
+  sub-region (:mod:`rigidpts.scaling.connected`), at the largest sampled N.
 - ``dn_nominal_a``, ``dn_nominal_b``: ``P^(1/2) dn_nom = a y^2 - b y`` (least squares over
   the regions that do not wrap around the box).
 
@@ -57,6 +62,7 @@ from rigidpts.scaling.choices import (
     select_tables,
 )
 from rigidpts.scaling.collapse import fss_exponent
+from rigidpts.scaling.connected import connected_markdown, connected_summary
 from rigidpts.scaling.corrections import corrections_markdown, corrections_summary
 from rigidpts.scaling.data import MIN_ROW_FRACTION
 from rigidpts.scaling.fits import (
@@ -67,6 +73,7 @@ from rigidpts.scaling.fits import (
     stretched_fit,
     too_few_packings,
 )
+from rigidpts.scaling.scaling_function import WindowFit, alpha_windows, windows_markdown
 from rigidpts.scaling.systematics import mu_windows, systematics_markdown
 from rigidpts.scaling.systematics import systematics as systematics_table
 from rigidpts.serialize import to_jsonable
@@ -144,6 +151,8 @@ class Analysis:
     systematics: list[dict[str, Any]] = field(default_factory=list)
     mu_windows: list[dict[str, Any]] = field(default_factory=list)
     corrections: dict[str, Any] = field(default_factory=dict)
+    g_windows: list[dict[str, Any]] = field(default_factory=list)
+    connected: dict[str, Any] = field(default_factory=dict)
     tasks_failed: int = 0
     task_tables: dict[str, dict[str, int]] = field(default_factory=dict)
 
@@ -407,6 +416,8 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
     G = (sqP * eta[:, :, sub]).reshape(len(c["seeds"]), -1)
     fit = stretched_fit(Y, G, n_boot=max(n_boot // 5, 20), seed=seed)
     an.fits["G"] = fit
+    an.g_windows = [dict(w.to_dict(), N=n) for w in
+                    alpha_windows(Y, G, n_boot=max(n_boot // 5, 20), seed=seed)]
     extra = {"ci_reason": fit.ci_reason} if fit.ci_reason else {}
     extra |= {"unreliable_regions": c["n_unreliable"], "sampled_regions": c["n_sampled"],
               "few_packing_points": int(few[:, sub].sum())}
@@ -418,6 +429,9 @@ def _correlation(an: Analysis, corr: Any, null: Any, n_boot: int, seed: int) -> 
         an.quantities.append(_quantity("counting_model_rmsd",
                                        reason="needs nullity rows at the same N"))
         return
+    if c["whole"] and an.packing_avg is not None:
+        an.connected = connected_summary(c, an.packing_avg, n,
+                                         n_boot=min(max(n_boot // 5, 20), 200), seed=seed)
     if n not in an.model:
         an.model[n] = D.counting_model(null, n)
     model = an.model[n]
@@ -445,6 +459,7 @@ def report_json(an: Analysis) -> dict[str, Any]:
             "choices": asdict(an.choices) | {"protocol": an.protocol},
             "systematics": an.systematics, "mu_windows": an.mu_windows,
             "corrections": an.corrections or None,
+            "g_windows": an.g_windows or None, "connected": an.connected or None,
             "complete": an.complete, "tasks_failed": an.tasks_failed,
             "task_tables": an.task_tables, "incomplete": incomplete_text(an) or None,
             "min_packings": MIN_PACKINGS}
@@ -515,6 +530,15 @@ def report_markdown(an: Analysis) -> str:
     lines += [correlation_note(c, n) for n, c in sorted(an.correlation.items())]
     if an.systematics:
         lines += ["", systematics_markdown(an.systematics, an.mu_windows)]
+    if an.g_windows:
+        lines += ["", f"## alpha of G(y) against the fitting window (N = "
+                  f"{an.g_windows[0]['N']})", "",
+                  "G0 exp(-(b/y)^alpha) fitted in linear G with each point's standard error "
+                  "over packings, on y <= y_max (rigidpts.scaling.scaling_function).", "",
+                  windows_markdown([_window_fit(w) for w in an.g_windows])]
+    if an.connected:
+        lines += ["", "## The connected correlation (C - q0)/(1 - q0)", "",
+                  connected_markdown(an.connected)]
     if an.corrections:
         lines += ["", f"## Corrections to scaling (N = {an.corrections['n']})", "",
                   "nu over the halves of the pressure range and over windows of 5 dphi; "
@@ -524,6 +548,11 @@ def report_markdown(an: Analysis) -> str:
                   "(rigidpts.scaling.corrections).", "",
                   corrections_markdown([an.corrections])]
     return "\n".join(lines) + "\n"
+
+
+def _window_fit(d: dict[str, Any]) -> WindowFit:
+    fields = {k: v for k, v in d.items() if k != "N"}
+    return WindowFit(**{**fields, "ci": {k: tuple(v) for k, v in fields["ci"].items()}})
 
 
 def correlation_note(c: dict[str, Any], n: int) -> str:

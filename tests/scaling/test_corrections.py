@@ -111,3 +111,21 @@ def test_few_packings_give_no_interval():
     assert all(math.isnan(s.ci[0]) for s in local_slopes(P, R0, n_boot=50))
     tob = censored_fit(P, R0, np.zeros(P.shape, bool), n_boot=50)
     assert math.isnan(tob.ci[0]) and tob.ci_reason
+
+
+def test_a_shifted_region_rule_is_the_exact_threshold_minus_the_shift():
+    """R0 = A P^-nu + 1 per packing (the paper's rule seen one grain too small): the plain
+    power law is biased; the rule shifted by delta = +1 recovers nu within its interval,
+    and a grid R0 is refused."""
+    from rigidpts.scaling.corrections import region_shift_fits
+
+    rng = np.random.default_rng(11)
+    P = np.logspace(-4, -1, 10)[None, :] * np.exp(rng.normal(0, 0.05, (30, 10)))
+    R0 = 0.4 * P**-0.5 * np.exp(rng.normal(0, 0.05, P.shape)) + 1.0
+    used = np.ones(10, bool)
+    rows = {r["delta"]: r for r in region_shift_fits(P, R0, used, n_boot=200)}
+    assert rows[1.0]["ci"][0] < 0.5 < rows[1.0]["ci"][1]
+    assert rows[-1.0]["nu"] < rows[-0.5]["nu"] < rows[0.5]["nu"] < rows[1.0]["nu"]
+    assert not (rows[-1.0]["ci"][0] < 0.5 < rows[-1.0]["ci"][1])
+    grid = region_shift_fits(P, R0, used, exact=False, n_boot=10)
+    assert all(np.isnan(r["nu"]) and "exact" in r["reason"] for r in grid)

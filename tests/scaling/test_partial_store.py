@@ -99,3 +99,46 @@ def test_report_of_an_incomplete_store_says_so_at_the_top(tmp_path):
     assert fitted  # one packing fits, but gives no interval
     for q in fitted:
         assert q["ci_low"] is None and q["ci_high"] is None and "1 packing" in q["ci_reason"]
+
+
+STUDY_C = """\
+name = "tiny-c"
+[packings]
+n = [30]
+seeds = 3
+dphi = [0.03, 0.1]
+jamming_tol = 1e-4
+[boundaries]
+sizes = "all"
+centers = 1
+[measure.nullity]
+[measure.correlation]
+n = [30]
+centers = 1
+target_se = 0.02
+seconds = 0.05
+"""
+
+
+def test_report_gives_the_window_fits_and_the_connected_correlation(tmp_path):
+    from rigidpts.scaling.report import analyze, report_json, report_markdown
+    from rigidpts.study import run_study
+
+    (tmp_path / "c.toml").write_text(STUDY_C)
+    run_study(tmp_path / "c.toml", tmp_path / "store", workers=1, progress=False)
+    an = analyze(tmp_path / "store", n_boot=20, systematics=False)
+    data = json.loads(json.dumps(report_json(an)))
+    assert [w["N"] for w in data["g_windows"]] == [30] * 8
+    assert data["g_windows"][-1]["y_max"] == math.inf  # "all" (null in the written JSON)
+    con = data["connected"]
+    assert con["n"] == 30 and con["packings"] == 3
+    assert {s["variant"] for s in con["collapse"]} == {
+        "h vs R/R0", "C - q0 vs R/R0", "C vs R/R0", "h vs R P^1/2", "h vs R"}
+    rows = con["whole_vs_largest"]
+    assert [r["dphi"] for r in rows] == [0.03, 0.1]
+    for r in rows:  # the jump is q0 minus C of the largest sub-region, paired per packing
+        assert r["jump"] == pytest.approx(r["q0"] - r["C_R1"], abs=1e-12)
+        assert r["R_1"] < r["L"]
+    md = report_markdown(an)
+    assert "## alpha of G(y) against the fitting window (N = 30)" in md
+    assert "## The connected correlation (C - q0)/(1 - q0)" in md
