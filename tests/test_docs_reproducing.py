@@ -73,3 +73,20 @@ def test_window_and_collapse_tables_are_the_committed_results():
     assert f"| {scores[300]['h vs R/R0']:.2f} [" in text
     tail = res[900]["connected"]["tail"]
     assert f"`xi = {tail['stretched']['xi']:.2f} R0`" in text
+
+
+def test_force_distribution_table_is_the_committed_result():
+    """docs/sampling.md's P(f) rows are force_distribution.json's fits, to the printed
+    digits."""
+    import json
+
+    data = json.loads((DOC.parent / "reproduction" / "force_distribution" /
+                       "force_distribution.json").read_text())
+    text = (DOC.parent / "sampling.md").read_text()
+    for s in data["summaries"]:
+        t, own = s["tail"], s["own_tail"]
+        row = (f"| {s['dim']} | {s['N']} | {s['pairs']} | {s['smallest_P']:.1e} "
+               f"(x = {s['x_max_resolved']:.1f}) | {s['smallest_plain']:.1e} | "
+               f"{t['a']:.2f} [{t['a_ci'][0]:.2f}, {t['a_ci'][1]:.2f}] | {t['chi2_dof']:.2f} | "
+               f"{own['a']:.2f} [{own['a_ci'][0]:.2f}, {own['a_ci'][1]:.2f}] |")
+        assert row in text, row

@@ -177,3 +177,23 @@ def test_connected_correlation_reads_the_per_packing_tables(tmp_path):
     assert len(r["windows"]) == 8
     assert (out / "connected.png").stat().st_size > 1000
     assert "## N = 64 (8 packings)" in (out / "connected.md").read_text()
+
+
+def test_force_distribution_gives_normalised_densities(tmp_path, monkeypatch):
+    """Small whole systems, two contacts each: the umbrella P(x), the plain one and the
+    packings' own are densities (each integrates to 1 over the bins), and the tail fit
+    reports its exponent or why not."""
+    fd = load("force_distribution")
+    monkeypatch.setattr(fd, "SYSTEMS", {2: 40, 3: 32})
+    monkeypatch.setattr(fd, "LAMBDAS", np.array([0.0, 2.0, 4.0]))
+    out = tmp_path / "fd"
+    assert fd.main(["--packings", "2", "--contacts", "2", "--steps", "400",
+                    "--out", str(out)]) == 0
+    data = json.loads((out / "force_distribution.json").read_text())
+    width = np.diff(fd.EDGES)
+    for s in data["summaries"]:
+        for key in ("P", "plain", "own"):
+            assert float(np.sum(np.array(s[key]) * width)) == pytest.approx(1.0, abs=1e-9), key
+        assert s["packings"] == 2 and s["pairs"] == 4
+        assert "a" in s["tail"] and (s["tail"]["reason"] or s["tail"]["a"] > 0)
+    assert (out / "force_distribution.png").stat().st_size > 1000
