@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ParameterError
-from rigidpts.scaling.fits import LEVEL, bootstrap_indices, too_few_packings
+from rigidpts.scaling.fits import LEVEL, _percentile_ci, bootstrap_indices, too_few_packings
 
 __all__ = ["VARIANTS", "normalised_connected", "collapse_curves", "collapse_chi2",
            "CollapseScore", "score_variants", "pooled_curve", "whole_vs_largest",
@@ -202,15 +202,6 @@ class CollapseScore:
         return asdict(self)
 
 
-def _ci(values: list[float], level: float) -> tuple[float, float]:
-    ok = np.asarray(values, float)
-    ok = ok[np.isfinite(ok)]
-    if len(ok) < 10:
-        return (math.nan, math.nan)
-    lo, hi = np.percentile(ok, [50 * (1 - level), 50 * (1 + level)])
-    return (float(lo), float(hi))
-
-
 def score_variants(c: dict[str, Any], R0: ArrayLike, include: ArrayLike,
                    variants: tuple[str, ...] = tuple(VARIANTS), *, n_boot: int = 200,
                    seed: int = 0, level: float = LEVEL) -> list[CollapseScore]:
@@ -236,9 +227,10 @@ def score_variants(c: dict[str, Any], R0: ArrayLike, include: ArrayLike,
     for i, v in enumerate(variants):
         curves, chi2, msd, terms = full[i]
         wins = float(np.mean(best == i)) if len(best) else math.nan
-        out.append(CollapseScore(v, chi2, _ci(chi2s[i], level),
-                                 msd, _ci([m for _, m in resampled[i]], level), terms,
-                                 len(curves), k, wins, [cv[0] for cv in curves], why))
+        msds = np.array([m for _, m in resampled[i]], float)
+        out.append(CollapseScore(v, chi2, _percentile_ci(chi2s[i], level), msd,
+                                 _percentile_ci(msds, level), terms, len(curves), k, wins,
+                                 [cv[0] for cv in curves], why))
     return out
 
 

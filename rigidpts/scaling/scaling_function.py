@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ParameterError, show
-from rigidpts.scaling.fits import LEVEL, bootstrap_indices, too_few_packings
+from rigidpts.scaling.fits import LEVEL, _percentile_ci, bootstrap_indices, too_few_packings
 
 __all__ = ["WindowFit", "point_means", "window_fit", "alpha_windows", "windows_markdown",
            "DEFAULT_Y_MAX", "MIN_POINTS"]
@@ -210,13 +210,8 @@ def window_fit(Y: ArrayLike, G: ArrayLike, y_max: float = math.inf, *, y_min: fl
         if not isinstance(r, str):
             v = np.exp(r)
             boots.append((v[0], v[1], v[2], v[0] / v[1]))
-    ci = {}
     arr = np.array(boots) if boots else np.full((0, 4), nan)
-    for i, p in enumerate(PARAMS):
-        ok = arr[:, i][np.isfinite(arr[:, i])] if len(arr) else arr[:, i]
-        ci[p] = ((nan, nan) if len(ok) < 10 else
-                 tuple(float(q) for q in np.percentile(ok, [50 * (1 - level),
-                                                            50 * (1 + level)])))
+    ci = {p: _percentile_ci(arr[:, i], level) for i, p in enumerate(PARAMS)}
     reason = "" if len(boots) >= 10 else f"only {len(boots)} of {n_boot} resamples fitted"
     return WindowFit(y_min, y_max, G0, b, alpha, G0 / b, chi2_dof, len(wy), n_zero, k, ci,
                      n_boot, ci_reason=reason)
