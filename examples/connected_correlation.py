@@ -86,8 +86,7 @@ def analyse(corr: pd.DataFrame, avg: pd.DataFrame, n: int, n_boot: int) -> dict:
 def markdown(results: list[dict]) -> str:
     out = []
     for r in results:
-        windows = [WindowFit(**{**w, "ci": {k: tuple(v) for k, v in w["ci"].items()}})
-                   for w in r["windows"]]
+        windows = [WindowFit.from_dict(w) for w in r["windows"]]
         out += [f"## N = {r['n']} ({r['packings']} packings)", "",
                 "alpha of G(y) = G0 exp(-(b/y)^alpha), fitted in linear G with each point's"
                 " error:", "", windows_markdown(windows), "",

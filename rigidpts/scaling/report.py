@@ -535,7 +535,7 @@ def report_markdown(an: Analysis) -> str:
                   f"{an.g_windows[0]['N']})", "",
                   "G0 exp(-(b/y)^alpha) fitted in linear G with each point's standard error "
                   "over packings, on y <= y_max (rigidpts.scaling.scaling_function).", "",
-                  windows_markdown([_window_fit(w) for w in an.g_windows])]
+                  windows_markdown([WindowFit.from_dict(w) for w in an.g_windows])]
     if an.connected:
         lines += ["", "## The connected correlation (C - q0)/(1 - q0)", "",
                   connected_markdown(an.connected)]
@@ -548,11 +548,6 @@ def report_markdown(an: Analysis) -> str:
                   "(rigidpts.scaling.corrections).", "",
                   corrections_markdown([an.corrections])]
     return "\n".join(lines) + "\n"
-
-
-def _window_fit(d: dict[str, Any]) -> WindowFit:
-    fields = {k: v for k, v in d.items() if k != "N"}
-    return WindowFit(**{**fields, "ci": {k: tuple(v) for k, v in fields["ci"].items()}})
 
 
 def correlation_note(c: dict[str, Any], n: int) -> str:

@@ -76,6 +76,14 @@ class WindowFit:
         """Plain floats, ints and strings (NaN and inf allowed)."""
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> WindowFit:
+        """The fit back from :meth:`to_dict` (keys that are not fields, e.g. the report's
+        ``N``, are ignored)."""
+        names = set(cls.__dataclass_fields__)
+        fields = {k: v for k, v in d.items() if k in names}
+        return cls(**{**fields, "ci": {k: tuple(v) for k, v in fields.get("ci", {}).items()}})
+
 
 def point_means(Y: ArrayLike, G: ArrayLike) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Per point (column): ``<y>_g``, ``<G>_g``, the standard error of ``<G>_g`` over the
