@@ -752,8 +752,7 @@ def _sweep_auto(network: ContactNetwork, sizes: NDArray, at: NDArray, center: ND
     secs = np.zeros(len(sizes))
     if (~whole).any():
         part = incremental_ranks(network, center, at[~whole])
-        u = network.unknowns_per_contact  # the pass counts columns: unknowns
-        if not np.array_equal(part.n_contacts, u * counts.n_contacts[~whole]):
+        if not np.array_equal(part.n_contacts, counts.n_unknowns[~whole]):  # columns
             raise AssertionError("frontal pass and threshold counts disagree")
         rank[~whole] = part.rank
         added = np.diff(np.concatenate([[0], np.sort(part.n_contacts)]))
@@ -766,10 +765,9 @@ def _sweep_auto(network: ContactNetwork, sizes: NDArray, at: NDArray, center: ND
         secs[whole] = full.seconds / whole.sum()
     # plain Python lists: per-element numpy scalar conversions cost more than the pass at
     # ~N sizes ("events")
-    u = network.unknowns_per_contact
     columns = zip(np.asarray(sizes, dtype=float).tolist(), counts.n_contacts.tolist(),
                   counts.n_grains.tolist(), counts.n_interior.tolist(),
-                  counts.nominal_nullity.tolist(), (u * counts.n_contacts - rank).tolist(),
+                  counts.nominal_nullity.tolist(), (counts.n_unknowns - rank).tolist(),
                   counts.wraps.tolist(), secs.tolist(), whole.tolist(), strict=True)
     return [NullityRecord(
         size=R, n_contacts=int(n_c), n_grains=int(n_g), n_interior=int(n_i),

@@ -385,8 +385,11 @@ class Region:
 
     @property
     def n_unknowns(self) -> int:
-        """Columns of ``A``: ``unknowns_per_contact * n(R)``."""
-        return self.unknowns_per_contact * self.n_contacts
+        """Columns of ``A``: ``unknowns_per_contact * n(R)``, or the variable contacts' own
+        counts (:attr:`ContactNetwork.unknown_counts`)."""
+        if self.network.uniform_unknowns:
+            return self.unknowns_per_contact * self.n_contacts
+        return int(self.network.unknown_counts[self.contacts].sum())
 
     @cached_property
     def unknowns(self) -> NDArray[np.int64]:
@@ -409,7 +412,7 @@ class Region:
         and ``n - 2m - 3`` for disks, ``n - 3m`` for ellipses
         (:meth:`rigidpts.grains.GrainModel.nominal_nullity`)."""
         return int(self.network.grains.nominal_nullity(self.n_contacts, self.n_grains,
-                                                       self.is_whole))
+                                                       self.is_whole, self.n_unknowns))
 
 
 @dataclass(frozen=True)
@@ -428,6 +431,8 @@ class RegionCounts:
     """The region is a periodic framework (wraps around the torus, or the whole system)."""
     whole: NDArray[np.bool_]
     """The size is at or above ``max(L)``: the whole periodic system."""
+    n_unknowns: NDArray[np.int64]
+    """Columns of ``A``: the unknowns of the variable contacts (``u n``)."""
 
 
 def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
@@ -460,9 +465,15 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
                    np.searchsorted(srt["t"], sizes, side="left"))
-    nominal = network.grains.nominal_nullity(n_c, n_g, whole)
+    if network.uniform_unknowns:
+        n_u = network.unknowns_per_contact * n_c
+    else:  # unknowns of the contacts in order of entry
+        ranked = np.argsort(c_entry, kind="stable")
+        cum = np.concatenate([[0], np.cumsum(network.unknown_counts[ranked])])
+        n_u = cum[n_c]
+    nominal = network.grains.nominal_nullity(n_c, n_g, whole, n_u)
     wraps = whole | (sizes > first_wrap)
-    return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole)
+    return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole, np.asarray(n_u, np.int64))
 
 
 def integer_sizes(box: ArrayLike, start: int = 1) -> NDArray[np.float64]:

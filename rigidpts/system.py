@@ -48,15 +48,16 @@ def force_matrix(
     unknowns, contact-major (one per contact for normal forces). With ``stress_rows`` the
     ``d(d+1)/2`` stress rows (``r^a r^b / r``: xx, xy, yy in 2D) are appended.
     """
-    k, u = network.rows_per_grain, network.unknowns_per_contact
+    k = network.rows_per_grain
     row_of = inverse_index(grains, network.packing.n)
     ri, rj = row_of[network.i[contacts]], row_of[network.j[contacts]]
     if np.any(ri < 0) or np.any(rj < 0):
         raise ValueError("every end of a variable contact must be a constraint grain")
-    if u != 1:
+    if network.unknowns_per_contact != 1:
+        u = network.unknown_counts[contacts]
         ri, rj = np.repeat(ri, u), np.repeat(rj, u)
     at_i, at_j = network.row_entries(contacts)
-    cols = np.arange(u * len(contacts))
+    cols = np.arange(len(ri))
     rows = [k * ri + a for a in range(k)] + [k * rj + a for a in range(k)]
     vals = [at_i[:, a] for a in range(k)] + [at_j[:, a] for a in range(k)]
     n_rows = k * len(grains)
@@ -128,7 +129,8 @@ class ForceBalanceSystem:
 
     @property
     def n_unknowns(self) -> int:
-        """Columns of ``A``: ``unknowns_per_contact * n(R)``."""
+        """Columns of ``A``: ``unknowns_per_contact * n(R)`` (the unknowns of the variable
+        contacts)."""
         return self.region.n_unknowns
 
     @property
@@ -163,9 +165,9 @@ def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
     fixed = np.flatnonzero(region.col_of < 0)
     ext = np.zeros((region.n_grains, network.rows_per_grain))
     f = network.unknown_forces[network.unknowns(fixed), None]
-    u = network.unknowns_per_contact
     ends_i, ends_j = network.i[fixed], network.j[fixed]
-    if u != 1:
+    if network.unknowns_per_contact != 1:
+        u = network.unknown_counts[fixed]
         ends_i, ends_j = np.repeat(ends_i, u), np.repeat(ends_j, u)
     for ends, entries in zip((ends_i, ends_j), network.row_entries(fixed), strict=True):
         rows = row_of[ends]

@@ -27,3 +27,18 @@ def same_line(got: str, want: str, rel: float, floor: float = 0.0) -> bool:
     g, w = tokens(got), tokens(want)
     return len(g) == len(w) and all(same_token(a, b, rel, floor)
                                     for a, b in zip(g, w, strict=True))
+
+
+def run_worked_example(doc, heading: str) -> tuple[list[str], list[str]]:
+    """Run the first ``python`` block after ``heading`` in the page ``doc`` (a Path) and
+    return what it printed and what the following ``text`` block says it prints, as lines."""
+    import contextlib
+    import io
+
+    section = doc.read_text().split(heading, 1)[1]
+    code, printed = re.search(r"```python\n(.*?)```.*?```text\n(.*?)```", section,
+                              flags=re.S).groups()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, str(doc), "exec"), {})
+    return out.getvalue().splitlines(), printed.splitlines()

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import re
 from pathlib import Path
 
 from rigidpts.nullity import rank_methods
 
-from ._docs import same_line
+from ._docs import run_worked_example, same_line
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
 
@@ -19,13 +17,7 @@ def _blocks(section: str) -> list[str]:
 
 
 def test_grain_model_example_prints_what_the_page_says():
-    section = DOC.read_text().split("### Worked example", 1)[1]
-    code, printed = re.search(r"```python\n(.*?)```.*?```text\n(.*?)```", section,
-                              flags=re.S).groups()
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        exec(compile(code, str(DOC), "exec"), {})
-    got, want = out.getvalue().splitlines(), printed.splitlines()
+    got, want = run_worked_example(DOC, "### Worked example")
     assert len(got) == len(want), got
     for g, w in zip(got, want, strict=True):
         assert same_line(g, w, rel=1e-9), (g, w)  # counts and sizes: exact

@@ -79,6 +79,18 @@ STEPS = ("local determination", "exact determined set", "clusters", "matroid blo
 T = TypeVar("T")
 
 
+def unknown_names(network: ContactNetwork) -> list[str]:
+    """What each unknown of ``network`` is, in column order: ``"normal"`` and
+    ``"tangential"`` for a contact with both, ``"sliding"`` for a frictional contact with
+    one (its normal force; the tangential one is tied to it)."""
+    u = network.unknowns_per_contact
+    full = ["normal", "tangential"] if u == 2 else [f"unknown {a}" for a in range(u)]
+    names: list[str] = []
+    for count in network.unknown_counts.tolist():
+        names += full if count == u else (["sliding"] if count == 1 else full[:count])
+    return names
+
+
 class RegionAnalysis:
     """Classification of every contact and grain of one region, the clusters and the terms.
 
@@ -117,6 +129,8 @@ class RegionAnalysis:
         # the classes and clusters are of the columns of A: with several unknowns per
         # contact each unknown is a column of its own (ContactNetwork.unknown_network)
         self.network = network.unknown_network
+        self.contact_network = network
+        """The network as given (contacts, not unknowns)."""
         self.boundary = Boundary(size, tuple(np.asarray(center, dtype=float)))
         # the nullity pass (rigidpts.rank.incremental) uses the first kernel prime; the echelon
         # forms use the second, so that the check of their rank against it is independent
@@ -413,6 +427,11 @@ class RegionAnalysis:
                      "cluster": None if k == 0 else int(lb)}
                     for c, k, lb in zip(region.contacts.tolist(), cls.tolist(), lab.tolist(),
                                         strict=True)]
+        base = self.contact_network
+        if base is not net:  # several unknowns per contact: say which one each entry is
+            names = unknown_names(base)
+            for entry, c in zip(contacts, region.contacts.tolist(), strict=True):
+                entry["unknown"] = names[c]
         glab = self.grain_cluster
         grains = [{"index": int(g), "class": ("interior " if inside else "boundary ")
                    + CONTACT_CLASSES[col], "cluster": None if col == 0 else int(lb)}
@@ -427,9 +446,12 @@ class RegionAnalysis:
                 row.update(wraps=self.cluster_wraps[k], generic_rank=self.generic_ranks[k],
                            rank=self.actual_ranks[k])
             green.append(row)
-        return {
+        n_contacts = region.n_contacts
+        if base is not net:  # contacts, not columns; n_unknowns is added below
+            n_contacts = int(np.count_nonzero(Region(base, self.boundary).col_of >= 0))
+        out = {
             "size": self.size, "center": list(self.center),
-            "n_contacts": region.n_contacts, "n_grains": region.n_grains,
+            "n_contacts": n_contacts, "n_grains": region.n_grains,
             "nullity": self.nullity, "nominal_nullity": self.nominal_nullity,
             "terms": self.terms, "contacts": contacts, "grains": grains,
             "whole": self.is_whole, "wraps": region.wraps,
@@ -440,3 +462,6 @@ class RegionAnalysis:
                               "grains": int(len(b.grains))} for b in self.wheel_blocks],
             "identity_residual": self.identity_residual,
         }
+        if base is not net:
+            out["n_unknowns"] = region.n_contacts
+        return out

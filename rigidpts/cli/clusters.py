@@ -9,6 +9,7 @@ import time
 from rigidpts.cli.common import (
     add_region_args,
     check_region_args,
+    friction_keys,
     load_frame,
     print_json,
     print_table,
@@ -40,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
     center = resolve_center(args.center, packing.box).tolist()
     analysis = RegionAnalysis(network, args.size, center)
     analysis.check()
-    out = {"dim": packing.dim, "shape": packing.shape, **analysis.to_dict()}
+    out = {"dim": packing.dim, "shape": packing.shape, **analysis.to_dict(),
+           **friction_keys(network)}
     if args.json:
         print_json(out)
         return 0
@@ -50,8 +52,11 @@ def run(args: argparse.Namespace) -> int:
           f"{'  (whole system)' if analysis.is_whole else ''}"
           f"{'  (wraps)' if region.wraps and not analysis.is_whole else ''}"
           f"   ({seconds:.3f} s)")
-    print(f"# n = {region.n_contacts} contacts, m = {region.n_grains} grains,"
-          f" dn = {analysis.nullity}, dn_nom = {analysis.nominal_nullity}")
+    unknowns = f" ({out['n_unknowns']} unknowns)" if "n_unknowns" in out else ""
+    friction = (f", {out['n_sliding']} sliding, mu = {out['friction']}"
+                if "friction" in out else "")
+    print(f"# n = {out['n_contacts']} contacts{unknowns}, m = {region.n_grains} grains,"
+          f" dn = {analysis.nullity}, dn_nom = {analysis.nominal_nullity}{friction}")
     rows = [{"term": k, "value": v} for k, v in out["terms"].items()]
     rows.append({"term": "sum", "value": sum(out["terms"].values())})
     rows.append({"term": "dn - dn_nom", "value": analysis.nullity - analysis.nominal_nullity})

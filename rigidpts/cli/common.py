@@ -70,17 +70,34 @@ def _box_text(box: np.ndarray) -> str:
     return " x ".join(f"{b:.6g}" for b in box)
 
 
+def friction_keys(network: ContactNetwork) -> dict[str, Any]:
+    """``{"friction": mu, "n_sliding": ...}`` for a frictional packing (``mu`` one number,
+    or ``{"min", "max"}`` when contacts differ), ``{}`` otherwise: the keys ``--json`` adds
+    after the fixed ones. ``n_sliding`` counts the network's sliding contacts (rattlers'
+    contacts left out)."""
+    table = network.packing.contact_forces
+    if table is None:
+        return {}
+    rows = network.grains.table_rows(network)
+    mu = table.mu[rows] if len(rows) else table.mu
+    lo, hi = (float(mu.min()), float(mu.max())) if len(mu) else (0.0, 0.0)
+    return {"friction": lo if lo == hi else {"min": lo, "max": hi},
+            "n_sliding": int(np.count_nonzero(table.sliding[rows]))}
+
+
 def summary_row(packing: Packing, seconds: float | None = None) -> dict[str, Any]:
     """The per-packing summary: ``n``, the dimension ``dim`` (2 or 3), phi_J, phi, P, z,
     rattlers, residual, seconds, then the minimiser's ``converged`` flag (None for a file
     without it), ``box`` (``L``, d lengths) and the grain ``shape``."""
-    summary = summarize(ContactNetwork.from_packing(packing))
+    network = ContactNetwork.from_packing(packing)
+    summary = summarize(network)
     row = {"n": summary.pop("n"), "dim": packing.dim, **summary}
     row["seconds"] = seconds if seconds is not None else packing.metadata.get("seconds")
     converged = packing.metadata.get("converged")
     row["converged"] = None if converged is None else bool(converged)
     row["box"] = [float(b) for b in packing.box]
     row["shape"] = packing.shape
+    row.update(friction_keys(network))
     return row
 
 

@@ -12,6 +12,7 @@ from rigidpts.cli.common import (
     add_region_args,
     check_region_args,
     check_seed,
+    friction_keys,
     load_frame,
     print_json,
     print_table,
@@ -181,6 +182,7 @@ def run(args: argparse.Namespace) -> int:
     key_order = ["file", "method", "center", "R0", "R0_nominal", "saturated", "seconds",
                  "records"]
     out = {k: out[k] for k in key_order} | {k: v for k, v in out.items() if k not in key_order}
+    out.update(friction_keys(network))
     if args.json:
         print_json(out)
         return 0

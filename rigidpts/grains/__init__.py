@@ -1,15 +1,16 @@
-"""Grain models: what disks, spheres and ellipses (and the next kinds) differ in.
+"""Grain models: what disks, spheres, ellipses and frictional disks differ in.
 
 A packing owns one :class:`GrainModel` (``packing.grains``); the network, ``A(R)``, the
 counts, the rank methods and the generator ask it and never a shape name. The models:
 
-================  ======================  =====  ===========  ==========================
-``name``          class                   rows   unknowns     per-grain arrays
-================  ======================  =====  ===========  ==========================
-``"disk"``        :class:`CentralForces`  2      1            --
-``"sphere"``      :class:`CentralForces`  3      1            --
-``"ellipse"``     :class:`Ellipses`       3      1            aspect_ratios, angles
-================  ======================  =====  ===========  ==========================
+======================  ========================  =====  ==============  ========================
+``name``                class                     rows   unknowns        per-grain data
+======================  ========================  =====  ==============  ========================
+``"disk"``              :class:`CentralForces`    2      1               --
+``"sphere"``            :class:`CentralForces`    3      1               --
+``"ellipse"``           :class:`Ellipses`         3      1               aspect_ratios, angles
+``"frictional-disk"``   :class:`FrictionalDisks`  3      2 (sliding: 1)  listed contact forces
+======================  ========================  =====  ==============  ========================
 
 A new kind of grain is a subclass of :class:`GrainModel` registered with
 :func:`register_grain_model`; files then store its name and read it back
@@ -33,15 +34,17 @@ from rigidpts.errors import InvalidPackingError
 from rigidpts.grains.base import GrainModel, stress_components, unknown_columns
 from rigidpts.grains.central import CentralForces
 from rigidpts.grains.ellipse import Ellipses
+from rigidpts.grains.frictional import FrictionalDisks
 
-__all__ = ["GrainModel", "CentralForces", "Ellipses", "GRAIN_MODELS", "grain_model",
-           "register_grain_model", "default_grain_model", "unknown_columns",
+__all__ = ["GrainModel", "CentralForces", "Ellipses", "FrictionalDisks", "GRAIN_MODELS",
+           "grain_model", "register_grain_model", "default_grain_model", "unknown_columns",
            "stress_components"]
 
 GRAIN_MODELS: dict[str, Callable[[int], GrainModel]] = {
     "disk": lambda dim: CentralForces(dim),
     "sphere": lambda dim: CentralForces(dim),
     "ellipse": lambda dim: Ellipses(dim),
+    "frictional-disk": lambda dim: FrictionalDisks(dim),
 }
 """Shape name -> factory ``dim -> model``: the models files and the CLI can name."""
 

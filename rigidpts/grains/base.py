@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["GrainModel", "unknown_columns", "stress_components"]
+__all__ = ["GrainModel", "unknown_columns", "ranges", "stress_components"]
 
 
 def stress_components(dim: int) -> list[tuple[int, int]]:
@@ -56,8 +56,13 @@ def stress_components(dim: int) -> list[tuple[int, int]]:
     return [(a, b) for a in range(dim) for b in range(a, dim)]
 
 
-def unknown_columns(contacts: NDArray[np.int64], unknowns_per_contact: int) -> NDArray[np.int64]:
+def unknown_columns(contacts: NDArray[np.int64], unknowns_per_contact: int,
+                    offsets: NDArray[np.int64] | None = None) -> NDArray[np.int64]:
     """Column indices of the unknowns of ``contacts``: ``u c + a`` for ``a < u``, contact-major.
+
+    With ``offsets`` (length ``n + 1``: contact ``c`` owns unknowns ``offsets[c]`` to
+    ``offsets[c + 1] - 1``) the contacts may have different numbers of unknowns, as a
+    frictional packing's sticking (2) and sliding (1) contacts do.
 
     Examples
     --------
@@ -65,12 +70,33 @@ def unknown_columns(contacts: NDArray[np.int64], unknowns_per_contact: int) -> N
     [0, 3]
     >>> unknown_columns(np.array([0, 3]), 2).tolist()
     [0, 1, 6, 7]
+    >>> unknown_columns(np.array([0, 2]), 2, offsets=np.array([0, 2, 3, 5])).tolist()
+    [0, 1, 3, 4]
     """
     contacts = np.asarray(contacts, dtype=np.int64).ravel()
+    if offsets is not None:
+        return ranges(offsets[contacts], offsets[contacts + 1] - offsets[contacts])
     u = int(unknowns_per_contact)
     if u == 1:
         return contacts
     return (contacts[:, None] * u + np.arange(u, dtype=np.int64)).ravel()
+
+
+def ranges(starts: NDArray[np.int64], lengths: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The concatenated integer ranges ``starts[k] .. starts[k] + lengths[k] - 1``.
+
+    Examples
+    --------
+    >>> ranges(np.array([5, 0]), np.array([2, 3])).tolist()
+    [5, 6, 0, 1, 2]
+    """
+    starts = np.asarray(starts, dtype=np.int64)
+    lengths = np.asarray(lengths, dtype=np.int64)
+    total = int(lengths.sum())
+    if total == 0:
+        return np.zeros(0, np.int64)
+    begin = np.cumsum(lengths) - lengths  # where each range starts in the output
+    return np.arange(total, dtype=np.int64) - np.repeat(begin - starts, lengths)
 
 
 class GrainModel(ABC):
@@ -85,7 +111,8 @@ class GrainModel(ABC):
     name: ClassVar[str]
     """Shape name reported as ``Packing.shape`` and in files and JSON (``"disk"``, ...)."""
     unknowns_per_contact: ClassVar[int] = 1
-    """Force unknowns per contact: columns of ``A`` per contact."""
+    """Force unknowns per contact: columns of ``A`` per contact (the most a contact has,
+    when :meth:`unknown_counts` differs between contacts)."""
     grain_arrays: ClassVar[tuple[str, ...]] = ()
     """Names of the per-grain arrays (``Packing`` fields) this model needs and files store."""
     jams_hypostatic: ClassVar[bool] = False
@@ -96,6 +123,13 @@ class GrainModel(ABC):
     pebble_game: ClassVar[bool] = False
     """The generic rank of a non-wrapping region is the (2,3) pebble game's (2D central
     forces: Laman's theorem)."""
+    lists_contacts: ClassVar[bool] = False
+    """The packing lists its contacts and their forces (``Packing.contact_forces``) instead
+    of the network detecting them from overlaps (:meth:`listed_contacts`)."""
+    body_bar_game: ClassVar[bool] = False
+    """The generic rank of a non-wrapping region is the (3,3) pebble game's on the bodies
+    (the constraint grains) with one bar per unknown (plane body-bar frameworks: Tay's
+    theorem; frictional disks)."""
     angular: ClassVar[bool] = False
     """Grains have an orientation (a rotational coordinate in the generator)."""
     nonnegative_unknowns: ClassVar[bool] = True
@@ -168,6 +202,19 @@ class GrainModel(ABC):
         are contacts. Default: all of them."""
         return np.ones(len(i), dtype=bool)
 
+    def listed_contacts(self, packing: Any) -> tuple[NDArray[np.int64], NDArray[np.int64]] | None:
+        """The contacts as the packing lists them, ``(i, j)`` with ``i < j`` sorted, or None
+        when contacts are detected from the geometry (overlapping grains, the default).
+        Frictional packings list theirs: which pairs touch and what they carry is history,
+        not geometry."""
+        return None
+
+    def unknown_counts(self, network: Any) -> NDArray[np.int64]:
+        """Force unknowns of each contact, shape (n,): :attr:`unknowns_per_contact` each by
+        default; a frictional sliding contact has one (its tangential force is tied to the
+        normal one)."""
+        return np.full(network.n_contacts, self.unknowns_per_contact, dtype=np.int64)
+
     def contact_geometry(self, network: Any) -> Any:
         """Model-specific per-contact geometry, computed once per network (None if the
         model needs none)."""
@@ -225,12 +272,12 @@ class GrainModel(ABC):
         """Net generalised force on every grain, shape (N, rows_per_grain): ``A f`` on all
         grains, for the packing's forces (default) or the given unknowns."""
         f = self.unknown_forces(network) if forces is None else np.asarray(forces, float)
-        u = self.unknowns_per_contact
         every = np.arange(network.n_contacts, dtype=np.int64)
         at_i, at_j = self.column_entries(network, every)
+        ends_i, ends_j = network.unknown_ends
         out = np.zeros((network.packing.n, self.rows_per_grain))
-        np.add.at(out, np.repeat(network.i, u), f[:, None] * at_i)
-        np.add.at(out, np.repeat(network.j, u), f[:, None] * at_j)
+        np.add.at(out, ends_i, f[:, None] * at_i)
+        np.add.at(out, ends_j, f[:, None] * at_j)
         return out
 
     def residual_scale(self, packing: Any) -> NDArray[np.float64]:
@@ -255,9 +302,14 @@ class GrainModel(ABC):
         rows = self.rows_per_grain * n_nonrattlers - self.dim + 1
         return -(-rows // self.unknowns_per_contact)
 
-    def nominal_nullity(self, n_contacts: Any, n_grains: Any, whole: Any = False) -> Any:
+    def nominal_nullity(self, n_contacts: Any, n_grains: Any, whole: Any = False,
+                        n_unknowns: Any = None) -> Any:
         """Unknowns minus rows: ``u n - k m`` (less :attr:`n_stress_rows` for the whole
-        system). Works elementwise on arrays."""
+        system), or ``n_unknowns - k m`` when the unknowns are counted (contacts with
+        different numbers of unknowns). Works elementwise on arrays."""
+        if n_unknowns is not None:
+            return (np.asarray(n_unknowns) - self.rows_per_grain * np.asarray(n_grains)
+                    - np.where(whole, self.n_stress_rows, 0))
         return (self.unknowns_per_contact * np.asarray(n_contacts)
                 - self.rows_per_grain * np.asarray(n_grains)
                 - np.where(whole, self.n_stress_rows, 0))

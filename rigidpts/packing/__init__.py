@@ -3,6 +3,7 @@
 The generator lives one stage up, in :mod:`rigidpts.generate`.
 """
 
+from rigidpts.packing.contact_forces import ContactForces
 from rigidpts.packing.io import (
     FORCE_BALANCE_TOL,
     ForceBalanceWarning,
@@ -17,6 +18,7 @@ from rigidpts.packing.model import Packing, wrap_positions
 
 __all__ = [
     "Packing",
+    "ContactForces",
     "wrap_positions",
     "load_packing",
     "load_packings",

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import InvalidPackingError, PackingFormatError
 from rigidpts.grains import default_grain_model, grain_model
+from rigidpts.packing.contact_forces import CONTACT_FORCE_KEYS, ContactForces
 from rigidpts.packing.model import DIMENSIONS, Packing
 
 __all__ = [
@@ -42,6 +43,9 @@ __all__ = [
     "GRAIN_MODEL_KEY",
     "stored_model_name",
     "grain_array_values",
+    "CONTACT_KEYS",
+    "contact_force_values",
+    "contact_forces_from",
 ]
 
 FORMAT_VERSION = 1
@@ -54,9 +58,14 @@ GRAIN_MODEL_KEY = "grain_model"
 """The name of a registered grain model (:mod:`rigidpts.grains`), stored only for a model the
 arrays do not imply (disks, spheres and ellipses never need it, so their files are as before)."""
 
+CONTACT_KEYS = tuple(f"contact_{key}" for key in CONTACT_FORCE_KEYS) + ("contact_slide_tol",)
+"""The listed contact forces (:class:`~rigidpts.packing.ContactForces`) of a frictional
+packing: ``contact_i``, ``contact_j``, ``contact_fn``, ``contact_ft``, ``contact_mu``,
+``contact_sliding`` and the scalar ``contact_slide_tol``; all of them or none."""
+
 STRUCTURAL_KEYS = frozenset(
     {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS,
-     GRAIN_MODEL_KEY}
+     GRAIN_MODEL_KEY, *CONTACT_KEYS}
 )
 """Names that carry the packing itself and cannot be used as metadata keys."""
 
@@ -251,6 +260,34 @@ def grain_array_values(p: Packing) -> dict[str, NDArray[np.float64]]:
             for name in p.grains.grain_arrays}
 
 
+def contact_force_values(p: Packing) -> dict[str, NDArray]:
+    """The packing's listed contact forces as file arrays (:data:`CONTACT_KEYS`), or {}."""
+    table = p.contact_forces
+    if table is None:
+        return {}
+    out = {f"contact_{key}": arr for key, arr in table.arrays().items()}
+    out["contact_slide_tol"] = np.array(table.slide_tol, dtype=np.float64)
+    return out
+
+
+def contact_forces_from(where: str, values: dict[str, Any]) -> ContactForces | None:
+    """:class:`~rigidpts.packing.ContactForces` from the file arrays (all of
+    :data:`CONTACT_KEYS` or none; a partial set is a :class:`PackingFormatError`)."""
+    present = [key for key in CONTACT_KEYS if values.get(key) is not None]
+    if not present:
+        return None
+    if len(present) != len(CONTACT_KEYS):
+        missing = sorted(set(CONTACT_KEYS) - set(present))
+        raise PackingFormatError(f"{where}: listed contact forces need every one of"
+                                 f" {list(CONTACT_KEYS)}; missing {missing}")
+    try:
+        return ContactForces(*(np.asarray(values[f"contact_{key}"])
+                               for key in CONTACT_FORCE_KEYS),
+                             slide_tol=float(np.asarray(values["contact_slide_tol"])))
+    except InvalidPackingError as exc:
+        raise InvalidPackingError(f"{where}: {exc}") from exc
+
+
 def make_packing(
     where: str,
     positions: Any,
@@ -261,6 +298,7 @@ def make_packing(
     aspect_ratios: Any = None,
     angles: Any = None,
     model_name: str | None = None,
+    contact_forces: ContactForces | None = None,
 ) -> Packing:
     """Build a :class:`Packing` from file data; errors name ``where`` (file and frame).
 
@@ -316,7 +354,8 @@ def make_packing(
         model = None
         if model_name is not None:
             model = grain_model(str(model_name), pos_shape[1] if len(pos_shape) == 2 else 2)
-        return Packing(positions, radii, box, k_value, metadata, aspect_ratios, angles, model)
+        return Packing(positions, radii, box, k_value, metadata, aspect_ratios, angles, model,
+                       contact_forces)
     except InvalidPackingError as exc:
         raise InvalidPackingError(f"{where}: {exc}") from exc
 

@@ -36,7 +36,8 @@ from scipy.spatial import cKDTree
 from rigidpts.grains import GrainModel, stress_components, unknown_columns
 from rigidpts.packing.model import Packing
 
-__all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "stress_components", "summarize"]
+__all__ = ["ContactNetwork", "find_contacts", "find_rattlers", "minimum_image_pairs",
+           "stress_components", "summarize"]
 # stress_components lives in rigidpts.grains (the stress rows are the models'); re-exported
 
 
@@ -81,6 +82,26 @@ def find_contacts(packing: Packing) -> tuple[NDArray, NDArray, NDArray, NDArray]
     i, j, shift, vector = i[touching], j[touching], shift[touching], vector[touching]
     order = np.lexsort((j, i))
     return i[order], j[order], shift[order], vector[order]
+
+
+def minimum_image_pairs(packing: Packing, i: NDArray, j: NDArray
+                        ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(i, j, shift, vector)`` of listed pairs, with the minimum-image shift and separation
+    (as :func:`find_contacts` gives them for detected pairs).
+
+    Examples
+    --------
+    >>> p = Packing([[0.1, 1.0], [2.9, 1.0], [1.5, 2.0]], [0.5, 0.5, 0.5], [3.0, 3.0])
+    >>> _, _, shift, vector = minimum_image_pairs(p, np.array([0]), np.array([1]))
+    >>> shift.tolist(), vector.round(6).tolist()
+    ([[-1, 0]], [[-0.2, 0.0]])
+    """
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    pos, box = packing.positions, packing.box
+    shift = -np.round((pos[j] - pos[i]) / box).astype(np.int64).reshape(len(i), packing.dim)
+    vector = pos[j] + shift * box - pos[i]
+    return i, j, shift, vector
 
 
 def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDArray[np.bool_]:
@@ -183,21 +204,45 @@ class ContactNetwork:
         """Number of contacts in the network."""
         return int(len(self.i))
 
+    @cached_property
+    def unknown_counts(self) -> NDArray[np.int64]:
+        """Force unknowns of each contact, shape (n,): ``unknowns_per_contact`` each, or
+        (frictional packings) 2 for a sticking and 1 for a sliding contact."""
+        counts = np.asarray(self.grains.unknown_counts(self), dtype=np.int64)
+        counts.setflags(write=False)
+        return counts
+
+    @cached_property
+    def uniform_unknowns(self) -> bool:
+        """Every contact has ``unknowns_per_contact`` unknowns (unknown ``a`` of contact
+        ``c`` is then column ``u c + a``)."""
+        return bool(np.all(self.unknown_counts == self.unknowns_per_contact))
+
+    @cached_property
+    def unknown_offsets(self) -> NDArray[np.int64]:
+        """Contact ``c`` owns unknowns ``offsets[c]`` to ``offsets[c + 1] - 1``; shape (n + 1,)."""
+        return np.concatenate([[0], np.cumsum(self.unknown_counts)]).astype(np.int64)
+
     @property
     def n_unknowns(self) -> int:
-        """Force unknowns of the network: ``unknowns_per_contact * n_contacts``."""
-        return self.unknowns_per_contact * self.n_contacts
+        """Force unknowns of the network: ``unknowns_per_contact * n_contacts``, or the sum
+        of :attr:`unknown_counts`."""
+        return int(self.unknown_offsets[-1])
 
     def unknowns(self, contacts: NDArray[np.int64] | None = None) -> NDArray[np.int64]:
         """Column indices of the unknowns of ``contacts`` (all by default), contact-major."""
         sel = np.arange(self.n_contacts, dtype=np.int64) if contacts is None else contacts
-        return unknown_columns(sel, self.unknowns_per_contact)
+        if self.uniform_unknowns:
+            return unknown_columns(sel, self.unknowns_per_contact)
+        return unknown_columns(sel, self.unknowns_per_contact, self.unknown_offsets)
 
     @cached_property
     def unknown_ends(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Grains ``i`` and ``j`` of every unknown (the contact's, repeated per unknown)."""
-        u = self.unknowns_per_contact
-        return (self.i, self.j) if u == 1 else (np.repeat(self.i, u), np.repeat(self.j, u))
+        if self.unknowns_per_contact == 1:
+            return self.i, self.j
+        c = self.unknown_counts
+        return np.repeat(self.i, c), np.repeat(self.j, c)
 
     @cached_property
     def distance(self) -> NDArray[np.float64]:
@@ -280,13 +325,13 @@ class ContactNetwork:
         separation); its columns of ``A`` (exact and float) are those of this network's
         unknowns, so every rank and count agrees with ``A(R)`` built here.
         """
-        u = self.unknowns_per_contact
-        if u == 1:
+        if self.unknowns_per_contact == 1:
             return self
         view = UnknownColumns(self)
         p = self.packing
         packing = Packing(p.positions, p.radii, p.box, p.k, p.metadata, p.aspect_ratios,
                           p.angles, grain_model=view)
+        u = self.unknown_counts
         return ContactNetwork(packing, np.repeat(self.i, u), np.repeat(self.j, u),
                               np.repeat(self.shift, u, axis=0),
                               np.repeat(self.vector, u, axis=0), self.rattler,
@@ -417,6 +462,7 @@ class UnknownColumns(GrainModel):
         self.name = f"{base.shape}-unknowns"  # type: ignore[misc]
         self.grain_arrays = base.grains.grain_arrays  # type: ignore[misc]
         self.jams_hypostatic = base.grains.jams_hypostatic  # type: ignore[misc]
+        self.body_bar_game = base.grains.body_bar_game  # type: ignore[misc]
         self.angular = base.grains.angular  # type: ignore[misc]
         self.nonnegative_unknowns = base.grains.nonnegative_unknowns  # type: ignore[misc]
 
@@ -439,7 +485,7 @@ class UnknownColumns(GrainModel):
         return self.base.grains.min_contacts
 
     def _repeat(self, values: NDArray) -> NDArray:
-        return np.repeat(values, self.base.unknowns_per_contact, axis=0)
+        return np.repeat(values, self.base.unknown_counts, axis=0)
 
     def semi_axes(self, packing: Packing) -> NDArray[np.float64]:
         return self.base.grains.semi_axes(self.base.packing)
@@ -482,10 +528,15 @@ class UnknownColumns(GrainModel):
         return self.base.unknowns_per_contact * self.base.grains.n_isostatic_contacts(
             n_nonrattlers)
 
+    def unknown_counts(self, network: ContactNetwork) -> NDArray[np.int64]:
+        return np.ones(network.n_contacts, dtype=np.int64)
+
 
 def _detect(packing: Packing) -> tuple:
     """Contacts and rattlers (fewer than ``d + 1`` contacts, recursively) of a packing."""
-    i, j, shift, vector = find_contacts(packing)
+    listed = packing.grains.listed_contacts(packing)
+    i, j, shift, vector = find_contacts(packing) if listed is None else \
+        minimum_image_pairs(packing, *listed)
     rattler = find_rattlers(packing.n, i, j, min_contacts=packing.grains.min_contacts)
     keep = ~rattler[i] & ~rattler[j]
     return i[keep], j[keep], shift[keep], vector[keep], rattler, len(i)

@@ -30,12 +30,15 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
+    CONTACT_KEYS,
     ELLIPSE_KEYS,
     FORMAT_VERSION,
     GRAIN_MODEL_KEY,
     PrecisionWarning,
     atomic_write,
     check_packings,
+    contact_force_values,
+    contact_forces_from,
     decode_scalar,
     encode_scalar,
     make_packing,
@@ -125,6 +128,9 @@ def _frame(p: Packing, step: int, after_ellipse: bool = False) -> gsd.hoomd.Fram
     }
     if oriented:
         log.update(ellipse_log(p))
+    for key, arr in contact_force_values(p).items():  # GSD has no bool chunks: uint8
+        arr = arr.astype(np.uint8) if arr.dtype.kind == "b" else arr
+        log["rigidpts/" + key] = np.ascontiguousarray(arr.reshape(-1))
     log["rigidpts/k"] = np.array([p.k], dtype=np.float64)
     model = stored_model_name(p)
     if model is not None:
@@ -320,6 +326,11 @@ class _Trajectory:
                 model = self._chunk(index, GRAIN_MODEL_KEY).tobytes().decode("utf-8")
             except UnicodeDecodeError as exc:
                 raise PackingFormatError(f"{where}: malformed {_NS}{GRAIN_MODEL_KEY}") from exc
+        listed = {key: self._chunk(index, key) for key in CONTACT_KEYS if self._has(index, key)}
+        if "contact_sliding" in listed:
+            listed["contact_sliding"] = listed["contact_sliding"].astype(bool)
+        if "contact_slide_tol" in listed:
+            listed["contact_slide_tol"] = listed["contact_slide_tol"].reshape(())
         packing = make_packing(
             where,
             self._chunk(index, "positions"),
@@ -329,6 +340,7 @@ class _Trajectory:
             self._metadata(index, where),
             *extra,
             model,
+            contact_forces_from(where, listed),
         )
         self._check_agreement(where, packing, box32, position, diameter, shapes)
         return packing

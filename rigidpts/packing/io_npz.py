@@ -24,12 +24,15 @@ import numpy as np
 
 from rigidpts.errors import PackingFormatError
 from rigidpts.packing._io_common import (
+    CONTACT_KEYS,
     ELLIPSE_KEYS,
     FORMAT_VERSION,
     GRAIN_MODEL_KEY,
     STRUCTURAL_KEYS,
     atomic_write,
     check_packings,
+    contact_force_values,
+    contact_forces_from,
     decode_scalar,
     encode_scalar,
     grain_array_values,
@@ -55,6 +58,7 @@ def _packing_arrays(p: Packing, prefix: str) -> dict[str, np.ndarray]:
     }
     # the grain model's own arrays (ellipses: aspect ratios, angles; disks, spheres: none)
     arrays.update({prefix + name: arr for name, arr in grain_array_values(p).items()})
+    arrays.update({prefix + name: arr for name, arr in contact_force_values(p).items()})
     arrays[prefix + "k"] = np.array(p.k, dtype=np.float64)
     name = stored_model_name(p)
     if name is not None:
@@ -224,7 +228,7 @@ class _Archive:
         metadata: dict[str, Any] = {}
         for name in names:
             if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k",
-                                                          GRAIN_MODEL_KEY):
+                                                          GRAIN_MODEL_KEY, *CONTACT_KEYS):
                 raise PackingFormatError(f"{where}: key {name!r} is not allowed inside a frame")
             if name not in STRUCTURAL_KEYS:
                 if "/" in name:
@@ -239,8 +243,11 @@ class _Archive:
             if arr.ndim != 0 or arr.dtype.kind != "U":
                 raise PackingFormatError(f"{where}: {GRAIN_MODEL_KEY} must be a 0-d string")
             model = str(arr)
+        table = contact_forces_from(where, {key: self.get(prefix + key) for key in CONTACT_KEYS
+                                            if key in names})
         return make_packing(
-            where, data["positions"], data["radii"], data["box"], k, metadata, *extra, model
+            where, data["positions"], data["radii"], data["box"], k, metadata, *extra, model,
+            table,
         )
 
 

@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 
 from rigidpts.errors import InvalidPackingError
 from rigidpts.grains import GrainModel, default_grain_model
+from rigidpts.packing.contact_forces import ContactForces
 
 __all__ = ["Packing", "wrap_positions", "DIMENSIONS", "SHAPES", "require_dim", "require_shape",
            "require_grains"]
@@ -100,6 +101,10 @@ class Packing:
         :class:`~rigidpts.grains.Ellipses` with aspect ratios and angles, else
         :class:`~rigidpts.grains.CentralForces` in ``d`` dimensions. Available as
         :attr:`grains`.
+    contact_forces : ContactForces, optional
+        The listed contacts and their normal and tangential forces, for a model whose
+        contacts are listed rather than detected (frictional disks,
+        :mod:`rigidpts.grains.frictional`); given exactly when the model lists contacts.
 
     Raises
     ------
@@ -108,7 +113,8 @@ class Packing:
         centres, or a box shorter than twice the largest contact distance (then a pair could
         touch through two periodic images, which the minimum-image contact model excludes);
         ellipse arrays given alone, of the wrong length, with aspect ratios below 1, or with
-        3D positions.
+        3D positions; contact forces missing for a model that lists its contacts, given to one
+        that does not, or naming grains that do not exist.
 
     Examples
     --------
@@ -129,6 +135,7 @@ class Packing:
     aspect_ratios: NDArray[np.float64] | None = None
     angles: NDArray[np.float64] | None = None
     grain_model: GrainModel | None = None
+    contact_forces: ContactForces | None = None
 
     def __post_init__(self) -> None:
         pos = _as_real_array("positions", self.positions, 2)
@@ -168,6 +175,17 @@ class Packing:
                 f"{model.name} grains need the arrays {list(model.grain_arrays)}; given:"
                 f" {['aspect_ratios', 'angles'] if extra else []}")
         object.__setattr__(self, "grain_model", model)
+        table = self.contact_forces
+        if table is not None and not isinstance(table, ContactForces):
+            raise InvalidPackingError(f"contact_forces must be a ContactForces, got"
+                                      f" {type(table).__name__}")
+        if (table is not None) != model.lists_contacts:
+            raise InvalidPackingError(
+                f"{model.name} grains {'need' if model.lists_contacts else 'take no'} listed"
+                f" contact forces (contact_forces)")
+        if table is not None and table.n and int(table.j.max()) >= pos.shape[0]:
+            raise InvalidPackingError(f"contact_forces names grain {int(table.j.max())}; the"
+                                      f" packing has {pos.shape[0]}")
         reach = radii * extra[0] if extra else radii
         if box.min() <= 4.0 * reach.max():
             raise InvalidPackingError(

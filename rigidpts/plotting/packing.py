@@ -128,7 +128,10 @@ def _colours(network: ContactNetwork, analysis: RegionAnalysis | None, layers: S
     if analysis is None:
         return fill, dashed, line, legend
     region = analysis.region
-    grains, contacts = region.grains, region.contacts
+    # the analysis classifies unknowns (columns); a contact with several takes the class of
+    # its least determined one (later classes overwrite earlier ones below)
+    of_contact = np.repeat(np.arange(network.n_contacts), network.unknown_counts)
+    grains, contacts = region.grains, of_contact[region.contacts]
     dashed[region.boundary_grains] = True
     gcol, ccls = analysis.grain_class, analysis.contact_class
     for k, name in enumerate(_CLASS):
@@ -145,7 +148,7 @@ def _colours(network: ContactNetwork, analysis: RegionAnalysis | None, layers: S
                         = shades[k % len(shades)]
     if "wheels" in layers:
         for b in analysis.wheel_blocks:
-            line[b.contacts] = LINE["wheel"]
+            line[of_contact[b.contacts]] = LINE["wheel"]
             own = _exclusive_grains(analysis, b)
             fill[own] = FILL["wheel"]
             legend["wheel move"] = FILL["wheel"]

@@ -13,12 +13,15 @@ matrices and computes ranks.
 - :mod:`rigidpts.rank.echelon`: reduced echelon forms mod p, fundamental circuits and the
   components of the column matroid.
 - :mod:`rigidpts.rank.pebble`: the (2,3) pebble game (generic rank of planar frameworks).
+- :mod:`rigidpts.rank.body_bar`: the (3,3) pebble game (generic rank of plane body-bar
+  frameworks: frictional disks).
 - :mod:`rigidpts.rank.generic`: :func:`generic_rank`, the one entry point for generic ranks
   (pebble game if planar, random positions mod p otherwise).
 
 Matrix back-ends return a :class:`RankResult`.
 """
 
+from rigidpts.rank.body_bar import BodyBarResult, body_bar_game
 from rigidpts.rank.echelon import (
     Echelon,
     echelon_mod_p,
@@ -65,6 +68,8 @@ __all__ = [
     "random_primes",
     "kernel_primes",
     "pebble_game",
+    "body_bar_game",
+    "BodyBarResult",
     "generic_rank_pebble",
     "PebbleResult",
     "generic_rank",

@@ -72,7 +72,10 @@ def sweep_order(network: ContactNetwork, contacts: NDArray, center) -> NDArray[n
     contacts = np.asarray(contacts, dtype=np.int64)
     mid = u[network.i[contacts], 0] + 0.5 * network.vector[contacts, 0]
     order = np.argsort(mid, kind="stable").astype(np.int64)
-    return unknown_columns(order, network.unknowns_per_contact)
+    if network.uniform_unknowns:
+        return unknown_columns(order, network.unknowns_per_contact)
+    counts = network.unknown_counts[contacts]  # positions among the columns of A(contacts)
+    return unknown_columns(order, 0, np.concatenate([[0], np.cumsum(counts)]))
 
 
 

@@ -2,17 +2,19 @@
 
 :func:`generic_rank` is the one entry point. A framework that does not wrap around the
 periodic box (and has no stress rows) is a plane bar framework: the (2,3) pebble game gives
-its generic rank exactly (Laman; 2D only). A wrapped region, or the whole periodic system
-with its stress rows, is a periodic framework: its rigidity matrix has entries
-``d = x_j + shift * L - x_i`` that depend on the lattice through the shifts, and its generic
-rank is not a (2,3) count of the orbit graph (a fixed lattice leaves ``d`` trivial motions,
-not ``d(d+1)/2``). There, and in 3D, the combinatorics (which contacts, which grains, which
-periodic shifts) are kept and the positions and the lattice are drawn at random from
-``F_p``; the integer matrix (:mod:`rigidpts.rank.integer`) of those separations is ranked
-by one frontal pass (:func:`rigidpts.rank.frontal.rank_mod_p_frontal`). Rank can only drop
-at special positions, so the result never exceeds the generic rank, and by Schwartz-Zippel
-it is smaller with probability at most ``(r + d + 1) / p`` (``r`` the generic rank;
-force-row entries have degree 1 and stress-row entries degree 2 in the coordinates).
+its generic rank exactly (Laman; 2D only); frictional disks are a plane body-bar framework,
+ranked by the (3,3) pebble game (:mod:`rigidpts.rank.body_bar`; Tay). A wrapped region, or
+the whole periodic system with its stress rows, is a periodic framework: its rigidity matrix
+has entries ``d = x_j + shift * L - x_i`` that depend on the lattice through the shifts, and
+its generic rank is not a (2,3) count of the orbit graph (a fixed lattice leaves ``d``
+trivial motions, not ``d(d+1)/2``). There, and in 3D, the combinatorics (which contacts,
+which grains, which periodic shifts) are kept and the positions and the lattice are drawn at
+random from ``F_p``; the integer matrix (:mod:`rigidpts.rank.integer`) of those separations
+is ranked by one frontal pass (:func:`rigidpts.rank.frontal.rank_mod_p_frontal`). Rank can
+only drop at special positions, so the result never exceeds the generic rank, and by
+Schwartz-Zippel it is smaller with probability at most ``(r + d + 1) / p`` (``r`` the
+generic rank; force-row entries have degree 1 and stress-row entries degree 2 in the
+coordinates).
 
 :func:`generic_rank_randomized` is the same randomized rank on plain arrays (python-flint,
 63-bit primes); the module also keeps two plain references for tests: a float rigidity
@@ -88,13 +90,21 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
     grains = np.asarray(grains, dtype=np.int64).ravel()
     if wraps is None:
         wraps = contacts_wrap(network, contacts)
-    if network.grains.pebble_game and not wraps and not stress_rows:
+    if (network.grains.pebble_game or network.grains.body_bar_game) and not wraps \
+            and not stress_rows:
         from rigidpts.indexing import inverse_index
-        from rigidpts.rank.pebble import pebble_game
 
         row_of = inverse_index(grains, network.packing.n)
         u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
-        return int(pebble_game(len(grains), u, v, components=False).generic_rank)
+        if network.grains.pebble_game:
+            from rigidpts.rank.pebble import pebble_game
+
+            return int(pebble_game(len(grains), u, v, components=False).generic_rank)
+        from rigidpts.rank.body_bar import body_bar_game
+
+        per = network.unknown_counts[contacts]  # one bar per unknown
+        return int(body_bar_game(len(grains), np.repeat(u, per), np.repeat(v, per)
+                                 ).generic_rank)
     prime = kernel_primes()[1] if prime is None else int(prime)
     rows, cols, vals, shape = network_integer_matrix(
         network, contacts, grains, stress_rows, generic_prime=prime, seed=seed)

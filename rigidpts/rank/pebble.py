@@ -43,8 +43,10 @@ __all__ = ["PebbleResult", "pebble_game", "generic_rank_pebble"]
 
 
 @njit(cache=True)
-def _search(w, a, b, out_v, out_e, nout, seen, stamp, parent, pslot, queue):
+def _search(w, a, b, out_v, out_e, nout, seen, stamp, parent, pslot, queue, pebbles=2):
     """BFS from ``w`` to a free pebble on a joint other than ``a``, ``b``; bring it to ``w``.
+    Every joint has ``pebbles`` pebbles (2 for bar joints, 3 for the bodies of
+    :mod:`rigidpts.rank.body_bar`).
 
     Returns ``(found, size)``: on failure ``queue[:size]`` is the set reached from ``w``.
     """
@@ -61,7 +63,7 @@ def _search(w, a, b, out_v, out_e, nout, seen, stamp, parent, pslot, queue):
             seen[y] = stamp
             parent[y] = x
             pslot[y] = k
-            if y != a and y != b and nout[y] < 2:
+            if y != a and y != b and nout[y] < pebbles:
                 # Reverse the path w -> ... -> y: y's free pebble covers the last bar, which
                 # frees the previous joint's pebble, and so on back to w. Each step edits only
                 # the two joints of its own bar, so the slots of joints further up are intact.

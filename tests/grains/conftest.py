@@ -13,6 +13,7 @@ import pytest
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import Packing
 from tests.conftest import banked_packing
+from tests.grains.frictional_cases import jammed_frictional
 from tests.grains.tangential import NAME as TANGENTIAL
 from tests.grains.tangential import TangentialDisks
 
@@ -34,11 +35,16 @@ def _tangential() -> Packing:
     return Packing(p.positions, p.radii, p.box, p.k, p.metadata, grain_model=TangentialDisks())
 
 
+def _frictional() -> Packing:
+    return jammed_frictional(_disks(), seed=3)
+
+
 CASES: dict[str, Callable[[], Packing]] = {
     "disk": _disks,
     "sphere": _spheres,
     "ellipse": _ellipses,
     TANGENTIAL: _tangential,
+    "frictional-disk": _frictional,
 }
 """Grain model name -> a jammed packing of that model (force balanced to ~1e-12)."""
 

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from rigidpts.grains import CentralForces, GrainModel, register_grain_model, stress_components
 from rigidpts.grains.central import exact_separations, random_separations
 from rigidpts.grains.exact import exact_ints
+from rigidpts.grains.frictional import sticking_integer_columns
 
 __all__ = ["TangentialDisks", "NAME"]
 
@@ -112,22 +113,7 @@ class TangentialDisks(GrainModel):
             D = random_separations(network, generic_prime, seed)
             rng = np.random.default_rng(None if seed is None else seed + 1)
             R = rng.integers(1, generic_prime, size=network.packing.n).astype(object)
-        i, j = network.i, network.j
-        n = len(i)
-        P = np.column_stack([-D[:, 1], D[:, 0]]).astype(object)
-        DD = D[:, 0] * D[:, 0] + D[:, 1] * D[:, 1]
-        s = R[i] + R[j]
-        zero = np.zeros(n, dtype=object)
-        Ei = np.empty((n, 2, 3), dtype=object)
-        Ej = np.empty((n, 2, 3), dtype=object)
-        S = np.empty((n, 2, 3), dtype=object)
-        Ei[:, 0] = np.column_stack([-D[:, 0], -D[:, 1], zero])
-        Ej[:, 0] = np.column_stack([D[:, 0], D[:, 1], zero])
-        Ei[:, 1] = np.column_stack([-s * P[:, 0], -s * P[:, 1], -R[i] * DD])
-        Ej[:, 1] = np.column_stack([s * P[:, 0], s * P[:, 1], -R[j] * DD])
-        for k, (a, b) in enumerate(stress_components(2)):
-            S[:, 0, k] = 2 * D[:, a] * D[:, b]
-            S[:, 1, k] = s * (P[:, a] * D[:, b] + P[:, b] * D[:, a])
+        Ei, Ej, S = sticking_integer_columns(D, R[network.i], R[network.j])
         return Ei.reshape(-1, 3), Ej.reshape(-1, 3), S.reshape(-1, 3)
 
     def residual_scale(self, packing: Any) -> NDArray[np.float64]:

@@ -40,7 +40,10 @@ def test_the_model_is_the_packings_and_named_by_it(grain_case):
     assert model.name == name == net.shape
     assert grain_model(name, net.dim) == model
     assert net.rows_per_grain == model.rows_per_grain
-    assert net.n_unknowns == model.unknowns_per_contact * net.n_contacts
+    assert net.n_unknowns == int(net.unknown_counts.sum())
+    assert np.all((net.unknown_counts >= 1) & (net.unknown_counts <= model.unknowns_per_contact))
+    if net.uniform_unknowns:
+        assert net.n_unknowns == model.unknowns_per_contact * net.n_contacts
     assert net.unknown_forces.shape == (net.n_unknowns,)
 
 
@@ -53,7 +56,7 @@ def test_counts_and_force_balance(grain_case):
     for R in _sizes(net):
         s = build_system(net, R, net.packing.box / 2)  # check=True: A f0 = b
         rows = model.rows_per_grain * s.n_grains + (model.n_stress_rows if s.is_whole else 0)
-        assert s.A.shape == (rows, model.unknowns_per_contact * s.n_contacts)
+        assert s.A.shape == (rows, int(net.unknown_counts[s.contacts].sum()))
         assert s.nominal_nullity == s.A.shape[1] - s.A.shape[0]
         assert s.balance_error <= 1e-9
 

@@ -1,0 +1,68 @@
+"""The CLI on frictional files: ``info``, ``nullity``, ``clusters`` and ``draw`` read them, and
+``--json`` adds ``"friction"`` and ``"n_sliding"`` after the fixed keys."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from rigidpts.cli.main import main
+from rigidpts.network import ContactNetwork
+from rigidpts.packing import load_packing, save_packing
+from tests.conftest import banked_packing
+from tests.grains.frictional_cases import jammed_frictional
+
+INFO_FIXED = ["n", "dim", "phi_J", "dphi", "phi", "pressure", "z", "z_all", "z_iso", "dz",
+              "n_contacts", "rattlers", "rattler_fraction", "residual", "seconds", "converged",
+              "box", "shape"]
+
+
+@pytest.fixture(scope="module")
+def friction_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("friction") / "f.gsd"
+    save_packing(path, jammed_frictional(banked_packing(64, 1e-2, 1), seed=4, n_sliding=5))
+    return path
+
+
+def _json(capsys) -> dict:
+    return json.loads(capsys.readouterr().out)
+
+
+def test_info_adds_friction_after_the_fixed_keys(friction_file, capsys):
+    assert main(["info", str(friction_file), "--json"]) == 0
+    (row,) = _json(capsys)["packings"]
+    assert list(row) == INFO_FIXED + ["friction", "n_sliding"]
+    assert row["shape"] == "frictional-disk" and row["n_sliding"] == 5
+    assert row["friction"]["max"] == 0.5 and row["friction"]["min"] < 0.5
+    assert row["z_iso"] == pytest.approx(2 * np.ceil((3 * 62 - 1) / 2) / 62)
+
+
+def test_nullity_json_ends_with_friction(friction_file, capsys):
+    assert main(["nullity", str(friction_file), "--json"]) == 0
+    out = _json(capsys)
+    assert list(out)[-2:] == ["friction", "n_sliding"]
+    assert list(out)[:8] == ["file", "method", "center", "R0", "R0_nominal", "saturated",
+                             "seconds", "records"]
+    # the nominal count is over unknowns: 2 per sticking, 1 per sliding contact
+    whole = out["records"][-1]
+    net = ContactNetwork(load_packing(friction_file))
+    assert whole["nominal_nullity"] == 2 * net.n_contacts - 5 - 3 * net.n_nonrattlers - 3
+
+
+def test_clusters_json_names_every_unknown(friction_file, capsys):
+    assert main(["clusters", str(friction_file), "--size", "5", "--json"]) == 0
+    out = _json(capsys)
+    kinds = [c["unknown"] for c in out["contacts"]]
+    assert set(kinds) <= {"normal", "tangential", "sliding"}
+    assert len(kinds) == out["n_unknowns"] == kinds.count("normal") + kinds.count("tangential") \
+        + kinds.count("sliding")
+    assert out["n_contacts"] == kinds.count("normal") + kinds.count("sliding")
+    assert out["identity_residual"] == 0 and list(out)[-2:] == ["friction", "n_sliding"]
+
+
+def test_draw_reads_a_frictional_file(friction_file, tmp_path):
+    out = tmp_path / "f.png"
+    assert main(["draw", str(friction_file), "--size", "5", "-o", str(out)]) == 0
+    assert out.stat().st_size > 10_000
