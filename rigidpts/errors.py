@@ -26,6 +26,8 @@ so a script can catch them all at once; the subclasses say what went wrong.
   reach its tolerance within its budget.
 - :class:`ConsistencyError` (also a ``RuntimeError``): an internal check of the physics failed,
   e.g. ``A(R) f0(R) = b(R)`` does not hold to the packing's residual.
+- :class:`MissingDependencyError` (also an ``ImportError``): an optional dependency is not
+  installed (e.g. LAMMPS for frictional packings); the message names the extra to install.
 
 A file that does not exist raises Python's own :class:`FileNotFoundError` (an ``OSError``).
 
@@ -65,6 +67,7 @@ __all__ = [
     "StudyError",
     "ConvergenceError",
     "ConsistencyError",
+    "MissingDependencyError",
     "renamed",
     "show",
 ]
@@ -111,6 +114,10 @@ class ConvergenceError(RigidptsError, RuntimeError):
 
 class ConsistencyError(RigidptsError, RuntimeError):
     """An internal physics check failed (e.g. A f0 != b beyond the residual)."""
+
+
+class MissingDependencyError(RigidptsError, ImportError):
+    """An optional dependency is not installed; the message says which extra installs it."""
 
 
 def show(value: Any) -> str:

@@ -7,7 +7,8 @@ one region and checks the accounting identity
 
     dn - dn_nom = dn_local + dn_isostatic + 3 k + dn_glue + dn_special.
 
-See ``docs/clusters.md``.
+See ``docs/clusters.md``. For frictional disks, :func:`rigid_clusters` gives the rigid
+cluster decomposition of the (3,3) pebble game (``docs/friction.md``).
 """
 
 from rigidpts.analysis.accounting import CONTACT_CLASSES, STEPS, RegionAnalysis
@@ -26,10 +27,13 @@ from rigidpts.analysis.determination import (
     local_determination,
     solve_local,
 )
+from rigidpts.analysis.rigid_clusters import RigidClusters, rigid_clusters
 from rigidpts.analysis.sweep import TermsSweep, sweep_terms
 
 __all__ = [
     "RegionAnalysis",
+    "RigidClusters",
+    "rigid_clusters",
     "CONTACT_CLASSES",
     "STEPS",
     "Cluster",

@@ -59,9 +59,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="alias of --grain-aspect (its earlier name)")
     p.add_argument("--box-aspect", type=float, default=None, metavar="X",
                    help="the box's Lx / Ly, > 0 (default 1; in 3D Lz = Ly)")
-    p.add_argument("--dphi", type=float, nargs="+", default=[0.01],
+    p.add_argument("--dphi", type=float, nargs="+", default=None,
                    help="distances to jamming, each in (0, 0.3], for ellipses (0, 1]"
                    " (default 0.01)")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="frictional disks with Coulomb friction MU >= 0, from LAMMPS (needs"
+                   " pip install 'rigidpts[lammps]' and --pressure; docs/friction.md)")
+    p.add_argument("--pressure", type=float, nargs="+", default=None, metavar="P",
+                   help="with --friction: target pressures P > 0 in units of the normal"
+                   " stiffness, one packing each from the same start")
     p.add_argument("--seed", type=int, default=1,
                    help="random seed of the initial state, >= 0 (default 1)")
     p.add_argument("--large-fraction", type=fraction, default=None,
@@ -167,7 +173,52 @@ def _check_n(args: argparse.Namespace, grain_aspect: float | None, box_aspect: f
         raise ParameterError(f"--n {args.n}: {exc}") from None
 
 
+def run_frictional(args: argparse.Namespace) -> int:
+    """``--friction MU --pressure P...``: frictional disks from LAMMPS, one per pressure."""
+    from rigidpts.generate.lammps import generate_frictional
+    from rigidpts.packing.io import save_packings
+
+    if args.pressure is None:
+        raise ParameterError("--friction needs --pressure P (target pressures, > 0)")
+    for flag, value in (("--dphi", args.dphi), ("--grain-aspect", args.grain_aspect),
+                        ("--aspect", args.aspect), ("--box-aspect", args.box_aspect)):
+        if value is not None:
+            raise ParameterError(f"{flag} does not go with --friction (frictional disks are"
+                                 " compressed to a pressure, in a square box)")
+    if args.dim != 2 or args.shape not in (None, "disk"):
+        raise ParameterError("--friction makes 2D disks: use it with --dim 2")
+    if not (math.isfinite(args.friction) and args.friction >= 0):
+        raise ParameterError(f"--friction must be a finite number >= 0, got {args.friction!r}")
+    for P in args.pressure:
+        check_positive("--pressure", P)
+    check_seed("--seed", args.seed)
+    if args.n < 8:
+        raise ParameterError(f"--n {args.n}: frictional packings need at least 8 disks")
+    check_output(args.output, "-o", suffixes=PACKING_SUFFIXES)
+    packings = []
+    t0 = time.perf_counter()
+    for P in args.pressure:
+        packings.append(generate_frictional(args.n, args.friction, P, seed=args.seed,
+                                            large_fraction=args.large_fraction))
+    save_packings(args.output, packings)
+    print(f"# {args.output}: N={args.n} frictional disks mu={args.friction:g} seed={args.seed}"
+          f" from LAMMPS; total {time.perf_counter() - t0:.2f} s")
+    rows = [summary_row(p) for p in packings]
+    for row, p in zip(rows, packings, strict=True):
+        row["P_target"] = p.metadata["pressure_target"]
+        row["polish"] = p.metadata["polish"]
+    print_table(rows, (*INFO_COLUMNS, "n_sliding", "P_target", "polish"))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.friction is not None:
+        return run_frictional(args)
+    if args.pressure is not None:
+        raise ParameterError("--pressure sets the target of frictional packings: it needs"
+                             " --friction MU")
+    if args.dphi is None:
+        args.dphi = [0.01]
     grain_aspect = _grain_aspect(args)
     box_aspect = _box_aspect(args)
     check_seed("--seed", args.seed)

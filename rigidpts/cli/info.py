@@ -30,7 +30,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"# {args.file}: {len(rows)} packing(s); frames 0..{len(rows) - 1};"
           " box = side L (the box centre L/2 is the default --center)")
-    print_table([r | {"frame": k} for k, r in enumerate(rows)], ("frame", *INFO_COLUMNS))
+    friction = ("friction", "n_sliding") if any("friction" in r for r in rows) else ()
+    print_table([r | {"frame": k} for k, r in enumerate(rows)],
+                ("frame", *INFO_COLUMNS, *friction))
     unconverged = [k for k, r in enumerate(rows) if r["converged"] is False]
     if unconverged:
         print(f"# frame(s) {', '.join(map(str, unconverged))}: the minimiser did not reach"

@@ -5,17 +5,18 @@ A frictional disk packing lists its contacts and their forces (:class:`ContactFo
 force ``ft`` and the friction coefficient ``mu``. Every grain has three rows of ``A``, the
 force ``(x, y)`` and the torque about its centre.
 
-Contact ``(i, j)`` has unit normal ``n = d / r`` from ``i`` to ``j`` (``d`` the minimum-image
-separation, ``r = |d|``) and tangent ``t = (-n_y, n_x)``. The force on ``j`` is
-``fn n + ft t``, on ``i`` its opposite. It acts at the *contact point*, which divides the
-centre line in the ratio ``R_i : R_j``: the lever arms are ``l_i = r R_i / (R_i + R_j)`` and
-``l_j = r R_j / (R_i + R_j)``. For touching disks (``r = R_i + R_j``) these are the radii; for
-measured data, where centre distances are not exactly ``R_i + R_j``, the point stays on the
-centre line and the arms stay in the ratio of the radii (and add up to ``r``), so the rigid
-rotation of a cluster is still an exact left null vector of ``A``. Since ``n x t = 1`` the
-tangential force turns both grains the same way, with torques ``-l_i ft`` and ``-l_j ft``; the
-normal force passes through both centres. A sticking contact has two unknowns, columns on the
-rows ``(x, y, torque)`` of its two ends:
+Contact ``(i, j)`` has unit normal ``n = d / r`` from ``i`` to ``j`` (``d`` the minimum-
+image separation, ``r = |d|``) and tangent ``t = (-n_y, n_x)``. The force on ``j`` is ``fn n
++ ft t``, on ``i`` its opposite. It acts at the *contact point*, which divides the centre
+line in the ratio ``R_i : R_j`` unless the table says where it is (``ContactForces.arm``:
+LAMMPS puts it in the middle of the overlap): the lever arms are ``l_i = r R_i / (R_i +
+R_j)`` and ``l_j = r R_j / (R_i + R_j)``. For touching disks (``r = R_i + R_j``) these are
+the radii; for measured data, where centre distances are not exactly ``R_i + R_j``, the
+point stays on the centre line and the arms add up to ``r``, so the rigid rotation of a
+cluster is still an exact left null vector of ``A``. Since ``n x t = 1`` the tangential
+force turns both grains the same way, with torques ``-l_i ft`` and ``-l_j ft``; the normal
+force passes through both centres. A sticking contact has two unknowns, columns on the rows
+``(x, y, torque)`` of its two ends:
 
     fn:  i: (-n, 0)        j: (+n, 0)
     ft:  i: (-t, -l_i)     j: (+t, -l_j)
@@ -174,9 +175,13 @@ class FrictionalDisks(GrainModel):
         return out.ravel()[self._keep(network, every)]
 
     def _levers(self, network: Any, contacts: NDArray[np.int64]) -> tuple[NDArray, NDArray]:
+        dist = network.distance[contacts]
+        arm = network.packing.contact_forces.arm
+        if arm is not None:
+            a = arm[self.table_rows(network)[contacts]]
+            return dist * a, dist * (1.0 - a)
         r = network.packing.radii
         i, j = network.i[contacts], network.j[contacts]
-        dist = network.distance[contacts]
         s = r[i] + r[j]
         return dist * r[i] / s, dist * r[j] / s
 
@@ -213,12 +218,16 @@ class FrictionalDisks(GrainModel):
         if generic_prime is not None:
             return _generic_body_bar_columns(network, generic_prime, seed, keep)
         D, _ = exact_separations(network)
-        R, _ = exact_ints(network.packing.radii)
-        i, j = network.i, network.j
-        s = R[i] + R[j]
-        Ei, Ej, S = sticking_integer_columns(D, R[i], R[j])
         table = network.packing.contact_forces
         rows = self.table_rows(network)
+        if table.arm is None:  # the ratio R_i : R_j, exactly
+            R, _ = exact_ints(network.packing.radii)
+            arm_i, arm_j = R[network.i], R[network.j]
+        else:  # arm = M / 2^E exactly: the ratio M : 2^E - M
+            M, E = exact_ints(table.arm[rows])
+            arm_i, arm_j = M, (1 << E) - M
+        s = arm_i + arm_j
+        Ei, Ej, S = sticking_integer_columns(D, arm_i, arm_j)
         for c in np.flatnonzero(table.sliding[rows]).tolist():
             # mu = M / 2^E exactly: 2^E s times the fn column plus sigma M times the ft one
             M, E = float_to_ratio(float(table.mu[rows[c]]))

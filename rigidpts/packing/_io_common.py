@@ -61,11 +61,12 @@ arrays do not imply (disks, spheres and ellipses never need it, so their files a
 CONTACT_KEYS = tuple(f"contact_{key}" for key in CONTACT_FORCE_KEYS) + ("contact_slide_tol",)
 """The listed contact forces (:class:`~rigidpts.packing.ContactForces`) of a frictional
 packing: ``contact_i``, ``contact_j``, ``contact_fn``, ``contact_ft``, ``contact_mu``,
-``contact_sliding`` and the scalar ``contact_slide_tol``; all of them or none."""
+``contact_sliding`` and the scalar ``contact_slide_tol``; all of them or none (and the
+optional ``contact_arm``)."""
 
 STRUCTURAL_KEYS = frozenset(
     {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS,
-     GRAIN_MODEL_KEY, *CONTACT_KEYS}
+     GRAIN_MODEL_KEY, *CONTACT_KEYS, "contact_arm"}
 )
 """Names that carry the packing itself and cannot be used as metadata keys."""
 
@@ -128,11 +129,14 @@ def warn_force_balance(where: str, packings: list[Packing], frames: list[int],
         listed = [k for k, _ in bad]
         shown = listed if len(listed) <= 10 else f"{len(listed)} frames"
         which = f"{where}: frame(s) {shown} out of force balance: largest residual {worst:.3g}"
+    listed = any(p.contact_forces is not None for p in packings)
+    advice = ("its listed contact forces (fn, ft) must balance every grain's force and torque"
+              if listed else "relax it first with `rigidpts minimize FILE -o OUT`"
+              " (rigidpts.minimize)")
     warnings.warn(
         f"{which} (max net force per grain over the mean contact force) >"
         f" {FORCE_BALANCE_TOL:g}, so its contact forces are not an equilibrium and its rigidity"
-        " analysis (R0, C(R)) is not meaningful; relax it first with"
-        " `rigidpts minimize FILE -o OUT` (rigidpts.minimize)",
+        f" analysis (R0, C(R)) is not meaningful; {advice}",
         ForceBalanceWarning, stacklevel=stacklevel + 1)
 
 
@@ -274,16 +278,20 @@ def contact_forces_from(where: str, values: dict[str, Any]) -> ContactForces | N
     """:class:`~rigidpts.packing.ContactForces` from the file arrays (all of
     :data:`CONTACT_KEYS` or none; a partial set is a :class:`PackingFormatError`)."""
     present = [key for key in CONTACT_KEYS if values.get(key) is not None]
+    if not present and values.get("contact_arm") is not None:
+        raise PackingFormatError(f"{where}: contact_arm without the contact forces")
     if not present:
         return None
     if len(present) != len(CONTACT_KEYS):
         missing = sorted(set(CONTACT_KEYS) - set(present))
         raise PackingFormatError(f"{where}: listed contact forces need every one of"
                                  f" {list(CONTACT_KEYS)}; missing {missing}")
+    arm = values.get("contact_arm")
     try:
         return ContactForces(*(np.asarray(values[f"contact_{key}"])
                                for key in CONTACT_FORCE_KEYS),
-                             slide_tol=float(np.asarray(values["contact_slide_tol"])))
+                             slide_tol=float(np.asarray(values["contact_slide_tol"])),
+                             arm=None if arm is None else np.asarray(arm))
     except InvalidPackingError as exc:
         raise InvalidPackingError(f"{where}: {exc}") from exc
 

@@ -73,6 +73,11 @@ class ContactForces:
     sliding : array_like of bool, shape (n,), optional
         Contacts known to slide (a simulation's flag). Contacts at the Coulomb cone within
         ``slide_tol`` slide too.
+    arm : array_like, shape (n,), optional
+        Where each contact's force acts: the fraction ``0 < arm < 1`` of the centre line
+        from ``i`` (lever arms ``arm r`` and ``(1 - arm) r``). By default the point divides
+        the line in the ratio ``R_i : R_j``; LAMMPS's granular pairs put it in the middle of
+        the overlap, ``arm = (R_i - delta / 2) / r`` (:mod:`rigidpts.generate.lammps`).
     slide_tol : float
         Relative tolerance of the Coulomb condition (:data:`SLIDE_TOL`).
 
@@ -99,6 +104,7 @@ class ContactForces:
     mu: NDArray[np.float64]
     sliding: NDArray[np.bool_] | None = None
     slide_tol: float = SLIDE_TOL
+    arm: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         i = _array("i", self.i, "int")
@@ -131,6 +137,12 @@ class ContactForces:
         if np.any(flag & (fn == 0)):
             raise InvalidPackingError("a contact with fn = 0 cannot be flagged as sliding")
         sliding = flag | ((fn > 0) & (np.abs(ft) >= mu * fn * (1.0 - tol)))
+        arm = None
+        if self.arm is not None:
+            arm = _array("arm", self.arm, "float", n)
+            if np.any((arm <= 0) | (arm >= 1)):
+                raise InvalidPackingError("contact arms must lie strictly between 0 and 1")
+            arm = np.where(i > j, 1.0 - arm, arm)  # measured from the smaller index
         lo, hi = np.minimum(i, j), np.maximum(i, j)
         order = np.lexsort((hi, lo))
         lo, hi = lo[order], hi[order]
@@ -144,6 +156,10 @@ class ContactForces:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "slide_tol", tol)
+        if arm is not None:
+            arm = np.ascontiguousarray(arm[order])
+            arm.setflags(write=False)
+            object.__setattr__(self, "arm", arm)
 
     @property
     def n(self) -> int:
@@ -162,8 +178,12 @@ class ContactForces:
         return np.where(self.ft < 0, -1.0, 1.0)
 
     def arrays(self) -> dict[str, NDArray]:
-        """The table as plain arrays (:data:`CONTACT_FORCE_KEYS`), for files."""
-        return {key: np.asarray(getattr(self, key)) for key in CONTACT_FORCE_KEYS}
+        """The table as plain arrays (:data:`CONTACT_FORCE_KEYS`, and ``arm`` when
+        given), for files."""
+        out = {key: np.asarray(getattr(self, key)) for key in CONTACT_FORCE_KEYS}
+        if self.arm is not None:
+            out["arm"] = np.asarray(self.arm)
+        return out
 
     def index_of(self, i: ArrayLike, j: ArrayLike) -> NDArray[np.int64]:
         """Row of the table of each pair ``(i, j)`` (``i < j``); every pair must be listed."""

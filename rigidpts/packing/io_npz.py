@@ -228,7 +228,8 @@ class _Archive:
         metadata: dict[str, Any] = {}
         for name in names:
             if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k",
-                                                          GRAIN_MODEL_KEY, *CONTACT_KEYS):
+                                                          GRAIN_MODEL_KEY, *CONTACT_KEYS,
+                                                          "contact_arm"):
                 raise PackingFormatError(f"{where}: key {name!r} is not allowed inside a frame")
             if name not in STRUCTURAL_KEYS:
                 if "/" in name:
@@ -243,7 +244,8 @@ class _Archive:
             if arr.ndim != 0 or arr.dtype.kind != "U":
                 raise PackingFormatError(f"{where}: {GRAIN_MODEL_KEY} must be a 0-d string")
             model = str(arr)
-        table = contact_forces_from(where, {key: self.get(prefix + key) for key in CONTACT_KEYS
+        table = contact_forces_from(where, {key: self.get(prefix + key)
+                                            for key in (*CONTACT_KEYS, "contact_arm")
                                             if key in names})
         return make_packing(
             where, data["positions"], data["radii"], data["box"], k, metadata, *extra, model,

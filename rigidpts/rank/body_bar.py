@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from rigidpts.rank.pebble import _as_bars, _search
+from rigidpts.rank.pebble import _as_bars, _components, _search
 
 __all__ = ["BodyBarResult", "body_bar_game", "body_bar_rank_bruteforce"]
 
@@ -40,7 +40,7 @@ TRIVIAL = 3
 
 @njit(cache=True)
 def _play_body_bar(n, u, v):
-    """Insert every bar in order; return the accepted mask and the free pebbles per body."""
+    """Insert every bar in order; return the accepted mask and the pebble state."""
     m = u.shape[0]
     out_v = np.full((n, PEBBLES), -1, np.int64)
     out_e = np.full((n, PEBBLES), -1, np.int64)
@@ -65,7 +65,7 @@ def _play_body_bar(n, u, v):
             out_e[a, nout[a]] = e
             nout[a] += 1
             independent[e] = True
-    return independent, PEBBLES - nout
+    return independent, out_v, out_e, nout, stamp
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +88,18 @@ class BodyBarResult:
     independent: NDArray[np.bool_]
     n_bodies: int
     seconds: float
+    rigid_components: NDArray[np.int64] | None = None
+    """Rigid cluster of every bar (``-1``: a bar between two clusters), or None if not
+    asked for."""
+    body_clusters: NDArray[np.int64] | None = None
+    """Rigid cluster of every body, ``0 .. n_clusters-1``; a body rigid with no other is a
+    cluster of its own. The clusters partition the bodies."""
+
+    @property
+    def n_clusters(self) -> int | None:
+        """Number of rigid clusters (bodies on their own included), or None."""
+        return None if self.body_clusters is None else int(self.body_clusters.max(initial=-1)
+                                                            + 1)
 
     @property
     def n_bars(self) -> int:
@@ -106,7 +118,8 @@ class BodyBarResult:
         return PEBBLES * self.n_bodies - self.generic_rank
 
 
-def body_bar_game(n_bodies: int, u: ArrayLike, v: ArrayLike) -> BodyBarResult:
+def body_bar_game(n_bodies: int, u: ArrayLike, v: ArrayLike, *,
+                  components: bool = False) -> BodyBarResult:
     """Run the (3,3) pebble game on the bars ``(u[e], v[e])`` between plane bodies.
 
     Parameters
@@ -116,6 +129,9 @@ def body_bar_game(n_bodies: int, u: ArrayLike, v: ArrayLike) -> BodyBarResult:
     u, v : array_like of int
         Bar endpoints; parallel bars allowed (three between two bodies make them one rigid
         body, a fourth is redundant).
+    components : bool
+        Also find the rigid clusters (maximal sets of mutually rigid bodies; Lee & Streinu's
+        component detection with three pebbles pinned on a body).
 
     Returns
     -------
@@ -138,14 +154,30 @@ def body_bar_game(n_bodies: int, u: ArrayLike, v: ArrayLike) -> BodyBarResult:
 
     >>> body_bar_game(3, [0, 0, 0, 0, 1, 1], [1, 1, 2, 2, 2, 2]).generic_rank
     6
+
+    A rigid pair and a third body on one bar: two clusters, the bar in neither.
+
+    >>> r = body_bar_game(3, [0, 0, 0, 1], [1, 1, 1, 2], components=True)
+    >>> r.body_clusters.tolist(), r.rigid_components.tolist()
+    ([0, 0, 1], [0, 0, 0, -1])
     """
     uu, vv = _as_bars(n_bodies, u, v)
+    n = int(n_bodies)
     t0 = time.perf_counter()
-    independent, _ = _play_body_bar(int(n_bodies), uu, vv)
+    independent, out_v, out_e, nout, stamp = _play_body_bar(n, uu, vv)
+    bars = bodies = None
+    if components:
+        bars, bodies = _components(n, uu, vv, out_v, out_e, nout, stamp, PEBBLES)
+        alone = bodies < 0  # no bar: a cluster of its own
+        bodies[alone] = bodies.max(initial=-1) + 1 + np.arange(int(alone.sum()))
+        _, bodies = np.unique(bodies, return_inverse=True)  # 0 .. k-1 by first label
+        bars = np.where(bars >= 0, bodies[uu], -1)
     seconds = time.perf_counter() - t0
-    independent.setflags(write=False)
-    return BodyBarResult(int(np.count_nonzero(independent)), independent, int(n_bodies),
-                         seconds)
+    for arr in (independent, bars, bodies):
+        if arr is not None:
+            arr.setflags(write=False)
+    return BodyBarResult(int(np.count_nonzero(independent)), independent, n, seconds,
+                         bars, bodies)
 
 
 def body_bar_rank_bruteforce(n_bodies: int, u: ArrayLike, v: ArrayLike) -> int:

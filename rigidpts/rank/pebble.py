@@ -138,8 +138,14 @@ def _play(n, u, v):
 
 
 @njit(cache=True)
-def _components(n, u, v, out_v, out_e, nout, stamp):
-    """Label every bar with its rigid component (0, 1, ... in order of first bar)."""
+def _components(n, u, v, out_v, out_e, nout, stamp, pebbles=2):
+    """Label every bar with its rigid component (0, 1, ... in order of first bar), and every
+    joint with the component it was found in (-1: none).
+
+    ``pebbles`` per joint: 2 for the (2,3) game, where three pebbles are pinned on a bar's
+    ends (two on ``a``, one on ``b``) and both ends are in its component; 3 for plane bodies
+    (the (3,3) game), where the three are pinned on ``a`` alone and ``b`` is tested like any
+    other body (one bar does not make two bodies rigid)."""
     m = u.shape[0]
     # Undirected adjacency (CSR) of all bars: a component is connected through its bars.
     start = np.zeros(n + 1, np.int64)
@@ -163,6 +169,7 @@ def _components(n, u, v, out_v, out_e, nout, stamp):
     pslot = np.empty(n, np.int64)
     queue = np.empty(n, np.int64)
     rigid = np.zeros(n, np.int64)  # == cid: in component cid
+    body = np.full(n, -1, np.int64)
     floppy = np.zeros(n, np.int64)  # == cid: can reach a free pebble while cid's are pinned
     members = np.empty(n, np.int64)
     cid = 0
@@ -173,20 +180,31 @@ def _components(n, u, v, out_v, out_e, nout, stamp):
         # Pin three pebbles (two on a, one on b): always possible for two joints. a may take
         # b's pebbles (b = a below), else a search could fail when b holds the last ones.
         # (The failure breaks only guard against looping; a (2,3)-sparse state never fails.)
+        if pebbles == 3:  # bodies' components partition them: seed an unlabelled one
+            if body[a] >= 0 and body[b] >= 0:
+                if body[a] == body[b]:
+                    label[e] = body[a]
+                continue  # else a bar between two clusters: in none
+            if body[a] >= 0:
+                a, b = b, a
         while nout[a] > 0:
             stamp += 1
-            if not _search(a, a, a, out_v, out_e, nout, seen, stamp, parent, pslot, queue)[0]:
+            if not _search(a, a, a, out_v, out_e, nout, seen, stamp, parent, pslot, queue,
+                           pebbles)[0]:
                 break
-        while nout[b] > 1:
+        while nout[b] > 2 * pebbles - 3:  # the pinned pebbles beyond a's own
             stamp += 1
-            if not _search(b, a, b, out_v, out_e, nout, seen, stamp, parent, pslot, queue)[0]:
+            if not _search(b, a, b, out_v, out_e, nout, seen, stamp, parent, pslot, queue,
+                           pebbles)[0]:
                 break
         cid += 1
         rigid[a] = cid
-        rigid[b] = cid
         members[0] = a
-        members[1] = b
-        n_mem, head = 2, 0
+        n_mem, head = 1, 0
+        if pebbles == 2:
+            rigid[b] = cid
+            members[1] = b
+            n_mem = 2
         while head < n_mem:
             x = members[head]
             head += 1
@@ -200,7 +218,8 @@ def _components(n, u, v, out_v, out_e, nout, stamp):
                 seen[y] = stamp
                 queue[0] = y
                 qh, qt = 0, 1
-                free = y != a and y != b and nout[y] < 2
+                pinned = y == a or (pebbles == 2 and y == b)
+                free = not pinned and nout[y] < pebbles
                 while qh < qt and not free:
                     z = queue[qh]
                     qh += 1
@@ -210,7 +229,8 @@ def _components(n, u, v, out_v, out_e, nout, stamp):
                             continue
                         seen[w] = stamp
                         parent[w] = z
-                        if floppy[w] == cid or (w != a and w != b and nout[w] < 2):
+                        pinned = w == a or (pebbles == 2 and w == b)
+                        if floppy[w] == cid or (not pinned and nout[w] < pebbles):
                             free = True
                             break
                         queue[qt] = w
@@ -231,10 +251,12 @@ def _components(n, u, v, out_v, out_e, nout, stamp):
                         n_mem += 1
         for q in range(n_mem):
             x = members[q]
+            if pebbles == 3 or body[x] < 0:
+                body[x] = cid - 1
             for t in range(start[x], start[x + 1]):
                 if rigid[nbr[t]] == cid and label[bar[t]] < 0:
                     label[bar[t]] = cid - 1
-    return label
+    return label, body
 
 
 # -- public API -------------------------------------------------------------------------------
@@ -359,7 +381,7 @@ def pebble_game(
     n = int(n_joints)
     t0 = time.perf_counter()
     out_v, out_e, nout, independent, redundant, stamp = _play(n, uu, vv)
-    labels = _components(n, uu, vv, out_v, out_e, nout, stamp) if components else None
+    labels = _components(n, uu, vv, out_v, out_e, nout, stamp)[0] if components else None
     seconds = time.perf_counter() - t0
     for arr in (independent, redundant, labels):
         if arr is not None:

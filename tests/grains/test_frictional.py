@@ -227,3 +227,47 @@ def test_a_file_with_a_force_outside_the_cone_names_the_file(tmp_path):
     np.savez(path, **arrays)
     with pytest.raises(InvalidPackingError, match="f.npz: .*outside the Coulomb cone"):
         load_packing(path)
+
+
+# -- where the force acts -------------------------------------------------------------------
+def test_a_listed_contact_point_sets_the_lever_arms():
+    """arm = 0.25 on contact (0, 1) of the triangle: torques -0.25 ft on grain 0 and
+    -0.75 ft on grain 1 (r = 1); given from grain 1 it is stored as 1 - arm."""
+    base = triangle()
+    t = base.contact_forces
+    moved = with_forces(base, [1, 0, 1], [0, 2, 2], t.fn, t.ft, 0.5)
+    table = ContactForces([1, 0, 1], [0, 2, 2], t.fn, t.ft, 0.5, arm=[0.75, 0.5, 0.5])
+    assert table.arm.tolist() == [0.25, 0.5, 0.5]
+    p = Packing(moved.positions, moved.radii, moved.box, grain_model=FrictionalDisks(),
+                contact_forces=table)
+    _, s = _region(p)
+    assert np.allclose(s.A.toarray()[0:6, 1], [0, -1, -0.25, 0, 1, -0.75], atol=1e-15)
+    with pytest.raises(InvalidPackingError, match="strictly between 0 and 1"):
+        ContactForces([0], [1], [1.0], [0.0], 0.5, arm=[1.0])
+
+
+def test_the_gear_needs_each_grains_contact_points_at_one_distance():
+    """With contact points moved off the ratio of the radii (unequal arms around a grain)
+    the 3x3 gear is no motion: exact, numeric and generic rank agree, dn = 0; the exact
+    columns follow the listed arms (the three methods agree on them)."""
+    p = square_piece(3)
+    t = p.contact_forces
+    arm = np.random.default_rng(5).uniform(0.3, 0.7, t.n)
+    q = Packing(p.positions, p.radii, p.box, grain_model=FrictionalDisks(),
+                contact_forces=ContactForces(t.i, t.j, t.fn, t.ft, t.mu, arm=arm))
+    _, s = _region(q)
+    assert set(_ranks(s).values()) == {0}
+    assert np.abs(_gear(3) @ s.A.toarray()).max() > 1e-3
+
+
+@pytest.mark.filterwarnings("ignore::rigidpts.packing.ForceBalanceWarning")
+def test_listed_arms_survive_the_files(tmp_path):
+    p = square_piece(2)
+    t = p.contact_forces
+    q = Packing(p.positions, p.radii, p.box, grain_model=FrictionalDisks(),
+                contact_forces=ContactForces(t.i, t.j, t.fn, t.ft, t.mu,
+                                             arm=[0.25, 0.5, 0.625, 0.375]))
+    for suffix in (".npz", ".gsd"):
+        save_packing(tmp_path / f"q{suffix}", q)
+        back = load_packing(tmp_path / f"q{suffix}")
+        assert np.array_equal(back.contact_forces.arm, q.contact_forces.arm)

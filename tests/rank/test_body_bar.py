@@ -53,3 +53,36 @@ def test_pebble_game_is_the_random_body_bar_rank_on_frictional_regions():
             assert pebble == randomized, (R, center)
             checked += 1
     assert checked >= 10
+
+
+def _bruteforce_clusters(n, u, v) -> list[set[int]]:
+    """Bodies x, y are mutually rigid iff three more bars between them add no rank."""
+    base = body_bar_rank_bruteforce(n, u, v)
+    rigid = {(x, y) for x in range(n) for y in range(x + 1, n)
+             if body_bar_rank_bruteforce(n, [*u, x, x, x], [*v, y, y, y]) == base}
+    clusters: list[set[int]] = []
+    for x in range(n):
+        for c in clusters:
+            if all((min(x, y), max(x, y)) in rigid for y in c):
+                c.add(x)
+                break
+        else:
+            clusters.append({x})
+    return clusters
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_rigid_clusters_match_the_bruteforce_relation(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(2, 6))
+    m = int(rng.integers(1, 3 * n + 1))
+    u = rng.integers(0, n, m)
+    v = (u + rng.integers(1, n, m)) % n
+    r = body_bar_game(n, u, v, components=True)
+    got = sorted(sorted(np.flatnonzero(r.body_clusters == k).tolist())
+                 for k in range(r.n_clusters))
+    want = sorted(sorted(c) for c in _bruteforce_clusters(n, u.tolist(), v.tolist()))
+    assert got == want
+    for e in range(m):  # a bar is in a cluster iff its two bodies are
+        same = r.body_clusters[u[e]] == r.body_clusters[v[e]]
+        assert (r.rigid_components[e] >= 0) == same
