@@ -1,7 +1,8 @@
 """Corrections to scaling of R0(P) from the committed per-packing tables.
 
 For each report folder (default: the paper ensemble's compress and decompress reports,
-N = 300 and 900, and the large-N report, N = 1600 and 3600) this reads
+N = 300 and 900, the large-N report, N = 1600 and 3600, and the N = 10000 report down to
+dphi = 1e-4) this reads
 ``r0_per_packing.csv`` (per state: ``R0`` averaged over the sweep centres, the fraction of
 centres whose ``R0`` is the system, ``at_system``, and the pressure) and, per N
 (:func:`rigidpts.scaling.corrections.corrections_summary`, which ``rigidpts study report``
@@ -35,7 +36,7 @@ from rigidpts.scaling.corrections import corrections_markdown, corrections_summa
 
 ROOT = Path(__file__).resolve().parents[1] / "docs" / "reproduction"
 TABLES = {"compress": (ROOT, (300, 900)), "decompress": (ROOT / "decompress", (300, 900)),
-          "large": (ROOT / "large", (1600, 3600))}
+          "large": (ROOT / "large", (1600, 3600)), "n10000": (ROOT / "n10000", (10000,))}
 
 
 def markdown(results: dict) -> str:

@@ -60,13 +60,10 @@ from rigidpts.errors import ConvergenceError, MissingDependencyError, ParameterE
 from rigidpts.grains import FrictionalDisks
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
+from rigidpts.packing.io_lammps import SLIDE_TOL, lammps_contact_forces
 
 __all__ = ["LammpsSettings", "generate_frictional", "load_lammps", "lammps_input",
            "SLIDE_TOL"]
-
-SLIDE_TOL = 1e-9
-"""LAMMPS cuts a sliding contact's tangential force back to ``mu fn`` exactly (to
-round-off); ``|ft| >= mu fn (1 - SLIDE_TOL)`` is read as sliding."""
 
 EXTRA = "pip install 'rigidpts[lammps]'"
 
@@ -293,24 +290,12 @@ def _packing_from_state(state: dict[str, NDArray], mu: float, pressure: float,
     """The frictional packing of a LAMMPS state: touching pairs, forces, arms, polish."""
     pos = state["x"] - state["lo"]
     rad, box = state["radius"], state["box"]
-    i, j = state["ends"][:, 0], state["ends"][:, 1]
-    d = pos[j] - pos[i]
-    d -= np.round(d / box) * box
-    r = np.hypot(d[:, 0], d[:, 1])
-    overlap = rad[i] + rad[j] - r
-    touch = overlap > 0  # pair/local also lists neighbours within the cutoff
-    i, j, d, r, overlap = i[touch], j[touch], d[touch], r[touch], overlap[touch]
-    pairs = state["pairs"][touch]
-    nvec = d / r[:, None]
-    tvec = np.column_stack([-nvec[:, 1], nvec[:, 0]])
-    fn = pairs[:, 3]
-    ft = -np.sum(pairs[:, :2] * tvec, axis=1)  # p1, p2: the tangential force on i
-    arm = (rad[i] - overlap / 2) / r  # LAMMPS: the middle of the overlap
-    scale = float(np.mean(fn)) if len(fn) else 1.0
+    pairs = state["pairs"]
+    table = lammps_contact_forces(pos, rad, box, state["ends"][:, 0], state["ends"][:, 1],
+                                  pairs[:, :2], pairs[:, 3], mu)
+    scale = float(np.mean(table.fn)) if table.n else 1.0
     raw = {"lammps_force_residual": float(np.max(np.hypot(*state["force"].T)) / scale),
            "lammps_torque_residual": float(np.max(np.abs(state["torque"]) / rad) / scale)}
-    sliding = np.abs(ft) >= mu * fn * (1.0 - SLIDE_TOL)
-    ft = np.where(sliding, np.sign(ft) * mu * fn, ft)  # on the cone exactly
     metadata = {"protocol": "lammps", "mu": mu, "pressure_target": pressure, "kn": s.kn,
                 "kt": s.kt_ratio * s.kn, "lammps_version": int(state["version"]),
                 **meta, **raw}
@@ -319,8 +304,7 @@ def _packing_from_state(state: dict[str, NDArray], mu: float, pressure: float,
         return Packing(pos, rad, box, s.kn, {**metadata, **extra},
                        grain_model=FrictionalDisks(), contact_forces=table)
 
-    p = packing(ContactForces(i, j, fn, ft, mu, sliding=sliding, arm=arm),
-                {"polished": False, "polish": 0.0, "polish_sliding": 0})
+    p = packing(table, {"polished": False, "polish": 0.0, "polish_sliding": 0})
     if polish:
         table, size, added = _polish(p)
         q = packing(table, {"polished": True, "polish": size, "polish_sliding": added})

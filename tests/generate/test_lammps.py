@@ -108,3 +108,63 @@ def test_bad_parameters_are_refused_before_lammps():
                    {"n": 32, "mu": 0.5, "pressure": 0.0}):
         with pytest.raises(ParameterError):
             lammps_module.generate_frictional(**kwargs)
+
+
+@needs_lammps
+def test_the_dump_reader_reads_what_lammps_wrote(tmp_path):
+    """A LAMMPS run's own text dumps (write_dump, full precision) read back as the packing
+    the Python interface gives: the same contacts, forces to 1e-12, force balance as LAMMPS
+    left it."""
+    from rigidpts.generate.starts import random_packing
+    from rigidpts.packing.io_lammps import load_lammps_packing
+
+    module = lammps_module.load_lammps()
+    s = lammps_module.LammpsSettings()
+    start = random_packing(48, s.phi_start, 7, None, 1.4)
+    lmp = module.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        lmp.commands_string(lammps_module.lammps_input(start, 0.8, 1e-2, s))
+        lammps_module._relax_to_pressure(lmp, 48, 1e-2, s)
+        lmp.command("unfix visc")
+        lmp.command("run 0")
+        state = lammps_module._read_state(lmp, module, 48)
+        atoms, pairs = tmp_path / "atoms.dump", tmp_path / "pairs.dump"
+        lmp.command(f"write_dump all custom {atoms} id type x y z radius"
+                    " modify format float %.17g")
+        lmp.command(f"write_dump all local {pairs} c_ends[1] c_ends[2] c_contacts[1]"
+                    " c_contacts[2] c_contacts[3] c_contacts[4] modify format float %.17g")
+    finally:
+        lmp.close()
+    read = load_lammps_packing(atoms, pairs, mu=0.8)
+    direct = lammps_module._packing_from_state(state, 0.8, 1e-2, s, False, {})
+    a, b = read.contact_forces, direct.contact_forces
+    assert np.array_equal(a.i, b.i) and np.array_equal(a.j, b.j)
+    assert np.allclose(a.fn, b.fn, rtol=1e-12, atol=0)
+    assert np.allclose(a.ft, b.ft, rtol=0, atol=1e-12 * np.abs(b.fn).max())
+    assert np.array_equal(a.sliding, b.sliding)
+    assert ContactNetwork(read).residual < 1e-6
+
+
+def test_dump_errors_name_the_file(tmp_path):
+    from rigidpts.errors import PackingFormatError
+    from rigidpts.packing.io_lammps import load_lammps_packing
+
+    head = "ITEM: TIMESTEP\n5\nITEM: NUMBER OF {what}\n{n}\nITEM: BOX BOUNDS pp pp pp\n" \
+           "0 8\n0 8\n-0.5 0.5\n"
+    atoms = tmp_path / "a.dump"
+    atoms.write_text(head.format(what="ATOMS", n=2) + "ITEM: ATOMS id x y radius\n"
+                     "1 2.0 2.0 0.6\n2 3.0 2.0 0.6\n")
+    pairs = tmp_path / "c.dump"
+    pairs.write_text(head.format(what="ENTRIES", n=1) + "ITEM: ENTRIES c_ends[1] c_ends[2]"
+                     " c_contacts[1] c_contacts[2] c_contacts[3] c_contacts[4]\n"
+                     "1 9 0 0 0 0.1\n")
+    with pytest.raises(PackingFormatError, match="atom id 9 is not in"):
+        load_lammps_packing(atoms, pairs, mu=0.5)
+    pairs.write_text(head.format(what="ENTRIES", n=2) + "ITEM: ENTRIES c_ends[1] c_ends[2]"
+                     " c_contacts[1] c_contacts[2] c_contacts[3] c_contacts[4]\n"
+                     "1 2 0 0.01 0 0.1\n2 1 0 0.01 0 0.2\n")
+    with pytest.raises(PackingFormatError, match="listed twice with different forces"):
+        load_lammps_packing(atoms, pairs, mu=0.5)
+    pairs.write_text(head.format(what="ENTRIES", n=2) + "ITEM: ENTRIES a b\n1 2\n")
+    with pytest.raises(PackingFormatError, match="2 rows of 2 columns expected"):
+        load_lammps_packing(atoms, pairs, mu=0.5)
