@@ -66,3 +66,20 @@ def test_draw_reads_a_frictional_file(friction_file, tmp_path):
     out = tmp_path / "f.png"
     assert main(["draw", str(friction_file), "--size", "5", "-o", str(out)]) == 0
     assert out.stat().st_size > 10_000
+
+
+def test_draw_the_rigid_clusters(friction_file, tmp_path):
+    from rigidpts.errors import InvalidPackingError
+    from rigidpts.plotting.packing import RIGID_SHADES, _colours
+
+    net = ContactNetwork(load_packing(friction_file))
+    fill, _, line, legend = _colours(net, None, ("grains", "rigid"))
+    assert fill.tolist().count(RIGID_SHADES[0]) == net.n_nonrattlers  # one rigid cluster
+    assert "rigid cluster" in legend
+    out = tmp_path / "r.png"
+    assert main(["draw", str(friction_file), "--layers", "grains", "forces", "rigid",
+                 "-o", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    disks = ContactNetwork(banked_packing(64, 1e-2, 1))
+    with pytest.raises(InvalidPackingError, match="frictional disks"):
+        _colours(disks, None, ("grains", "rigid"))

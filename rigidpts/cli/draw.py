@@ -33,7 +33,7 @@ SLAB_AXES = ("x", "y", "z")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    from rigidpts.plotting.packing import LAYERS
+    from rigidpts.plotting.packing import EXTRA_LAYERS, LAYERS
 
     p = sub.add_parser(
         "draw", help="draw the packing, boundary and cluster classification",
@@ -43,9 +43,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         " grains cut by a plane, as circles) or, with --view scatter, as a 3D scatter view.")
     add_region_args(p, size_help="side R of the square (needed by the boundary and colour"
                     " layers)")
-    p.add_argument("--layers", nargs="+", choices=LAYERS, default=None,
+    p.add_argument("--layers", nargs="+", choices=LAYERS + EXTRA_LAYERS, default=None,
                    metavar="LAYER", help=f"any of {', '.join(LAYERS)} (default: all; all"
-                   " but forces for --view scatter)")
+                   " but forces for --view scatter), and rigid (frictional packings: the"
+                   " rigid clusters of the (3,3) pebble game)")
     p.add_argument("--view", choices=("region", "box", "scatter"), default="region",
                    help="frame the square (default) or the whole box; scatter (3D only): a"
                    " 3D scatter view of the grain centres instead of a slab (the region and"

@@ -42,6 +42,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LAYERS",
+    "EXTRA_LAYERS",
+    "RIGID_SHADES",
     "FILL",
     "LINE",
     "GREEN_SHADES",
@@ -51,7 +53,12 @@ __all__ = [
 ]
 
 LAYERS = ("grains", "forces", "boundary", "classes", "clusters", "wheels")
-"""Every layer, in drawing order; the default draws them all."""
+"""The default layers, in drawing order."""
+EXTRA_LAYERS = ("rigid",)
+"""Layers drawn only when asked for: ``rigid`` colours the rigid clusters of a frictional
+network (:func:`rigidpts.analysis.rigid_clusters`), over the class colours."""
+RIGID_SHADES = ("#4575b4", "#74add1", "#313695", "#abd9e9", "#5e3c99", "#b2abd2")
+"""One shade per rigid cluster of two or more grains, largest first (cycled)."""
 
 FILL = {"local": "#f08080", "isostatic": "#ffd92f", "undetermined": "#66c2a5",
         "wheel": "#6baed6", "outside": "#e6e6e6", "rattler": "#ffffff"}
@@ -74,10 +81,10 @@ def required_analysis(layers: Sequence[str]) -> bool:
 
 
 def _check_layers(layers: Sequence[str]) -> None:
-    bad = [layer for layer in layers if layer not in LAYERS]
+    bad = [layer for layer in layers if layer not in LAYERS + EXTRA_LAYERS]
     if bad:
         raise ParameterError(f"unknown layer(s) {', '.join(bad)}; choose from"
-                             f" {', '.join(LAYERS)}")
+                             f" {', '.join(LAYERS + EXTRA_LAYERS)}")
 
 
 def _window(network: ContactNetwork, size: float | None, center, view: str,
@@ -126,6 +133,8 @@ def _colours(network: ContactNetwork, analysis: RegionAnalysis | None, layers: S
     dashed = np.zeros(N, dtype=bool)
     legend: dict[str, str] = {}
     if analysis is None:
+        if "rigid" in layers:
+            _rigid_colours(network, fill, line, legend)
         return fill, dashed, line, legend
     region = analysis.region
     # the analysis classifies unknowns (columns); a contact with several takes the class of
@@ -152,9 +161,25 @@ def _colours(network: ContactNetwork, analysis: RegionAnalysis | None, layers: S
             own = _exclusive_grains(analysis, b)
             fill[own] = FILL["wheel"]
             legend["wheel move"] = FILL["wheel"]
+    if "rigid" in layers:
+        _rigid_colours(network, fill, line, legend)
     if network.rattler.any():
         legend["rattler"] = FILL["rattler"]
     return fill, dashed, line, legend
+
+
+def _rigid_colours(network: ContactNetwork, fill: NDArray, line: NDArray,
+                   legend: dict[str, str]) -> None:
+    """Rigid clusters of two or more grains in :data:`RIGID_SHADES` (largest first), the
+    contacts inside them dark blue; grains rigid with no other stay as they are."""
+    from rigidpts.analysis.rigid_clusters import rigid_clusters
+
+    result = rigid_clusters(network)  # InvalidPackingError unless frictional
+    for k in np.flatnonzero(result.sizes >= 2):
+        fill[result.grain_cluster == k] = RIGID_SHADES[k % len(RIGID_SHADES)]
+    line[result.contact_cluster >= 0] = "#08306b"
+    if np.any(result.sizes >= 2):
+        legend["rigid cluster"] = RIGID_SHADES[0]
 
 
 def _only_class(analysis: RegionAnalysis, grains: NDArray, green: bool) -> NDArray[np.bool_]:
@@ -250,7 +275,8 @@ def draw_packing(
         those of ``analysis`` when it is given (and must agree with it if given too);
         otherwise ``center`` defaults to the box centre.
     layers : sequence of str
-        Any of :data:`LAYERS` (default: all of them).
+        Any of :data:`LAYERS` (default: all of them) and :data:`EXTRA_LAYERS` (``rigid``:
+        the rigid clusters of a frictional network).
     analysis : RegionAnalysis, optional
         Reuse an analysis of the region (else one is made if a layer needs it). It must be
         an analysis of ``network``.
@@ -296,7 +322,7 @@ def draw_packing(
     win = _window(network, size, center, view, margin)
     fill, dashed, line, legend_items = _colours(network, analysis if needs else None, layers)
     packing = network.packing
-    if "grains" in layers or needs:
+    if "grains" in layers or needs or "rigid" in layers:
         idx, pos = _images(packing.positions, box, win, 2 * packing.reach.max())
         for style, sel in (("solid", ~dashed[idx]), ("dashed", dashed[idx])):
             if not sel.any():
