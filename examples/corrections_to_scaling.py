@@ -20,7 +20,7 @@ runs at the headline N):
 Writes ``corrections.json``, ``corrections.md`` and ``nu_eff.png`` to ``--out`` (default
 docs/reproduction/corrections/) and prints the markdown.
 
-    python examples/corrections_to_scaling.py [--n-boot 1000] [--out DIR]
+    python examples/corrections_to_scaling.py [--n-boot 1000] [--out DIR] [--ensembles ...]
 """
 
 from __future__ import annotations
@@ -71,9 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-boot", type=int, default=1000)
     ap.add_argument("--out", type=Path, default=ROOT / "corrections")
+    ap.add_argument("--ensembles", nargs="+", choices=sorted(TABLES), default=None,
+                    help="only these report folders (default: all)")
     args = ap.parse_args(argv)
     results = {}
     for proto, (folder, sizes) in TABLES.items():
+        if args.ensembles is not None and proto not in args.ensembles:
+            continue
         table = pd.read_csv(folder / "r0_per_packing.csv")
         results[proto] = [corrections_summary(table, n, n_boot=args.n_boot) for n in sizes
                           if n in set(table["n"])]
