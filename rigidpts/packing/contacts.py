@@ -360,7 +360,10 @@ class ContactNetwork:
 
     @cached_property
     def net_force(self) -> NDArray[np.float64]:
-        """Sum of network contact forces on each grain, shape (N, d)."""
+        """Sum of network contact forces on each grain, shape (N, d) (with tangential
+        unknowns, normal and tangential forces: the force rows of the grain loads)."""
+        if self.unknowns_per_contact != 1:
+            return self.grains.grain_loads(self)[:, :self.dim]
         push = self.force[:, None] * self.normal
         out = np.zeros((self.packing.n, self.dim))
         np.add.at(out, self.j, push)
@@ -369,8 +372,11 @@ class ContactNetwork:
 
     @cached_property
     def net_torque(self) -> NDArray[np.float64]:
-        """Sum of the torques of the network's normal forces on each grain, shape (N,) (2D;
-        zero for disks)."""
+        """Sum of the torques of the network's forces on each grain, shape (N,) (2D; zero
+        for frictionless disks; with tangential unknowns the torque row of the grain
+        loads)."""
+        if self.unknowns_per_contact != 1:
+            return self.grains.grain_loads(self)[:, 2]
         out = np.zeros(self.packing.n)
         lev = self.lever_arms
         np.add.at(out, self.j, self.force * lev[:, 1])

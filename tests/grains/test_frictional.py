@@ -271,3 +271,23 @@ def test_listed_arms_survive_the_files(tmp_path):
         save_packing(tmp_path / f"q{suffix}", q)
         back = load_packing(tmp_path / f"q{suffix}")
         assert np.array_equal(back.contact_forces.arm, q.contact_forces.arm)
+
+
+def test_net_force_and_torque_include_the_tangential_forces():
+    """Triangle with unit normal forces and ft = 0.2 on contact (0, 1): grain 0 feels
+    -(n + 0.2 t) from it, torque -0.5 * 0.2 (arm 1/2); the jammed case balances both."""
+    t = triangle().contact_forces
+    p = with_forces(triangle(), t.i, t.j, t.fn, [0.2, 0.0, 0.0], 0.5)
+    net = ContactNetwork(p)
+    h = np.sqrt(3.0) / 2.0
+    expected = -np.array([1.0, 0.0]) - 0.2 * np.array([0.0, 1.0]) - np.array([0.5, h])
+    assert np.allclose(net.net_force[0], expected, atol=1e-15)
+    assert net.net_torque[0] == pytest.approx(-0.1) and net.net_torque[1] == pytest.approx(-0.1)
+    jammed = ContactNetwork(jammed_frictional(banked_packing(64, 1e-2, 1), seed=2))
+    scale = float(np.mean(jammed.force))
+    assert np.abs(jammed.net_force).max() < 1e-12 * scale
+    assert np.abs(jammed.net_torque).max() < 1e-12 * scale
+    tj = jammed.packing.contact_forces
+    no_ft = ContactNetwork(with_forces(jammed.packing, tj.i, tj.j, tj.fn, 0 * tj.ft, tj.mu))
+    assert np.abs(no_ft.net_torque).max() == 0  # disks: normal forces have no torque
+    assert np.abs(no_ft.net_force).max() > 1e-3 * scale  # the tangential forces balance
