@@ -103,11 +103,11 @@ def minimum_image_offsets(network: ContactNetwork, center: ArrayLike) -> NDArray
 def entry_sizes(network: ContactNetwork, center: ArrayLike) -> NDArray[np.float64]:
     """Per grain: ``2 max_a |dx_a|``; the grain is interior for ``R`` above it.
 
-    Rattlers get ``inf``: they are never interior.
+    Rattlers and fixed grains (walls) get ``inf``: they are never interior.
     """
     d = minimum_image_offsets(network, center)
     sizes = 2.0 * np.max(np.abs(d), axis=1)
-    sizes[network.rattler] = np.inf
+    sizes[network.rattler | network.fixed] = np.inf
     return sizes
 
 
@@ -302,6 +302,11 @@ class Region:
                 f"size {size:g} covers the short side of the box {box.tolist()} but not the"
                 " long one; use R < min(L) for a region or R >= max(L) for the whole system"
             )
+        if size >= box.max() and self.network.fixed.any():
+            raise RegionError(
+                f"size {size:g} is the whole periodic system, but the packing has walls"
+                f" ({int(np.count_nonzero(self.network.fixed))} fixed grains) and is not"
+                f" periodic: use R < min(L) = {box.min():g}")
 
     def __repr__(self) -> str:
         kind = " whole" if self.is_whole else ""
@@ -348,7 +353,7 @@ class Region:
     def interior(self) -> NDArray[np.int64]:
         """Interior grains (non-rattlers inside the square)."""
         if self.is_whole:
-            return np.flatnonzero(~self.network.rattler)
+            return np.flatnonzero(~self.network.rattler & ~self.network.fixed)
         sizes = entry_sizes(self.network, self.boundary.center)
         return np.flatnonzero(sizes < self.boundary.size)
 
@@ -398,8 +403,14 @@ class Region:
 
     @property
     def n_grains(self) -> int:
-        """m(R), the number of constraint grains."""
+        """m(R), the number of constraint grains (walls included: their rows are zero)."""
         return int(len(self.grains))
+
+    @property
+    def n_walls(self) -> int:
+        """Constraint grains that are walls (fixed grains): rows of zeros, not counted in
+        the nominal nullity."""
+        return int(np.count_nonzero(self.network.fixed[self.grains]))
 
     @property
     def n_interior(self) -> int:
@@ -411,8 +422,8 @@ class Region:
         """Unknowns minus rows, ``u n - k m`` (whole system: less ``d(d+1)/2``): ``n - 2m``
         and ``n - 2m - 3`` for disks, ``n - 3m`` for ellipses
         (:meth:`rigidpts.grains.GrainModel.nominal_nullity`)."""
-        return int(self.network.grains.nominal_nullity(self.n_contacts, self.n_grains,
-                                                       self.is_whole, self.n_unknowns))
+        return int(self.network.grains.nominal_nullity(
+            self.n_contacts, self.n_grains - self.n_walls, self.is_whole, self.n_unknowns))
 
 
 @dataclass(frozen=True)
@@ -449,6 +460,9 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     """
     sizes = np.asarray(sizes, dtype=float)
     box = network.packing.box
+    if network.fixed.any() and np.any(sizes >= box.max()):
+        raise RegionError(f"sizes >= max(L) = {box.max():g} are the whole periodic system;"
+                          " a packing with walls (fixed grains) is not periodic")
     g_entry = entry_sizes(network, center)
     c_entry = contact_entry_sizes(network, center)
     touch = np.full(network.packing.n, np.inf)
@@ -460,7 +474,7 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     srt = {k: np.sort(v[np.isfinite(v)]) for k, v in
            (("g", g_entry), ("c", c_entry), ("t", touch))}
     whole = sizes >= box.max()
-    n_int = np.where(whole, np.count_nonzero(~network.rattler),
+    n_int = np.where(whole, np.count_nonzero(~network.rattler & ~network.fixed),
                      np.searchsorted(srt["g"], sizes, side="left"))
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
@@ -471,7 +485,11 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
         ranked = np.argsort(c_entry, kind="stable")
         cum = np.concatenate([[0], np.cumsum(network.unknown_counts[ranked])])
         n_u = cum[n_c]
-    nominal = network.grains.nominal_nullity(n_c, n_g, whole, n_u)
+    n_w = 0
+    if network.fixed.any():  # walls have zero rows: not in the nominal count
+        n_w = np.searchsorted(np.sort(touch[network.fixed & np.isfinite(touch)]), sizes,
+                              side="left")
+    nominal = network.grains.nominal_nullity(n_c, n_g - n_w, whole, n_u)
     wraps = whole | (sizes > first_wrap)
     return RegionCounts(n_c, n_g, n_int, nominal, wraps, whole, np.asarray(n_u, np.int64))
 
@@ -515,7 +533,8 @@ def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: Array
 
     ``"all"``: every integer ``1 .. ceil(min(L)) - 1``, then ``max(L)``. ``"events"``: the
     distinct entry sizes below ``min(L)`` (each record is the region just above its size,
-    evaluated at the next float up), then ``max(L)``. An array is used as given.
+    evaluated at the next float up), then ``max(L)``. An array is used as given. A packing
+    with walls (fixed grains) is not periodic: its sweeps stop below ``min(L)``.
 
     Examples
     --------
@@ -525,13 +544,17 @@ def resolve_sizes(network: ContactNetwork, sizes: str | ArrayLike, center: Array
     [1.0, 2.0, 3.0, 4.0, 5.0]
     """
     box = network.packing.box
+    periodic = not network.fixed.any()
     if isinstance(sizes, str):
         if sizes == "all":
-            return integer_sizes(box), None
+            grid = integer_sizes(box)
+            return (grid if periodic else grid[:-1]), None
         if sizes == "events":
             g = entry_sizes(network, center)
             ev = np.unique(g[np.isfinite(g) & (g < box.min())])
             ev = ev[np.nextafter(ev, np.inf) < box.min()]
+            if not periodic:
+                return ev, np.nextafter(ev, np.inf)
             return (np.append(ev, box.max()),
                     np.append(np.nextafter(ev, np.inf), box.max()))
         raise ParameterError(f"sizes must be 'all', 'events' or numbers, got {sizes!r}")

@@ -168,6 +168,12 @@ class RegionAnalysis:
             shape = "square" if len(self.boundary.center) == 2 else "cube"
             raise RegionError(f"the {shape} of side {self.boundary.size:g} at"
                               f" {self.boundary.center} contains no non-rattler grain centre")
+        if region.n_walls:
+            raise RegionError(
+                f"the square of side {self.boundary.size:g} reaches {region.n_walls} wall"
+                " grain(s) (fixed, no rows); the cluster terms count rows per grain and do not"
+                " take walls yet: analyse squares away from the walls (the nullity methods"
+                " and rigid_clusters take walls)")
         if (not region.is_whole and region.n_contacts == self.network.n_contacts
                 and keeps_equilibrium_stress(self.network)):
             raise RegionError(

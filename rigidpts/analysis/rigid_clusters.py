@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 
 from rigidpts.errors import InvalidPackingError
 from rigidpts.network import ContactNetwork
-from rigidpts.rank.body_bar import body_bar_game
+from rigidpts.rank.body_bar import body_bar_game, framework_bars
 
 __all__ = ["RigidClusters", "rigid_clusters"]
 
@@ -62,7 +62,8 @@ class RigidClusters:
     sizes : ndarray of int64
         Grains per cluster, largest first (clusters of one grain included).
     n_bodies, n_bars : int
-        Non-rattler grains, and bars (unknowns: 2 per sticking, 1 per sliding contact).
+        Bodies (non-rattler grains; all fixed grains together one ground body), and bars
+        (unknowns: 2 per sticking, 1 per sliding contact).
     generic_rank : int
         Independent bars.
     floppy_modes : int
@@ -74,6 +75,11 @@ class RigidClusters:
         Wall time of the pebble game.
     periodic_identified : bool
         Always True: periodic images are identified (the orbit graph), as a plane framework.
+    ground_cluster : int
+        The cluster of the walls (fixed grains, one ground body), or -1 without walls: the
+        grains held rigidly by the apparatus.
+    n_fixed : int
+        Fixed grains (walls), all in the one ground body.
     """
 
     grain_cluster: NDArray[np.int64]
@@ -84,6 +90,8 @@ class RigidClusters:
     generic_rank: int
     seconds: float
     periodic_identified: bool = True
+    ground_cluster: int = -1
+    n_fixed: int = 0
 
     @property
     def floppy_modes(self) -> int:
@@ -117,20 +125,21 @@ def rigid_clusters(network: ContactNetwork) -> RigidClusters:
     if not network.grains.body_bar_game:
         raise InvalidPackingError(f"rigid clusters by the (3,3) pebble game need frictional"
                                   f" disks; this packing has {network.shape} grains")
-    bodies = np.flatnonzero(~network.rattler)
-    row = np.full(network.packing.n, -1, np.int64)
-    row[bodies] = np.arange(len(bodies))
-    counts = network.unknown_counts
-    u = np.repeat(row[network.i], counts)
-    v = np.repeat(row[network.j], counts)
-    game = body_bar_game(len(bodies), u, v, components=True)
-    sizes = np.bincount(game.body_clusters, minlength=game.n_clusters or 0)
+    grains = np.flatnonzero(~network.rattler)
+    every = np.arange(network.n_contacts, dtype=np.int64)
+    n_bodies, u, v, body_of = framework_bars(network, every, grains)  # walls: one ground
+    game = body_bar_game(n_bodies, u, v, components=True)
+    grain_cluster = np.full(network.packing.n, -1, np.int64)
+    grain_cluster[grains] = game.body_clusters[body_of[grains]]
+    sizes = np.bincount(grain_cluster[grains], minlength=game.n_clusters or 0)  # in grains
     order = np.argsort(-sizes, kind="stable")  # largest first
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    grain_cluster = np.full(network.packing.n, -1, np.int64)
-    grain_cluster[bodies] = rank[game.body_clusters]
+    grain_cluster[grains] = rank[grain_cluster[grains]]
     ci, cj = grain_cluster[network.i], grain_cluster[network.j]
     contact_cluster = np.where(ci == cj, ci, -1)
+    fixed = network.fixed[grains]
+    ground = int(grain_cluster[grains[fixed][0]]) if fixed.any() else -1
     return RigidClusters(grain_cluster, contact_cluster, sizes[order].astype(np.int64),
-                         len(bodies), int(len(u)), game.generic_rank, game.seconds)
+                         n_bodies, int(len(u)), game.generic_rank, game.seconds,
+                         ground_cluster=ground, n_fixed=int(fixed.sum()))

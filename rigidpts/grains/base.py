@@ -209,6 +209,11 @@ class GrainModel(ABC):
         not geometry."""
         return None
 
+    def fixed_mask(self, packing: Any) -> NDArray[np.bool_]:
+        """Per grain: a fixed boundary body (a wall), with no balance rows. None by default;
+        frictional packings list theirs (:class:`~rigidpts.packing.ContactForces`)."""
+        return np.zeros(packing.n, dtype=bool)
+
     def unknown_counts(self, network: Any) -> NDArray[np.int64]:
         """Force unknowns of each contact, shape (n,): :attr:`unknowns_per_contact` each by
         default; a frictional sliding contact has one (its tangential force is tied to the

@@ -132,6 +132,18 @@ class FrictionalDisks(GrainModel):
         """Which network contacts slide."""
         return network.packing.contact_forces.sliding[self.table_rows(network)]
 
+    def fixed_mask(self, packing: Any) -> NDArray[np.bool_]:
+        return packing.contact_forces.fixed_mask(packing.n)
+
+    def _free_ends(self, network: Any, contacts: NDArray[np.int64]
+                   ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Per (contact, unknown) kept as a column: is end ``i`` / end ``j`` a grain with
+        rows (not fixed)."""
+        fixed, keep = network.fixed, self._keep(network, contacts)
+        free_i = np.repeat(~fixed[network.i[contacts]], 2)[keep]
+        free_j = np.repeat(~fixed[network.j[contacts]], 2)[keep]
+        return free_i, free_j
+
     def friction(self, network: Any) -> NDArray[np.float64]:
         """``mu`` of each network contact."""
         return network.packing.contact_forces.mu[self.table_rows(network)]
@@ -199,7 +211,9 @@ class FrictionalDisks(GrainModel):
         at_i[:, 0] = np.column_stack([-n, zero]) + tie * at_i[:, 1]
         at_j[:, 0] = np.column_stack([n, zero]) + tie * at_j[:, 1]
         keep = self._keep(network, contacts)
-        return at_i.reshape(-1, 3)[keep], at_j.reshape(-1, 3)[keep]
+        free_i, free_j = self._free_ends(network, contacts)  # a wall end has no rows
+        return (at_i.reshape(-1, 3)[keep] * free_i[:, None],
+                at_j.reshape(-1, 3)[keep] * free_j[:, None])
 
     def stress_entries(self, network: Any, contacts: NDArray[np.int64]) -> NDArray[np.float64]:
         n, vec = network.normal[contacts], network.vector[contacts]
@@ -215,8 +229,10 @@ class FrictionalDisks(GrainModel):
                         ) -> tuple[NDArray, NDArray, NDArray]:
         every = np.arange(network.n_contacts, dtype=np.int64)
         keep = self._keep(network, every)
+        free_i, free_j = self._free_ends(network, every)  # a wall end has no rows
         if generic_prime is not None:
-            return _generic_body_bar_columns(network, generic_prime, seed, keep)
+            Ei, Ej, S = _generic_body_bar_columns(network, generic_prime, seed, keep)
+            return Ei * free_i[:, None], Ej * free_j[:, None], S
         D, _ = exact_separations(network)
         table = network.packing.contact_forces
         rows = self.table_rows(network)
@@ -234,7 +250,8 @@ class FrictionalDisks(GrainModel):
             sig = -1 if table.ft[rows[c]] < 0 else 1
             for arr in (Ei, Ej, S):
                 arr[c, 0] = (2**E) * s[c] * arr[c, 0] + sig * M * arr[c, 1]
-        return (Ei.reshape(-1, 3)[keep], Ej.reshape(-1, 3)[keep], S.reshape(-1, 3)[keep])
+        return (Ei.reshape(-1, 3)[keep] * free_i[:, None],
+                Ej.reshape(-1, 3)[keep] * free_j[:, None], S.reshape(-1, 3)[keep])
 
     def residual_scale(self, packing: Any) -> NDArray[np.float64]:
         """The torque row over the radius counts as a force."""

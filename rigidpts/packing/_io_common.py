@@ -62,11 +62,14 @@ CONTACT_KEYS = tuple(f"contact_{key}" for key in CONTACT_FORCE_KEYS) + ("contact
 """The listed contact forces (:class:`~rigidpts.packing.ContactForces`) of a frictional
 packing: ``contact_i``, ``contact_j``, ``contact_fn``, ``contact_ft``, ``contact_mu``,
 ``contact_sliding`` and the scalar ``contact_slide_tol``; all of them or none (and the
-optional ``contact_arm``)."""
+optional ``contact_arm`` and ``contact_fixed``: :data:`OPTIONAL_CONTACT_KEYS`)."""
+
+OPTIONAL_CONTACT_KEYS = ("contact_arm", "contact_fixed")
+"""Listed-contact arrays a file may carry or not: contact points and fixed grains."""
 
 STRUCTURAL_KEYS = frozenset(
     {"positions", "radii", "box", "k", "format_version", "n_frames", *ELLIPSE_KEYS,
-     GRAIN_MODEL_KEY, *CONTACT_KEYS, "contact_arm"}
+     GRAIN_MODEL_KEY, *CONTACT_KEYS, *OPTIONAL_CONTACT_KEYS}
 )
 """Names that carry the packing itself and cannot be used as metadata keys."""
 
@@ -278,20 +281,22 @@ def contact_forces_from(where: str, values: dict[str, Any]) -> ContactForces | N
     """:class:`~rigidpts.packing.ContactForces` from the file arrays (all of
     :data:`CONTACT_KEYS` or none; a partial set is a :class:`PackingFormatError`)."""
     present = [key for key in CONTACT_KEYS if values.get(key) is not None]
-    if not present and values.get("contact_arm") is not None:
-        raise PackingFormatError(f"{where}: contact_arm without the contact forces")
+    for key in OPTIONAL_CONTACT_KEYS:
+        if not present and values.get(key) is not None:
+            raise PackingFormatError(f"{where}: {key} without the contact forces")
     if not present:
         return None
     if len(present) != len(CONTACT_KEYS):
         missing = sorted(set(CONTACT_KEYS) - set(present))
         raise PackingFormatError(f"{where}: listed contact forces need every one of"
                                  f" {list(CONTACT_KEYS)}; missing {missing}")
-    arm = values.get("contact_arm")
+    arm, fixed = (values.get(key) for key in OPTIONAL_CONTACT_KEYS)
     try:
         return ContactForces(*(np.asarray(values[f"contact_{key}"])
                                for key in CONTACT_FORCE_KEYS),
                              slide_tol=float(np.asarray(values["contact_slide_tol"])),
-                             arm=None if arm is None else np.asarray(arm))
+                             arm=None if arm is None else np.asarray(arm),
+                             fixed=None if fixed is None else np.asarray(fixed))
     except InvalidPackingError as exc:
         raise InvalidPackingError(f"{where}: {exc}") from exc
 

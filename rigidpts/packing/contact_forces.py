@@ -14,6 +14,12 @@ the table stores every pair with ``i < j`` and in lexicographic order, whatever 
 given in. A contact *slides* when it is flagged so, or when ``fn > 0`` and
 ``|ft| >= mu fn (1 - slide_tol)``; ``|ft| > mu fn (1 + slide_tol)`` is outside the Coulomb cone
 and an error.
+
+*Fixed* grains (``fixed``) are boundary bodies held by the apparatus: the walls of a shear
+cell, or particles glued to them. The apparatus supplies whatever force and torque they
+need, so they have no balance rows, are never interior to a region and do not count among
+its constraint grains; the generic count takes them together as one rigid ground body
+(``docs/friction.md``, "Walls").
 """
 
 from __future__ import annotations
@@ -80,13 +86,16 @@ class ContactForces:
         the overlap, ``arm = (R_i - delta / 2) / r`` (:mod:`rigidpts.generate.lammps`).
     slide_tol : float
         Relative tolerance of the Coulomb condition (:data:`SLIDE_TOL`).
+    fixed : array_like of int, optional
+        Grains that are fixed boundary bodies (walls): no balance rows (module docstring).
+        Stored sorted and unique.
 
     Raises
     ------
     InvalidPackingError
         Wrong shapes or types, NaN or inf, ``i == j``, a pair listed twice, ``fn < 0``,
         ``mu < 0``, ``|ft| > mu fn (1 + slide_tol)``, or a sliding flag on a contact with
-        ``fn = 0``.
+        ``fn = 0``, or negative ``fixed`` indices.
 
     Examples
     --------
@@ -105,6 +114,7 @@ class ContactForces:
     sliding: NDArray[np.bool_] | None = None
     slide_tol: float = SLIDE_TOL
     arm: NDArray[np.float64] | None = None
+    fixed: NDArray[np.int64] | None = None
 
     def __post_init__(self) -> None:
         i = _array("i", self.i, "int")
@@ -160,6 +170,12 @@ class ContactForces:
             arm = np.ascontiguousarray(arm[order])
             arm.setflags(write=False)
             object.__setattr__(self, "arm", arm)
+        if self.fixed is not None:
+            fixed = np.unique(_array("fixed", self.fixed, "int"))
+            if len(fixed) and fixed[0] < 0:
+                raise InvalidPackingError(f"fixed grain indices must be >= 0, got {fixed[0]}")
+            fixed.setflags(write=False)
+            object.__setattr__(self, "fixed", fixed)
 
     @property
     def n(self) -> int:
@@ -178,12 +194,20 @@ class ContactForces:
         return np.where(self.ft < 0, -1.0, 1.0)
 
     def arrays(self) -> dict[str, NDArray]:
-        """The table as plain arrays (:data:`CONTACT_FORCE_KEYS`, and ``arm`` when
-        given), for files."""
+        """The table as plain arrays (:data:`CONTACT_FORCE_KEYS`, and ``arm`` and ``fixed``
+        when given), for files."""
         out = {key: np.asarray(getattr(self, key)) for key in CONTACT_FORCE_KEYS}
-        if self.arm is not None:
-            out["arm"] = np.asarray(self.arm)
+        for key in ("arm", "fixed"):
+            if getattr(self, key) is not None:
+                out[key] = np.asarray(getattr(self, key))
         return out
+
+    def fixed_mask(self, n_grains: int) -> NDArray[np.bool_]:
+        """Per grain of a packing of ``n_grains``: is it a fixed boundary body."""
+        mask = np.zeros(n_grains, dtype=bool)
+        if self.fixed is not None:
+            mask[self.fixed] = True
+        return mask
 
     def index_of(self, i: ArrayLike, j: ArrayLike) -> NDArray[np.int64]:
         """Row of the table of each pair ``(i, j)`` (``i < j``); every pair must be listed."""

@@ -104,8 +104,12 @@ def minimum_image_pairs(packing: Packing, i: NDArray, j: NDArray
     return i, j, shift, vector
 
 
-def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDArray[np.bool_]:
+def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3,
+                  held: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
     """Grains with fewer than ``min_contacts`` contacts, removed recursively.
+
+    ``held`` grains (fixed boundary bodies: the apparatus holds them) stay while they have
+    a contact at all.
 
     Examples
     --------
@@ -119,6 +123,8 @@ def find_rattlers(n: int, i: NDArray, j: NDArray, min_contacts: int = 3) -> NDAr
         keep = ~rattler[i] & ~rattler[j]
         degree = np.bincount(i[keep], minlength=n) + np.bincount(j[keep], minlength=n)
         new = ~rattler & (degree < min_contacts)
+        if held is not None:
+            new &= ~(held & (degree > 0))
         if not new.any():
             return rattler
         rattler |= new
@@ -338,6 +344,15 @@ class ContactNetwork:
                               self.n_all_contacts)
 
     # -- per-grain structure --------------------------------------------------------------
+    @cached_property
+    def fixed(self) -> NDArray[np.bool_]:
+        """Per grain: a fixed boundary body (a wall; :class:`~rigidpts.packing.ContactForces`
+        ``fixed``). Fixed grains have no balance rows, are never interior and do not count
+        among a region's constraint grains."""
+        mask = np.asarray(self.grains.fixed_mask(self.packing), dtype=bool)
+        mask.setflags(write=False)
+        return mask
+
     @property
     def n_nonrattlers(self) -> int:
         """N', the number of grains in the network."""
@@ -493,6 +508,9 @@ class UnknownColumns(GrainModel):
     def _repeat(self, values: NDArray) -> NDArray:
         return np.repeat(values, self.base.unknown_counts, axis=0)
 
+    def fixed_mask(self, packing: Packing) -> NDArray[np.bool_]:
+        return self.base.fixed
+
     def semi_axes(self, packing: Packing) -> NDArray[np.float64]:
         return self.base.grains.semi_axes(self.base.packing)
 
@@ -543,7 +561,8 @@ def _detect(packing: Packing) -> tuple:
     listed = packing.grains.listed_contacts(packing)
     i, j, shift, vector = find_contacts(packing) if listed is None else \
         minimum_image_pairs(packing, *listed)
-    rattler = find_rattlers(packing.n, i, j, min_contacts=packing.grains.min_contacts)
+    rattler = find_rattlers(packing.n, i, j, min_contacts=packing.grains.min_contacts,
+                            held=packing.grains.fixed_mask(packing))
     keep = ~rattler[i] & ~rattler[j]
     return i[keep], j[keep], shift[keep], vector[keep], rattler, len(i)
 

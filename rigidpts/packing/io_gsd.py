@@ -34,6 +34,7 @@ from rigidpts.packing._io_common import (
     ELLIPSE_KEYS,
     FORMAT_VERSION,
     GRAIN_MODEL_KEY,
+    OPTIONAL_CONTACT_KEYS,
     PrecisionWarning,
     atomic_write,
     check_packings,
@@ -326,8 +327,8 @@ class _Trajectory:
                 model = self._chunk(index, GRAIN_MODEL_KEY).tobytes().decode("utf-8")
             except UnicodeDecodeError as exc:
                 raise PackingFormatError(f"{where}: malformed {_NS}{GRAIN_MODEL_KEY}") from exc
-        listed = {key: self._chunk(index, key) for key in (*CONTACT_KEYS, "contact_arm")
-                  if self._has(index, key)}
+        listed = {key: self._chunk(index, key)
+                  for key in (*CONTACT_KEYS, *OPTIONAL_CONTACT_KEYS) if self._has(index, key)}
         if "contact_sliding" in listed:
             listed["contact_sliding"] = listed["contact_sliding"].astype(bool)
         if "contact_slide_tol" in listed:

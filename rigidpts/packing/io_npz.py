@@ -28,6 +28,7 @@ from rigidpts.packing._io_common import (
     ELLIPSE_KEYS,
     FORMAT_VERSION,
     GRAIN_MODEL_KEY,
+    OPTIONAL_CONTACT_KEYS,
     STRUCTURAL_KEYS,
     atomic_write,
     check_packings,
@@ -229,7 +230,7 @@ class _Archive:
         for name in names:
             if name in STRUCTURAL_KEYS and name not in (*_REQUIRED, *ELLIPSE_KEYS, "k",
                                                           GRAIN_MODEL_KEY, *CONTACT_KEYS,
-                                                          "contact_arm"):
+                                                          *OPTIONAL_CONTACT_KEYS):
                 raise PackingFormatError(f"{where}: key {name!r} is not allowed inside a frame")
             if name not in STRUCTURAL_KEYS:
                 if "/" in name:
@@ -245,7 +246,7 @@ class _Archive:
                 raise PackingFormatError(f"{where}: {GRAIN_MODEL_KEY} must be a 0-d string")
             model = str(arr)
         table = contact_forces_from(where, {key: self.get(prefix + key)
-                                            for key in (*CONTACT_KEYS, "contact_arm")
+                                            for key in (*CONTACT_KEYS, *OPTIONAL_CONTACT_KEYS)
                                             if key in names})
         return make_packing(
             where, data["positions"], data["radii"], data["box"], k, metadata, *extra, model,

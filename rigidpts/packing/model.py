@@ -186,6 +186,10 @@ class Packing:
         if table is not None and table.n and int(table.j.max()) >= pos.shape[0]:
             raise InvalidPackingError(f"contact_forces names grain {int(table.j.max())}; the"
                                       f" packing has {pos.shape[0]}")
+        if table is not None and table.fixed is not None and len(table.fixed) \
+                and int(table.fixed[-1]) >= pos.shape[0]:
+            raise InvalidPackingError(f"contact_forces fixes grain {int(table.fixed[-1])};"
+                                      f" the packing has {pos.shape[0]}")
         reach = radii * extra[0] if extra else radii
         if box.min() <= 4.0 * reach.max():
             raise InvalidPackingError(

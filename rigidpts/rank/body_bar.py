@@ -16,6 +16,12 @@ its two ends, and one of them then covers it. The search is the (2,3) game's
 
 :func:`body_bar_rank_bruteforce` is the plain reference for tests: the matroid greedy with
 the sparsity of every body subset counted.
+
+Walls. Fixed grains (walls: :attr:`rigidpts.network.ContactNetwork.fixed`) have no rows;
+:func:`framework_bars` takes them together as one *ground* body. That leaves the rank
+unchanged: the rigid motions of the framework move the ground arbitrarily, so pinning it
+(deleting its three columns of the rigidity matrix) lowers the kernel by exactly three and
+keeps the rank. A bar between two fixed grains is a loop on the ground and carries no rank.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from itertools import combinations
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -30,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.rank.pebble import _as_bars, _components, _search
 
-__all__ = ["BodyBarResult", "body_bar_game", "body_bar_rank_bruteforce"]
+__all__ = ["BodyBarResult", "body_bar_game", "body_bar_rank_bruteforce", "framework_bars"]
 
 PEBBLES = 3
 """Degrees of freedom of a plane body: pebbles per body (``k`` of the (k, l) game)."""
@@ -178,6 +185,42 @@ def body_bar_game(n_bodies: int, u: ArrayLike, v: ArrayLike, *,
             arr.setflags(write=False)
     return BodyBarResult(int(np.count_nonzero(independent)), independent, n, seconds,
                          bars, bodies)
+
+
+def framework_bars(network: Any, contacts: ArrayLike, grains: ArrayLike
+                   ) -> tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """The body-bar framework of the unknowns of ``contacts`` on ``grains``.
+
+    Returns ``(n_bodies, u, v, body_of)``: the free grains of ``grains`` are bodies ``0 ..
+    k-1`` in order, every fixed grain among them is the one ground body ``k``; one bar per
+    unknown (``network.unknown_counts``), loops on the ground dropped; ``body_of`` maps
+    every grain of the packing to its body (``-1`` outside ``grains``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rigidpts.grains import FrictionalDisks
+    >>> from rigidpts.network import ContactNetwork
+    >>> from rigidpts.packing import ContactForces, Packing
+    >>> t = ContactForces([0, 1, 0], [1, 2, 2], np.ones(3), np.zeros(3), 0.5, fixed=[1, 2])
+    >>> net = ContactNetwork(Packing([[2, 2], [3, 2], [2.5, 2.9]], [0.5] * 3, [9, 9],
+    ...                              grain_model=FrictionalDisks(), contact_forces=t))
+    >>> n, u, v, _ = framework_bars(net, np.arange(3), np.arange(3))
+    >>> n, u.tolist(), v.tolist()
+    (2, [0, 0, 0, 0], [1, 1, 1, 1])
+    """
+    contacts = np.asarray(contacts, dtype=np.int64).ravel()
+    grains = np.asarray(grains, dtype=np.int64).ravel()
+    fixed = network.fixed[grains]
+    free = grains[~fixed]
+    body_of = np.full(network.packing.n, -1, np.int64)
+    body_of[free] = np.arange(len(free))
+    body_of[grains[fixed]] = len(free)
+    per = network.unknown_counts[contacts]
+    u = np.repeat(body_of[network.i[contacts]], per)
+    v = np.repeat(body_of[network.j[contacts]], per)
+    real = u != v
+    return len(free) + int(fixed.any()), u[real], v[real], body_of
 
 
 def body_bar_rank_bruteforce(n_bodies: int, u: ArrayLike, v: ArrayLike) -> int:

@@ -92,19 +92,17 @@ def generic_rank(network: ContactNetwork, contacts: ArrayLike, grains: ArrayLike
         wraps = contacts_wrap(network, contacts)
     if (network.grains.pebble_game or network.grains.body_bar_game) and not wraps \
             and not stress_rows:
-        from rigidpts.indexing import inverse_index
-
-        row_of = inverse_index(grains, network.packing.n)
-        u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
         if network.grains.pebble_game:
+            from rigidpts.indexing import inverse_index
             from rigidpts.rank.pebble import pebble_game
 
+            row_of = inverse_index(grains, network.packing.n)
+            u, v = row_of[network.i[contacts]], row_of[network.j[contacts]]
             return int(pebble_game(len(grains), u, v, components=False).generic_rank)
-        from rigidpts.rank.body_bar import body_bar_game
+        from rigidpts.rank.body_bar import body_bar_game, framework_bars
 
-        per = network.unknown_counts[contacts]  # one bar per unknown
-        return int(body_bar_game(len(grains), np.repeat(u, per), np.repeat(v, per)
-                                 ).generic_rank)
+        n_bodies, u, v, _ = framework_bars(network, contacts, grains)  # walls: one ground
+        return int(body_bar_game(n_bodies, u, v).generic_rank)
     prime = kernel_primes()[1] if prime is None else int(prime)
     rows, cols, vals, shape = network_integer_matrix(
         network, contacts, grains, stress_rows, generic_prime=prime, seed=seed)
