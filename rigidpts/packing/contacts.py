@@ -441,11 +441,15 @@ class ContactNetwork:
     def residual(self) -> float:
         """Force-balance residual ``max_i |sum_j f_ij n_ij| / mean(f)`` over non-rattlers;
         for ellipses ``max_i |(F_i, tau_i / a_i)| / mean(f)``, the torque over the
-        semi-major axis ``a_i`` counting as a force."""
+        semi-major axis ``a_i`` counting as a force. Walls (:attr:`fixed`) are held by the
+        apparatus and left out."""
         if self.n_contacts == 0:
             return 0.0
         load = self.grains.grain_loads(self) / self.grains.residual_scale(self.packing)
-        return float(np.max(_norms(load[~self.rattler])) / np.mean(self.force))
+        held = ~self.rattler & ~self.fixed
+        if not held.any():
+            return 0.0
+        return float(np.max(_norms(load[held])) / np.mean(self.force))
 
     def to_networkx(self) -> nx.Graph:
         """A ``networkx.Graph`` for users' own graph analysis.
