@@ -79,8 +79,10 @@ def peer_rules(p) -> dict:
     slide = t.sliding[pp]  # |ft| >= mu fn as read: the peer's |ft| > mu fn but at equality
     u = [np.repeat(t.i[pp], np.where(slide, 1, 2))]
     v = [np.repeat(t.j[pp], np.where(slide, 1, 2))]
-    center = np.asarray(p.metadata["annulus_center"]) - np.asarray(p.metadata["origin"])
-    mid = np.mean(p.metadata["annulus_radii"])
+    m = p.metadata
+    center = np.array([m["annulus_center_x"] - m["origin_x"], m["annulus_center_y"]
+                       - m["origin_y"]])
+    mid = 0.5 * (m["annulus_radius_inner"] + m["annulus_radius_outer"])
     grain = t.i[walls]
     outer = np.linalg.norm(p.positions[grain] - center, axis=1) > mid
     ring = np.where(outer, n + 1, n)

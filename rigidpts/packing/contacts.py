@@ -413,7 +413,12 @@ class ContactNetwork:
 
     @property
     def z(self) -> float:
-        """Mean contact number of non-rattlers, ``2 n / N'`` (0 if all rattle)."""
+        """Mean contact number of non-rattlers, ``2 n / N'`` (0 if all rattle); with walls
+        (:attr:`fixed`) the mean over the other grains, a wall contact counting for its
+        grain."""
+        if self.fixed.any():
+            free = ~self.rattler & ~self.fixed
+            return float(self.degree[free].sum() / free.sum()) if free.any() else 0.0
         return 2.0 * self.n_contacts / self.n_nonrattlers if self.n_nonrattlers else 0.0
 
     @property

@@ -35,11 +35,13 @@ body). Measured wall forces are used; where the data have none (annuli) the wall
 the grain's missing balance, ``-sum`` of its listed forces projected on the wall normal and
 tangent, cut into the Coulomb cone (a tensile or over-cone remainder is counted in the
 metadata). A wall contact sticks (two unknowns). The annulus centre is fitted to the
-flagged grains (two concentric circles, least squares; ``annulus_center`` and its fit
-residual in the metadata) unless given. ``walls="none"`` reads the grains alone.
+flagged grains (two concentric circles, least squares; ``annulus_center_x``, ``_y``, the
+ring radii ``annulus_radius_inner``, ``_outer`` and the fit's ``annulus_fit_rms`` in the
+metadata, in the data's coordinates) unless given. ``walls="none"`` reads the grains alone.
 
-The packing is open, not periodic: it is placed in a box twice its extent plus a margin
-(minimum images are then plain differences), with ``metadata["open_boundary"] = True``.
+The packing is open, not periodic: it is placed in the middle of a box twice its extent
+plus a margin (minimum images are then plain differences), shifted by ``-(origin_x, origin_y)`` from the
+data's coordinates, with ``metadata["open_boundary"] = True``.
 
 Examples
 --------
@@ -281,7 +283,7 @@ def _annulus_center(xy: NDArray, flag: NDArray, given: ArrayLike | None,
     through the inner- and outer-flagged grains (residual in the metadata)."""
     if given is not None:
         center = np.asarray(given, dtype=float).reshape(2)
-        meta["annulus_center"] = center.tolist()
+        meta["annulus_center_x"], meta["annulus_center_y"] = center.tolist()
         meta["annulus_center_fitted"] = False
         return center
     groups = [xy[flag == f] for f in (-1, 1) if np.any(flag == f)]
@@ -297,9 +299,11 @@ def _annulus_center(xy: NDArray, flag: NDArray, given: ArrayLike | None,
     sol = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
     center = sol[:2]
     ring = [np.linalg.norm(pts - center, axis=1) for pts in groups]
-    meta["annulus_center"] = center.tolist()
+    meta["annulus_center_x"], meta["annulus_center_y"] = center.tolist()
     meta["annulus_center_fitted"] = True
-    meta["annulus_radii"] = [float(np.mean(r)) for r in ring]
+    for name, r in zip(("inner", "outer") if len(groups) == 2 else
+                       (("inner",) if np.any(flag == -1) else ("outer",)), ring, strict=True):
+        meta[f"annulus_radius_{name}"] = float(np.mean(r))
     meta["annulus_fit_rms"] = float(np.sqrt(np.mean(np.concatenate(
         [r - r.mean() for r in ring]) ** 2)))
     return center
@@ -381,11 +385,11 @@ def _assemble(xy: NDArray, radii: NDArray, i: NDArray, j: NDArray, fn: NDArray, 
                 " (over_cone='slide' takes them as sliding, |ft| cut to mu fn)")
         ft = np.where(over, np.sign(ft) * mu * fn, ft)
     margin = 4.0 * float(rad.max())
-    low = pos.min(axis=0) - margin
-    extent = pos.max(axis=0) + margin - low
+    extent = pos.max(axis=0) - pos.min(axis=0) + 2.0 * margin
     box = 2.0 * extent  # every pair within half the box: minimum images are differences
+    low = pos.min(axis=0) - margin - 0.5 * extent  # the data in the middle of the box
     meta.update(open_boundary=True, mu=float(mu), n_particles=int(len(xy)),
-                origin=low.tolist())
+                origin_x=float(low[0]), origin_y=float(low[1]))
     # slide_tol = 0: a contact slides at |ft| >= mu fn, the cut ones exactly there
     table = ContactForces(i, j, fn, ft, float(mu), slide_tol=0.0, fixed=fixed)
     return Packing(pos - low, rad, box, 1.0, meta, grain_model=FrictionalDisks(),

@@ -39,6 +39,7 @@ def test_a_disk_squeezed_between_two_walls_by_hand():
     # 4 unknowns on the free disk's 3 rows; fn_left = fn_right is the one free combination
     net = _squeezed()
     assert net.rattler.tolist() == [False, False, False]  # the walls hold their disks
+    assert net.z == 2.0  # the free disk's two contacts; walls are not grains of the mean
     region = Region(net, Boundary(6.0, (4.0, 4.0)))
     assert region.interior.tolist() == [0]
     assert (region.n_grains, region.n_walls, region.n_unknowns) == (3, 2, 4)

@@ -9,6 +9,7 @@ from rigidpts.analysis import rigid_clusters
 from rigidpts.errors import InvalidPackingError, PackingFormatError, ParameterError
 from rigidpts.network import ContactNetwork
 from rigidpts.nullity import nullity
+from rigidpts.packing import load_packing, save_packing
 from rigidpts.packing.io_photoelastic import read_adjacency_matrices, read_contact_list
 from rigidpts.system import build_system
 
@@ -98,8 +99,10 @@ def test_annulus_walls_are_fixed_mirror_grains_with_the_missing_balance(tmp_path
     pos, con = _write(tmp_path, grains, rows)
     p = read_contact_list(pos, con, mu=0.5)
     m = p.metadata
-    assert m["annulus_center_fitted"] and np.allclose(m["annulus_center"], c, atol=1e-6)
-    assert np.allclose(m["annulus_radii"], [50.0, 90.0]) and m["annulus_fit_rms"] < 1e-6
+    assert m["annulus_center_fitted"]
+    assert np.allclose([m["annulus_center_x"], m["annulus_center_y"]], c, atol=1e-6)
+    assert np.allclose([m["annulus_radius_inner"], m["annulus_radius_outer"]], [50.0, 90.0])
+    assert m["annulus_fit_rms"] < 1e-6
     t = p.contact_forces
     assert t.fixed.tolist() == list(range(12, 18)) and m["wall_contacts"] == 6
     walls = np.isin(t.j, t.fixed)
@@ -111,6 +114,12 @@ def test_annulus_walls_are_fixed_mirror_grains_with_the_missing_balance(tmp_path
     assert np.allclose(gap, 20.0)  # mirror grains: one radius on each side of the wall
     given = read_contact_list(pos, con, mu=0.5, annulus_center=c)
     assert given.metadata["annulus_center_fitted"] is False
+    for name in ("a.npz", "a.gsd"):  # walls, metadata and forces survive the files
+        save_packing(tmp_path / name, p)
+        q = load_packing(tmp_path / name)
+        assert q.contact_forces.fixed.tolist() == t.fixed.tolist()
+        assert q.metadata["annulus_fit_rms"] == m["annulus_fit_rms"]
+        assert np.array_equal(q.contact_forces.fn, t.fn)
 
 
 def test_square_walls_take_measured_forces_and_flags_must_match(tmp_path):
