@@ -40,8 +40,8 @@ ring radii ``annulus_radius_inner``, ``_outer`` and the fit's ``annulus_fit_rms`
 metadata, in the data's coordinates) unless given. ``walls="none"`` reads the grains alone.
 
 The packing is open, not periodic: it is placed in the middle of a box twice its extent
-plus a margin (minimum images are then plain differences), shifted by ``-(origin_x, origin_y)`` from the
-data's coordinates, with ``metadata["open_boundary"] = True``.
+plus a margin (minimum images are then plain differences), shifted by ``-(origin_x,
+origin_y)`` from the data's coordinates, with ``metadata["open_boundary"] = True``.
 
 Examples
 --------
