@@ -56,7 +56,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from rigidpts.errors import ConvergenceError, MissingDependencyError, ParameterError
+from rigidpts.errors import (
+    ConvergenceError,
+    InvalidPackingError,
+    MissingDependencyError,
+    ParameterError,
+)
 from rigidpts.grains import FrictionalDisks
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
@@ -193,7 +198,9 @@ def generate_frictional(n: int, mu: float, pressure: float, *, seed: int = 0,
         ``lammps_torque_residual`` (max over grains before the polish, over the mean normal
         force; torques over the radius), ``polished`` (the polish was kept), ``polish``
         (largest correction of a force relative to its own scale, ``fn`` or ``mu fn``; 0
-        without it), ``polish_sliding`` (contacts the polish found at their cone), ``kn``,
+        without it), ``polish_sliding`` (contacts the polish found at their cone),
+        ``polish_rejected`` (why the polish was not used: it would have pushed a barely
+        loaded contact below ``fn = 0``; empty otherwise), ``kn``,
         ``kt``, ``seed``, ``protocol = "lammps"``, ``lammps_version``.
 
     Raises
@@ -304,15 +311,24 @@ def _packing_from_state(state: dict[str, NDArray], mu: float, pressure: float,
         return Packing(pos, rad, box, s.kn, {**metadata, **extra},
                        grain_model=FrictionalDisks(), contact_forces=table)
 
-    p = packing(table, {"polished": False, "polish": 0.0, "polish_sliding": 0})
+    p = packing(table, {"polished": False, "polish": 0.0, "polish_sliding": 0,
+                        "polish_rejected": ""})
     if polish:
-        table, size, added = _polish(p)
-        q = packing(table, {"polished": True, "polish": size, "polish_sliding": added})
-        # a residual along a mechanism of the network (a motion no force change can
-        # balance) stays; then the polish only moves it around: keep LAMMPS's forces
-        if ContactNetwork(q).residual < ContactNetwork(p).residual:
-            p = q
-    keep = ("polished", "polish", "polish_sliding")
+        try:
+            table, size, added = _polish(p)
+            q = packing(table, {"polished": True, "polish": size, "polish_sliding": added,
+                                "polish_rejected": ""})
+        except InvalidPackingError as exc:
+            # a contact LAMMPS barely loads (fn near round-off) can be corrected below zero:
+            # then keep LAMMPS's forces, their residual the stated error, and say why
+            p = packing(table, {"polished": False, "polish": 0.0, "polish_sliding": 0,
+                                "polish_rejected": str(exc)})
+        else:
+            # a residual along a mechanism of the network (a motion no force change can
+            # balance) stays; then the polish only moves it around: keep LAMMPS's forces
+            if ContactNetwork(q).residual < ContactNetwork(p).residual:
+                p = q
+    keep = ("polished", "polish", "polish_sliding", "polish_rejected")
     return packing(p.contact_forces, {**{k: p.metadata[k] for k in keep},
                                       "pressure": ContactNetwork(p).pressure})
 

@@ -61,6 +61,24 @@ def test_lammps_acts_at_the_middle_of_the_overlap(packing):
 
 
 @needs_lammps
+def test_a_polish_that_would_make_fn_negative_is_not_used(monkeypatch):
+    # the path of a contact LAMMPS barely loads: the correction would give fn < 0, so the
+    # table must be LAMMPS's own, its residual the stated error, with the reason recorded
+    def negative(p, rounds=5):
+        t = p.contact_forces
+        return ContactForces(t.i, t.j, t.fn - 2 * t.fn.max(), t.ft, t.mu), 0.0, 0
+
+    monkeypatch.setattr(lammps_module, "_polish", negative)
+    p = lammps_module.generate_frictional(32, 0.5, 1e-2, seed=1)
+    m = p.metadata
+    assert m["polished"] is False and "tensile" in m["polish_rejected"]
+    monkeypatch.undo()
+    raw = lammps_module.generate_frictional(32, 0.5, 1e-2, seed=1, polish=False)
+    assert np.array_equal(p.contact_forces.fn, raw.contact_forces.fn)
+    assert raw.metadata["polish_rejected"] == ""
+
+
+@needs_lammps
 def test_without_friction_every_contact_slides():
     p = lammps_module.generate_frictional(32, 0.0, 1e-2, seed=1)
     t = p.contact_forces
