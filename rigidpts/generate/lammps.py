@@ -200,7 +200,9 @@ def generate_frictional(n: int, mu: float, pressure: float, *, seed: int = 0,
         (largest correction of a force relative to its own scale, ``fn`` or ``mu fn``; 0
         without it), ``polish_sliding`` (contacts the polish found at their cone),
         ``polish_rejected`` (why the polish was not used: it would have pushed a barely
-        loaded contact below ``fn = 0``; empty otherwise), ``kn``,
+        loaded contact below ``fn = 0``; empty otherwise), ``zero_force_contacts``
+        (touching pairs LAMMPS leaves at ``fn = 0`` to its precision,
+        :data:`rigidpts.packing.io_lammps.ZERO_FORCE_TOL`), ``kn``,
         ``kt``, ``seed``, ``protocol = "lammps"``, ``lammps_version``.
 
     Raises
@@ -301,7 +303,8 @@ def _packing_from_state(state: dict[str, NDArray], mu: float, pressure: float,
     table = lammps_contact_forces(pos, rad, box, state["ends"][:, 0], state["ends"][:, 1],
                                   pairs[:, :2], pairs[:, 3], mu)
     scale = float(np.mean(table.fn)) if table.n else 1.0
-    raw = {"lammps_force_residual": float(np.max(np.hypot(*state["force"].T)) / scale),
+    raw = {"zero_force_contacts": int(np.count_nonzero(table.fn == 0)),
+           "lammps_force_residual": float(np.max(np.hypot(*state["force"].T)) / scale),
            "lammps_torque_residual": float(np.max(np.abs(state["torque"]) / rad) / scale)}
     metadata = {"protocol": "lammps", "mu": mu, "pressure_target": pressure, "kn": s.kn,
                 "kt": s.kt_ratio * s.kn, "lammps_version": int(state["version"]),

@@ -155,12 +155,18 @@ def read_lammps_dump(path: str | os.PathLike[str]) -> list[DumpFrame]:
     return frames
 
 
+ZERO_FORCE_TOL = 1e-9
+"""A pair with ``-ZERO_FORCE_TOL * mean(fn) <= fn < 0`` (damping on a pair separating at
+rest) carries nothing: ``fn = ft = 0``; more tensile is a :class:`PackingFormatError`."""
+
+
 def lammps_contact_forces(positions: NDArray, radii: NDArray, box: NDArray, i: NDArray,
                           j: NDArray, tangential_on_i: NDArray, fn: NDArray, mu: float,
                           where: str = "the LAMMPS pairs") -> ContactForces:
     """The contact table of LAMMPS granular pairs (grain indices ``i, j``; the tangential
     force on ``i``, shape (n, 2); the normal force): touching pairs only, ``ft`` on ``j``
-    along ``t``, LAMMPS's contact point, contacts at the cone sliding (module docstring)."""
+    along ``t``, LAMMPS's contact point, contacts at the cone sliding (module docstring); a
+    pair tensile within :data:`ZERO_FORCE_TOL` of the mean normal force carries nothing."""
     i = np.asarray(i, np.int64)
     j = np.asarray(j, np.int64)
     d = positions[j] - positions[i]
@@ -189,6 +195,15 @@ def lammps_contact_forces(positions: NDArray, radii: NDArray, box: NDArray, i: N
                 f"{where}: the pair ({lo[c]}, {hi[c]}) is listed twice with different forces"
                 f" (fn {fn[o]:.6g} and {fn[c]:.6g}, ft {ft[o]:.6g} and {ft[c]:.6g})")
     i, j, fn, ft, arm = i[keep], j[keep], fn[keep], ft[keep], arm[keep]
+    # the normal damping of a pair separating at rest can leave fn a hair below zero: a
+    # touching pair that carries nothing, to LAMMPS's precision; beyond it, an error
+    scale = float(np.mean(np.abs(fn))) if len(fn) else 1.0
+    if np.any(fn < -ZERO_FORCE_TOL * scale):
+        c = int(np.argmin(fn))
+        raise PackingFormatError(f"{where}: the pair ({i[c]}, {j[c]}) has a tensile normal"
+                                 f" force fn = {fn[c]:.6g} (the mean is {scale:.6g})")
+    faint = fn < 0
+    fn, ft = np.where(faint, 0.0, fn), np.where(faint, 0.0, ft)
     sliding = np.abs(ft) >= mu * fn * (1.0 - SLIDE_TOL)
     ft = np.where(sliding, np.where(ft < 0, -1.0, 1.0) * mu * fn, ft)  # on the cone exactly
     return ContactForces(i, j, fn, ft, mu, sliding=sliding & (fn > 0), arm=arm)

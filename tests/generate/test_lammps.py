@@ -186,3 +186,20 @@ def test_dump_errors_name_the_file(tmp_path):
     pairs.write_text(head.format(what="ENTRIES", n=2) + "ITEM: ENTRIES a b\n1 2\n")
     with pytest.raises(PackingFormatError, match="2 rows of 2 columns expected"):
         load_lammps_packing(atoms, pairs, mu=0.5)
+
+
+def test_a_hair_of_tension_is_a_pair_carrying_nothing():
+    # LAMMPS's normal damping on a pair separating at rest: fn = -4e-13 in an N = 1024 run
+    from rigidpts.errors import PackingFormatError
+    from rigidpts.packing.io_lammps import ZERO_FORCE_TOL, lammps_contact_forces
+
+    h = np.sqrt(3) / 2
+    pos = np.array([[2.0, 2.0], [2.999, 2.0], [2.5, 2.0 + 0.999 * h]])
+    radii, box = np.full(3, 0.5), np.array([8.0, 8.0])
+    i, j = np.array([0, 0, 1]), np.array([1, 2, 2])
+    tangential = np.array([[0.0, 0.01], [0.0, 0.0], [0.0, 1e-14]])
+    t = lammps_contact_forces(pos, radii, box, i, j, tangential, [1.0, 1.0, -4e-13], 0.5)
+    assert t.fn.tolist() == [1.0, 1.0, 0.0] and t.ft[2] == 0.0 and not t.sliding[2]
+    with pytest.raises(PackingFormatError, match="tensile normal force"):
+        lammps_contact_forces(pos, radii, box, i, j, tangential,
+                              [1.0, 1.0, -10 * ZERO_FORCE_TOL], 0.5)
