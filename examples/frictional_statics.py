@@ -171,7 +171,10 @@ def summarise_scan(records: list[dict]) -> dict:
                        else None,
                        "pooled_sizes": sorted(pooled, reverse=True),
                        "tau": power_law_exponent(pooled)})
-    return {"thresholds": list(THRESHOLDS), "groups": groups,
+    pooled_by_n = {str(n): power_law_exponent([x for g in groups if g["n"] == n
+                                                for x in g["pooled_sizes"]])
+                   for n in sorted({g["n"] for g in groups})}
+    return {"thresholds": list(THRESHOLDS), "groups": groups, "pooled_by_n": pooled_by_n,
             "failed": [r for r in records if "failed" in r]}
 
 
@@ -213,6 +216,10 @@ def markdown_scan(summary: dict) -> str:
         ex = f"{g['excess_half']:.3f}" if g["excess_half"] is not None else ""
         lines.append(f"| {g['n']} | {g['mu']:g} | {g['P_target']:g} | {g['m_half']} | {ex} |"
                      f" {len(g['pooled_sizes'])} | {tau} | {llr} | {g['pooled_sizes'][:8]} |")
+    lines += ["", "| N | clusters (s >= 3), all groups pooled | tau |", "|---|---|---|"]
+    for n, t in summary["pooled_by_n"].items():
+        tau = f"{t['tau']:.3f} ± {t['se']:.3f}" if t["tau"] is not None else ""
+        lines.append(f"| {n} | {t['n']} | {tau} |")
     return "\n".join(lines) + "\n"
 
 
