@@ -77,18 +77,17 @@ def peer_rules(p) -> dict:
     walls = t.j >= n  # our mirror grains: grain i touches its ring
     pp = ~walls
     slide = t.sliding[pp]  # |ft| >= mu fn as read: the peer's |ft| > mu fn but at equality
-    u = [np.repeat(t.i[pp], np.where(slide, 1, 2))]
-    v = [np.repeat(t.j[pp], np.where(slide, 1, 2))]
+    per = np.where(slide, 1, 2)
     m = p.metadata
     center = np.array([m["annulus_center_x"] - m["origin_x"], m["annulus_center_y"]
                        - m["origin_y"]])
     mid = 0.5 * (m["annulus_radius_inner"] + m["annulus_radius_outer"])
     grain = t.i[walls]
     outer = np.linalg.norm(p.positions[grain] - center, axis=1) > mid
-    ring = np.where(outer, n + 1, n)
-    u += [np.repeat(grain, 2), [n]]
-    v += [np.repeat(ring, 2), [n + 1]]
-    u, v = np.concatenate(u), np.concatenate(v)
+    ring = np.where(outer, n + 1, n)  # bodies n (inner ring) and n + 1 (outer ring)
+    # contacts (1 or 2 bars), two bars from each flagged grain to its ring, one ring-ring bar
+    u = np.concatenate([np.repeat(t.i[pp], per), np.repeat(grain, 2), [n]])
+    v = np.concatenate([np.repeat(t.j[pp], per), np.repeat(ring, 2), [n + 1]])
     game = body_bar_game(n + 2, u, v)
     # the same without our rattlers: what rattler removal alone changes
     rattler = np.append(ContactNetwork(p).rattler[:n], [False, False])

@@ -353,7 +353,7 @@ class Region:
     def interior(self) -> NDArray[np.int64]:
         """Interior grains (non-rattlers inside the square)."""
         if self.is_whole:
-            return np.flatnonzero(~self.network.rattler & ~self.network.fixed)
+            return np.flatnonzero(~self.network.rattler)  # walls refuse the whole system
         sizes = entry_sizes(self.network, self.boundary.center)
         return np.flatnonzero(sizes < self.boundary.size)
 
@@ -474,7 +474,7 @@ def region_counts(network: ContactNetwork, center: ArrayLike, sizes: ArrayLike
     srt = {k: np.sort(v[np.isfinite(v)]) for k, v in
            (("g", g_entry), ("c", c_entry), ("t", touch))}
     whole = sizes >= box.max()
-    n_int = np.where(whole, np.count_nonzero(~network.rattler & ~network.fixed),
+    n_int = np.where(whole, np.count_nonzero(~network.rattler),
                      np.searchsorted(srt["g"], sizes, side="left"))
     n_c = np.where(whole, network.n_contacts, np.searchsorted(srt["c"], sizes, side="left"))
     n_g = np.where(whole, np.count_nonzero(np.isfinite(touch)),
