@@ -244,21 +244,17 @@ def _merge_directions(a: NDArray, b: NDArray, fn: NDArray, ft: NDArray, directio
         raise PackingFormatError(f"{where}: a grain touches itself (id {int(a[a == b][0])})")
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     key = lo * (max(int(hi.max(initial=0)), 0) + 1) + hi
-    uniq, inverse, count = np.unique(key, return_inverse=True, return_counts=True)
+    uniq, first, inverse, count = np.unique(key, return_index=True, return_inverse=True,
+                                            return_counts=True)
     if np.any(count > 2):
         raise PackingFormatError(f"{where}: a pair is read more than twice")
-    forward = a < b  # one reading per grain: the pair must be read once from each side
-    sides = np.zeros(len(uniq), np.int64)
-    np.add.at(sides, inverse, np.where(forward, 1, 2))
-    one_sided = int(np.count_nonzero((sides == 1) | (sides == 2)))
-    if np.any(sides > 3) or np.any((count == 2) & (sides != 3)):
+    # read from both grains: one reading with a < b and one with a > b
+    forward = np.bincount(inverse, weights=a < b, minlength=len(uniq))
+    if np.any((count == 2) & (forward != 1)):
         raise PackingFormatError(f"{where}: a pair is read twice from the same grain")
-    mean_fn = np.zeros(len(uniq))
-    mean_ft = np.zeros(len(uniq))
-    np.add.at(mean_fn, inverse, fn)
-    np.add.at(mean_ft, inverse, ft)
-    mean_fn /= count
-    mean_ft /= count
+    one_sided = int(np.count_nonzero(count == 1))
+    mean_fn = np.bincount(inverse, weights=fn, minlength=len(uniq)) / count
+    mean_ft = np.bincount(inverse, weights=ft, minlength=len(uniq)) / count
     # the difference of two readings is twice either one's distance from their mean
     spread = 2.0 * max(float(np.max(np.abs(fn - mean_fn[inverse]), initial=0.0)),
                        float(np.max(np.abs(ft - mean_ft[inverse]), initial=0.0)))
@@ -273,7 +269,6 @@ def _merge_directions(a: NDArray, b: NDArray, fn: NDArray, ft: NDArray, directio
                 f" ({spread / scale:.3g} of the mean fn); directions='mean' averages them")
     meta["one_sided_contacts"] = one_sided
     meta["direction_disagreement"] = spread / scale if scale else 0.0
-    first = np.unique(inverse, return_index=True)[1]
     return lo[first], hi[first], mean_fn, mean_ft
 
 
