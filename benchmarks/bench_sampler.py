@@ -16,10 +16,11 @@ Run:  .venv/bin/python benchmarks/bench_sampler.py [--seconds 15] [--quick]
 Writes benchmarks/results/bench_sampler.json and two PNGs next to it.
 
 ``--setup-cost`` instead times every stage of the set-up (the sparse null space of a
-region, the analytic centre and rounding, and the dense Gram eigh and SVD of bare arrays up
-to 3500 contacts) on whole systems and sub-regions of packings with N = 300 to 4096 and fits
-the constants of the set-up cost model of ``rigidpts.sampling.budget``
-(``benchmarks/_setup_cost.py``; writes benchmarks/results/bench_setup_cost.json; ~5 min).
+region, the analytic centre and rounding, the billiard's ``W W^T``, and the dense Gram eigh
+and SVD of bare arrays up to 3500 contacts) on whole systems and sub-regions of 2D packings
+with N = 300 to 4096 and 3D ones with N = 2048, and fits the constants of the set-up cost
+model of ``rigidpts.sampling.budget`` per spatial dimension
+(``benchmarks/_setup_cost.py``; writes benchmarks/results/bench_setup_cost.json; ~6 min).
 
 ``--ess-table --cores --prep`` (any of them; ~40 min in all, ``--quick`` for a smoke run
 that writes ``*_quick`` files) write benchmarks/results/bench_sampler_ess.json: ESS/s of C

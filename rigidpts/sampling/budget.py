@@ -30,48 +30,51 @@ matrix, or an SVD when that is not clean. On a big region the dense path costs f
 than a small time budget (``N = 4096``, whole system: ~540 s). The cost follows from the
 problem size:
 
-    prep   = PREP_PER_N * n                   face check, start point
-    eigh   = EIGH_PER_N3 * n^3                 dense: null space from the Gram matrix
-           = SPARSE_PER_N15_DN * n^1.5 * dn    sparse: LU fill ~ n^1.5, one solve per dn,
-             + QR_PER_NDN2 * n * dn^2            and the thin QR of the n x dn basis
-    svd    = SVD_PER_MN2 * m * n^2             null space by the SVD (fallback, m rows)
-    start  = START_PER_NDN2 * n * dn^2         analytic centre, rounding, chr/hit-and-run
-    gram   = GRAM_PER_N2DN * n^2 * dn          billiard and hmc: W W^T (n <= GRAM_MAX)
-    first  = FLY_PER_NDN2 * n * dn^2 * 2 K     billiard and hmc above GRAM_MAX: the first
-                                               pair of records of K chains (Gram rows on
-                                               the fly, ~dn reflections of O(n dn) a step)
+    prep   = PREP_PER_N * n                    face check, start point
+    eigh   = EIGH_PER_N3 * n^3                  dense: null space from the Gram matrix
+           = SPARSE_PER_NDN[d] * n * dn         sparse: 2 dn solves with the LU factors,
+             + QR_PER_NDN2[d] * n * dn^2          and the thin QR of the n x dn basis
+    svd    = SVD_PER_MN2 * m * n^2              null space by the SVD (fallback, m rows)
+    start  = START_PER_NDN[d] * n * dn          analytic centre (sparse Newton steps) and
+             + START_PER_NDN2[d] * n * dn^2       the rounding, chr/hit-and-run/billiard
+    gram   = GRAM_PER_N2DN * n^2 * dn           billiard and hmc: W W^T (n <= GRAM_MAX)
+    first  = FLY_PER_NDN2 * n * dn^2 * 2 K      billiard and hmc above GRAM_MAX: the first
+                                                pair of records of K chains (Gram rows on
+                                                the fly, ~dn reflections of O(n dn) a step)
     total  = OVERHEAD + prep + eigh + start + gram + first   (before any set-up)
 
-The constants were measured by ``benchmarks/bench_sampler.py --setup-cost`` on this project's
-machine (2 shared cores, one BLAS thread; ``benchmarks/results/bench_setup_cost.json``): the
-median over whole systems and ``0.6, 0.9 max(L)`` sub-regions of packings with ``N = 300 ..
-4096`` at ``dphi = 0.001, 0.01, 0.1`` (``n = 237 .. 8712``, ``dn = 0 .. 689``; the dense
-path timed up to 3500 contacts), counting only regions where the term dominates (``n >=
-1000`` for the cubic terms, ``dn >= 50`` for ``start``, ``dn >= 20`` for the sparse null
-space). The measured values scatter by a factor of ~2 around the medians (machine load).
-A faster machine makes the estimate pessimistic, a slower or loaded one optimistic. More
-BLAS threads help only on idle cores: when the cores are shared, oversubscribed BLAS
-threads make a dense eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on
-one thread), which is why the set-up runs on one BLAS thread unless asked
-(:mod:`rigidpts.sampling.blas`).
+with ``d`` the spatial dimension of the network (``dim=``; the 3D constants when it is not
+known): the sparse factors of a 3D contact network fill more (the LU of the whole 3D
+``N = 2048`` system holds 5.0e6 entries for 6150 rows, the 2D ``N = 4096`` one 8.8e5 for
+8195), which the dense terms do not see.
 
-``GRAM_PER_N2DN`` was measured with the billiard's ``W W^T`` on one BLAS thread (``n = 2000
-.. 6000``: 6.6e-10 .. 8.1e-10 per ``n^2 dn`` for the full product, 12 s at ``n = 6000, dn =
-500``; the walk now computes the upper half and mirrors it, half of that). ``QR_PER_NDN2``
-is the thin QR of the projected ``n x dn`` basis inside the sparse null space, timed on the
-whole 3D ``N = 2048`` system (``n = 9037, dn = 2890``: 86.6 s, loaded). ``SPARSE_PER_N15_DN``
-was fitted before the QR was split out and before the LU ran in symmetric mode, so in 2D,
-where the QR is small, the sum over-counts (``N = 4096`` whole: 9.1 s modelled, 6.0 s
-measured for the null space) and in 3D at ``dn ~ 3000`` it under-counts (252 s modelled,
-396 s measured for the whole set-up on the loaded machine). ``FLY_PER_NDN2`` was measured
-by ``benchmarks/bench_budget.py`` on the whole ``N = 4096`` system (``n =
-8726, dn = 699``: the first pair of records of 4 chains took 33.7 s, 4.2 s a chain-step on
-the loaded machine). The first pair is counted as set-up because a run cannot stop before
-it (a timed run stops at whole pairs of records, so that ``steps=`` replays it); for the
-other walks a step costs at most ``O(n dn)`` and the term is negligible. The set-up runs
-under the BLAS policy of :mod:`rigidpts.sampling.blas` (one thread unless asked), the
-policy the constants were measured under. Since an estimate can be off several times on a
-loaded machine, the set-up's loops also check the run's deadline and give up
+The constants are the fit of ``benchmarks/bench_sampler.py --setup-cost``
+(``benchmarks/_setup_cost.py``, ``benchmarks/results/bench_setup_cost.json``): every stage
+timed apart, each region in a fresh interpreter, on squares of side ``0.3, 0.5, 0.75 L``
+and the whole system of 2D packings with ``N = 300 .. 4096`` and 3D ones with ``N = 2048``
+at ``dphi = 0.01, 0.1`` (``n`` up to 10601, ``dn`` up to 2894), on an idle 2-core machine
+with one BLAS thread; non-negative least squares on the relative error over the regions
+where a stage takes at least 0.02 s. Model / measured lies within 0.6-1.4 for the null
+space (2D and 3D), ``W W^T``, the dense eigh and SVD, and 0.2-1.45 for the centring and
+rounding. On the largest systems: the whole 2D ``N = 4096`` system at ``dphi = 0.1`` (``n =
+10601, dn = 2408``) is estimated at 22.3 s against 28.7 s measured, the 3D ``N = 2048`` one
+(``n = 9041, dn = 2894``) at 40.0 s against 44.0 s. The constants before this fit were
+medians from a loaded machine and over-counted 5-11 times there (236.7 s estimated for the
+2D system, so a 120 s budget was refused for a set-up of 29 s). A loaded machine makes the
+set-up slower than its estimate (up to ten times: the same 3D set-up took 396 s while
+other jobs held both cores); the set-up's own deadline covers that. More BLAS threads help
+only on idle cores: when the cores are shared, oversubscribed BLAS threads make a dense
+eigh many times slower (a 633 x 633 one took 2-4 s against 0.05 s on one thread), which is
+why the set-up runs on one BLAS thread unless asked (:mod:`rigidpts.sampling.blas`).
+
+``FLY_PER_NDN2`` was measured by ``benchmarks/bench_budget.py`` on the whole ``N = 4096``
+system (``n = 8726, dn = 699``: the first pair of records of 4 chains took 33.7 s, 4.2 s a
+chain-step on a loaded machine). The first pair is counted as set-up because a run cannot
+stop before it (a timed run stops at whole pairs of records, so that ``steps=`` replays
+it); for the other walks a step costs at most ``O(n dn)`` and the term is negligible. The
+set-up runs under the BLAS policy of :mod:`rigidpts.sampling.blas` (one thread unless
+asked), the policy the constants were measured under. Since an estimate can be off several
+times on a loaded machine, the set-up's loops also check the run's deadline and give up
 (``ParameterError``) once it has passed (:func:`~rigidpts.sampling.slicing.setup_deadline`).
 
 The sampler checks three times: before any set-up, that ``elapsed + total`` fits the time
@@ -93,12 +96,13 @@ Budget(seconds=2.0, steps=None, target_se=0.001)
 Traceback (most recent call last):
 ...
 rigidpts.errors.ParameterError: steps must be an integer >= 1, got 0
->>> round(estimate_setup(8712, 689, sparse=True).total, 1)  # N = 4096 whole, no W W^T
-12.4
->>> round(estimate_setup(8726, 699, sparse=True, gram=True).total, 1)  # billiard: 16.8 measured
-32.9
->>> round(estimate_setup(8712, 689).total)   # the same as bare arrays (dense): refused at 10 s
-61
+>>> e = estimate_setup(8716, 695, sparse=True, gram=True, dim=2)  # 2D N = 4096, whole
+>>> round(e.total, 1)                       # billiard: 5.5 s measured, 1.2 of it the null space
+4.2
+>>> round(e.eigh, 2)
+1.16
+>>> round(estimate_setup(8716, 695).total)  # the same as bare arrays (dense): refused at 10 s
+54
 """
 
 from __future__ import annotations
@@ -129,7 +133,8 @@ __all__ = [
     "QR_PER_NDN2",
     "OVERHEAD",
     "PREP_PER_N",
-    "SPARSE_PER_N15_DN",
+    "SPARSE_PER_NDN",
+    "START_PER_NDN",
     "START_PER_NDN2",
     "SVD_PER_MN2",
     "SetupEstimate",
@@ -154,18 +159,21 @@ TARGET_SE_FLOOR = 1e6 * sys.float_info.epsilon
 MAX_CHAINS = 256
 """The most chains of one sampler."""
 
-# Set-up cost constants (seconds), medians of benchmarks/bench_sampler.py --setup-cost on
-# 2 shared cores with one BLAS thread; the measured range is in brackets.
-EIGH_PER_N3 = 8.7e-11       # Gram eigh, per n^3            [7.1e-11, 1.4e-10], n >= 1000
-SVD_PER_MN2 = 4.5e-10       # SVD null space, per m n^2     [3.8e-10, 5.4e-10], n >= 1000
-START_PER_NDN2 = 7.4e-10    # analytic centre + rounding    [5.3e-10, 1.8e-9], dn >= 50
-PREP_PER_N = 4.8e-5         # face check and start, per n   [1.6e-7, 6.5e-5], n >= 1000
-SPARSE_PER_N15_DN = 7.8e-9  # sparse null space, per n^1.5 dn  [4.6e-9, 2.0e-8], dn >= 20
-GRAM_PER_N2DN = 3.8e-10     # billiard W W^T, per n^2 dn (upper half + mirror: half of the
-#                             7.5e-10 [6.6e-10, 8.1e-10] measured for the full product)
-QR_PER_NDN2 = 1.1e-9        # sparse null space: the thin QR of the projected n x dn sketch
-#                             (86.6 s at n = 9037, dn = 2890, loaded; dominates from dn ~ 10^3)
+# Set-up cost constants (seconds): the fit of benchmarks/bench_sampler.py --setup-cost on
+# an idle 2-core machine with one BLAS thread (model / measured over the regions fitted in
+# brackets); the terms where the sparse factors' fill enters are per spatial dimension.
+EIGH_PER_N3 = 7.9e-11       # Gram eigh, per n^3                          [0.61, 1.41]
+SVD_PER_MN2 = 3.4e-10       # SVD null space, per m n^2                   [0.80, 1.17]
+PREP_PER_N = 2.7e-5         # face check and start, per n                 [0.69, 1.25]
+SPARSE_PER_NDN = {2: 1.45e-7, 3: 3.4e-7}   # sparse null space: 2 dn solves, per n dn
+QR_PER_NDN2 = {2: 6.8e-11, 3: 1.0e-10}     # ... and its thin QR, per n dn^2
+#                                            (2D [0.59, 1.39]; 3D [0.96, 1.05])
+START_PER_NDN = {2: 1.45e-7, 3: 1.7e-7}    # sparse Newton centring, per n dn
+START_PER_NDN2 = {2: 1.6e-11, 3: 1.4e-10}  # ... and the dense rounding, per n dn^2
+#                                            (2D [0.17, 1.45]; 3D [0.25, 1.40])
+GRAM_PER_N2DN = 3.5e-11     # billiard W W^T (upper half + mirror), per n^2 dn  [0.53, 1.34]
 FLY_PER_NDN2 = 9.9e-10      # billiard step, Gram rows on the fly, per n dn^2 chain-step
+#                             (benchmarks/bench_budget.py, N = 4096 whole, loaded machine)
 OVERHEAD = 2e-3             # fixed cost of a preparation (Python, small arrays)
 
 
@@ -314,7 +322,7 @@ class SetupEstimate:
 def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
                    rounding: bool = True, prepared: bool = False,
                    sparse: bool = False, gram: bool = False,
-                   chains: int = 0) -> SetupEstimate:
+                   chains: int = 0, dim: int | None = None) -> SetupEstimate:
     """Estimated set-up seconds of a sampler on ``n_contacts`` unknowns and ``n_rows``
     equations with null-space dimension ``nullity``.
 
@@ -338,31 +346,41 @@ def estimate_setup(n_contacts: int, nullity: int, n_rows: int | None = None, *,
         records of ``chains`` chains, which computes them, is counted).
     chains : int
         The chains of the run (for the first pair of records, see ``gram``).
+    dim : int, optional
+        The spatial dimension of the contact network (2 for disks and ellipses, 3 for
+        spheres): the fill of the sparse factors, and so the sparse null space and the
+        centring, grow faster in 3D. None (bare arrays): the larger, 3D, constants.
 
     Examples
     --------
     The whole ``N = 1600`` system, ``dphi = 0.01``, dense (bare arrays) and sparse:
 
     >>> e = estimate_setup(3427, 272, 3157)
-    >>> round(e.eigh, 1), round(e.svd, 1)          # measured 3.5, 15.3
-    (3.5, 16.7)
-    >>> e = estimate_setup(3427, 272, 3157, sparse=True)
-    >>> round(e.eigh, 2), round(e.start, 2)        # measured 0.39, 0.16 (QR included)
-    (0.7, 0.19)
+    >>> round(e.eigh, 1), round(e.svd, 1)          # measured 3.9, 14.1
+    (3.2, 12.6)
+    >>> e = estimate_setup(3427, 272, 3157, sparse=True, dim=2)
+    >>> round(e.eigh, 2), round(e.start, 2)        # measured 0.14, 0.18
+    (0.15, 0.14)
     """
     n = max(int(n_contacts), 0)
     dn = min(max(int(nullity), 0), n)
     m = n - dn if n_rows is None else max(int(n_rows), 0)
-    start = START_PER_NDN2 * n * dn * dn if rounding and dn > 0 else 0.0
+    start = (_for_dim(START_PER_NDN, dim) * n * dn + _for_dim(START_PER_NDN2, dim) * n * dn * dn
+             if rounding and dn > 0 else 0.0)
     g = GRAM_PER_N2DN * n * n * dn if gram and n <= GRAM_MAX else 0.0
     first = FLY_PER_NDN2 * n * dn * dn * 2 * max(int(chains), 0) if gram and n > GRAM_MAX \
         else 0.0
     if prepared:
         return SetupEstimate(n, m, dn, 0.0, 0.0, 0.0, 0.0, start, g, first)
-    null = (SPARSE_PER_N15_DN * n**1.5 * dn + QR_PER_NDN2 * n * dn * dn if sparse
-            else EIGH_PER_N3 * n**3)
+    null = (_for_dim(SPARSE_PER_NDN, dim) * n * dn + _for_dim(QR_PER_NDN2, dim) * n * dn * dn
+            if sparse else EIGH_PER_N3 * n**3)
     return SetupEstimate(n, m, dn, OVERHEAD, PREP_PER_N * n, null, SVD_PER_MN2 * m * n * n,
                          start, g, first)
+
+
+def _for_dim(constants: dict[int, float], dim: int | None) -> float:
+    """A constant of the spatial dimension ``dim``; the largest when it is not known."""
+    return constants[dim] if dim in constants else max(constants.values())
 
 
 def check_setup(estimate: float, elapsed: float, limit: float | None, *, force: bool,

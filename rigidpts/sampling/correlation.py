@@ -379,7 +379,8 @@ def _check_costs(regions: list[_Region], limit: float | None, method: str,
     for r in regions:
         gram = engine_for(method, int(r.counts.nullity), order).gram_matrix
         est = estimate_setup(r.counts.n_contacts, r.counts.nullity, rounding=rounding,
-                             sparse=True, gram=gram, chains=chains).total
+                             sparse=True, gram=gram, chains=chains,
+                             dim=r.net.packing.dim).total
         if est > limit:
             over.append((est, r))
     if over:

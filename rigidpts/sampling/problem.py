@@ -28,6 +28,7 @@ class Problem:
     face: str
     pivots: Any = None  # () -> (rows, cols) of a non-singular block of A, for the sparse basis
     check_bounded: bool = False  # a wrapped region: its polytope may be unbounded
+    dim: int | None = None  # the network's spatial dimension, for the set-up cost model
 
     @property
     def nullity_bound(self) -> int:

@@ -169,6 +169,7 @@ class Sampler:
         check_method(method, self._order)  # the walk takes the measure: before any work
         self._poly: Polytope | None = polytope if prepared else None
         self._problem: Problem | None = None if prepared else polytope
+        self._dim = None if prepared else polytope.dim  # for the set-up cost model
         self.force = bool(force)
         self.requested_method = method
         self.method = method  # the engine's name once the dimension is known
@@ -208,16 +209,20 @@ class Sampler:
     @classmethod
     def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "auto",
                     *, face: str = "auto", pivots: Any = None, check_bounded: bool = False,
-                    **kw: Any) -> Sampler:
+                    dim: int | None = None, **kw: Any) -> Sampler:
         """A sampler on ``{f >= 0 : A f = b}``: the arrays are checked now, the polytope is
         prepared (timed, after the budget check) by the first :meth:`run`.
+
+        ``dim`` is the spatial dimension of the network behind ``A`` (2 or 3), read by the
+        set-up cost model (:func:`~rigidpts.sampling.budget.estimate_setup`); None for bare
+        arrays. :meth:`from_system` passes it.
 
         Raises
         ------
         ValueError
             Shapes that do not match, non-finite entries, a bad keyword (see the class).
         """
-        return cls(Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded),
+        return cls(Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded, dim),
                    method, **kw)
 
     @classmethod
@@ -254,7 +259,8 @@ class Sampler:
                                center=system.region.boundary.center)
 
         return cls.from_arrays(system.A, system.b, system.f0, method, pivots=pivots,
-                               check_bounded=system.wraps and not system.is_whole, **kw)
+                               check_bounded=system.wraps and not system.is_whole,
+                               dim=system.network.packing.dim, **kw)
 
     @property
     def seconds(self) -> float:
@@ -300,12 +306,12 @@ class Sampler:
         if self._poly is not None:
             return estimate_setup(self._poly.n_free, self._poly.dn, rounding=self._rounds,
                                   prepared=True, gram=self._gram(self._poly.dn),
-                                  chains=self.K)
+                                  chains=self.K, dim=self._dim)
         A = self._problem.A
         bound = self._problem.nullity_bound
         return estimate_setup(A.shape[1], bound, A.shape[0], rounding=self._rounds,
                               sparse=self._problem.pivots is not None, gram=self._gram(bound),
-                              chains=self.K)
+                              chains=self.K, dim=self._dim)
 
     def _gram(self, nullity: int) -> bool:
         """Whether the walk run at this dimension computes the Gram matrix ``W W^T``."""
@@ -491,7 +497,8 @@ class Sampler:
                 t0 = time.perf_counter()
 
                 def before_svd(m: int, n: int) -> None:
-                    e = estimate_setup(n, est.nullity, m, rounding=self._rounds)
+                    e = estimate_setup(n, est.nullity, m, rounding=self._rounds,
+                                       dim=self._dim)
                     check_setup(e.svd + e.start, self.seconds + time.perf_counter() - t0,
                                 limit, force=force, what=f"the SVD null space of the {m} x {n}"
                                 " matrix (its Gram spectrum is not clean) and the rounding")

@@ -162,6 +162,25 @@ def test_estimate_is_monotone_and_cubic():
     assert estimate_setup(1000, 100, prepared=True).total == pytest.approx(small.start)
 
 
+def test_the_sparse_terms_follow_the_network_dimension():
+    """The sparse null space and the centring cost more per contact in 3D (the factors fill
+    more); a region's sampler estimates with its network's dimension, bare arrays with the
+    larger (3D) constants."""
+    two, three = (estimate_setup(5000, 500, sparse=True, dim=d) for d in (2, 3))
+    assert three.eigh > two.eigh and three.start > two.start
+    assert estimate_setup(5000, 500, sparse=True).total == pytest.approx(three.total)
+    for dim in (2, 3):
+        net = ContactNetwork.from_packing(banked_packing(64, 0.01, seed=1, jamming_tol=1e-4,
+                                                         dim=dim))
+        system = build_system(net, 1e3, net.packing.box / 2)
+        s = Sampler.from_system(system, "chr", seed=0)
+        m, n = system.A.shape
+        e = estimate_setup(n, max(n - m, 0), m, sparse=True, dim=dim)
+        assert s.setup_estimate().total == pytest.approx(e.total)
+        other = estimate_setup(n, max(n - m, 0), m, sparse=True, dim=5 - dim)
+        assert s.setup_estimate().total != pytest.approx(other.total)
+
+
 def _rec(packing, size, reliable, C=0.9):
     return RegionSample(packing, (0.0, 0.0), size, 10, 4, 2, 2, C, 1e-3, 0.1, 1e-3, 0.01,
                         1e-4, 0.1, 1e-3, 0.9, 0.9, 100.0, 1.0, reliable, 100, 0.1, False)

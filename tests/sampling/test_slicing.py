@@ -217,7 +217,8 @@ def test_the_rounding_is_checked_again_at_the_exact_dimension(monkeypatch):
     """Once the null space is known, the rest of the set-up (rounding, Gram matrix) is
     estimated at the exact dn before it runs: 20 copies of one row leave dn = 29, not the
     bound n - m = 10 that the first estimate used."""
-    monkeypatch.setattr(budget_module, "START_PER_NDN2", 1e-4)  # 0.3 s at dn 10, 2.5 s at 29
+    monkeypatch.setattr(budget_module, "START_PER_NDN2", {2: 1e-4, 3: 1e-4})  # 0.3 s at dn 10,
+    # 2.5 s at 29
     s = Sampler.from_arrays(np.ones((20, 30)), np.ones(20), seed=0)
     assert s.setup_estimate().total < 0.5
     with pytest.raises(ParameterError, match=r"rounding and start .*dn = 29.* estimated at ~"):
