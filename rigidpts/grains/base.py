@@ -135,7 +135,11 @@ class GrainModel(ABC):
     nonnegative_unknowns: ClassVar[bool] = True
     """Every unknown is a normal (repulsive) force, so the force network ensemble is the
     polytope ``{f >= 0 : A f = b}``; a model with tangential unknowns needs its friction
-    cone instead, and the samplers refuse it."""
+    cone instead (:attr:`coulomb_cones`), and the samplers refuse it without one."""
+    coulomb_cones: ClassVar[bool] = False
+    """The unknowns are ``(fn, ft)`` of sticking and ``fn`` of sliding contacts, bounded by
+    Coulomb cones ``|ft| <= mu fn`` with the model's ``friction(network)``: the samplers take
+    its ensemble through :func:`rigidpts.sampling.lift.coulomb_lift`."""
 
     def __init__(self, dim: int) -> None:
         self._dim = int(dim)

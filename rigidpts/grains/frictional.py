@@ -97,6 +97,7 @@ class FrictionalDisks(GrainModel):
     name: ClassVar[str] = NAME
     unknowns_per_contact: ClassVar[int] = 2
     nonnegative_unknowns: ClassVar[bool] = False  # ft takes either sign
+    coulomb_cones: ClassVar[bool] = True  # ... bounded by |ft| <= mu fn
     lists_contacts: ClassVar[bool] = True
     body_bar_game: ClassVar[bool] = True  # generic rank: the (3,3) pebble game
 

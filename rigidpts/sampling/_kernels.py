@@ -172,7 +172,8 @@ def observe_reference(f: NDArray, poly: Polytope) -> NDArray:
     f0 = poly.reference
     c = f0 @ full / (np.linalg.norm(f0) * np.linalg.norm(full))
     e2 = np.sum((full - f0) ** 2)
-    return np.array([c, np.sqrt(e2), e2, full.sum() / poly.n])
+    divisor = poly.n if poly.mean_divisor is None else poly.mean_divisor
+    return np.array([c, np.sqrt(e2), e2, full.sum() / divisor])
 
 
 @dataclass(frozen=True)
@@ -290,7 +291,8 @@ class Engine:
         self.consts = np.array([
             np.linalg.norm(poly.reference),
             float(np.sum(poly.reference[poly.zero] ** 2) + np.sum((xf - f0f) ** 2)),
-            float(poly.n), float(f0f @ xf), float(xf @ xf), float(xf.sum())])
+            float(poly.n if poly.mean_divisor is None else poly.mean_divisor),
+            float(f0f @ xf), float(xf @ xf), float(xf.sum())])
         order = 0 if bias is None else (2 if bias.quadratic > 0 else 1)
         if not self.takes(order):
             raise ValueError(f"{self.name} does not sample a measure of order {order} in f"

@@ -14,6 +14,15 @@ ensemble is sampled (:class:`~rigidpts.sampling.sampler.Sampler`) and gives
   ``C ~ 1 - eta^2 / (2 |f|^2)``. ``C_model_nominal`` uses the mean-field counts instead,
   ``m -> min(2 m(R), n)`` (twice the constraint grains, capped at ``n``).
 
+**With friction** (:class:`~rigidpts.grains.FrictionalDisks`) each region's ensemble is
+``{A f = b, |ft| <= mu fn}`` (:meth:`~rigidpts.sampling.sampler.Sampler.from_system`), ``C``
+and ``eta`` are the overlap and distance of the contact forces ``(fn, ft / mu)``
+(:func:`~rigidpts.sampling.lift.coulomb_lift`; exactly the paper's ``C`` when every contact
+slides), ``[f]`` is the mean normal force, and the model counts unknowns: ``n`` is the
+region's unknowns (two per sticking contact, one per sliding one), ``dn`` its true nullity,
+and ``C_model_nominal`` takes the model's nominal count ``2 n_stick + n_slide - 3 m``. The
+warm starts carry every unknown.
+
 Sizes with ``dn = 0`` have ``C = 1`` and ``eta = 0`` exactly, without sampling. A region
 that wraps around the periodic box (not the whole system) is checked for boundedness (one
 LP); if its ensemble is unbounded (compressive self-stresses round the torus) ``C(R)`` is
@@ -316,16 +325,20 @@ def _nan_row(size: float, unbounded: int, like: dict | None) -> dict:
 
 
 def _record(g: int, center, size: float, counts, result: SampleResult, fscale: float,
-            seconds: float, whole: bool = False) -> RegionSample:
+            seconds: float, whole: bool = False, frictional: bool = False) -> RegionSample:
     n, m, dn = int(counts.n_contacts), int(counts.n_grains), int(counts.nullity)
+    # the counting model on the unknowns: two per sticking contact with friction, and the
+    # model's own nominal count (3 rows per grain)
+    n_model = int(result.n_contacts) if frictional else n
+    dn_nominal = max(int(counts.nominal_nullity), 0) if frictional else max(n - min(2 * m, n), 0)
     eta2, eta2_se = result.estimates["eta2"].mean, result.estimates["eta2"].se
     return RegionSample(
         packing=g, center=(float(center[0]), float(center[1])), size=float(size),
         n_contacts=n, n_grains=m, nullity=dn, nullity_sampled=result.nullity,
         C=result.C.mean, C_se=result.C.se, eta=result.eta.mean, eta_se=result.eta.se,
         eta2=eta2, eta2_se=eta2_se, eta_bar2=eta2 / fscale**2, eta_bar2_se=eta2_se / fscale**2,
-        C_model=float(model_C(n, dn)),
-        C_model_nominal=float(model_C(n, max(n - min(2 * m, n), 0))),
+        C_model=float(model_C(n_model, dn)),
+        C_model_nominal=float(model_C(n_model, min(dn_nominal, n_model))),
         ess=result.C.ess, rhat=result.C.rhat, reliable=result.reliable,
         samples=result.samples, seconds=seconds, exact=result.exact, method=result.method,
         whole=whole, steps=result.steps, setup_seconds=result.setup_seconds,
@@ -418,8 +431,9 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
     size = float(r.net.packing.box.max()) if r.whole else float(r.counts.size)
     system = build_system(r.net, size, r.center)
     start = None
+    columns = r.net.unknowns(system.contacts)  # the contacts themselves without friction
     if warm is not None and not system.is_whole:  # the whole system also fixes the stress
-        start = warm[:, system.contacts]
+        start = warm[:, columns]
     sampler = Sampler.from_system(system, seed=seed + 1000003 * r.task, start=start,
                                   **options)
     t0 += sampler.load_kernels()  # a cold cache compiles here: not the region's time
@@ -428,8 +442,8 @@ def _sample(r: _Region, options: dict[str, Any], seed: int, budget: Budget,
     res = run_region(sampler, budget.seconds, budget.target_se, budget.steps, whole=r.whole)
     last = None
     if sampler.engine is not None:
-        last = np.tile(r.net.force, (sampler.K, 1))
-        last[:, system.contacts] = sampler.engine.forces()
+        last = np.tile(r.net.unknown_forces, (sampler.K, 1))
+        last[:, columns] = sampler.current_networks()
     elif warm is not None:
         last = warm  # dn = 0: the region's forces are f0, the earlier states still hold
     return res, time.perf_counter() - t0, last
@@ -520,7 +534,8 @@ def _checked_record(r: _Region, res: SampleResult, seconds: float) -> RegionSamp
                       f" {res.nullity}, the exact rank says {r.counts.nullity}",
                       RuntimeWarning, stacklevel=4)
     return _record(r.g, r.center, r.counts.size, r.counts, res, float(r.net.force.mean()),
-                   seconds, whole=bool(r.counts.whole))
+                   seconds, whole=bool(r.counts.whole),
+                   frictional=not r.net.grains.nonnegative_unknowns)
 
 
 def correlate(

@@ -104,6 +104,9 @@ class Polytope:
         Independent rows of ``A[:, free]`` with the same null space (the exact pivots of the
         sparse projection), when known: the analytic centre then solves its Newton steps
         sparsely (:func:`analytic_center`).
+    mean_divisor : float, optional
+        The walks' ``mean_force`` observable is ``sum f / mean_divisor`` (default ``n``; a
+        lifted polytope's own, :class:`~rigidpts.sampling.lift.FacetLift`).
 
     Examples
     --------
@@ -126,6 +129,7 @@ class Polytope:
     face_method: str
     seconds: dict = field(default_factory=dict)
     pivot_rows: sp.csr_matrix | None = None
+    mean_divisor: float | None = None
 
     @property
     def n(self) -> int:
@@ -265,6 +269,7 @@ def prepare_polytope(
     null: str = "auto",
     pivots: Pivots | None = None,
     before_svd: Callable[[int, int], None] | None = None,
+    mean_divisor: float | None = None,
 ) -> Polytope:
     """Face, null space and strictly interior start of ``{f >= 0 : A f = b}``.
 
@@ -295,6 +300,8 @@ def prepare_polytope(
         ``A`` restricted to the face (``null="svd"``, or the fallback of
         :func:`fast_null_space`); it may raise to stop the preparation before that cost
         (the sampler's time-budget check, :mod:`rigidpts.sampling.budget`).
+    mean_divisor : float, optional
+        Divisor of the ``mean_force`` observable (default ``n``; see :class:`Polytope`).
 
     Raises
     ------
@@ -386,7 +393,7 @@ def prepare_polytope(
     reference = ref if ref is not None else _embed(x, free, n)
     seconds["interior"] = time.perf_counter() - t0
     return Polytope(A, b, reference, free, zero, np.ascontiguousarray(G), x, scale, rank,
-                    method, seconds, pivot_rows)
+                    method, seconds, pivot_rows, mean_divisor)
 
 
 def _embed(x: NDArray, free: NDArray, n: int) -> NDArray[np.float64]:

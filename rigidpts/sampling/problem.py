@@ -29,6 +29,7 @@ class Problem:
     pivots: Any = None  # () -> (rows, cols) of a non-singular block of A, for the sparse basis
     check_bounded: bool = False  # a wrapped region: its polytope may be unbounded
     dim: int | None = None  # the network's spatial dimension, for the set-up cost model
+    mean_divisor: float | None = None  # of the mean_force observable (a lift's own)
 
     @property
     def nullity_bound(self) -> int:

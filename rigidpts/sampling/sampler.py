@@ -53,6 +53,7 @@ from rigidpts.sampling.budget import (
 )
 from rigidpts.sampling.diagnostics import Estimate, summarize
 from rigidpts.sampling.engines import candidates, check_method, engine_for, method_rounds
+from rigidpts.sampling.lift import FacetLift, coulomb_lift, lift_facets
 from rigidpts.sampling.polytope import (
     Polytope,
     Rounding,
@@ -204,26 +205,78 @@ class Sampler:
         self.stop: Callable[[], bool] | None = None
         self.progress: Callable[[dict[str, Any]], None] | None = None
         self.check_seconds = CHECK_SECONDS
+        self.lift: FacetLift | None = None  # general facets: the walks sample the slacks
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
     def from_arrays(cls, A: Any, b: ArrayLike, f0: ArrayLike | None = None, method: str = "auto",
                     *, face: str = "auto", pivots: Any = None, check_bounded: bool = False,
-                    dim: int | None = None, **kw: Any) -> Sampler:
+                    dim: int | None = None, mean_divisor: float | None = None,
+                    **kw: Any) -> Sampler:
         """A sampler on ``{f >= 0 : A f = b}``: the arrays are checked now, the polytope is
         prepared (timed, after the budget check) by the first :meth:`run`.
 
         ``dim`` is the spatial dimension of the network behind ``A`` (2 or 3), read by the
         set-up cost model (:func:`~rigidpts.sampling.budget.estimate_setup`); None for bare
-        arrays. :meth:`from_system` passes it.
+        arrays. :meth:`from_system` passes it. ``mean_divisor`` divides ``sum f`` in the
+        ``mean_force`` observable (default ``n``).
 
         Raises
         ------
         ValueError
             Shapes that do not match, non-finite entries, a bad keyword (see the class).
         """
-        return cls(Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded, dim),
-                   method, **kw)
+        return cls(Problem(*validate_problem(A, b, f0, face), face, pivots, check_bounded, dim,
+                           mean_divisor), method, **kw)
+
+    @classmethod
+    def from_facets(cls, A: Any, b: ArrayLike, G: Any, h: ArrayLike,
+                    x0: ArrayLike | None = None, method: str = "auto", *,
+                    scale: ArrayLike | None = None, **kw: Any) -> Sampler:
+        """A sampler on a polytope with general facets, ``{x : A x = b, G x <= h}``.
+
+        The walks sample its slacks ``s = D (h - G x) >= 0`` (:mod:`rigidpts.sampling.lift`;
+        ``D = diag(scale)``, default ``1 / |g_i|``): every method, the rounding and the
+        diagnostics apply unchanged, and the uniform measure on the slacks is the uniform
+        measure on the polytope. :meth:`networks`, ``forces_mean`` and ``forces_se`` are the
+        points ``x``; the observables ``C`` and ``eta`` are those of the slacks (with ``x0``
+        the reference), ``mean_force`` the mean slack. A ``start`` is given as points ``x``.
+        The frictionless problem ``{f >= 0 : A f = b}`` (``G = -I``, ``h = 0``, unit scales)
+        gives the walks exactly the problem of :meth:`from_arrays`.
+
+        Raises
+        ------
+        ParameterError
+            Bad shapes or values, an unbounded polytope (:func:`~rigidpts.sampling.lift.
+            lift_facets`), or a biased measure (not defined on slacks yet).
+
+        Examples
+        --------
+        A sticking contact's cone at ``fn = 1``, ``|ft| <= 0.5``: ``ft`` is uniform on
+        ``[-0.5, 0.5]``, with variance ``1 / 12``.
+
+        >>> G = np.array([[-0.5, 1.0], [-0.5, -1.0]])
+        >>> s = Sampler.from_facets([[1.0, 0.0]], [1.0], G, [0.0, 0.0], seed=1, keep_forces=True)
+        >>> r = s.run(steps=4000)
+        >>> ft = s.networks()[..., 1]
+        >>> bool(np.all(np.abs(ft) <= 0.5 + 1e-12)), abs(float(ft.var()) - 1 / 12) < 0.01
+        (True, True)
+        """
+        return cls._from_lift(lift_facets(A, b, G, h, x0, scale=scale), method, **kw)
+
+    @classmethod
+    def _from_lift(cls, lift: FacetLift, method: str, **kw: Any) -> Sampler:
+        bias = kw.get("bias")
+        if bias is not None and (isinstance(bias, BiasTerms) or not parse_bias(bias).is_flat):
+            raise ParameterError("a biased measure on a polytope with general facets (a"
+                                 " frictional region) is not supported yet: sample the flat"
+                                 " ensemble")
+        if kw.get("start") is not None:
+            kw["start"] = lift.slacks(np.atleast_2d(np.asarray(kw["start"], dtype=float)))
+        s = cls.from_arrays(lift.A, lift.b, lift.reference, method,
+                            mean_divisor=lift.mean_divisor, **kw)
+        s.lift = lift
+        return s
 
     @classmethod
     def from_system(cls, system: Any, method: str = "auto", **kw) -> Sampler:
@@ -236,19 +289,29 @@ class Sampler:
         :class:`~rigidpts.errors.UnboundedEnsembleError` before any step. A ``bias`` is
         built on the region (:func:`~rigidpts.sampling.bias_terms`).
 
+        A frictional region (:class:`~rigidpts.grains.FrictionalDisks`) is the polytope
+        ``{A f = b, |ft| <= mu fn, fn >= 0}``: the walks sample its Coulomb slacks
+        (:func:`~rigidpts.sampling.lift.coulomb_lift`), ``C`` and ``eta`` are those of the
+        contact forces ``(fn, ft / mu)`` and ``mean_force`` the mean normal force;
+        :meth:`networks` and ``start`` are the unknowns ``(fn, ft)``.
+
         Raises
         ------
         ParameterError
-            The grain model has unknowns that are not non-negative normal forces (tangential
-            forces: their ensemble is bounded by friction cones, not by ``f >= 0``).
+            A biased measure on a frictional region (not supported yet), a sticking
+            contact with ``mu = 0``, or a model with tangential unknowns and no Coulomb cones
+            (:attr:`~rigidpts.grains.GrainModel.coulomb_cones`).
         """
         model = system.network.grains
-        if not model.nonnegative_unknowns:
-            raise ParameterError(f"the force network ensemble {{f >= 0 : A f = b}} needs every"
-                                 f" unknown to be a normal force; {model.name} grains have"
-                                 f" {model.unknowns_per_contact} unknowns per contact")
+        frictional = not model.nonnegative_unknowns
+        if frictional and not model.coulomb_cones:
+            raise ParameterError(f"the force network ensemble needs every unknown to be a"
+                                 f" normal force or bounded by a Coulomb cone; {model.name}"
+                                 f" grains have {model.unknowns_per_contact} unknowns per"
+                                 " contact and no cone")
         bias = kw.get("bias")
-        if bias is not None and not isinstance(bias, BiasTerms) and not parse_bias(bias).is_flat:
+        if (bias is not None and not frictional and not isinstance(bias, BiasTerms)
+                and not parse_bias(bias).is_flat):
             kw["bias"] = bias_terms(bias, system)
 
         def pivots() -> tuple[NDArray, NDArray]:
@@ -258,9 +321,14 @@ class Sampler:
                                stress_rows=system.is_whole,
                                center=system.region.boundary.center)
 
-        return cls.from_arrays(system.A, system.b, system.f0, method, pivots=pivots,
-                               check_bounded=system.wraps and not system.is_whole,
-                               dim=system.network.packing.dim, **kw)
+        where = {"pivots": pivots, "check_bounded": system.wraps and not system.is_whole,
+                 "dim": system.network.packing.dim}
+        if frictional:  # the rows independent in A are those of the slacks' A (A X, X
+            #             invertible): the exact pivots carry over
+            lift = coulomb_lift(system.network, system.contacts, system.A, system.b,
+                                system.f0)
+            return cls._from_lift(lift, method, **where, **kw)
+        return cls.from_arrays(system.A, system.b, system.f0, method, **where, **kw)
 
     @property
     def seconds(self) -> float:
@@ -284,7 +352,7 @@ class Sampler:
                     " {f >= 0 : A f = b} is unbounded (compressive self-stresses round the"
                     " torus): C(R) is not defined; take a smaller size or the whole system")
             self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, pivots=p.pivots,
-                                          before_svd=before_svd)
+                                          before_svd=before_svd, mean_divisor=p.mean_divisor)
         finally:
             self.setup_seconds += time.perf_counter() - t0
 
@@ -334,8 +402,20 @@ class Sampler:
         """The kept force-network snapshots on all ``n`` contacts, shape (K, S, n).
 
         Needs ``keep_forces=True``; one snapshot per record (block end), burn-in included.
+        With general facets (:meth:`from_facets`, a frictional region) the points ``x``, on
+        all unknowns.
         """
-        return self.engine.embed(self.records.kept_forces(0.0))
+        return self._unknowns(self.engine.embed(self.records.kept_forces(0.0)))
+
+    def current_networks(self) -> NDArray[np.float64]:
+        """The chains' current networks on all ``n`` coordinates (the unknowns ``x`` with
+        general facets), shape (K, n)."""
+        return self._unknowns(self.engine.forces())
+
+    def _unknowns(self, f: NDArray) -> NDArray[np.float64]:
+        """Walk coordinates (last axis) as the problem's unknowns: the points of the slacks
+        with general facets, else unchanged."""
+        return f if self.lift is None else self.lift.x(f)
 
     def estimate(self, observable: str = "C", burn_fraction: float | None = None) -> Estimate:
         """All chains pooled, with another burn-in fraction if given (e.g. 0: no burn-in)."""
@@ -593,10 +673,13 @@ class Sampler:
                       if self._walk.reports_acceptance and eng.steps else None)
         fmean = fse = None
         if self.records.forces is not None:
-            full = self.engine.embed(self.records.kept_forces(self.burn_fraction))
+            full = self._unknowns(self.engine.embed(self.records.kept_forces(
+                self.burn_fraction)))
             fmean = full.mean(axis=(0, 1))
-            fse = np.zeros(self.poly.n)
-            for i in self.poly.free:  # snapshots are single states: block length 1
+            fse = np.zeros(full.shape[-1])
+            moving = (self.poly.free if self.lift is None
+                      else np.flatnonzero(np.ptp(full, axis=(0, 1)) > 0))
+            for i in moving:  # snapshots are single states: block length 1
                 fse[i] = summarize(full[..., i], 1, None, self.window).se
         return SampleResult(
             method=self.method, requested_method=self.requested_method, bias=str(self.bias),
@@ -612,7 +695,9 @@ class Sampler:
     def _exact(self) -> SampleResult:
         """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""
         f = self.poly.reference
-        mf = float(f.sum() / max(self.poly.n, 1))
+        divisor = self.poly.n if self.poly.mean_divisor is None else self.poly.mean_divisor
+        mf = float(f.sum() / max(divisor, 1))
+        f = self._unknowns(f)
         exact = {"C": 1.0, "eta": 0.0, "eta2": 0.0, "mean_force": mf}
         est = {k: Estimate(v, 0.0, 0.0, float("inf"), 0.0, 1.0, 0.0, True)
                for k, v in exact.items()}
@@ -623,7 +708,7 @@ class Sampler:
             trace=[(self.seconds, 1.0, 0.0)], converged=True, reliable=True, burn_in=0,
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
-            forces_se=np.zeros(self.poly.n) if self.keep_forces else None,
+            forces_se=np.zeros(len(f)) if self.keep_forces else None,
             setup_estimate=self.setup_estimated)
 
     def __repr__(self) -> str:

@@ -144,14 +144,15 @@ def test_isostatic_count_is_rows_less_translations_plus_one(name):
 
 
 def test_samplers_take_only_models_whose_unknowns_are_normal_forces(grain_case):
-    """``{f >= 0 : A f = b}`` is the ensemble of normal forces only: a model with
-    tangential unknowns (either sign) is refused before any work, the others sampled."""
+    """``{f >= 0 : A f = b}`` is the ensemble of normal forces, and with Coulomb cones that
+    of frictional forces: a model with tangential unknowns (either sign) and no cone is
+    refused before any work, the others sampled."""
     from rigidpts.errors import ParameterError
     from rigidpts.sampling import Sampler
 
     _, net = grain_case
     s = build_system(net, 0.5 * float(net.packing.box.min()), net.packing.box / 2)
-    if net.grains.nonnegative_unknowns:
+    if net.grains.nonnegative_unknowns or net.grains.coulomb_cones:
         assert Sampler.from_system(s, "chr", seed=1).run(steps=50).nullity == nullity(
             s, "exact").nullity
     else:
