@@ -197,3 +197,20 @@ def test_force_distribution_gives_normalised_densities(tmp_path, monkeypatch):
         assert s["packings"] == 2 and s["pairs"] == 4
         assert "a" in s["tail"] and (s["tail"]["reason"] or s["tail"]["a"] > 0)
     assert (out / "force_distribution.png").stat().st_size > 1000
+
+
+def test_frictional_ensemble_reads_normal_and_tangential_forces_from_unknowns():
+    fe = load("frictional_ensemble")
+    from rigidpts.network import ContactNetwork
+    from tests.conftest import banked_packing
+    from tests.grains.frictional_cases import jammed_frictional
+
+    net = ContactNetwork(jammed_frictional(banked_packing(64, 1e-2, 1), seed=5, n_sliding=12))
+    contacts = np.arange(net.n_contacts)
+    fn, ft = fe.forces_of(net, net.unknown_forces, contacts)
+    stick = net.unknown_counts == 2
+    assert np.array_equal(fn, net.grains.force(net))
+    assert np.array_equal(ft, net.grains.tangential_force(net)[stick])
+    two = np.stack([net.unknown_forces, 2 * net.unknown_forces])  # a leading axis is kept
+    fn2, ft2 = fe.forces_of(net, two, contacts)
+    assert np.array_equal(fn2[1], 2 * fn) and np.array_equal(ft2[1], 2 * ft)

@@ -353,6 +353,13 @@ class Sampler:
                     " torus): C(R) is not defined; take a smaller size or the whole system")
             self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, pivots=p.pivots,
                                           before_svd=before_svd, mean_divisor=p.mean_divisor)
+        except ParameterError as exc:
+            if self.lift is None:
+                raise
+            # the walks' problem is the slacks': say so in the polytope's own terms
+            raise ParameterError(str(exc).replace(
+                "{f >= 0 : A f = b}", "{x : A x = b, G x <= h} (friction: |ft| <= mu fn)"
+            ).replace("f >= 0", "s >= 0")) from exc
         finally:
             self.setup_seconds += time.perf_counter() - t0
 

@@ -12,6 +12,8 @@ finite-size scaling collapse, and the report that sets every exponent beside the
   an additive offset, a correction exponent, a censored (Tobit) fit, AIC/BIC selection;
 - :mod:`rigidpts.scaling.tails`: power law or stretched exponential for the tail of
   ``C(R) - q0``, by AIC, with the length ``xi`` and its bootstrap interval;
+- :mod:`rigidpts.scaling.force_tails`: the tail of a contact-force distribution ``P(f)``,
+  exponential, Gaussian or stretched, by maximum likelihood and AIC;
 - :mod:`rigidpts.scaling.report`: :func:`analyze` a store, the JSON / Markdown report;
 - :mod:`rigidpts.scaling.figures`: the figures (PNG and PDF).
 """
@@ -28,11 +30,14 @@ from rigidpts.scaling.fits import (
     stretched_exponential,
     stretched_fit,
 )
+from rigidpts.scaling.force_tails import ForceTail, fit_force_tail
 from rigidpts.scaling.report import PAPER, Analysis, analyze, report_json, write_report
 from rigidpts.scaling.tails import TailComparison, TailFit, compare_tails, fit_tail
 
 __all__ = [
     "BASELINE",
+    "ForceTail",
+    "fit_force_tail",
     "PAPER",
     "PAPER_CHOICES",
     "Choices",

@@ -164,6 +164,9 @@ def test_bad_general_polytopes_are_refused(frictional):
         lift_facets(np.zeros((0, 2)), [], [[0.0, 0.0], [1.0, 0.0]], [1.0, 1.0])
     with pytest.raises(ParameterError, match="scale"):
         lift_facets(np.zeros((0, 1)), [], [[1.0], [-1.0]], [1.0, 1.0], scale=[1.0, -1.0])
+    cone = np.array([[-0.5, 1.0], [-0.5, -1.0]])  # |ft| <= fn / 2 with fn = -1: empty
+    with pytest.raises(ParameterError, match=r"polytope \{x : A x = b, G x <= h\}.* empty"):
+        Sampler.from_facets([[1.0, 0.0]], [-1.0], cone, np.zeros(2)).run(steps=10)
     system = build_system(frictional, 5.0, frictional.packing.box / 2)
     with pytest.raises(ParameterError, match="biased measure"):
         Sampler.from_system(system, "chr", bias="tilt:1")
