@@ -6,7 +6,8 @@ large-force tail of ``P(f)`` (an exponential in the q-model, faster than exponen
 Gaussian, in ensembles of balanced networks). With ``x = f / <f>`` and the tail ``x >= x_min``,
 each model is a density truncated to the tail,
 
-    p(x) = exp(-(x / theta)^beta) / Z(theta, beta),   Z = (theta / beta) Gamma(1/beta, (x_min/theta)^beta),
+    p(x) = exp(-(x / theta)^beta) / Z(theta, beta),
+    Z = (theta / beta) Gamma(1 / beta, (x_min / theta)^beta),
 
 with ``Gamma(s, u)`` the upper incomplete gamma function: the **exponential** (``beta = 1``,
 one parameter; its estimate is closed, ``theta = mean(x - x_min)``), the **Gaussian**
