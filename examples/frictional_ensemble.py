@@ -124,17 +124,20 @@ def measure(task: tuple) -> dict:
     sweep = sweep_nullity(net, "events", method="auto", centers=centers)
     diameter = 2.0 * float(np.mean(p.radii))
     sizes = [s * diameter for s in SIZES if s * diameter < float(box.min())]
-    corr = correlate(net, sizes, centers=centers, seconds=seconds, seed=seed)
+    # force: a region whose set-up outlasts its budget (a loaded machine) runs past it, as
+    # in a study; its set-up seconds are in the record
+    corr = correlate(net, sizes, centers=centers, seconds=seconds, seed=seed, force=True)
     regions = [{"center": list(r.center), "size": r.size, "n_unknowns": r.n_contacts,
                 "nullity": r.nullity, "C": r.C, "C_se": r.C_se, "eta_bar2": r.eta_bar2,
                 "C_model": r.C_model, "C_model_nominal": r.C_model_nominal,
                 "reliable": r.reliable, "exact": r.exact, "bounded": r.bounded,
-                "seconds": r.seconds} for r in corr.records]
+                "seconds": r.seconds, "setup_seconds": r.setup_seconds}
+               for r in corr.records]
     q0 = corr.q0[0]
     # P(f): the whole system's networks, kept
     whole = build_system(net, float(box.max()), box / 2)
     s = Sampler.from_system(whole, "auto", seed=seed + 17, keep_forces=True)
-    res = s.run(seconds=pf_seconds)
+    res = s.run(seconds=pf_seconds, force=True)
     kept = s.networks()
     kept = kept[:, kept.shape[1] // 10:].reshape(-1, whole.n_unknowns)
     fn_e, ft_e = forces_of(net, kept, whole.contacts)
@@ -160,6 +163,7 @@ def measure(task: tuple) -> dict:
         "R0": sweep.R0_per_center.tolist(), "R0_nominal": sweep.R0_nominal_per_center.tolist(),
         "q0": q0["C"], "q0_se": q0["C_se"], "q0_reliable": q0["reliable"],
         "dn_whole": q0["nullity"], "regions": regions,
+        "tied_whole": res.tied,
         "pf": {"C": res.C.mean, "C_se": res.C.se, "ess": res.C.ess, "snapshots": len(kept),
                "seconds": res.seconds, "method": res.method,
                "mean_fn": mean_fn, "mean_ft": mean_ft,

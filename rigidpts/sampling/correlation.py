@@ -529,7 +529,8 @@ def _unbounded_record(r: _Region) -> RegionSample:
 
 
 def _checked_record(r: _Region, res: SampleResult, seconds: float) -> RegionSample:
-    if res.nullity != r.counts.nullity:
+    # a frictional region's contacts tied to their cone (res.tied) each take one dimension
+    if not r.counts.nullity - res.tied <= res.nullity <= r.counts.nullity:
         warnings.warn(f"R = {r.counts.size:g}: the numeric null space has dimension"
                       f" {res.nullity}, the exact rank says {r.counts.nullity}",
                       RuntimeWarning, stacklevel=4)

@@ -48,6 +48,7 @@ unknowns, lifted to four slacks on two equations.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,8 @@ class FacetLift:
         The slacks of the reference point ``x0``, when one was given.
     kind : str
         ``"square"`` or ``"dense"``.
+    tied : int
+        Sticking contacts tied to a facet of their cone (:func:`coulomb_lift`).
     mean_divisor : float
         The walks' ``mean_force`` observable is ``sum(s) / mean_divisor``: ``k`` (the mean
         slack) unless the lift says otherwise (:func:`coulomb_lift`: the mean normal force).
@@ -97,6 +100,7 @@ class FacetLift:
     reference: NDArray[np.float64] | None
     kind: str
     mean_divisor: float
+    tied: int = 0
 
     @property
     def n(self) -> int:
@@ -240,7 +244,8 @@ def _bounded(lift: FacetLift) -> FacetLift:
 
 
 def coulomb_lift(network, contacts: ArrayLike, A: ArrayLike, b: ArrayLike,
-                 f0: ArrayLike | None = None) -> FacetLift:
+                 f0: ArrayLike | None = None, *, tie_within: float | None = None
+                 ) -> FacetLift:
     """The force network ensemble of a frictional region as the orthant problem of its
     Coulomb slacks.
 
@@ -271,6 +276,14 @@ def coulomb_lift(network, contacts: ArrayLike, A: ArrayLike, b: ArrayLike,
     contacts : array_like of int
         The region's variable contacts (the columns' contacts, ``ForceBalanceSystem.contacts``).
     A, b : the region's system; f0 : its reference unknowns (the packing's forces).
+    tie_within : float, optional
+        A sticking contact whose reference is within this distance (a force: ``fn - |ft| /
+        mu``) of its cone is tied to that facet, as if it slid: one slack, ``ft = sign(ft0)
+        mu fn``. The polytope then loses the sliver, that thin, along that facet; a
+        reference closer to a facet than the packing's own balance residual cannot be told
+        from a sliding contact, and the sliver would make the polytope numerically
+        degenerate (:meth:`~rigidpts.sampling.sampler.Sampler.from_system` ties contacts
+        within ten times that residual).
 
     Raises
     ------
@@ -296,36 +309,52 @@ def coulomb_lift(network, contacts: ArrayLike, A: ArrayLike, b: ArrayLike,
     counts = network.unknown_counts[contacts]
     first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     n = int(counts.sum())
-    stick = np.flatnonzero(counts == 2)
-    slide = np.flatnonzero(counts == 1)
-    mu = network.grains.friction(network)[contacts[stick]]
-    if np.any(mu <= 0):
-        c = int(contacts[stick][np.argmin(mu)])
+    mu_all = network.grains.friction(network)[contacts]
+    stick_all = counts == 2
+    if np.any(mu_all[stick_all] <= 0):
+        c = int(contacts[stick_all][np.argmin(mu_all[stick_all])])
         raise ParameterError(f"contact {c} sticks with mu = 0: its cone |ft| <= 0 has no"
                              " interior (a packing with mu = 0 slides at every contact)")
-    rows, cols, vals = [], [], []
-    scale = np.empty(n)
+    f_ref = None if f0 is None else np.asarray(f0, dtype=float).ravel()
+    sigma = np.ones(len(contacts))  # the tied tangential force's sign
+    tied = np.zeros(len(contacts), dtype=bool)
+    if tie_within is not None and f_ref is not None and stick_all.any():
+        fn0, ft0 = f_ref[first[stick_all]], f_ref[first[stick_all] + 1]
+        gap = mu_all[stick_all] * fn0 - np.abs(ft0)  # mu times the distance in fn units
+        tied[stick_all] = gap <= float(tie_within) * mu_all[stick_all]
+        sigma[stick_all] = np.where(ft0 < 0, -1.0, 1.0)
+    two = stick_all & ~tied  # contacts with two slacks
+    width = np.where(two, 2, 1)
+    slack0 = np.concatenate([[0], np.cumsum(width)[:-1]]).astype(np.int64)
+    k = int(width.sum())
+    st, one = np.flatnonzero(two), np.flatnonzero(~two)
+    mu = mu_all[st]
+    rows, cols, vals, scale = [], [], [], np.empty(k)
     for sign, offset in ((1.0, 0), (-1.0, 1)):  # ft - mu fn <= 0, -ft - mu fn <= 0
-        r = first[stick] + offset
+        r = slack0[st] + offset
         rows += [r, r]
-        cols += [first[stick], first[stick] + 1]
-        vals += [-mu, np.full(len(stick), sign)]
+        cols += [first[st], first[st] + 1]
+        vals += [-mu, np.full(len(st), sign)]
         scale[r] = 1.0 / (SQRT2 * mu)
-    rows.append(first[slide])
-    cols.append(first[slide])
-    vals.append(-np.ones(len(slide)))
-    scale[first[slide]] = SQRT2
+    rows.append(slack0[one])  # -fn <= 0: sliding contacts, and sticking ones tied to a facet
+    cols.append(first[one])
+    vals.append(-np.ones(len(one)))
+    scale[slack0[one]] = SQRT2
     G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(n, n))
-    # the inverse in closed form (block diagonal): fn = (s_- + s_+) / sqrt(2), ft = mu (s_+ -
-    # s_-) / sqrt(2) for a sticking contact, fn = s / sqrt(2) for a sliding one
-    r = np.concatenate([first[stick], first[stick], first[stick] + 1, first[stick] + 1,
-                        first[slide]])
-    c = np.concatenate([first[stick], first[stick] + 1, first[stick], first[stick] + 1,
-                        first[slide]])
-    v = np.concatenate([np.full(len(stick), 1 / SQRT2), np.full(len(stick), 1 / SQRT2),
-                        -mu / SQRT2, mu / SQRT2, np.full(len(slide), 1 / SQRT2)])
-    X = sp.csr_matrix((v, (r, c)), shape=(n, n))
-    A, b, G, h, ref, scale = _checked(A, b, G, np.zeros(n), f0, scale)
-    return _square(A, b, sp.csr_matrix(sp.diags(scale) @ G), np.zeros(n), X, np.zeros(n), ref,
+                      shape=(k, n))
+    # the way back in closed form (block diagonal): fn = (s_- + s_+) / sqrt(2), ft = mu (s_+ -
+    # s_-) / sqrt(2) for a sticking contact, fn = s / sqrt(2) for a sliding one, and ft =
+    # sigma mu fn too for a sticking one tied to its facet
+    tie = np.flatnonzero(tied)
+    r = np.concatenate([first[st], first[st], first[st] + 1, first[st] + 1, first[one],
+                        first[tie] + 1])
+    c = np.concatenate([slack0[st], slack0[st] + 1, slack0[st], slack0[st] + 1, slack0[one],
+                        slack0[tie]])
+    v = np.concatenate([np.full(len(st), 1 / SQRT2), np.full(len(st), 1 / SQRT2),
+                        -mu / SQRT2, mu / SQRT2, np.full(len(one), 1 / SQRT2),
+                        sigma[tie] * mu_all[tie] / SQRT2])
+    X = sp.csr_matrix((v, (r, c)), shape=(n, k))
+    A, b, G, h, ref, scale = _checked(A, b, G, np.zeros(k), f0, scale)
+    lift = _square(A, b, sp.csr_matrix(sp.diags(scale) @ G), np.zeros(k), X, np.zeros(n), ref,
                    SQRT2 * len(contacts))
+    return dataclasses.replace(lift, tied=int(tied.sum()))

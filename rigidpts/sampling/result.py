@@ -51,6 +51,9 @@ class SampleResult:
     setup_estimate: float | None = None
     """Seconds the set-up cost model estimated before the set-up
     (:func:`~rigidpts.sampling.budget.estimate_setup`; None for a prepared polytope)."""
+    tied: int = 0
+    """Sticking contacts of a frictional region sampled as sliding, their reference within
+    the packing's precision of the cone (:func:`~rigidpts.sampling.lift.coulomb_lift`)."""
 
     @property
     def sampling_seconds(self) -> float:

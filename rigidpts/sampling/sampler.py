@@ -76,11 +76,19 @@ from rigidpts.sampling.slicing import (
 )
 
 __all__ = [
-    "load_kernels", "METHODS", "SampleResult", "Sampler", "check_options"]
+    "load_kernels", "LOAD_SHIFT_ABOVE", "METHODS", "TIE_FACTOR", "TIE_FLOOR", "SampleResult",
+    "Sampler", "check_options"]
 
 CHECK_SECONDS = 2.0
 """Seconds of sampling between two checks of :attr:`Sampler.stop` and calls of
 :attr:`Sampler.progress` (when either is set, the chunks are cut to about this length)."""
+LOAD_SHIFT_ABOVE = 1e-8
+"""A frictional region whose packing's forces balance to worse than this (max ``|A f0 - b|``
+over the mean force) is sampled with the loads ``A f0`` (:meth:`Sampler.from_system`)."""
+TIE_FACTOR, TIE_FLOOR = 10.0, 1e-12
+"""A sticking contact of a frictional region within ``TIE_FACTOR`` times the packing's own
+balance residual (at least ``TIE_FLOOR`` mean forces) of its Coulomb cone is sampled as
+sliding (:func:`~rigidpts.sampling.lift.coulomb_lift`, ``tie_within``)."""
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
 SNAPSHOTS_PER_SWEEP = 8
 
@@ -293,7 +301,13 @@ class Sampler:
         ``{A f = b, |ft| <= mu fn, fn >= 0}``: the walks sample its Coulomb slacks
         (:func:`~rigidpts.sampling.lift.coulomb_lift`), ``C`` and ``eta`` are those of the
         contact forces ``(fn, ft / mu)`` and ``mean_force`` the mean normal force;
-        :meth:`networks` and ``start`` are the unknowns ``(fn, ft)``.
+        :meth:`networks` and ``start`` are the unknowns ``(fn, ft)``. A frictional packing
+        that balances only to more than :data:`LOAD_SHIFT_ABOVE` of its mean force (LAMMPS
+        packings near jamming: ``1.5e-8`` at ``P = 1e-3``) is sampled with the loads its own
+        forces carry, ``A(R) f0(R)``, which differ from ``b(R)`` by that residual; and a
+        sticking contact nearer to its cone than ten times that residual (at least
+        ``1e-11`` mean forces) is sampled as sliding (:data:`TIE_FACTOR`,
+        ``Sampler.lift.tied`` counts them).
 
         Raises
         ------
@@ -325,8 +339,18 @@ class Sampler:
                  "dim": system.network.packing.dim}
         if frictional:  # the rows independent in A are those of the slacks' A (A X, X
             #             invertible): the exact pivots carry over
-            lift = coulomb_lift(system.network, system.contacts, system.A, system.b,
-                                system.f0)
+            b = system.b
+            scale = float(np.mean(np.abs(system.f0))) if system.n_unknowns else 1.0
+            off = float(np.max(np.abs(system.A @ system.f0 - b), initial=0.0))
+            if off > LOAD_SHIFT_ABOVE * scale:
+                # the packing balances only to its residual: sample the loads its own
+                # forces carry, or the reference (which may sit 1e-14 from a Coulomb
+                # facet) can fall outside the exact polytope
+                b = system.A @ system.f0
+            # a contact nearer to its cone than the packing's precision slides
+            tie = TIE_FACTOR * max(off, TIE_FLOOR * scale)
+            lift = coulomb_lift(system.network, system.contacts, system.A, b, system.f0,
+                                tie_within=tie)
             return cls._from_lift(lift, method, **where, **kw)
         return cls.from_arrays(system.A, system.b, system.f0, method, **where, **kw)
 
@@ -697,7 +721,8 @@ class Sampler:
             block_len=self.block_len, chains=self.K, acceptance=acceptance,
             rounding_spread=self.rounding.spread if self.rounding else None,
             polytope=self.poly.info(), forces_mean=fmean, forces_se=fse,
-            steps=int(eng.steps), partial=partial, setup_estimate=self.setup_estimated)
+            steps=int(eng.steps), partial=partial, setup_estimate=self.setup_estimated,
+            tied=0 if self.lift is None else self.lift.tied)
 
     def _exact(self) -> SampleResult:
         """``dn = 0``: the polytope is the point ``f0``; ``C = 1``, ``eta = 0`` exactly."""
@@ -716,7 +741,7 @@ class Sampler:
             block_len=0, chains=self.K, exact=True, polytope=self.poly.info(),
             forces_mean=f.copy() if self.keep_forces else None,
             forces_se=np.zeros(len(f)) if self.keep_forces else None,
-            setup_estimate=self.setup_estimated)
+            setup_estimate=self.setup_estimated, tied=0 if self.lift is None else self.lift.tied)
 
     def __repr__(self) -> str:
         # never prepares the polytope: before the first run only n and the bound n - m exist

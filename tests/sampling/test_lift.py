@@ -176,3 +176,37 @@ def test_bad_general_polytopes_are_refused(frictional):
     net = ContactNetwork(p)
     with pytest.raises(ParameterError, match="sticks with mu = 0"):
         coulomb_lift(net, np.arange(net.n_contacts), np.zeros((0, net.n_unknowns)), [])
+
+
+def test_a_contact_at_its_cone_to_the_packings_precision_is_sampled_as_sliding(monkeypatch):
+    """A sticking contact whose reference sits within the tie distance of its cone gets one
+    slack (ft = sign(ft0) mu fn): the dimension drops by one, every sampled network keeps it
+    on the facet, balances and stays in the cones."""
+    import rigidpts.sampling.sampler as sampler_module
+
+    base = jammed_frictional(banked_packing(64, 1e-2, 1), seed=5, n_sliding=0)
+    net = ContactNetwork(base)
+    t = base.contact_forces
+    rows = net.grains.table_rows(net)
+    fn, ft = t.fn[rows], t.ft[rows]
+    c = int(np.argmax(np.abs(ft) / fn))
+    mu = t.mu[rows].copy()
+    mu[c] = abs(ft[c]) / fn[c] * (1 + 1e-7)  # sticking, 1e-7 of fn inside its cone
+    near = ContactNetwork(with_forces(base, net.i, net.j, fn, ft, mu))
+    assert near.unknown_counts[c] == 2
+    system = build_system(near, 100.0, near.packing.box / 2)
+    monkeypatch.setattr(sampler_module, "TIE_FLOOR", 1e-5)  # tie within 1e-4 mean forces
+    s = Sampler.from_system(system, "billiard", seed=3, keep_forces=True)
+    r = s.run(steps=2000)
+    assert s.lift.tied == 1 and r.tied == 1
+    exact = system.n_unknowns - np.linalg.matrix_rank(system.A.toarray())
+    assert r.nullity == exact - 1
+    f = s.networks().reshape(-1, system.n_unknowns)
+    k = int(np.flatnonzero(system.contacts == c)[0])
+    first = np.concatenate([[0], np.cumsum(near.unknown_counts[system.contacts])[:-1]])
+    fn_c, ft_c = f[:, first[k]], f[:, first[k] + 1]
+    assert np.allclose(ft_c, np.sign(ft[c]) * mu[c] * fn_c, rtol=1e-12, atol=0)
+    scale = float(system.f0.mean())
+    G, _ = coulomb_facets(near, system.contacts)
+    assert np.max(np.abs(f @ system.A.T - system.b)) < 1e-9 * scale
+    assert np.max(f @ G.T) < 1e-9 * scale

@@ -1,0 +1,206 @@
+"""The balanced force network nearest to measured forces: a reference for the ensemble.
+
+Forces measured in an experiment (photoelastic disks: :mod:`rigidpts.packing.io_photoelastic`)
+do not balance: every grain's force and torque sums are off by the measurement error (2 to 67
+mean forces over a frame, ``docs/friction.md``). A sub-region's load ``b(R)``, read from
+the measured forces of its boundary contacts, is then in general not carried by any
+network inside the Coulomb cones, and its force network ensemble is empty. The nearest
+balanced network,
+
+    f* = argmin |f - f_m|^2  subject to  A f = 0 (every free grain: force and torque),
+                                         |ft| <= mu fn, fn >= 0 (every contact's cone),
+
+(the sum over the unknowns of ``A``: ``(fn, ft)`` of sticking contacts, ``fn`` of sliding
+ones; walls are fixed grains and take any load) is a reference that is balanced by
+construction and differs from the measurement by as little as the constraints allow.
+:func:`balance_forces` computes it by Dykstra's alternating projections between the two
+convex sets: the affine set ``A f = 0`` (one sparse LU of the KKT matrix of the independent
+rows, exact pivots of :func:`rigidpts.rank.exact.exact_basis`) and the product of the
+contacts' cones (a closed-form projection per contact). Dykstra's corrections make the limit
+the projection onto the *intersection*, not just a point of it. It stops when the two
+iterates agree to ``tol`` mean forces and reports the iterations, the balance residual and
+the cone violation of the result (the cone projection's side: it is inside every cone; its
+residual is what is left of the imbalance).
+
+Examples
+--------
+Three touching free disks in a triangle with unit normal forces: no compressive network
+balances them (each disk is pushed out of the triangle), and the nearest balanced network in
+the cones is zero.
+
+>>> from rigidpts.grains import FrictionalDisks
+>>> from rigidpts.network import ContactNetwork
+>>> from rigidpts.packing import ContactForces, Packing
+>>> h = 3 ** 0.5 / 2
+>>> t = ContactForces([0, 0, 1], [1, 2, 2], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], 0.5)
+>>> p = Packing([[4, 4], [5, 4], [4.5, 4 + h]], [0.5] * 3, [16, 16],
+...             grain_model=FrictionalDisks(), contact_forces=t)
+>>> b = balance_forces(ContactNetwork(p))
+>>> bool(np.allclose(b.forces, 0.0, atol=1e-9)), round(b.change, 6)
+(True, 1.0)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from rigidpts.errors import ConvergenceError, ParameterError
+from rigidpts.network import ContactNetwork
+from rigidpts.packing import ContactForces, Packing
+from rigidpts.system import force_matrix
+
+__all__ = ["BalancedForces", "balance_forces", "project_cones"]
+
+
+@dataclass(frozen=True, eq=False)
+class BalancedForces:
+    """The result of :func:`balance_forces`.
+
+    Attributes
+    ----------
+    packing : Packing
+        The measured packing with the balanced forces (its network's contacts; a contact
+        that ends on its cone is sliding, one with ``fn = 0`` has zero force).
+    forces, measured : ndarray
+        The balanced and the measured unknowns (the network's columns).
+    change : float
+        ``|f* - f_m| / |f_m|``.
+    residual : float
+        ``max |A f*|`` over the free grains, in mean normal forces.
+    iterations : int
+    seconds : float
+    """
+
+    packing: Packing
+    forces: NDArray[np.float64]
+    measured: NDArray[np.float64]
+    change: float
+    residual: float
+    iterations: int
+    seconds: float
+
+
+def project_cones(f: NDArray, first: NDArray, stick: NDArray, mu: NDArray,
+                  slide: NDArray) -> NDArray[np.float64]:
+    """Per contact, the nearest point of its cone: ``|ft| <= mu fn`` for the sticking
+    contacts (unknowns ``first[stick]``, ``first[stick] + 1``), ``fn >= 0`` for the sliding
+    ones (``first[slide]``).
+
+    Examples
+    --------
+    >>> f = np.array([1.0, 2.0, -1.0, 0.5, 3.0])  # (fn, ft) outside, (fn, ft) polar, fn
+    >>> project_cones(f, np.array([0, 2, 4]), np.array([0, 1]), np.array([0.5, 0.5]),
+    ...               np.array([2])).round(3).tolist()
+    [1.6, 0.8, 0.0, 0.0, 3.0]
+    """
+    out = f.copy()
+    fn, ft = f[first[stick]], f[first[stick] + 1]
+    norm = np.sqrt(1.0 + mu * mu)
+    inside = np.abs(ft) <= mu * fn
+    polar = mu * np.abs(ft) <= -fn  # within the polar cone: the apex is nearest
+    # the nearest point of the boundary ray (1, sign(ft) mu) / norm
+    along = np.maximum((fn + mu * np.abs(ft)) / norm, 0.0)
+    pn = np.where(inside, fn, np.where(polar, 0.0, along / norm))
+    pt = np.where(inside, ft, np.where(polar, 0.0, np.sign(ft) * mu * along / norm))
+    out[first[stick]], out[first[stick] + 1] = pn, pt
+    out[first[slide]] = np.maximum(f[first[slide]], 0.0)
+    return out
+
+
+def balance_forces(network: ContactNetwork, *, tol: float = 1e-10,
+                   max_iter: int = 100000) -> BalancedForces:
+    """The balanced network nearest (least squares) to the packing's listed forces, inside
+    every Coulomb cone (module docstring).
+
+    Parameters
+    ----------
+    network : ContactNetwork
+        Of a frictional packing (:class:`~rigidpts.grains.FrictionalDisks`), e.g. measured.
+    tol : float
+        Stop when the affine and the cone iterate agree to ``tol`` mean forces (max norm).
+    max_iter : int
+
+    Raises
+    ------
+    ParameterError
+        A model without Coulomb cones.
+    ConvergenceError
+        ``max_iter`` iterations without reaching ``tol`` (the message gives the gap).
+    """
+    model = network.grains
+    if not model.coulomb_cones:
+        raise ParameterError(f"balance_forces needs a frictional packing; {model.name} grains"
+                             " have no Coulomb cones")
+    t0 = time.perf_counter()
+    packing = network.packing
+    contacts = np.arange(network.n_contacts, dtype=np.int64)
+    grains = np.flatnonzero(~network.rattler)  # a wall's rows are zero: it takes any load
+    A = force_matrix(network, contacts, grains)
+    f_m = network.unknown_forces.astype(float)
+    n = len(f_m)
+    counts = network.unknown_counts
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    stick, slide = np.flatnonzero(counts == 2), np.flatnonzero(counts == 1)
+    mu = model.friction(network)[stick]
+    scale = float(np.mean(f_m[first])) if n else 1.0
+    if n and A.nnz:
+        from rigidpts.rank.exact import exact_basis
+
+        rows, _ = exact_basis(network, contacts, grains)
+        Ap = sp.csr_matrix(A[np.asarray(rows, dtype=np.int64)])
+        r = Ap.shape[0]
+        kkt = sp.bmat([[sp.identity(n), Ap.T], [Ap, None]], format="csc")
+        lu = spla.splu(kkt)
+
+        def affine(x: NDArray) -> NDArray:
+            """The nearest point of ``A f = 0``."""
+            return lu.solve(np.concatenate([x, np.zeros(r)]))[:n]
+    else:
+        def affine(x: NDArray) -> NDArray:
+            return x
+
+    def cones(x: NDArray) -> NDArray:
+        return project_cones(x, first, stick, mu, slide)
+
+    x, p, q = f_m.copy(), np.zeros(n), np.zeros(n)
+    gap = np.inf
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
+        y = affine(x + p)
+        p = x + p - y
+        x_new = cones(y + q)
+        q = y + q - x_new
+        gap = float(np.max(np.abs(x_new - y), initial=0.0)) / scale
+        step = float(np.max(np.abs(x_new - x), initial=0.0)) / scale
+        x = x_new
+        if gap <= tol and step <= tol:
+            break
+    else:
+        raise ConvergenceError(f"balance_forces: {max_iter} iterations, the balanced and the"
+                               f" cone iterates still {gap:.3g} mean forces apart")
+    residual = float(np.max(np.abs(A @ x), initial=0.0)) / scale
+    fn = np.zeros(network.n_contacts)
+    ft = np.zeros(network.n_contacts)
+    fn[:] = x[first]
+    ft[stick] = x[first[stick] + 1]
+    table = packing.contact_forces
+    trows = model.table_rows(network)
+    ft[slide] = table.sign[trows[slide]] * table.mu[trows[slide]] * fn[slide]
+    fn = np.maximum(fn, 0.0)
+    arm = None if table.arm is None else table.arm[trows]
+    fixed = np.flatnonzero(network.fixed)
+    balanced = ContactForces(network.i, network.j, fn, ft, table.mu[trows],
+                             sliding=table.sliding[trows] & (fn > 0), arm=arm,
+                             fixed=fixed if len(fixed) else None)
+    out = Packing(packing.positions, packing.radii, packing.box, packing.k,
+                  {**packing.metadata, "balanced_change": float(
+                      np.linalg.norm(x - f_m) / max(np.linalg.norm(f_m), 1e-300)),
+                   "balanced_residual": residual, "balanced_iterations": it},
+                  grain_model=model, contact_forces=balanced)
+    return BalancedForces(out, x, f_m, float(np.linalg.norm(x - f_m) / max(
+        np.linalg.norm(f_m), 1e-300)), residual, it, time.perf_counter() - t0)

@@ -1,0 +1,97 @@
+"""The balanced network nearest to measured forces: exact cases, and the characterisation of
+a projection onto a convex set checked against independent feasible networks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rigidpts.balance import balance_forces, project_cones
+from rigidpts.errors import ParameterError
+from rigidpts.grains import FrictionalDisks
+from rigidpts.network import ContactNetwork
+from rigidpts.packing import ContactForces, Packing
+from rigidpts.sampling import Sampler
+from rigidpts.sampling.facets import coulomb_facets
+from rigidpts.system import build_system, force_matrix
+from tests.conftest import banked_packing
+from tests.grains.frictional_cases import jammed_frictional, with_forces
+
+
+def test_a_disk_between_two_walls_takes_the_mean_load():
+    """One free disk between two wall disks: balance needs equal normal forces, and the
+    nearest equal pair to (1, 2) is (1.5, 1.5); the walls take any load."""
+    p = Packing([[2.0, 2.0], [1.0, 2.0], [3.0, 2.0]], [0.5] * 3, [8.0, 8.0],
+                grain_model=FrictionalDisks(),
+                contact_forces=ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], 0.5,
+                                             fixed=[1, 2]))
+    b = balance_forces(ContactNetwork(p))
+    assert np.allclose(b.forces, [1.5, 0.0, 1.5, 0.0], atol=1e-9) and b.residual < 1e-9
+    t = b.packing.contact_forces
+    assert np.allclose(t.fn, 1.5) and list(t.fixed) == [1, 2]
+
+
+@pytest.fixture(scope="module")
+def balanced():
+    return ContactNetwork(jammed_frictional(banked_packing(64, 1e-2, 1), seed=5, n_sliding=12))
+
+
+def test_a_balanced_network_is_its_own_nearest(balanced):
+    b = balance_forces(balanced)
+    assert b.change < 1e-12 and b.iterations <= 2
+
+
+def test_noisy_forces_project_onto_the_balanced_cones(balanced):
+    """20 % noise on every unknown: the result balances every grain and lies in every cone,
+    is nearer to the noisy forces than the true network, and satisfies the projection's
+    variational inequality (f_m - f*) . (z - f*) <= 0 against independent feasible
+    networks z (the true one, its multiples, and samples of the whole system's ensemble)."""
+    f0 = balanced.unknown_forces
+    rng = np.random.default_rng(3)
+    noisy_f = f0 * (1 + 0.2 * rng.standard_normal(len(f0)))
+    counts = balanced.unknown_counts
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    stick = counts == 2
+    table = balanced.packing.contact_forces
+    rows = balanced.grains.table_rows(balanced)
+    fn, ft = noisy_f[first], np.zeros(balanced.n_contacts)
+    ft[stick] = noisy_f[first[stick] + 1]
+    ft[~stick] = table.sign[rows][~stick] * table.mu[rows][~stick] * fn[~stick]
+    mu = table.mu[rows]
+    ft = np.clip(ft, -mu * fn, mu * fn)  # a reading: inside the cones, not balanced
+    noisy = ContactNetwork(with_forces(balanced.packing, balanced.i, balanced.j, fn, ft, mu,
+                                       sliding=~stick))
+    assert np.array_equal(noisy.unknown_counts, counts)
+    b = balance_forces(noisy, tol=1e-12)
+    f_m, f_s = b.measured, b.forces
+    scale = float(np.mean(f_m[first]))
+    A = force_matrix(noisy, np.arange(noisy.n_contacts), np.flatnonzero(~noisy.rattler))
+    G, _ = coulomb_facets(noisy, np.arange(noisy.n_contacts))
+    assert np.max(np.abs(A @ f_s)) < 1e-9 * scale and np.max(G @ f_s) < 1e-9 * scale
+    assert np.linalg.norm(f_s - f_m) <= np.linalg.norm(f0 - f_m)
+    whole = build_system(balanced, 100.0, balanced.packing.box / 2)
+    s = Sampler.from_system(whole, "billiard", seed=1, keep_forces=True)
+    s.run(steps=500)
+    feasible = [f0, 0.5 * f0, 2.0 * f0, *s.networks().reshape(-1, len(f0))[::50]]
+    for z in feasible:
+        assert np.max(np.abs(A @ z)) < 1e-9 * scale and np.max(G @ z) < 1e-9 * scale
+        assert (f_m - f_s) @ (z - f_s) <= 1e-8 * scale**2 * len(f0)
+
+
+def test_cone_projection_is_the_nearest_point():
+    rng = np.random.default_rng(0)
+    pts = rng.standard_normal((200, 2)) * 2
+    mu = 0.7
+    out = np.array([project_cones(p, np.array([0]), np.array([0]), np.array([mu]),
+                                  np.array([], dtype=np.int64)) for p in pts])
+    assert np.all(np.abs(out[:, 1]) <= mu * out[:, 0] + 1e-12)
+    # nearer than any of 2000 points of the cone
+    cone = rng.random((2000, 2)) * [4, 1]
+    cone[:, 1] = (2 * cone[:, 1] - 1) * mu * cone[:, 0]
+    for p, q in zip(pts, out, strict=True):
+        assert np.linalg.norm(p - q) <= np.min(np.linalg.norm(cone - p, axis=1)) + 1e-12
+
+
+def test_only_frictional_packings_are_balanced():
+    with pytest.raises(ParameterError, match="Coulomb cones"):
+        balance_forces(ContactNetwork(banked_packing(64, 1e-2, 1)))
