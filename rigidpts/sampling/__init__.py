@@ -14,6 +14,12 @@ function, ``eta_bar^2`` and the counting model.
 :mod:`rigidpts.sampling.budget` estimates the set-up cost so that a time budget is kept or
 refused up front. See docs/sampling.md.
 
+With friction the ensemble is ``{A f = b, |ft| <= mu fn}``: a polytope with general facets,
+sampled by every walk in its slack coordinates (:mod:`rigidpts.sampling.lift`,
+:meth:`Sampler.from_facets`; frictional regions through :meth:`Sampler.from_system`), with
+its Coulomb facets in :mod:`rigidpts.sampling.facets` and the balanced network nearest to
+measured forces in :mod:`rigidpts.sampling.balance`. See docs/friction.md.
+
 Numba kernels compile on first use (cached on disk afterwards).
 """
 

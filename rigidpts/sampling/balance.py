@@ -22,6 +22,14 @@ iterates agree to ``tol`` mean forces and reports the iterations, the balance re
 the cone violation of the result (the cone projection's side: it is inside every cone; its
 residual is what is left of the imbalance).
 
+Whether there is anything to project onto is a question of its own: the balanced
+compressive networks in the cones form a convex cone, and :func:`load_bearing` finds, by
+one linear program, the contacts that carry force in at least one of them. A free grain
+whose contacts all lie within a half-plane (more than ``pi + 2 atan(mu)`` of its
+directions free of contacts) cannot balance and carries nothing, and its neighbours may
+follow: a measured contact network that misses contacts can have no load-bearing contact
+at all, and then the nearest balanced network is zero.
+
 Examples
 --------
 Three touching free disks in a triangle with unit normal forces: no compressive network
@@ -55,7 +63,7 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.system import force_matrix
 
-__all__ = ["BalancedForces", "balance_forces", "project_cones"]
+__all__ = ["BalancedForces", "balance_forces", "load_bearing", "project_cones"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,3 +212,64 @@ def balance_forces(network: ContactNetwork, *, tol: float = 1e-10,
                   grain_model=model, contact_forces=balanced)
     return BalancedForces(out, x, f_m, float(np.linalg.norm(x - f_m) / max(
         np.linalg.norm(f_m), 1e-300)), residual, it, time.perf_counter() - t0)
+
+
+def load_bearing(network: ContactNetwork) -> NDArray[np.bool_]:
+    """Per contact: does some balanced network inside the cones (``A f = 0`` on every free
+    grain, ``|ft| <= mu fn``) load it, ``fn > 0``.
+
+    One LP (HiGHS) on the homogeneous cone: maximise ``sum t`` with ``t_c <= fn_c``,
+    ``0 <= t_c <= 1``. The cone is closed under sums, so its optimum has ``t_c = 1`` exactly
+    for the contacts some balanced network loads, ``t_c = 0`` for the others.
+
+    Raises
+    ------
+    ParameterError
+        A model without Coulomb cones.
+
+    Examples
+    --------
+    Three free disks in a triangle carry nothing; a disk between two walls carries both
+    its contacts.
+
+    >>> from rigidpts.grains import FrictionalDisks
+    >>> from rigidpts.network import ContactNetwork
+    >>> from rigidpts.packing import ContactForces, Packing
+    >>> t = ContactForces([0, 0, 1], [1, 2, 2], [1.0] * 3, [0.0] * 3, 0.5)
+    >>> p = Packing([[4, 4], [5, 4], [4.5, 4 + 3 ** 0.5 / 2]], [0.5] * 3, [16, 16],
+    ...             grain_model=FrictionalDisks(), contact_forces=t)
+    >>> load_bearing(ContactNetwork(p)).tolist()
+    [False, False, False]
+    >>> t = ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], 0.5, fixed=[1, 2])
+    >>> p = Packing([[2, 2], [1, 2], [3, 2]], [0.5] * 3, [8, 8], grain_model=FrictionalDisks(),
+    ...             contact_forces=t)
+    >>> load_bearing(ContactNetwork(p)).tolist()
+    [True, True]
+    """
+    from scipy.optimize import linprog
+
+    from rigidpts.sampling.facets import coulomb_facets
+
+    if not network.grains.coulomb_cones:
+        raise ParameterError(f"load_bearing needs a frictional packing; {network.grains.name}"
+                             " grains have no Coulomb cones")
+    nc = network.n_contacts
+    if nc == 0:
+        return np.zeros(0, dtype=bool)
+    contacts = np.arange(nc, dtype=np.int64)
+    A = force_matrix(network, contacts, np.flatnonzero(~network.rattler))
+    G, _ = coulomb_facets(network, contacts)
+    n = A.shape[1]
+    first = np.concatenate([[0], np.cumsum(network.unknown_counts)[:-1]]).astype(np.int64)
+    # variables (f, t): G f <= 0, t_c - fn_c <= 0, A f = 0
+    pick = sp.csr_matrix((np.ones(nc), (np.arange(nc), first)), shape=(nc, n))
+    a_ub = sp.vstack([sp.hstack([G, sp.csr_matrix((G.shape[0], nc))]),
+                      sp.hstack([-pick, sp.identity(nc)])]).tocsr()
+    a_eq = sp.hstack([A, sp.csr_matrix((A.shape[0], nc))]).tocsr()
+    cost = np.concatenate([np.zeros(n), -np.ones(nc)])
+    res = linprog(cost, A_ub=a_ub, b_ub=np.zeros(a_ub.shape[0]), A_eq=a_eq,
+                  b_eq=np.zeros(A.shape[0]), bounds=[(None, None)] * n + [(0, 1)] * nc,
+                  method="highs")
+    if res.status != 0:
+        raise ConvergenceError(f"load_bearing: the LP failed: {res.message}")
+    return res.x[n:] > 0.5

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rigidpts.balance import balance_forces, project_cones
 from rigidpts.errors import ParameterError
 from rigidpts.grains import FrictionalDisks
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.sampling import Sampler
+from rigidpts.sampling.balance import balance_forces, load_bearing, project_cones
 from rigidpts.sampling.facets import coulomb_facets
 from rigidpts.system import build_system, force_matrix
 from tests.conftest import banked_packing
@@ -95,3 +95,17 @@ def test_cone_projection_is_the_nearest_point():
 def test_only_frictional_packings_are_balanced():
     with pytest.raises(ParameterError, match="Coulomb cones"):
         balance_forces(ContactNetwork(banked_packing(64, 1e-2, 1)))
+
+
+def test_a_jammed_network_bears_load_everywhere_and_a_one_sided_disk_nowhere(balanced):
+    """Every contact of a jammed packing carries force in its own network; a disk pressed
+    by two walls on one side (60 degrees apart, mu = 0.5 < tan 60) cannot balance."""
+    assert load_bearing(balanced).all()
+    a = np.deg2rad(150.0)
+    pos = [[2.0, 2.0], [2.0 + np.cos(a), 2.0 + np.sin(a)], [2.0 + np.cos(a), 2.0 - np.sin(a)]]
+    p = Packing(pos, [0.5] * 3, [8.0, 8.0], grain_model=FrictionalDisks(),
+                contact_forces=ContactForces([0, 0], [1, 2], [1.0, 1.0], [0.0, 0.0], 0.5,
+                                             fixed=[1, 2]))
+    net = ContactNetwork(p)
+    assert not load_bearing(net).any()
+    assert np.allclose(balance_forces(net).forces, 0.0, atol=1e-9)
