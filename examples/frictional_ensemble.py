@@ -25,14 +25,17 @@ the seed):
   ensemble and in the packing, as histograms and as tail fits
   (:func:`rigidpts.scaling.force_tails.fit_force_tail`, pooled over seeds).
 
-Then per ``(N, mu, P)``: the mean over packings and centres of ``C`` and ``C - q0`` against
-``R`` and ``R / R0`` (the collapse), ``q0``, ``R0`` and ``nu`` of ``<R0> ~ P^-nu`` per
-``(N, mu)`` (bootstrap over seeds, as in the statics example; none with fewer than 5 seeds).
-Errors: the spread over packings (``se_total`` of :func:`~rigidpts.sampling.correlate`
-within one packing, then over packings), with a packing's ``q0`` counted once.
+Then per ``(N, mu, P)``: the mean over packings and centres of ``C``, ``C - q0`` and
+``(C - q0) / (1 - q0)`` against ``R`` and ``R / R0`` (the collapse), ``q0``, ``R0`` and
+``nu`` of ``<R0> ~ P^-nu`` per ``(N, mu)`` (bootstrap over seeds, as in the statics
+example; none with fewer than 5 seeds). Errors: each packing's value is its mean over the
+centres (its connected values with its own ``q0``, counted once), and the error is the
+standard error of the mean over the packings (seeds), which holds the sampling error and
+the geometric spread together.
 
-Writes ``records.jsonl`` (one record per packing), ``summary.json`` and ``summary.md`` to
-``--out`` (default docs/reproduction/friction/ensemble/).
+Writes ``records.jsonl`` (one record per packing), ``summary.json``, ``summary.md`` and
+``collapse.png`` (C - q0 against R / R0, and P(fn)) to ``--out`` (default
+docs/reproduction/friction/ensemble/).
 
     python examples/frictional_ensemble.py [--n 256 1024] [--mu 0 0.1 1 10]
         [--pressure 0.1 0.01 0.001] [--seeds 3] [--centers 2] [--seconds 1.5]
@@ -217,15 +220,17 @@ def summarize_grid(records: list[dict]) -> dict:
                       and g["bounded"] and np.isfinite(g["C"])]
                 if at:
                     c = float(np.mean([g["C"] for g in at]))
-                    by_size.setdefault(size_d, []).append((c, c - r["q0"],
-                                                           size_d * r["diameter"] / r0))
+                    by_size.setdefault(size_d, []).append((
+                        c, c - r["q0"], size_d * r["diameter"] / r0,
+                        (c - r["q0"]) / (1.0 - r["q0"])))
         curve = []
         for size_d, vals in sorted(by_size.items()):
             c, c_se = _mean_se([v[0] for v in vals])
             y, y_se = _mean_se([v[1] for v in vals])
+            z, z_se = _mean_se([v[3] for v in vals])
             curve.append({"size_d": size_d, "R_over_R0": float(np.mean([v[2] for v in vals])),
                           "C": c, "C_se": c_se, "connected": y, "connected_se": y_se,
-                          "packings": len(vals)})
+                          "scaled": z, "scaled_se": z_se, "packings": len(vals)})
         q0, q0_se = _mean_se([r["q0"] for r in recs])
         r0, r0_se = _mean_se([float(np.mean(r["R0"])) for r in recs])
         r0n, r0n_se = _mean_se([float(np.mean(r["R0_nominal"])) for r in recs])
@@ -291,12 +296,14 @@ def markdown(summary: dict) -> str:
         iv = "–" if v["interval"] is None else f"[{v['interval'][0]:.3f}, {v['interval'][1]:.3f}]"
         lines.append(f"| {v['n']} | {v['mu']:g} | {v['seeds']} | {v['nu']:.3f} | {iv} |")
     lines += ["", "## C(R) and C - q0 against R / R0", "",
-              "| N | mu | P | R / d | R / R0 | C | C - q0 |", "|---|---|---|---|---|---|---|"]
+              "| N | mu | P | R / d | R / R0 | C | C - q0 | (C - q0) / (1 - q0) |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         for c in r["curve"]:
             lines.append(f"| {r['n']} | {r['mu']:g} | {r['P_target']:g} | {c['size_d']:g} |"
                          f" {c['R_over_R0']:.2f} | {c['C']:.4f} ± {c['C_se']:.4f} |"
-                         f" {c['connected']:.4f} ± {c['connected_se']:.4f} |")
+                         f" {c['connected']:.4f} ± {c['connected_se']:.4f} |"
+                         f" {c['scaled']:.3f} ± {c['scaled_se']:.3f} |")
     lines += ["", "## Tails of P(f) (x = f / <f> >= 1): the model of least AIC", "",
               "| N | mu | P | force | ensemble: best (stretched beta) | dAIC exp / gauss |"
               " packing: best (stretched beta) | dAIC exp / gauss |",
@@ -314,6 +321,49 @@ def markdown(summary: dict) -> str:
             lines.append(f"| {r['n']} | {r['mu']:g} | {r['P_target']:g} | {part} | {eb} | {ed} |"
                          f" {pb} | {pd} |")
     return "\n".join(lines) + "\n"
+
+
+def figure(summary: dict, path: Path) -> None:
+    """``(C - q0) / (1 - q0)`` against R / R0 for every mu, one curve per (N, P); and P(fn)
+    of the ensemble and of the packings at the largest N."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = summary["rows"]
+    mus = sorted({r["mu"] for r in rows})
+    ns = sorted({r["n"] for r in rows})
+    fig, axes = plt.subplots(2, len(mus), figsize=(3.2 * len(mus), 6.0), squeeze=False)
+    for k, mu in enumerate(mus):
+        ax, bx = axes[0, k], axes[1, k]
+        for r in rows:
+            if r["mu"] != mu or not r["curve"]:
+                continue
+            x = [c["R_over_R0"] for c in r["curve"]]
+            y = [c["scaled"] for c in r["curve"]]
+            e = [c["scaled_se"] for c in r["curve"]]
+            style = "-o" if r["n"] == ns[-1] else "--s"
+            ax.errorbar(x, y, yerr=e, fmt=style, ms=3, lw=1,
+                        label=f"N={r['n']}, P={r['P_target']:g}")
+            if r["n"] == ns[-1]:
+                mid = 0.5 * (np.asarray(r["bins"][1:]) + np.asarray(r["bins"][:-1]))
+                bx.semilogy(mid, r["hist"]["fn_ensemble"], "-", lw=1,
+                            label=f"ensemble, P={r['P_target']:g}")
+                bx.semilogy(mid, r["hist"]["fn_packing"], ":", lw=1,
+                            label=f"packing, P={r['P_target']:g}")
+        ax.set_xscale("log")
+        ax.set_title(f"mu = {mu:g}")
+        ax.set_xlabel("R / R0")
+        ax.set_ylabel("(C - q0) / (1 - q0)")
+        ax.legend(fontsize=6)
+        bx.set_xlabel("fn / <fn>")
+        bx.set_ylabel(f"P(fn), N = {ns[-1]}")
+        bx.set_ylim(1e-4, 2)
+        bx.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -362,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarize_grid(records)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
     (args.out / "summary.md").write_text(markdown(summary))
+    figure(summary, args.out / "collapse.png")
     print(markdown(summary))
     return 0
 
