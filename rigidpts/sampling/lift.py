@@ -86,6 +86,8 @@ class FacetLift:
         ``"square"`` or ``"dense"``.
     tied : int
         Sticking contacts tied to a facet of their cone (:func:`coulomb_lift`).
+    tied_contacts : ndarray of int
+        Their network indices.
     mean_divisor : float
         The walks' ``mean_force`` observable is ``sum(s) / mean_divisor``: ``k`` (the mean
         slack) unless the lift says otherwise (:func:`coulomb_lift`: the mean normal force).
@@ -101,6 +103,8 @@ class FacetLift:
     kind: str
     mean_divisor: float
     tied: int = 0
+    tied_contacts: NDArray[np.int64] = dataclasses.field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def n(self) -> int:
@@ -357,4 +361,4 @@ def coulomb_lift(network, contacts: ArrayLike, A: ArrayLike, b: ArrayLike,
     A, b, G, h, ref, scale = _checked(A, b, G, np.zeros(k), f0, scale)
     lift = _square(A, b, sp.csr_matrix(sp.diags(scale) @ G), np.zeros(k), X, np.zeros(n), ref,
                    SQRT2 * len(contacts))
-    return dataclasses.replace(lift, tied=int(tied.sum()))
+    return dataclasses.replace(lift, tied=int(tied.sum()), tied_contacts=contacts[tied])

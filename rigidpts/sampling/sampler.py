@@ -76,19 +76,17 @@ from rigidpts.sampling.slicing import (
 )
 
 __all__ = [
-    "load_kernels", "LOAD_SHIFT_ABOVE", "METHODS", "TIE_FACTOR", "TIE_FLOOR", "SampleResult",
-    "Sampler", "check_options"]
+    "load_kernels", "METHODS", "TIE_FACTOR", "TIE_FLOOR", "SampleResult", "Sampler",
+    "check_options"]
 
 CHECK_SECONDS = 2.0
 """Seconds of sampling between two checks of :attr:`Sampler.stop` and calls of
 :attr:`Sampler.progress` (when either is set, the chunks are cut to about this length)."""
-LOAD_SHIFT_ABOVE = 1e-8
-"""A frictional region whose packing's forces balance to worse than this (max ``|A f0 - b|``
-over the mean force) is sampled with the loads ``A f0`` (:meth:`Sampler.from_system`)."""
 TIE_FACTOR, TIE_FLOOR = 10.0, 1e-12
 """A sticking contact of a frictional region within ``TIE_FACTOR`` times the packing's own
-balance residual (at least ``TIE_FLOOR`` mean forces) of its Coulomb cone is sampled as
-sliding (:func:`~rigidpts.sampling.lift.coulomb_lift`, ``tie_within``)."""
+balance residual (or the region's, or ``TIE_FLOOR``, in the packing's mean normal force,
+whichever is largest) of its Coulomb cone is sampled as sliding
+(:func:`~rigidpts.sampling.lift.coulomb_lift`, ``tie_within``)."""
 DEFAULT_PILOT = (200,)  # sweeps (dn steps each) per chain of each covariance pilot stage
 SNAPSHOTS_PER_SWEEP = 8
 
@@ -301,13 +299,13 @@ class Sampler:
         ``{A f = b, |ft| <= mu fn, fn >= 0}``: the walks sample its Coulomb slacks
         (:func:`~rigidpts.sampling.lift.coulomb_lift`), ``C`` and ``eta`` are those of the
         contact forces ``(fn, ft / mu)`` and ``mean_force`` the mean normal force;
-        :meth:`networks` and ``start`` are the unknowns ``(fn, ft)``. A frictional packing
-        that balances only to more than :data:`LOAD_SHIFT_ABOVE` of its mean force (LAMMPS
-        packings near jamming: ``1.5e-8`` at ``P = 1e-3``) is sampled with the loads its own
-        forces carry, ``A(R) f0(R)``, which differ from ``b(R)`` by that residual; and a
-        sticking contact nearer to its cone than ten times that residual (at least
-        ``1e-11`` mean forces) is sampled as sliding (:data:`TIE_FACTOR`,
-        ``Sampler.lift.tied`` counts them).
+        :meth:`networks` and ``start`` are the unknowns ``(fn, ft)``. At the packing's
+        precision (its balance residual, e.g. ``1.5e-8`` mean forces for LAMMPS packings at
+        ``P = 1e-3``): a sticking contact nearer to its cone than ten times that precision
+        (or than ``1e-11`` mean forces) is sampled as sliding (:data:`TIE_FACTOR`,
+        ``Sampler.lift.tied`` counts them), and the region is sampled with the loads its
+        reference carries, ``A(R) f0(R)`` (tied), which differ from ``b(R)`` by that
+        precision: the packing's own forces are then a point of the polytope.
 
         Raises
         ------
@@ -328,10 +326,15 @@ class Sampler:
                 and not parse_bias(bias).is_flat):
             kw["bias"] = bias_terms(bias, system)
 
+        tied: list[NDArray] = []  # a frictional region's contacts sampled as sliding
+
         def pivots() -> tuple[NDArray, NDArray]:
             from rigidpts.rank.exact import exact_basis
 
-            return exact_basis(system.network, system.contacts, system.grains,
+            network = system.network
+            if tied and len(tied[0]):  # their columns merge: the pivots of that network
+                network = _tied_network(network, tied[0])
+            return exact_basis(network, system.contacts, system.grains,
                                stress_rows=system.is_whole,
                                center=system.region.boundary.center)
 
@@ -339,18 +342,21 @@ class Sampler:
                  "dim": system.network.packing.dim}
         if frictional:  # the rows independent in A are those of the slacks' A (A X, X
             #             invertible): the exact pivots carry over
-            b = system.b
-            scale = float(np.mean(np.abs(system.f0))) if system.n_unknowns else 1.0
-            off = float(np.max(np.abs(system.A @ system.f0 - b), initial=0.0))
-            if off > LOAD_SHIFT_ABOVE * scale:
-                # the packing balances only to its residual: sample the loads its own
-                # forces carry, or the reference (which may sit 1e-14 from a Coulomb
-                # facet) can fall outside the exact polytope
-                b = system.A @ system.f0
-            # a contact nearer to its cone than the packing's precision slides
-            tie = TIE_FACTOR * max(off, TIE_FLOOR * scale)
+            # thresholds in the packing's force unit: a region may hold grains whose forces
+            # are a millionth of the mean, balanced only to the packing's precision
+            unit = float(np.mean(system.network.force)) if system.network.n_contacts else 1.0
+            precision = float(system.network.residual) * unit
+            off = float(np.max(np.abs(system.A @ system.f0 - system.b), initial=0.0))
+            # a sticking contact nearer to its cone than the packing's precision slides
+            tie = TIE_FACTOR * max(off, precision, TIE_FLOOR * unit)
+            lift = coulomb_lift(system.network, system.contacts, system.A, system.b,
+                                system.f0, tie_within=tie)
+            # sample the loads the (tied) reference carries: they differ from b(R) by the
+            # packing's precision, and the reference is then a point of the polytope
+            b = system.A @ lift.x(lift.reference)
             lift = coulomb_lift(system.network, system.contacts, system.A, b, system.f0,
                                 tie_within=tie)
+            tied.append(lift.tied_contacts)
             return cls._from_lift(lift, method, **where, **kw)
         return cls.from_arrays(system.A, system.b, system.f0, method, **where, **kw)
 
@@ -757,6 +763,25 @@ class Sampler:
 
 # -- one-time loading of the compiled (numba) kernels, outside any timed run --------------
 _LOADED: set[tuple[str, str]] = set()
+
+
+def _tied_network(network: Any, contacts: NDArray) -> Any:
+    """``network`` with ``contacts`` (sticking) flagged as sliding, ``ft = sign(ft) mu fn``:
+    the network whose columns are the tied lift's (its exact pivots are the lift's)."""
+    from rigidpts.network import ContactNetwork
+    from rigidpts.packing import ContactForces, Packing
+
+    p = network.packing
+    t = p.contact_forces
+    rows = network.grains.table_rows(network)[contacts]
+    ft, sliding = t.ft.copy(), t.sliding.copy()
+    sign = np.where(t.ft[rows] < 0, -1.0, 1.0)
+    ft[rows] = sign * t.mu[rows] * t.fn[rows]
+    sliding[rows] = True
+    table = ContactForces(t.i, t.j, t.fn, ft, t.mu, sliding=sliding, slide_tol=t.slide_tol,
+                          arm=t.arm, fixed=t.fixed)
+    return ContactNetwork(Packing(p.positions, p.radii, p.box, p.k, p.metadata,
+                                  grain_model=p.grain_model, contact_forces=table))
 
 
 def load_kernels(method: str = "chr", rounding: str = "dikin", biased: bool = False) -> None:
