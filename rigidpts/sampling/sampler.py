@@ -326,22 +326,22 @@ class Sampler:
                 and not parse_bias(bias).is_flat):
             kw["bias"] = bias_terms(bias, system)
 
-        tied: list[NDArray] = []  # a frictional region's contacts sampled as sliding
+        def pivots(tied: NDArray | None = None) -> Callable[[], Any]:
+            """The exact pivots of the region, found in the set-up; with ``tied`` contacts
+            (sampled as sliding, their columns merged) those of that network."""
+            def find() -> tuple[NDArray, NDArray]:
+                from rigidpts.rank.exact import exact_basis
 
-        def pivots() -> tuple[NDArray, NDArray]:
-            from rigidpts.rank.exact import exact_basis
+                network = (_tied_network(system.network, tied)
+                           if tied is not None and len(tied) else system.network)
+                return exact_basis(network, system.contacts, system.grains,
+                                   stress_rows=system.is_whole,
+                                   center=system.region.boundary.center)
+            return find
 
-            network = system.network
-            if tied and len(tied[0]):  # their columns merge: the pivots of that network
-                network = _tied_network(network, tied[0])
-            return exact_basis(network, system.contacts, system.grains,
-                               stress_rows=system.is_whole,
-                               center=system.region.boundary.center)
-
-        where = {"pivots": pivots, "check_bounded": system.wraps and not system.is_whole,
+        where = {"check_bounded": system.wraps and not system.is_whole,
                  "dim": system.network.packing.dim}
-        if frictional:  # the rows independent in A are those of the slacks' A (A X, X
-            #             invertible): the exact pivots carry over
+        if frictional:
             # thresholds in the packing's force unit: a region may hold grains whose forces
             # are a millionth of the mean, balanced only to the packing's precision
             unit = float(np.mean(system.network.force)) if system.network.n_contacts else 1.0
@@ -356,9 +356,12 @@ class Sampler:
             b = system.A @ lift.x(lift.reference)
             lift = coulomb_lift(system.network, system.contacts, system.A, b, system.f0,
                                 tie_within=tie)
-            tied.append(lift.tied_contacts)
-            return cls._from_lift(lift, method, **where, **kw)
-        return cls.from_arrays(system.A, system.b, system.f0, method, **where, **kw)
+            # the rows independent in A are those of the slacks' A X (X one-to-one on each
+            # contact): the exact pivots carry over
+            return cls._from_lift(lift, method, pivots=pivots(lift.tied_contacts), **where,
+                                  **kw)
+        return cls.from_arrays(system.A, system.b, system.f0, method, pivots=pivots(), **where,
+                               **kw)
 
     @property
     def seconds(self) -> float:
