@@ -380,9 +380,11 @@ class Sampler:
         p = self._problem
         try:
             if p.check_bounded and not is_bounded(p.A):
+                polytope = ("{f >= 0 : A f = b}" if self.lift is None
+                            else "{A f = b, |ft| <= mu fn}")
                 raise UnboundedEnsembleError(
-                    "the region wraps around the periodic box and its force network ensemble"
-                    " {f >= 0 : A f = b} is unbounded (compressive self-stresses round the"
+                    f"the region wraps around the periodic box and its force network ensemble"
+                    f" {polytope} is unbounded (compressive self-stresses round the"
                     " torus): C(R) is not defined; take a smaller size or the whole system")
             self._poly = prepare_polytope(p.A, p.b, p.f0, face=p.face, pivots=p.pivots,
                                           before_svd=before_svd, mean_divisor=p.mean_divisor)
