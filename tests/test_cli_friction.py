@@ -83,3 +83,26 @@ def test_draw_the_rigid_clusters(friction_file, tmp_path):
     disks = ContactNetwork(banked_packing(64, 1e-2, 1))
     with pytest.raises(InvalidPackingError, match="frictional disks"):
         _colours(disks, None, ("grains", "rigid"))
+
+
+def test_sample_and_correlate_take_frictional_files(friction_file, capsys):
+    """The frictional ensemble from the command line: the sampled dimension is the region's
+    exact nullity, and correlate's rows count the region's unknowns."""
+    from rigidpts.nullity import nullity
+    from rigidpts.system import build_system
+
+    net = ContactNetwork(load_packing(friction_file))
+    center = net.packing.box / 2
+    assert main(["sample", str(friction_file), "--center", str(center[0]), str(center[1]),
+                 "--size", "6", "--steps", "400", "--json"]) == 0
+    out = _json(capsys)
+    exact = nullity(build_system(net, 6.0, center), "exact").nullity
+    assert exact > 0 and out["nullity"] == exact and 0 < out["C"]["mean"] < 1
+    assert main(["correlate", str(friction_file), "--sizes", "4", "6", "--steps", "200",
+                 "--json"]) == 0
+    rows = _json(capsys)["summary"]
+    assert [r["size"] for r in rows[:2]] == [4.0, 6.0]
+    # the counting model over the unknowns (two per sticking contact), not the contacts
+    region = build_system(net, 6.0, center)
+    assert region.n_unknowns > region.n_contacts
+    assert rows[1]["C_model"] == pytest.approx(1 - exact / (2 * region.n_unknowns))
