@@ -192,9 +192,9 @@ def balance_forces(network: ContactNetwork, *, tol: float = 1e-10,
         raise ConvergenceError(f"balance_forces: {max_iter} iterations, the balanced and the"
                                f" cone iterates still {gap:.3g} mean forces apart")
     residual = float(np.max(np.abs(A @ x), initial=0.0)) / scale
-    fn = np.zeros(network.n_contacts)
+    change = float(np.linalg.norm(x - f_m) / max(np.linalg.norm(f_m), 1e-300))
+    fn = x[first].copy()
     ft = np.zeros(network.n_contacts)
-    fn[:] = x[first]
     ft[stick] = x[first[stick] + 1]
     table = packing.contact_forces
     trows = model.table_rows(network)
@@ -206,12 +206,10 @@ def balance_forces(network: ContactNetwork, *, tol: float = 1e-10,
                              sliding=table.sliding[trows] & (fn > 0), arm=arm,
                              fixed=fixed if len(fixed) else None)
     out = Packing(packing.positions, packing.radii, packing.box, packing.k,
-                  {**packing.metadata, "balanced_change": float(
-                      np.linalg.norm(x - f_m) / max(np.linalg.norm(f_m), 1e-300)),
+                  {**packing.metadata, "balanced_change": change,
                    "balanced_residual": residual, "balanced_iterations": it},
                   grain_model=model, contact_forces=balanced)
-    return BalancedForces(out, x, f_m, float(np.linalg.norm(x - f_m) / max(
-        np.linalg.norm(f_m), 1e-300)), residual, it, time.perf_counter() - t0)
+    return BalancedForces(out, x, f_m, change, residual, it, time.perf_counter() - t0)
 
 
 def load_bearing(network: ContactNetwork) -> NDArray[np.bool_]:

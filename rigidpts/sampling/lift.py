@@ -83,7 +83,9 @@ class FacetLift:
     reference : ndarray (k,) or None
         The slacks of the reference point ``x0``, when one was given.
     kind : str
-        ``"square"`` or ``"dense"``.
+        ``"square"`` or ``"dense"`` (:func:`lift_facets`), ``"coulomb"``
+        (:func:`coulomb_lift`: one slack per sticking-contact facet, the way back in closed
+        form).
     tied : int
         Sticking contacts tied to a facet of their cone (:func:`coulomb_lift`).
     tied_contacts : ndarray of int
@@ -361,4 +363,5 @@ def coulomb_lift(network, contacts: ArrayLike, A: ArrayLike, b: ArrayLike,
     A, b, G, h, ref, scale = _checked(A, b, G, np.zeros(k), f0, scale)
     lift = _square(A, b, sp.csr_matrix(sp.diags(scale) @ G), np.zeros(k), X, np.zeros(n), ref,
                    SQRT2 * len(contacts))
-    return dataclasses.replace(lift, tied=int(tied.sum()), tied_contacts=contacts[tied])
+    return dataclasses.replace(lift, kind="coulomb", tied=int(tied.sum()),
+                               tied_contacts=contacts[tied])

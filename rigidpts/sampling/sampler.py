@@ -30,6 +30,7 @@ that no time budget pays for the one-time loading of machine code.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from typing import Any
@@ -353,9 +354,8 @@ class Sampler:
                                 system.f0, tie_within=tie)
             # sample the loads the (tied) reference carries: they differ from b(R) by the
             # packing's precision, and the reference is then a point of the polytope
-            b = system.A @ lift.x(lift.reference)
-            lift = coulomb_lift(system.network, system.contacts, system.A, b, system.f0,
-                                tie_within=tie)
+            # (the lift's offset is zero, so its slacks' loads are the loads themselves)
+            lift = dataclasses.replace(lift, b=np.asarray(system.A @ lift.x(lift.reference)))
             # the rows independent in A are those of the slacks' A X (X one-to-one on each
             # contact): the exact pivots carry over
             return cls._from_lift(lift, method, pivots=pivots(lift.tied_contacts), **where,
