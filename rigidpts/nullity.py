@@ -406,12 +406,15 @@ def _rank_numeric(system: ForceBalanceSystem, tol: float | None = None
 
 def _rank_exact(system: ForceBalanceSystem) -> tuple[int, float | None, bool]:
     from rigidpts.rank.exact import exact_rank
-    from rigidpts.rank.integer import keeps_equilibrium_stress
+    from rigidpts.rank.integer import equilibrium_column, keeps_equilibrium_stress
 
     contacts, net = system.contacts, system.network
     if (not system.is_whole and len(contacts) == net.n_contacts
             and keeps_equilibrium_stress(net)):
-        contacts = contacts[:-1]  # f0 > 0 makes any column dependent: rigidpts.rank.integer
+        # f0 makes every column where it is not zero dependent (rigidpts.rank.integer): drop
+        # one such unknown column, of the network with one column per unknown
+        net = net.unknown_network
+        contacts = np.delete(np.arange(net.n_contacts), equilibrium_column(system.network))
     res = exact_rank(net, contacts, system.grains, stress_rows=system.is_whole)
     return res.rank, None, False
 

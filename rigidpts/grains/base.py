@@ -117,7 +117,8 @@ class GrainModel(ABC):
     """Names of the per-grain arrays (``Packing`` fields) this model needs and files store."""
     jams_hypostatic: ClassVar[bool] = False
     """Jammed packings of this model may have fewer contacts than the isostatic count
-    (ellipses: stabilised at quartic order); the generator then does not test the count,
+    (ellipses: stabilised at quartic order; frictional disks: below the frictionless count,
+    with one unknown fewer per sliding contact); the generator then does not test the count,
     and the exact ranks keep the equilibrium self-stress of a region with no boundary
     (:func:`rigidpts.rank.integer.keeps_equilibrium_stress`)."""
     pebble_game: ClassVar[bool] = False

@@ -96,6 +96,9 @@ class FrictionalDisks(GrainModel):
 
     name: ClassVar[str] = NAME
     unknowns_per_contact: ClassVar[int] = 2
+    # jammed below the frictionless count, and a sliding contact takes an unknown away: a
+    # region's equilibrium self-stress may exist only because the packing is balanced
+    jams_hypostatic: ClassVar[bool] = True
     nonnegative_unknowns: ClassVar[bool] = False  # ft takes either sign
     coulomb_cones: ClassVar[bool] = True  # ... bounded by |ft| <= mu fn
     lists_contacts: ClassVar[bool] = True

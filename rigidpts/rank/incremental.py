@@ -23,6 +23,7 @@ from rigidpts.rank.frontal import (
     run_frontal,
 )
 from rigidpts.rank.integer import (
+    equilibrium_column,
     keeps_equilibrium_stress,
     network_integer_matrix,
 )
@@ -144,16 +145,18 @@ def incremental_ranks(
     n_out = np.empty(len(sizes), np.int64)
     r_out = np.empty(len(sizes), np.int64)
     details = {}
-    if not generic and not stress_rows and keeps_equilibrium_stress(network):
-        # a region with no boundary: f0 is a null vector that rounding lost (see
-        # rigidpts.rank.integer); rank A = rank of the columns before the last one inserted
-        inserted = ev_index[ev_type == EVENT_INSERT]
-        last = int(inserted[-1]) if len(inserted) == network.n_contacts else -1
-        if last >= 0 and independent[last]:
-            rec_rank = np.where(rec_n == network.n_contacts, rec_rank - 1, rec_rank)
-            independent = independent.copy()
-            independent[last] = False
-            details["equilibrium_stress"] = int(np.count_nonzero(rec_n == network.n_contacts))
+    full = rec_n == network.n_contacts
+    if not generic and not stress_rows and full.any() and keeps_equilibrium_stress(network):
+        # a region with no boundary: f0 is a null vector that rounding may lose (see
+        # rigidpts.rank.integer); rank A = rank A without a column where f0 is not zero
+        from rigidpts.rank.exact import exact_rank
+
+        keep = np.delete(np.arange(network.n_contacts), equilibrium_column(network))
+        grains = np.unique(np.concatenate([network.i, network.j]))
+        rank = exact_rank(network, keep, grains[~network.fixed[grains]]).rank
+        if rank < rec_rank[full][0]:
+            rec_rank = np.where(full, rank, rec_rank)
+            details["equilibrium_stress"] = int(np.count_nonzero(full))
     n_out[order_sizes] = rec_n
     r_out[order_sizes] = rec_rank
     return IncrementalRanks(sizes, n_out, r_out, independent, int(peak), int(prime),

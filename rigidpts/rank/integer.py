@@ -34,9 +34,11 @@ variable, no stress rows: ``b = 0``) the packing's own forces ``f0 > 0`` are a n
 ``A``: the overall force scale is free. Ellipse packings jam hypostatic, so this null vector
 exists only because the configuration is an energy minimum, and rounding the geometry to the
 stored floats destroys it (the exact rank comes out full). For a force-balanced ellipse
-packing (:func:`keeps_equilibrium_stress`) the exact methods therefore count it: since
-``f0`` has full support, any column ``c*`` is a combination of the others in the true
-geometry, so ``rank A = rank(A without c*)``, which rounding does not change. Disks and
+packing, and likewise a balanced frictional one (:func:`keeps_equilibrium_stress`), the
+exact methods therefore count it: any column ``c*`` where ``f0`` is not zero is a
+combination of the others in the true geometry, so ``rank A = rank(A without c*)``, which
+rounding does not change (:func:`equilibrium_column` names the one with the largest force:
+a tangential force or a contact LAMMPS leaves unloaded may be exactly zero). Disks and
 spheres jam hyperstatic (their generic null space already holds ``f0``) and are not touched.
 
 Rows come in blocks of ``k`` per constraint grain (``k = d``, or 3 for ellipses; grain
@@ -69,6 +71,7 @@ __all__ = [
     "integer_columns",
     "network_integer_matrix",
     "keeps_equilibrium_stress",
+    "equilibrium_column",
     "EQUILIBRIUM_RESIDUAL",
 ]
 
@@ -232,9 +235,24 @@ def network_integer_matrix(network: ContactNetwork, contacts: ArrayLike, grains:
                                        stress_rows)
 
 
+def equilibrium_column(network: ContactNetwork) -> int:
+    """The column of ``network.unknown_network`` (one per force unknown) where the packing's
+    own forces are largest in magnitude: a ``c*`` of the equilibrium self-stress (module
+    docstring), never one where ``f0`` is zero.
+
+    Examples
+    --------
+    >>> net = ContactNetwork(overlapping_ellipse_packing(40, 6.0, 1))
+    >>> c = equilibrium_column(net)
+    >>> bool(net.unknown_forces[c] == np.abs(net.unknown_forces).max())
+    True
+    """
+    return int(np.argmax(np.abs(network.unknown_forces)))
+
+
 def keeps_equilibrium_stress(network: ContactNetwork) -> bool:
     """True when the exact methods must count the equilibrium self-stress of a region
-    with no boundary (module docstring): a force-balanced ellipse packing.
+    with no boundary (module docstring): a force-balanced ellipse or frictional packing.
 
     Examples
     --------

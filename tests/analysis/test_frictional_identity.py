@@ -40,3 +40,23 @@ def test_identity_closes_on_random_frictional_regions(n_sliding, size, cx, cy):
     assert a.nominal_nullity == s.nominal_nullity
     slide = net.grains.sliding(net)[s.contacts]
     assert s.A.shape[1] == 2 * int(np.count_nonzero(~slide)) + int(np.count_nonzero(slide))
+
+
+def test_a_wrapped_region_with_every_contact_keeps_the_equilibrium_stress():
+    """A square below L that wraps round the box and holds every contact has no boundary:
+    f0 is a null vector of A. With 80 or 120 sliding contacts the count is negative, the
+    stored floats lose that null vector (the exact rank of A comes out full), and the exact
+    methods must count it back; found by the test above (n_sliding=80, R=8.5, centre (1, 0)).
+    The SVD sees it: its smallest singular value is at round-off."""
+    from rigidpts.nullity import sweep_nullity
+
+    for n_sliding in (0, 80, 120):
+        net = _network(n_sliding)
+        s = build_system(net, 8.5, (1.0, 0.0))
+        assert s.wraps and not s.is_whole and s.n_contacts == net.n_contacts
+        sigma = np.linalg.svd(s.A.toarray(), compute_uv=False)
+        numeric = nullity(s, "numeric").nullity
+        assert numeric == s.A.shape[1] - int(np.count_nonzero(sigma > 1e-10 * sigma[0]))
+        assert numeric >= 1 and (n_sliding == 0 or s.nominal_nullity < 0)
+        assert nullity(s, "exact").nullity == numeric
+        assert sweep_nullity(net, [8.5], (1.0, 0.0)).records[0].nullity == numeric
