@@ -222,6 +222,8 @@ def report_cmd(args: argparse.Namespace) -> int:
     choices = _choices(args)  # every flag is checked before the store is read
     if _is_ellipse_study(args.dir):
         return _phase_report(args)
+    if _is_frictional_study(args.dir):
+        return _friction_report(args)
     an = analyze(args.dir, choices=choices, n_boot=args.boot, seed=args.seed,
                  systematics=not args.no_systematics)
     if args.figures:
@@ -239,6 +241,33 @@ def _is_ellipse_study(out: str) -> bool:
     from rigidpts.study.runner import load_study
 
     return load_study(out).grain_aspect is not None
+
+
+def _is_frictional_study(out: str) -> bool:
+    from rigidpts.study.runner import load_study
+
+    return load_study(out).frictional
+
+
+def _friction_report(args: argparse.Namespace) -> int:
+    """A frictional study's report: R0 and q0 against the target pressure per mu and N, nu
+    with its bootstrap interval (rigidpts.scaling.friction), not the dphi-keyed analysis."""
+    from rigidpts.scaling.friction import (
+        friction_json,
+        friction_markdown,
+        write_friction_report,
+    )
+
+    if args.figures:
+        paths = write_friction_report(args.dir, args.figures, n_boot=args.boot,
+                                      seed=args.seed)
+        if not args.json:
+            print(f"# wrote {len(paths)} files to {args.figures}", file=sys.stderr)
+    if args.json:
+        print_json(friction_json(args.dir, n_boot=args.boot, seed=args.seed))
+    else:
+        sys.stdout.write(friction_markdown(args.dir, n_boot=args.boot, seed=args.seed))
+    return 0
 
 
 def _phase_report(args: argparse.Namespace) -> int:

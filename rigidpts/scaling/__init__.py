@@ -14,6 +14,8 @@ finite-size scaling collapse, and the report that sets every exponent beside the
   ``C(R) - q0``, by AIC, with the length ``xi`` and its bootstrap interval;
 - :mod:`rigidpts.scaling.force_tails`: the tail of a contact-force distribution ``P(f)``,
   exponential, Gaussian or stretched, by maximum likelihood and AIC;
+- :mod:`rigidpts.scaling.friction`: the report of a frictional study: nu per mu and N,
+  q0 and C(R) against the target pressure;
 - :mod:`rigidpts.scaling.report`: :func:`analyze` a store, the JSON / Markdown report;
 - :mod:`rigidpts.scaling.figures`: the figures (PNG and PDF).
 """

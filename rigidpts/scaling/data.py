@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 __all__ = ["load_tables", "events_on_grid", "sweep_lengths", "per_packing", "pivot", "gamma_slopes",
            "packing_observable", "correlation_points", "few_packings", "counting_model", "KEYS",
-           "MIN_ROW_FRACTION"]
+           "MIN_ROW_FRACTION", "markdown_table"]
 
 KEYS = ["n", "seed", "dphi"]
 """A packing state: system size, trajectory seed, distance to jamming."""
@@ -54,7 +54,8 @@ def load_tables(out: str | Path, protocol: str | None = None) -> tuple[Any, dict
         raise ParameterError(f"protocol {protocol!r} is not in this study (it has "
                              f"{', '.join(spec.protocols)})")
     packs, meas = expand(spec)
-    proto = {t.id: t.inputs["protocol"] for t in packs}
+    # a frictional (LAMMPS) trajectory's preparation is "lammps" (spec.protocols says so)
+    proto = {t.id: t.inputs.get("protocol", "lammps") for t in packs}
     keep = {t.id for t in packs if protocol is None or proto[t.id] == protocol}
     events = {t.id for t in meas if t.inputs["sizes"] == "events"}
     bias = {t.id: t.inputs["params"].get("bias", "flat") for t in meas
@@ -384,3 +385,24 @@ def counting_model(nullity: Any, n: int) -> Any:
                                           C_model_nominal=("C_model_nominal", "mean"),
                                           size=("size", "mean"))
     return per.groupby(["dphi", "key"]).mean().reset_index()
+
+
+def markdown_table(df: Any, cols: list[str]) -> str:
+    """The columns ``cols`` of a DataFrame as a Markdown table (floats to 4 digits).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> print(markdown_table(pd.DataFrame({"n": [30], "R0": [2.345678]}), ["n", "R0"]))
+    | n | R0 |
+    |---|---|
+    | 30 | 2.346 |
+    """
+    def cell(v: Any) -> str:
+        if isinstance(v, float | np.floating):
+            return f"{v:.4g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df[cols].values]
+    return "\n".join(lines)

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from rigidpts.rank.integer import EQUILIBRIUM_RESIDUAL
+from rigidpts.scaling.data import markdown_table
 
 __all__ = ["phase_states", "phase_table", "claim_check", "onset_table", "phase_figure",
            "phase_markdown", "write_phase_report", "Z_HYPOSTATIC"]
@@ -203,16 +204,6 @@ def phase_figure(states: Any, path: str | Path) -> Path:
     return path
 
 
-def _md_table(df: Any, cols: list[str]) -> str:
-    def cell(v: Any) -> str:
-        if isinstance(v, float | np.floating):
-            return f"{v:.4g}"
-        return str(v)
-
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df[cols].values]
-    return "\n".join(lines)
-
 
 def phase_markdown(states: Any, name: str = "") -> str:
     """The phase-diagram report: the claim's counts, its exceptions and the table."""
@@ -239,15 +230,15 @@ def phase_markdown(states: Any, name: str = "") -> str:
         import pandas as pd
 
         ex = pd.DataFrame(check["exceptions"])
-        lines += [_md_table(ex, list(ex.columns)), ""]
+        lines += [markdown_table(ex, list(ex.columns)), ""]
     onset = onset_table(states)
     lines += ["## Where dn first turns positive", "",
               "The smallest dphi at which some state has whole-system dn > 0, and at which"
               " some square that does not wrap around the box has dn > 0 (nan: never up to"
               " dphi_max), with the mean z of the states at that dphi.", "",
-              _md_table(onset, list(onset.columns)), ""]
+              markdown_table(onset, list(onset.columns)), ""]
     lines += ["## Per aspect ratio, N and dphi", "",
-              _md_table(table, ["aspect", "n", "dphi", "packings", "z", "z_min", "z_max",
+              markdown_table(table, ["aspect", "n", "dphi", "packings", "z", "z_min", "z_max",
                                 "frac_z_above_6", "frac_dn_positive", "dn_whole_max",
                                 "frac_R0_is_L", "R0_over_L", "residual_max"]), ""]
     return "\n".join(lines)

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from rigidpts.errors import StudyError
-from rigidpts.study.columns import schema
+from rigidpts.study.columns import schema, with_added_columns
 from rigidpts.study.writer import StoreLock, atomic_write
 
 __all__ = ["MANIFEST", "SAVE_SECONDS", "DamagedFile", "Manifest", "VerifyResult",
@@ -246,8 +246,8 @@ def _parse(root: Path, rel: str, data: bytes) -> int:
         want_schema = schema(_table_of(rel))
     except ValueError:
         return table.num_rows  # a table this rigidpts does not know: readable is enough
-    if not table.schema.remove_metadata().equals(want_schema):
-        raise ValueError(f"its columns are not those of the {_table_of(rel)} table")
+    # a file written before the added columns is sound: the next run writes them in
+    with_added_columns(table, want_schema)
     return table.num_rows
 
 

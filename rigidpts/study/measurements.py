@@ -129,7 +129,8 @@ def measurement_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
     for key, value in given.items():
         where = f"study: measure.{name}.{key}"
         if key not in entry.defaults:
-            allowed = ", ".join([*entry.defaults, "sizes", "centers", "n", "dphi"])
+            allowed = ", ".join([*entry.defaults, "sizes", "centers", "n", "dphi",
+                                 "pressure", "friction"])
             raise StudyError(f"{where}: unknown key; allowed: {allowed}")
         if key in entry.choices:
             if value not in entry.choices[key]:
@@ -336,8 +337,10 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
     """One sampler run per size: ``C``, ``eta``, ``eta^2`` with their standard errors.
 
     ``eta_bar2 = eta^2 / [f0]^2`` uses the mean reference force ``[f0]`` of the region's
-    contacts. A size with no grain, and a region that wraps around the periodic box
-    without being the whole system (its polytope is unbounded), give rows of NaN. The
+    contacts (the normal force; with friction ``C`` and ``eta`` are those of
+    :func:`~rigidpts.sampling.correlate`: of the vector ``(fn, ft / mu)``). A size with no
+    grain, and a region that wraps around the periodic box without being the whole system
+    (its polytope is unbounded), give rows of NaN. The
     whole system has the three stress rows, so it is sampled; as in
     :func:`~rigidpts.sampling.correlate` its run goes on, up to ``Q0_EXTENSION`` times
     ``seconds``, until it is reliable (its ``seconds`` column shows it). With a time budget
@@ -390,7 +393,8 @@ def measure_correlation(network: Any, sizes: Any, center: Any, params: dict[str,
             # the whole system (q0) gets up to Q0_EXTENSION x seconds to become reliable
             res = run_region(sampler, params["seconds"], params["target_se"],
                              params["steps"], whole=system.is_whole)
-        f0 = float(np.mean(system.f0)) if system.n_contacts else nan
+        # [f0] is the mean normal force (a frictional region's f0 also holds ft)
+        f0 = float(np.mean(network.force[system.contacts])) if system.n_contacts else nan
         est = res.estimates
         row.update({
             "n_contacts": system.n_contacts, "n_grains": system.n_grains,

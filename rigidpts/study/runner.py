@@ -26,6 +26,7 @@ from typing import Any
 
 from rigidpts.errors import ParameterError, StudyError, show
 from rigidpts.study import store
+from rigidpts.study.columns import ADDED_COLUMNS
 from rigidpts.study.scheduler import Limits, Scheduler, table_of
 from rigidpts.study.spec import StudySpec, load_spec, study_differences
 from rigidpts.study.tasks import Task, execute, expand
@@ -255,6 +256,11 @@ def run_study(
                   f" store's study); {retired} finished task(s) set aside in retired/,"
                   f" {restored} taken back", file=sys.stderr)
         damaged = _verify_before_run(out, progress)
+        upgraded = store.upgrade_tables(out)
+        if progress and upgraded:
+            print(f"rigidpts: {out}: {upgraded} task file(s) written before the columns"
+                  f" {', '.join(ADDED_COLUMNS)} now hold them (frictionless: friction = 0,"
+                  " no target pressure)", file=sys.stderr)
         return _run_tasks(out, spec, packs, meas, workers, dask, backend, progress,
                           Limits(max_tasks, max_seconds, t_start),
                           {"differences": diffs, "retired": retired, "restored": restored,
@@ -286,6 +292,15 @@ def _check_available(spec: StudySpec) -> None:
         ok, why = available(m.name)
         if not ok:
             raise StudyError(f"study {spec.name}: measurement {m.name!r} unavailable: {why}")
+    if spec.frictional:
+        from rigidpts.errors import MissingDependencyError
+        from rigidpts.generate.lammps import load_lammps
+
+        try:
+            load_lammps()
+        except MissingDependencyError as exc:
+            raise StudyError(f"study {spec.name}: frictional packings need LAMMPS: {exc}"
+                             ) from None
 
 
 def _run_tasks(out: Path, spec: StudySpec, packs: list[Task], meas: list[Task], workers: Any,

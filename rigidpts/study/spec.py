@@ -23,6 +23,9 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     # protocol = "compress"      # or "decompress", or both: ["compress", "decompress"]
     # search = "secant"          # phi_J search: "bisection" (when not named), "secant",
     #                            # "auto" (bisection up to N = 4096, secant above)
+    # friction = [0.1, 1.0]      # frictional disks from LAMMPS (the lammps extra) with these
+    # pressure = [0.01, 0.001]   # Coulomb mu, compressed to these pressures P / kn; instead
+    #                            # of dphi (docs/friction.md, "Studies")
 
     [boundaries]
     sizes = "all"                # every integer below min(L), then max(L); a list; or
@@ -39,6 +42,13 @@ optional; a measurement runs only when its ``[measure.NAME]`` table is present.
     [measure.correlation]        # C(R), eta(R) by force network ensemble sampling
     seconds = 5.0                # budget per region (and/or target_se = 0.002)
     sizes = [4, 8, 12]           # any measurement may override sizes, centers, n, dphi
+
+With ``friction`` a trajectory is one (N, seed, mu): one LAMMPS compression from the seed's
+random start to every listed pressure, each from that same start; the states are the
+pressures, in increasing order, where a frictionless study has its dphis. A measurement
+then narrows the study with ``pressure`` and ``friction`` (not ``dphi``), and the FIRE keys
+(``dphi``, ``protocol``, ``search``, ``tol``, ``jamming_tol``, ``dim = 3``, ellipses, a box
+aspect) are refused. ``friction = [0.0]`` gives LAMMPS's frictionless disks.
 
 ``aspect`` is the older name of ``grain_aspect`` and still reads the same (studies and
 stores written with it are the same study); giving both with different values is a
@@ -62,12 +72,15 @@ from rigidpts.errors import StudyError, renamed, show
 __all__ = ["StudySpec", "MeasureSpec", "parse_spec", "load_spec", "SELECTION_KEYS",
            "canonical_study", "study_differences"]
 
-SELECTION_KEYS = ("sizes", "centers", "n", "dphi")
-"""Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement."""
+SELECTION_KEYS = ("sizes", "centers", "n", "dphi", "pressure", "friction")
+"""Keys any ``[measure.NAME]`` table may use to narrow the study for that measurement
+(``dphi`` in a frictionless study, ``pressure`` and ``friction`` in a frictional one)."""
 
 _PACKING_KEYS = {"n", "seeds", "seed_start", "large_fraction", "dphi", "size_ratio", "tol",
                  "jamming_tol", "format", "protocol", "dim", "grain_aspect", "aspect",
-                 "box_aspect", "shape", "search"}
+                 "box_aspect", "shape", "search", "friction", "pressure"}
+# keys of the FIRE generator, which a frictional (LAMMPS) study does not use
+_FIRE_KEYS = ("dphi", "protocol", "search", "tol", "jamming_tol", "grain_aspect", "aspect")
 _SHAPES = ("disk", "sphere", "ellipse")
 _BOUNDARY_KEYS = {"sizes", "step", "centers", "center_seed"}
 _TOP_KEYS = {"name", "description", "packings", "boundaries", "measure"}
@@ -78,7 +91,8 @@ class MeasureSpec:
     """One measurement of a study: its name, parameters and the part of the study it covers.
 
     ``sizes`` is ``"all"``, ``{"step": h}`` (the grid of multiples of ``h`` below ``min(L)``,
-    then ``max(L)``) or a tuple of floats; ``n`` and ``dphi`` are the subsets it runs on.
+    then ``max(L)``) or a tuple of floats; ``n`` and ``dphi`` (or, in a frictional study,
+    ``pressure`` and ``friction``) are the subsets it runs on.
     """
 
     name: str
@@ -88,6 +102,13 @@ class MeasureSpec:
     n: tuple[int, ...]
     dphi: tuple[float, ...]
     biases: tuple[str, ...] = ("flat",)  # correlation only: the measures sampled
+    pressure: tuple[float, ...] = ()  # frictional studies: the pressures it runs on
+    friction: tuple[float, ...] = ()  # frictional studies: the mu it runs on
+
+    @property
+    def states(self) -> tuple[float, ...]:
+        """The states it runs on: its dphis, or its pressures in a frictional study."""
+        return self.pressure if self.friction else self.dphi
 
 
 @dataclass(frozen=True)
@@ -95,7 +116,8 @@ class StudySpec:
     """A parsed study file (see the module docstring for the TOML layout).
 
     ``grain_aspect`` holds the ellipse aspect ratios (None: disks or spheres) and
-    ``box_aspect`` the box's ``Lx / Ly``; :attr:`shape` names the grain.
+    ``box_aspect`` the box's ``Lx / Ly``; :attr:`shape` names the grain. A frictional study
+    has ``friction`` (the Coulomb mu, None otherwise) and ``pressure``, and ``dphi = ()``.
     """
 
     name: str
@@ -118,12 +140,27 @@ class StudySpec:
     search: str | None = None
     measurements: tuple[MeasureSpec, ...] = ()
     description: str = ""
+    friction: tuple[float, ...] | None = None
+    pressure: tuple[float, ...] = ()
     source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def frictional(self) -> bool:
+        """Frictional disks from LAMMPS (``friction`` given)."""
+        return self.friction is not None
+
+    @property
+    def states(self) -> tuple[float, ...]:
+        """The states of a trajectory, in frame order: the dphis, or the pressures of a
+        frictional study."""
+        return self.pressure if self.frictional else self.dphi
 
     @property
     def shape(self) -> str:
         """The grain: ``"ellipse"`` with ``grain_aspect``, else ``"disk"`` (2D) or
-        ``"sphere"`` (3D)."""
+        ``"sphere"`` (3D); ``"frictional-disk"`` in a frictional study."""
+        if self.frictional:
+            return "frictional-disk"
         if self.grain_aspect is not None:
             return "ellipse"
         return "disk" if self.dim == 2 else "sphere"
@@ -233,15 +270,29 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
     biases = _biases(where, table["bias"]) if "bias" in table else ("flat",)
     if "bias" in table and name != "correlation":
         _fail(f"{where}.bias", "is for [measure.correlation] only (the measure it samples)")
+    frictional = base["friction"] is not None
+    for key in (("dphi",) if frictional else ("pressure", "friction")):
+        if key in sel:
+            _fail(f"{where}.{key}", "narrows a frictionless study (packings.dphi)"
+                  if key == "dphi" else "narrows a frictional study (packings.friction)")
+    if frictional and biases != ("flat",):
+        _fail(f"{where}.bias", "biased measures are not defined on frictional regions"
+              " yet: sample the flat ensemble")
     params = measurement_params(name, {k: v for k, v in table.items()
                                        if k not in sel and k != "bias"})
     n = _int_list(f"{where}.n", sel["n"], 2) if "n" in sel else base["n"]
     dphi = (_dphis(f"{where}.dphi", sel["dphi"], ellipses=True) if "dphi" in sel
             else base["dphi"])  # (a subset of packings.dphi, checked against it below)
+    pressure = (_positives(f"{where}.pressure", sel["pressure"]) if "pressure" in sel
+                else base["pressure"])
+    friction = (_frictions(f"{where}.friction", sel["friction"]) if "friction" in sel
+                else base["friction"] or ())
     if not set(n) <= set(base["n"]):
         _fail(f"{where}.n", f"{sorted(set(n) - set(base['n']))} not in packings.n")
-    if not set(dphi) <= set(base["dphi"]):
-        _fail(f"{where}.dphi", f"{sorted(set(dphi) - set(base['dphi']))} not in packings.dphi")
+    for key, got in (("dphi", dphi), ("pressure", pressure), ("friction", friction)):
+        if not set(got) <= set(base[key] or ()):
+            _fail(f"{where}.{key}", f"{sorted(set(got) - set(base[key]))} not in"
+                  f" packings.{key}")
     centers = (_int_list(f"{where}.centers", sel["centers"], 1)[0] if "centers" in sel
                else base["centers"])
     sizes = _sizes(f"{where}.sizes", sel["sizes"]) if "sizes" in sel else base["sizes"]
@@ -251,7 +302,56 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
         # one region per grain entry: affordable for rank sweeps, not for sampling or terms
         _fail(f"{where}.sizes", '"events" is for [measure.nullity] only; give this '
               'measurement its own sizes ("all", a step or a list)')
-    return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi, biases)
+    return MeasureSpec(name, params, sizes, centers, tuple(sorted(n)), dphi, biases,
+                       pressure, friction)
+
+
+def _positives(key: str, value: Any) -> tuple[float, ...]:
+    """Distinct positive numbers (one or a list), in increasing order."""
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        _fail(key, "must not be empty")
+    return tuple(sorted({_positive(key, v) for v in values}))
+
+
+def _frictions(key: str, value: Any) -> tuple[float, ...]:
+    """Coulomb coefficients mu >= 0 (one or a list), distinct, in increasing order."""
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        _fail(key, "must not be empty")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                math.isfinite(v) and v >= 0):
+            _fail(key, f"expected friction coefficients mu >= 0, got {show(v)}")
+    if len({float(v) for v in values}) != len(values):
+        _fail(key, f"duplicates in {values}")
+    return tuple(sorted(float(v) for v in values))
+
+
+def _frictional_packings(pk: dict[str, Any]) -> tuple[tuple[float, ...] | None,
+                                                     tuple[float, ...]]:
+    """``packings.friction`` and ``packings.pressure`` checked against the rest of the
+    table: (mu values or None, pressures)."""
+    if "friction" not in pk:
+        if "pressure" in pk:
+            _fail("packings.pressure", "sets the target pressures of frictional packings:"
+                  " it needs friction = [mu, ...] (frictionless packings are made at dphi)")
+        return None, ()
+    friction = _frictions("packings.friction", pk["friction"])
+    if "pressure" not in pk:
+        _fail("packings.pressure", "is required with friction: the target pressures P / kn"
+              " (frictional packings are compressed to a pressure, not to a dphi)")
+    for key in _FIRE_KEYS:
+        if key in pk:
+            _fail(f"packings.{key}", "does not go with friction: frictional disks are"
+                  " compressed by LAMMPS to the pressures of packings.pressure")
+    if pk.get("dim", 2) != 2:
+        _fail("packings.dim", "frictional packings are 2D disks: remove dim")
+    if pk.get("shape", "disk") != "disk":
+        _fail("packings.shape", f"frictional packings are disks, got {show(pk['shape'])}")
+    if float(pk.get("box_aspect", 1.0)) != 1.0:
+        _fail("packings.box_aspect", "frictional packings are made in a square box")
+    return friction, _positives("packings.pressure", pk["pressure"])
 
 
 def _biases(where: str, value: Any) -> tuple[str, ...]:
@@ -330,7 +430,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     if not isinstance(pk, dict):
         _fail("packings", "the [packings] table is required")
     _unknown("packings", pk, _PACKING_KEYS)
-    for key in ("n", "seeds", "dphi"):
+    friction, pressure = _frictional_packings(pk)
+    for key in ("n", "seeds") if friction is not None else ("n", "seeds", "dphi"):
         if key not in pk:
             _fail(f"packings.{key}", "is required")
     n = tuple(sorted(_int_list("packings.n", pk["n"], 2)))
@@ -344,7 +445,9 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     fmt = pk.get("format", "npz")
     if fmt not in ("npz", "gsd"):
         _fail("packings.format", f'must be "npz" or "gsd", got {fmt!r}')
-    protocols = _protocols(pk.get("protocol", "compress"))
+    # a frictional study's one preparation is LAMMPS's compression to a pressure
+    protocols = ("lammps",) if friction is not None else \
+        _protocols(pk.get("protocol", "compress"))
     dim = pk.get("dim", 2)
     if dim not in (2, 3) or isinstance(dim, bool):
         _fail("packings.dim", f"must be 2 (disks) or 3 (spheres), got {dim!r}")
@@ -359,7 +462,10 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
     _unknown("boundaries", bd, _BOUNDARY_KEYS)
     base = {
         "n": n,
-        "dphi": _dphis("packings.dphi", pk["dphi"], ellipses=aspect is not None),
+        "dphi": (() if friction is not None
+                 else _dphis("packings.dphi", pk["dphi"], ellipses=aspect is not None)),
+        "pressure": pressure,
+        "friction": friction,
         "sizes": _sizes("boundaries.sizes", bd.get("sizes", "all")),
         "step": _positive("boundaries.step", bd.get("step", 1.0)),
         "centers": _int_list("boundaries.centers", bd.get("centers", 1), 1)[0],
@@ -395,6 +501,8 @@ def parse_spec(data: dict[str, Any], default_name: str = "study") -> StudySpec:
         search=search,
         measurements=measurements,
         description=str(data.get("description", "")),
+        friction=friction,
+        pressure=pressure,
         source=data,
     )
 
@@ -437,6 +545,8 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
     def plain(v: Any) -> Any:
         return list(v) if isinstance(v, tuple) else dict(v) if isinstance(v, dict) else v
 
+    if spec.frictional:
+        return _canonical_frictional(spec, plain)
     return {
         "name": spec.name,
         "packings": {"n": list(spec.n), "seeds": list(spec.seeds),
@@ -463,6 +573,23 @@ def canonical_study(spec: StudySpec) -> dict[str, Any]:
                              "centers": m.centers, "n": list(m.n), "dphi": list(m.dphi),
                              # flat alone stays implicit: studies before biases compare equal
                              **({} if m.biases == ("flat",) else {"bias": list(m.biases)})}
+                    for m in spec.measurements},
+    }
+
+
+def _canonical_frictional(spec: StudySpec, plain: Any) -> dict[str, Any]:
+    """:func:`canonical_study` of a frictional study (its own keys: no FIRE settings)."""
+    return {
+        "name": spec.name,
+        "packings": {"n": list(spec.n), "seeds": list(spec.seeds),
+                     "large_fraction": spec.large_fraction, "size_ratio": spec.size_ratio,
+                     "friction": list(spec.friction or ()), "pressure": list(spec.pressure),
+                     "format": spec.format},
+        "boundaries": {"sizes": plain(spec.sizes), "centers": spec.centers,
+                       "center_seed": spec.center_seed},
+        "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),
+                             "centers": m.centers, "n": list(m.n),
+                             "pressure": list(m.pressure), "friction": list(m.friction)}
                     for m in spec.measurements},
     }
 

@@ -44,14 +44,21 @@ from pathlib import Path
 from typing import Any
 
 from rigidpts.errors import ConsistencyError, StudyError
-from rigidpts.study.columns import COMMON_COLUMNS, PACKING_COLUMNS, schema, table_columns
+from rigidpts.study.columns import (
+    COMMON_COLUMNS,
+    PACKING_COLUMNS,
+    earlier_names,
+    schema,
+    table_columns,
+    with_added_columns,
+)
 from rigidpts.study.manifest import Manifest, _check_listed, damaged_message, read_manifest
 from rigidpts.study.writer import StoreLock, atomic_write
 
 __all__ = ["COMMON_COLUMNS", "PACKING_COLUMNS", "schema", "table_columns", "write_rows",
            "write_packings", "load_trajectory", "read_table", "read_frame", "done_ids",
            "write_failure", "clear_failure", "failures", "append_run", "runs", "StoreLock",
-           "sync_tables", "retired_ids"]
+           "sync_tables", "retired_ids", "upgrade_tables"]
 
 # COMMON_COLUMNS, PACKING_COLUMNS, schema, table_columns (defined in rigidpts.study.columns)
 # and StoreLock (rigidpts.study.writer) stay part of the store's API, as before
@@ -216,6 +223,8 @@ def read_table(root: str | Path, kind: str, ids: set[str] | None = None, *,
     cache_path = Path(root) / "cache" / f"{kind}.parquet"
     if cache and cache_path.exists():
         try:
+            if not pq.read_schema(cache_path).remove_metadata().equals(sch):
+                raise ValueError("a cache of another schema")
             cached = pq.read_table(cache_path, schema=sch)
             old = json.loads(pq.read_schema(cache_path).metadata[b"stamps"])
         except (OSError, KeyError, ValueError, TypeError, pa.ArrowException):
@@ -260,10 +269,60 @@ def _read_task_file(root: Path, rel: str, sch: Any, listed: dict[str, Any]) -> A
         if problem:
             raise StudyError(damaged_message(root, rel, problem))
     try:
-        return pq.read_table(pa.BufferReader(data), schema=sch)
+        return with_added_columns(pq.read_table(pa.BufferReader(data)), sch)
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise StudyError(damaged_message(root, rel, f"not readable as Parquet: {exc}")
                          ) from None
+
+
+def upgrade_tables(root: str | Path, manifest: Any = None) -> int:
+    """Rewrite every task file of ``tables/`` written before :data:`ADDED_COLUMNS` with
+    those columns (atomic; manifest entries updated): afterwards every file of a table has
+    its schema again, for ``pandas.read_parquet`` of a folder. The number of files
+    rewritten. The runner calls it under the store's lock, after the verification has set
+    damaged files aside; rows are unchanged but for the added columns, which hold the value
+    they had in those stores."""
+    import io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    root = Path(root)
+    folder = root / "tables"
+    if not folder.is_dir():
+        return 0
+    todo = []
+    for d in sorted(p for p in folder.iterdir() if p.is_dir()):
+        try:
+            sch = schema(d.name)
+        except ValueError:
+            continue  # a table this rigidpts does not know: left as it is
+        old = earlier_names(d.name)
+        for f in sorted(d.glob("*.parquet")):
+            try:
+                if pq.read_schema(f).names == old:
+                    todo.append((f, sch))
+            except (OSError, pa.ArrowException):
+                continue  # damaged: the verification's to set aside
+    if not todo:
+        return 0
+    own = manifest is None
+    if own:
+        listed, problem = read_manifest(root)
+        manifest = Manifest(root, listed)
+    for f, sch in todo:
+        table = pq.read_table(f)
+        meta = table.schema.metadata
+        table = with_added_columns(table, sch).replace_schema_metadata(meta)
+        buf = io.BytesIO()
+        pq.write_table(table, buf)
+        data = buf.getvalue()
+        atomic_write(f, lambda out, data=data: out.write(data))
+        rel = f.relative_to(root).as_posix()
+        manifest.add(rel, f.parent.name, [f.stem], table.num_rows, data)
+    if own and not problem:
+        manifest.save()
+    return len(todo)
 
 
 def read_frame(root: str | Path, kind: str, ids: set[str] | None = None) -> Any:

@@ -59,9 +59,11 @@ class Task:
         """Short human-readable description."""
         i = self.inputs
         if self.kind == "packing":
-            return f"packing N={i['n']} seed={i['seed']} {i['protocol']}"
-        return (f"{self.kind} N={i['n']} seed={i['seed']} dphi={i['dphi']:g} "
-                f"centre {i['center_index']}")
+            how = f"mu={i['friction']:g}" if "friction" in i else i["protocol"]
+            return f"packing N={i['n']} seed={i['seed']} {how}"
+        state = (f"mu={i['friction']:g} P={i['pressure']:g}" if "pressure" in i
+                 else f"dphi={i['dphi']:g}")
+        return f"{self.kind} N={i['n']} seed={i['seed']} {state} centre {i['center_index']}"
 
 
 @dataclass
@@ -123,6 +125,8 @@ def center_fractions(center_seed: int, n: int, seed: int, count: int,
 def packing_tasks(spec: StudySpec) -> list[Task]:
     """One trajectory per (N, seed), seed-major: a run stopped early (``max_seconds``)
     holds the first seeds of every N, a balanced smaller ensemble."""
+    if spec.frictional:
+        return _frictional_packing_tasks(spec)
     out = []
     # task inputs keep their first keys (ellipse_aspect: the grain's), so the ids of stores
     # written before the renaming are the ids of the same tasks now; a square box adds none
@@ -148,25 +152,50 @@ def packing_tasks(spec: StudySpec) -> list[Task]:
     return out
 
 
+def _frictional_packing_tasks(spec: StudySpec) -> list[Task]:
+    """One LAMMPS trajectory per (N, seed, mu), seed-major; its frames are the pressures.
+    The contact law and protocol (:class:`~rigidpts.generate.lammps.LammpsSettings`, the
+    defaults) enter the ids."""
+    from dataclasses import asdict
+
+    from rigidpts.generate.lammps import LammpsSettings
+
+    settings = asdict(LammpsSettings())
+    out = []
+    for seed in spec.seeds:
+        for n in spec.n:
+            for mu in spec.friction or ():
+                inputs = {"kind": "packing", "schema": PACKING_SCHEMA, "engine": "lammps",
+                          "n": n, "seed": seed, "large_fraction": spec.large_fraction,
+                          "size_ratio": spec.size_ratio, "friction": mu,
+                          "pressures": list(spec.pressure), "lammps": settings,
+                          "format": spec.format}
+                out.append(Task(task_id(inputs), "packing", inputs))
+    return out
+
+
 def measure_tasks(spec: StudySpec, packing: Task) -> list[Task]:
     """Every measurement task that runs on the trajectory of ``packing``."""
     from rigidpts.study.measurements import MEASUREMENTS
 
     n, seed = packing.inputs["n"], packing.inputs["seed"]
+    mu = packing.inputs.get("friction")
     out = []
     for m in spec.measurements:
-        if n not in m.n:
+        if n not in m.n or (mu is not None and mu not in m.friction):
             continue
         centers = center_fractions(spec.center_seed, n, seed, m.centers, spec.dim)
         for bias in m.biases:
             # a flat task's params carry no "bias": its id is the one it had before biases
             params = m.params if bias == "flat" else {**m.params, "bias": bias}
-            for d in m.dphi:
+            for d in m.states:
+                # a frictional state is (mu, P); a frictionless one its dphi
+                state = {"dphi": d} if mu is None else {"friction": mu, "pressure": d}
                 for k, c in enumerate(centers):
                     inputs = {"kind": "measure", "measurement": m.name,
                               "schema": MEASUREMENTS[m.name].schema, "packing": packing.id,
                               "n": n, "seed": seed, "large_fraction": spec.large_fraction,
-                              "dphi": d, "frame": spec.dphi.index(d), "center_index": k,
+                              **state, "frame": spec.states.index(d), "center_index": k,
                               "center": c,
                               "sizes": (m.sizes if isinstance(m.sizes, str | dict)
                                         else list(m.sizes)),
@@ -237,13 +266,63 @@ def _packing_rows(task: Task, traj: Any) -> list[dict[str, Any]]:
             "fire_steps": int(res.steps), "box_x": float(p.box[0]), "box_y": float(p.box[1]),
             "file": f"packings/{task.id}.{inp['format']}", "method": f"fire/{inp['protocol']}",
             "seconds": float(res.seconds), "jamming_seconds": float(jam.seconds),
-            "error": float(res.residual), "rigidpts_version": __version__})
+            "error": float(res.residual), "rigidpts_version": __version__,
+            "friction": 0.0, "pressure_target": float("nan")})
     return rows
+
+
+def _frictional_packing_rows(task: Task, packings: list[Any]) -> list[dict[str, Any]]:
+    """The packing table's rows of a LAMMPS trajectory: no phi_J (so no dphi), the steps
+    and seconds of LAMMPS, the residual of the (polished) forces."""
+    from rigidpts.network import ContactNetwork
+
+    inp = task.inputs
+    nan = float("nan")
+    rows = []
+    for frame, p in enumerate(packings):
+        net = ContactNetwork.from_packing(p)
+        m = p.metadata
+        rows.append({
+            "task_id": task.id, "packing_id": task.id, "n": inp["n"], "seed": inp["seed"],
+            "large_fraction": inp["large_fraction"], "dphi": nan, "frame": frame,
+            "phi_J": nan, "phi_J_error": nan, "phi": p.phi, "pressure": net.pressure,
+            "z": net.z, "z_iso": net.z_iso, "dz": net.z - net.z_iso,
+            "n_contacts": net.n_contacts, "rattlers": int(net.rattler.sum()),
+            "residual": net.residual, "converged": True, "jammed": net.n_contacts > 0,
+            "fire_steps": int(m["steps"]), "box_x": float(p.box[0]), "box_y": float(p.box[1]),
+            "file": f"packings/{task.id}.{inp['format']}", "method": "lammps",
+            "seconds": float(m["seconds"]), "jamming_seconds": nan,
+            "error": float(net.residual), "rigidpts_version": __version__,
+            "friction": float(inp["friction"]), "pressure_target": float(m["pressure_target"])})
+    return rows
+
+
+def _run_frictional_packing(task: Task) -> TaskResult:
+    """Every pressure of the trajectory by LAMMPS, each from the seed's random start."""
+    from rigidpts.generate.lammps import LammpsSettings, generate_frictional
+    from rigidpts.packing import Packing
+
+    t0 = time.perf_counter()
+    inp = task.inputs
+    settings = LammpsSettings(**inp["lammps"])
+    packings = []
+    for P in inp["pressures"]:
+        p = generate_frictional(inp["n"], inp["friction"], P, seed=inp["seed"],
+                                large_fraction=inp["large_fraction"],
+                                size_ratio=inp["size_ratio"], settings=settings)
+        # the contact forces are the packing's own (LAMMPS's): keep them with the id
+        packings.append(Packing(p.positions, p.radii, p.box, p.k,
+                                {**p.metadata, "packing_id": task.id},
+                                grain_model=p.grain_model, contact_forces=p.contact_forces))
+    return TaskResult(task.id, task.kind, _frictional_packing_rows(task, packings),
+                      time.perf_counter() - t0, packings)
 
 
 def _run_packing(task: Task) -> TaskResult:
     from rigidpts.generate.jamming import generate_trajectory
 
+    if task.inputs.get("engine") == "lammps":
+        return _run_frictional_packing(task)
     t0 = time.perf_counter()
     inp = task.inputs
     traj = generate_trajectory(inp["n"], inp["dphis"], inp["seed"], inp["large_fraction"],
@@ -277,11 +356,14 @@ def _run_measure(task: Task, packing: Any) -> TaskResult:
     seconds = time.perf_counter() - t0
     common = {"task_id": task.id, "packing_id": inp["packing"], "measurement": task.kind,
               "n": inp["n"], "seed": inp["seed"], "large_fraction": inp["large_fraction"],
-              "dphi": inp["dphi"], "frame": inp["frame"], "phi": packing.phi,
+              "dphi": inp.get("dphi", float("nan")), "frame": inp["frame"],
+              "phi": packing.phi,
               "pressure": net.pressure, "z": net.z, "dz": net.z - net.z_iso,
               "box_max": float(box.max()), "center_index": inp["center_index"],
               "center_x": float(center[0]), "center_y": float(center[1]),
-              "task_seconds": seconds, "rigidpts_version": __version__}
+              "task_seconds": seconds, "rigidpts_version": __version__,
+              "friction": float(inp.get("friction", 0.0)),
+              "pressure_target": float(inp.get("pressure", float("nan")))}
     return TaskResult(task.id, task.kind, [common | r for r in rows], seconds)
 
 

@@ -15,14 +15,7 @@ from rigidpts.errors import MissingDependencyError, ParameterError
 from rigidpts.generate import lammps as lammps_module
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing, load_packings
-
-try:
-    lammps_module.load_lammps()
-    HAVE_LAMMPS = True
-except MissingDependencyError:
-    HAVE_LAMMPS = False
-needs_lammps = pytest.mark.skipif(
-    not HAVE_LAMMPS, reason="the lammps extra is not installed: pip install 'rigidpts[lammps]'")
+from tests._lammps import needs_lammps
 
 
 @pytest.fixture(scope="module")

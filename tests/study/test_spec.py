@@ -146,3 +146,12 @@ def test_events_sizes_for_nullity_with_other_measurements_on_their_own_sizes():
     _, tasks = expand(spec)
     null = next(t for t in tasks if t.kind == "nullity")
     assert resolve_sizes(null.inputs["sizes"], [5.0, 5.0]) == "events"
+
+
+def test_friction_example_parses():
+    spec = load_spec(EXAMPLES / "friction.toml")
+    assert spec.frictional and spec.friction == (0.1, 1.0) and spec.dphi == ()
+    assert [m.name for m in spec.measurements] == ["nullity", "correlation"]
+    packs, meas = expand(spec)
+    assert len(packs) == len(spec.n) * len(spec.seeds) * len(spec.friction)
+    assert len(meas) == len(packs) * len(spec.pressure) * (2 + 1)
