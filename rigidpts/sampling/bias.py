@@ -59,7 +59,7 @@ from numpy.typing import ArrayLike, NDArray
 from rigidpts.errors import ParameterError, show
 
 __all__ = ["KINDS", "Bias", "BiasTerms", "parse_bias", "bias_terms", "reference_terms",
-           "virial_trace_weights",
+           "virial_trace_weights", "frictional_bias_terms",
            "shear_moment", "face_bias"]
 
 KINDS = ("flat", "tilt", "gauss", "energy", "shear")
@@ -318,6 +318,64 @@ def face_bias(terms: BiasTerms, poly: Any) -> Any:
     return FaceBias(np.ascontiguousarray(terms.linear[poly.free]),
                     float(q[0]) if q.size else 0.0,
                     np.ascontiguousarray(terms.center[poly.free]))
+
+
+def frictional_bias_terms(bias: str | Bias | None, system: Any, lift: Any) -> BiasTerms:
+    """The terms of ``bias`` on a frictional region, on the Coulomb slacks the walks sample
+    (:func:`~rigidpts.sampling.lift.coulomb_lift`; the map ``x = X s`` is linear, so a term
+    linear in the unknowns stays linear, ``g_s = X^T g_x``).
+
+    ``fbar`` is the mean normal force of the region's contacts, and
+
+    - ``tilt:B`` weighs the normal forces, ``exp(-B sum_c fn_c / fbar)``;
+    - ``shear:B`` weighs ``exp(B Sxy / (fbar V))`` with ``Sxy`` the region's shear virial
+      of the full contact forces, ``sum_c (fn n + ft t) (x) r`` symmetrised, over the
+      contacts with both ends interior (the whole system: ``V sigma_xy``);
+    - ``gauss:B`` is ``exp(-B sum_c [(fn - fn0)^2 + ((ft - ft0) / mu)^2] / fbar^2)``: the
+      pull toward the packing's own network in the metric of ``C`` and ``eta``
+      (:func:`~rigidpts.sampling.lift.coulomb_lift`), which is ``|s - s0|^2`` on the slacks,
+      one strength for every slack as the walks take it; at ``mu -> 0`` (every contact
+      sliding) it is twice the frictionless ``gauss:B`` exponent.
+
+    ``energy:B`` is refused: a frictional contact's elastic energy ``fn^2 / (2 kn) + ft^2 /
+    (2 kt)`` weighs the tangential force by ``kn / kt``, not by ``1 / mu^2``, and is not
+    diagonal on the slacks.
+
+    Raises
+    ------
+    ParameterError
+        ``energy:B``, or a region without contacts.
+    """
+    from rigidpts.network import stress_components
+
+    bias = parse_bias(bias)
+    if system.n_contacts == 0:
+        raise ParameterError("the region has no variable contact: no force network to bias")
+    if bias.kind == "energy":
+        raise ParameterError("energy:BETA is not defined on frictional regions: a contact's"
+                             " elastic energy weighs ft by kn/kt, not the Coulomb metric of"
+                             " the walks; use tilt, gauss or shear")
+    net, contacts = system.network, system.contacts
+    fbar = float(np.mean(net.force[contacts]))
+    if not fbar > 0:
+        raise ParameterError(f"the region's mean normal force must be > 0, got {fbar:g}")
+    volume = _volume(system)
+    counts = net.unknown_counts[contacts]
+    normal = np.concatenate([[0], np.cumsum(counts)[:-1]])  # fn: each contact's first
+    linear_x = np.zeros(int(counts.sum()))
+    k = lift.k
+    quadratic, center = np.zeros(k), np.zeros(k)
+    if bias.kind == "tilt":
+        linear_x[normal] = bias.beta / fbar
+    elif bias.kind == "shear":
+        xy = stress_components(system.dim).index((0, 1))
+        w = net.stress_entries(contacts)[:, xy] * np.repeat(_interior_pairs(system), counts)
+        linear_x = -bias.beta * w / (fbar * volume)  # log p = +beta Sxy / (fbar V)
+    elif bias.kind == "gauss":
+        quadratic[:] = bias.beta / fbar**2
+        center = np.asarray(lift.reference, dtype=float).copy()
+    linear = np.asarray(lift.X.T @ linear_x, dtype=float).ravel()
+    return BiasTerms(bias, linear, quadratic, center, fbar, volume)
 
 
 def bias_terms(bias: str | Bias | None, system: Any) -> BiasTerms:

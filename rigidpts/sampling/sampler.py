@@ -41,7 +41,14 @@ from scipy.linalg import solve_triangular
 
 from rigidpts.errors import ParameterError, UnboundedEnsembleError
 from rigidpts.sampling._kernels import Engine
-from rigidpts.sampling.bias import BiasTerms, bias_terms, face_bias, parse_bias, reference_terms
+from rigidpts.sampling.bias import (
+    BiasTerms,
+    bias_terms,
+    face_bias,
+    frictional_bias_terms,
+    parse_bias,
+    reference_terms,
+)
 from rigidpts.sampling.blas import blas_limits, resolve_blas_threads
 from rigidpts.sampling.budget import (
     METHODS,
@@ -255,7 +262,8 @@ class Sampler:
         ------
         ParameterError
             Bad shapes or values, an unbounded polytope (:func:`~rigidpts.sampling.lift.
-            lift_facets`), or a biased measure (not defined on slacks yet).
+            lift_facets`), or a biased measure (defined for frictional regions only,
+            through :meth:`from_system`).
 
         Examples
         --------
@@ -272,12 +280,17 @@ class Sampler:
         return cls._from_lift(lift_facets(A, b, G, h, x0, scale=scale), method, **kw)
 
     @classmethod
-    def _from_lift(cls, lift: FacetLift, method: str, **kw: Any) -> Sampler:
+    def _from_lift(cls, lift: FacetLift, method: str, *, slack_bias: BiasTerms | None = None,
+                   **kw: Any) -> Sampler:
+        """The sampler of the slacks of ``lift``; ``slack_bias``: a measure's terms on the
+        slacks (a frictional region's, :func:`~rigidpts.sampling.bias.frictional_bias_terms`)."""
         bias = kw.get("bias")
         if bias is not None and (isinstance(bias, BiasTerms) or not parse_bias(bias).is_flat):
-            raise ParameterError("a biased measure on a polytope with general facets (a"
-                                 " frictional region) is not supported yet: sample the flat"
-                                 " ensemble")
+            raise ParameterError("a biased measure on a polytope with general facets is"
+                                 " defined for frictional regions (Sampler.from_system), not"
+                                 " for bare facets: sample the flat ensemble")
+        if slack_bias is not None:
+            kw["bias"] = slack_bias
         if kw.get("start") is not None:
             kw["start"] = lift.slacks(np.atleast_2d(np.asarray(kw["start"], dtype=float)))
         s = cls.from_arrays(lift.A, lift.b, lift.reference, method,
@@ -306,13 +319,15 @@ class Sampler:
         (or than ``1e-11`` mean forces) is sampled as sliding (:data:`TIE_FACTOR`,
         ``Sampler.lift.tied`` counts them), and the region is sampled with the loads its
         reference carries, ``A(R) f0(R)`` (tied), which differ from ``b(R)`` by that
-        precision: the packing's own forces are then a point of the polytope.
+        precision: the packing's own forces are then a point of the polytope. A biased
+        measure on a frictional region (``tilt``, ``gauss``, ``shear``) is that of
+        :func:`~rigidpts.sampling.bias.frictional_bias_terms`, on the slacks.
 
         Raises
         ------
         ParameterError
-            A biased measure on a frictional region (not supported yet), a sticking
-            contact with ``mu = 0``, or a model with tangential unknowns and no Coulomb cones
+            ``energy:B`` on a frictional region, a sticking contact with ``mu = 0``, or a
+            model with tangential unknowns and no Coulomb cones
             (:attr:`~rigidpts.grains.GrainModel.coulomb_cones`).
         """
         model = system.network.grains
@@ -356,10 +371,18 @@ class Sampler:
             # packing's precision, and the reference is then a point of the polytope
             # (the lift's offset is zero, so its slacks' loads are the loads themselves)
             lift = dataclasses.replace(lift, b=np.asarray(system.A @ lift.x(lift.reference)))
+            slack_bias = None
+            if isinstance(bias, BiasTerms):
+                raise ParameterError("explicit BiasTerms are on the unknowns; a frictional"
+                                     " region's walks sample its slacks: give the measure"
+                                     " by name (tilt:B, gauss:B, shear:B)")
+            if bias is not None and not parse_bias(bias).is_flat:
+                slack_bias = frictional_bias_terms(bias, system, lift)
+                kw.pop("bias")
             # the rows independent in A are those of the slacks' A X (X one-to-one on each
             # contact): the exact pivots carry over
-            return cls._from_lift(lift, method, pivots=pivots(lift.tied_contacts), **where,
-                                  **kw)
+            return cls._from_lift(lift, method, pivots=pivots(lift.tied_contacts),
+                                  slack_bias=slack_bias, **where, **kw)
         return cls.from_arrays(system.A, system.b, system.f0, method, pivots=pivots(), **where,
                                **kw)
 

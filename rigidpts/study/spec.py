@@ -275,9 +275,9 @@ def _measure(name: str, table: Any, base: dict[str, Any]) -> MeasureSpec:
         if key in sel:
             _fail(f"{where}.{key}", "narrows a frictionless study (packings.dphi)"
                   if key == "dphi" else "narrows a frictional study (packings.friction)")
-    if frictional and biases != ("flat",):
-        _fail(f"{where}.bias", "biased measures are not defined on frictional regions"
-              " yet: sample the flat ensemble")
+    if frictional and any(b.startswith("energy") for b in biases):
+        _fail(f"{where}.bias", "energy:BETA is not defined on frictional regions (a"
+              " contact's elastic energy weighs ft by kn/kt): use tilt, gauss or shear")
     params = measurement_params(name, {k: v for k, v in table.items()
                                        if k not in sel and k != "bias"})
     n = _int_list(f"{where}.n", sel["n"], 2) if "n" in sel else base["n"]

@@ -167,9 +167,6 @@ def test_bad_general_polytopes_are_refused(frictional):
     cone = np.array([[-0.5, 1.0], [-0.5, -1.0]])  # |ft| <= fn / 2 with fn = -1: empty
     with pytest.raises(ParameterError, match=r"polytope \{x : A x = b, G x <= h\}.* empty"):
         Sampler.from_facets([[1.0, 0.0]], [-1.0], cone, np.zeros(2)).run(steps=10)
-    system = build_system(frictional, 5.0, frictional.packing.box / 2)
-    with pytest.raises(ParameterError, match="biased measure"):
-        Sampler.from_system(system, "chr", bias="tilt:1")
     t = triangle(mu=0.0)  # every contact slides: fine
     coulomb_lift(ContactNetwork(t), np.arange(3), np.zeros((0, 3)), [])
     p = with_forces(t, [0, 0, 1], [1, 2, 2], [1.0, 1.0, 0.0], [0.0] * 3, 0.0)

@@ -78,7 +78,7 @@ def test_spec_of_a_frictional_study():
     (FR, {"nullity": {"dphi": [0.1]}}, "measure.nullity.dphi"),
     (FR, {"nullity": {"pressure": [0.5]}}, "measure.nullity.pressure"),
     (FR, {"nullity": {"friction": [2.0]}}, "measure.nullity.friction"),
-    (FR, {"correlation": {"bias": "tilt:1"}}, "measure.correlation.bias"),
+    (FR, {"correlation": {"bias": "energy:1"}}, "measure.correlation.bias"),
     ({"n": [32], "seeds": 1, "dphi": [0.1]}, {"nullity": {"pressure": [0.01]}},
      "measure.nullity.pressure"),
 ])
