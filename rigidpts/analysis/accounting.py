@@ -178,12 +178,11 @@ class RegionAnalysis:
                 and keeps_equilibrium_stress(self.network)):
             raise RegionError(
                 f"the square of side {self.boundary.size:g} holds every contact of this"
-                f" force-balanced {self.network.shape} packing and has no boundary: its one"
-                " free force scale is the equilibrium self-stress, which the exact cluster"
-                " algorithms cannot see in the stored geometry (docs/ellipses.md); its"
-                " nullity is"
-                " nullity(build_system(...)); analyse a smaller R or the whole system"
-                " (R >= max(L))")
+                f" force-balanced {self.contact_network.shape} packing and has no boundary:"
+                " its one free force scale is the equilibrium self-stress, which the exact"
+                " cluster algorithms cannot see in the stored geometry (docs/ellipses.md,"
+                " docs/friction.md \"Counts\"); its nullity is nullity(build_system(...));"
+                " analyse a smaller R or the whole system (R >= max(L))")
         return region
 
     @property

@@ -223,7 +223,7 @@ def report_cmd(args: argparse.Namespace) -> int:
     if _is_ellipse_study(args.dir):
         return _phase_report(args)
     if _is_frictional_study(args.dir):
-        return _friction_report(args)
+        return _friction_report(args, choices.max_saturated)
     an = analyze(args.dir, choices=choices, n_boot=args.boot, seed=args.seed,
                  systematics=not args.no_systematics)
     if args.figures:
@@ -249,24 +249,34 @@ def _is_frictional_study(out: str) -> bool:
     return load_study(out).frictional
 
 
-def _friction_report(args: argparse.Namespace) -> int:
+def _friction_report(args: argparse.Namespace, max_saturated: float) -> int:
     """A frictional study's report: R0 and q0 against the target pressure per mu and N, nu
-    with its bootstrap interval (rigidpts.scaling.friction), not the dphi-keyed analysis."""
+    with its bootstrap interval (rigidpts.scaling.friction), not the dphi-keyed analysis.
+    Of the analysis choices it takes ``--max-saturated``; the others are refused."""
+    from rigidpts.errors import ParameterError
     from rigidpts.scaling.friction import (
         friction_json,
         friction_markdown,
         write_friction_report,
     )
 
+    given = [f"--{k.replace('_', '-')}" for k in ("r0", "x", "average", "bins", "centers",
+                                                  "mu_sizes", "mu_pressure", "protocol")
+             if getattr(args, k) is not None] + (["--choices paper"]
+                                                 if args.choices == "paper" else [])
+    if given:
+        raise ParameterError(f"{', '.join(given)}: the report of a frictional study fits R0"
+                             " against the target pressures per mu (exact R0, every centre);"
+                             " of the analysis choices it takes --max-saturated only")
+    kw = {"n_boot": args.boot, "seed": args.seed, "max_saturated": max_saturated}
     if args.figures:
-        paths = write_friction_report(args.dir, args.figures, n_boot=args.boot,
-                                      seed=args.seed)
+        paths = write_friction_report(args.dir, args.figures, **kw)
         if not args.json:
             print(f"# wrote {len(paths)} files to {args.figures}", file=sys.stderr)
     if args.json:
-        print_json(friction_json(args.dir, n_boot=args.boot, seed=args.seed))
+        print_json(friction_json(args.dir, **kw))
     else:
-        sys.stdout.write(friction_markdown(args.dir, n_boot=args.boot, seed=args.seed))
+        sys.stdout.write(friction_markdown(args.dir, **kw))
     return 0
 
 

@@ -149,14 +149,23 @@ def incremental_ranks(
     if not generic and not stress_rows and full.any() and keeps_equilibrium_stress(network):
         # a region with no boundary: f0 is a null vector that rounding may lose (see
         # rigidpts.rank.integer); rank A = rank A without a column where f0 is not zero
-        from rigidpts.rank.exact import exact_rank
+        inserted = ev_index[ev_type == EVENT_INSERT]
+        last = int(inserted[-1])
+        if network.force[last] != 0:  # that column: the rank before it was inserted
+            if independent[last]:
+                rec_rank = np.where(full, rec_rank - 1, rec_rank)
+                independent = independent.copy()
+                independent[last] = False
+                details["equilibrium_stress"] = int(np.count_nonzero(full))
+        else:  # f0 is zero there (a tangential force, an unloaded contact): rank once
+            from rigidpts.rank.exact import exact_rank
 
-        keep = np.delete(np.arange(network.n_contacts), equilibrium_column(network))
-        grains = np.unique(np.concatenate([network.i, network.j]))
-        rank = exact_rank(network, keep, grains[~network.fixed[grains]]).rank
-        if rank < rec_rank[full][0]:
-            rec_rank = np.where(full, rank, rec_rank)
-            details["equilibrium_stress"] = int(np.count_nonzero(full))
+            keep = np.delete(np.arange(network.n_contacts), equilibrium_column(network))
+            grains = np.unique(np.concatenate([network.i, network.j]))
+            rank = exact_rank(network, keep, grains[~network.fixed[grains]]).rank
+            if rank < rec_rank[full][0]:
+                rec_rank = np.where(full, rank, rec_rank)
+                details["equilibrium_stress"] = int(np.count_nonzero(full))
     n_out[order_sizes] = rec_n
     r_out[order_sizes] = rec_rank
     return IncrementalRanks(sizes, n_out, r_out, independent, int(peak), int(prime),

@@ -13,7 +13,11 @@ Per packing state (:func:`friction_states`):
   nominal count is the frictional one, ``2 n_stick + n_slide - 3 m``;
 - ``q0``, the whole system's ``C`` (centre average), with its sampling standard error.
 
-Per (mu, N) (:func:`friction_fits`) ``nu`` is the slope of ``ln <R0>_g`` against ``ln <P>_g``
+Only the flat measure's correlation rows enter (a study's ``bias = [...]`` rows are other
+ensembles).
+
+Per (mu, N) (:func:`friction_fits`) ``nu`` is minus the slope of ``ln <R0>_g`` against
+``ln <P>_g``
 over the target pressures, ``<.>_g`` the mean over the packings (the geometries) at each
 one, as in :func:`~rigidpts.scaling.fits.exponent_fit`, leaving out a
 pressure where more than ``max_saturated`` (the baseline's 0.5) of the sweeps have ``R0``
@@ -71,9 +75,19 @@ def _tables(out: str | Path) -> tuple[Any, dict[str, Any]]:
     return load_tables(out)
 
 
+def _flat(corr: Any) -> Any:
+    """The correlation rows of the flat measure (a study's biased measures are other
+    ensembles: not averaged with it), or None."""
+    if corr is None:
+        return None
+    corr = corr[corr["bias"] == "flat"] if "bias" in corr else corr
+    return corr if len(corr) else None
+
+
 def _lengths(null: Any) -> Any:
     """Centre-averaged R0 per state: the frictionless readers with the target pressure as
-    the state key, one mu at a time (a seed's trajectories at two mu share their ids)."""
+    the state key, one mu at a time (the trajectories of one seed at two mu share their
+    (N, seed, pressure) keys)."""
     import pandas as pd
 
     parts = []
@@ -95,7 +109,7 @@ def friction_states(out: str | Path) -> Any:
         r0 = _lengths(null)[STATE + ["R0", "R0_nominal", "at_system", "at_system_nominal",
                                      "centers"]]
         states = states.merge(r0, on=STATE, how="left")
-    corr = tables.get("correlation")
+    corr = _flat(tables.get("correlation"))
     if corr is not None:
         whole = corr[corr["size"] >= corr["box_max"]]
         q0 = whole.groupby(STATE).agg(q0=("C", "mean"), q0_se=("C_se", "mean"),
@@ -172,7 +186,7 @@ def correlation_table(out: str | Path) -> Any:
     import pandas as pd
 
     _, tables = _tables(out)
-    corr = tables.get("correlation")
+    corr = _flat(tables.get("correlation"))
     if corr is None:
         return pd.DataFrame()
     per = corr.groupby(STATE + ["size"]).agg(C=("C", "mean"), C_se=("C_se", "mean"),
@@ -186,8 +200,10 @@ def correlation_table(out: str | Path) -> Any:
     return pd.DataFrame(rows)
 
 
-def friction_json(out: str | Path, *, n_boot: int = 1000, seed: int = 0) -> dict[str, Any]:
-    """The report as plain data: ``study``, ``kind``, ``fits`` (:func:`friction_fits`),
+def friction_json(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
+                  max_saturated: float = BASELINE.max_saturated) -> dict[str, Any]:
+    """The report as plain data: ``study``, ``kind``, ``max_saturated`` (the saturation
+    rule), ``fits`` (:func:`friction_fits`),
     ``states`` (:func:`friction_table` rows) and ``correlation``
     (:func:`correlation_table` rows)."""
     from rigidpts.study.runner import load_study
@@ -200,14 +216,17 @@ def friction_json(out: str | Path, *, n_boot: int = 1000, seed: int = 0) -> dict
                 for r in df.to_dict("records")]
 
     return {"study": load_study(out).name, "kind": "frictional R0 against pressure",
-            "fits": friction_fits(states, n_boot=n_boot, seed=seed),
+            "max_saturated": float(max_saturated),
+            "fits": friction_fits(states, n_boot=n_boot, seed=seed,
+                                  max_saturated=max_saturated),
             "states": records(friction_table(states)),
             "correlation": records(correlation_table(out))}
 
 
-def friction_markdown(out: str | Path, *, n_boot: int = 1000, seed: int = 0) -> str:
+def friction_markdown(out: str | Path, *, n_boot: int = 1000, seed: int = 0,
+                      max_saturated: float = BASELINE.max_saturated) -> str:
     """The report of a frictional study store as Markdown."""
-    rep = friction_json(out, n_boot=n_boot, seed=seed)
+    rep = friction_json(out, n_boot=n_boot, seed=seed, max_saturated=max_saturated)
     import pandas as pd
 
     def text(f: dict[str, Any], name: str) -> str:
@@ -217,9 +236,9 @@ def friction_markdown(out: str | Path, *, n_boot: int = 1000, seed: int = 0) -> 
         return f"{v:.3f}" + (f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else " (no interval)")
 
     lines = [f"# Frictional study: {rep['study']}", "",
-             "nu: slope of ln <R0>_g against ln <P>_g over the target pressures, at one mu and"
-             f" N; a pressure with more than {BASELINE.max_saturated:.0%} of its sweeps at"
-             " R0 = L left out; interval: bootstrap over packings (95 %).", "",
+             "nu: minus the slope of ln <R0>_g against ln <P>_g over the target pressures, at"
+             f" one mu and N; a pressure with more than {max_saturated:.0%} of its sweeps"
+             " at R0 = L left out; interval: bootstrap over packings (95 %).", "",
              "| mu | N | packings | nu | nu_nominal | points | left out |",
              "|---|---|---|---|---|---|---|"]
     reasons = set()
@@ -269,7 +288,8 @@ def friction_figure(states: Any, path: str | Path) -> Path:
 
 
 def write_friction_report(out: str | Path, outdir: str | Path, *, n_boot: int = 1000,
-                          seed: int = 0) -> list[Path]:
+                          seed: int = 0, max_saturated: float = BASELINE.max_saturated
+                          ) -> list[Path]:
     """``report.md``, ``friction.json``, ``states.csv`` (:func:`friction_states`) and
     ``R0_pressure.png`` in ``outdir``."""
     import json
@@ -278,8 +298,9 @@ def write_friction_report(out: str | Path, outdir: str | Path, *, n_boot: int = 
     outdir.mkdir(parents=True, exist_ok=True)
     states = friction_states(out)
     paths = [outdir / "report.md", outdir / "friction.json", outdir / "states.csv"]
-    paths[0].write_text(friction_markdown(out, n_boot=n_boot, seed=seed))
-    paths[1].write_text(json.dumps(friction_json(out, n_boot=n_boot, seed=seed), indent=1))
+    kw = {"n_boot": n_boot, "seed": seed, "max_saturated": max_saturated}
+    paths[0].write_text(friction_markdown(out, **kw))
+    paths[1].write_text(json.dumps(friction_json(out, **kw), indent=1))
     states.to_csv(paths[2], index=False)
     if "R0" in states:
         paths.append(friction_figure(states, outdir / "R0_pressure.png"))

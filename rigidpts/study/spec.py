@@ -349,7 +349,7 @@ def _frictional_packings(pk: dict[str, Any]) -> tuple[tuple[float, ...] | None,
         _fail("packings.dim", "frictional packings are 2D disks: remove dim")
     if pk.get("shape", "disk") != "disk":
         _fail("packings.shape", f"frictional packings are disks, got {show(pk['shape'])}")
-    if float(pk.get("box_aspect", 1.0)) != 1.0:
+    if _positive("packings.box_aspect", pk.get("box_aspect", 1.0)) != 1.0:
         _fail("packings.box_aspect", "frictional packings are made in a square box")
     return friction, _positives("packings.pressure", pk["pressure"])
 
@@ -589,7 +589,8 @@ def _canonical_frictional(spec: StudySpec, plain: Any) -> dict[str, Any]:
                        "center_seed": spec.center_seed},
         "measure": {m.name: {"params": dict(m.params), "sizes": plain(m.sizes),
                              "centers": m.centers, "n": list(m.n),
-                             "pressure": list(m.pressure), "friction": list(m.friction)}
+                             "pressure": list(m.pressure), "friction": list(m.friction),
+                             **({} if m.biases == ("flat",) else {"bias": list(m.biases)})}
                     for m in spec.measurements},
     }
 

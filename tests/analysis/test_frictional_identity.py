@@ -60,3 +60,26 @@ def test_a_wrapped_region_with_every_contact_keeps_the_equilibrium_stress():
         assert numeric >= 1 and (n_sliding == 0 or s.nominal_nullity < 0)
         assert nullity(s, "exact").nullity == numeric
         assert sweep_nullity(net, [8.5], (1.0, 0.0)).records[0].nullity == numeric
+
+
+def test_a_wrapped_region_whose_last_column_carries_no_force():
+    """Frictionless forces written as sticking frictional ones (every ft = 0): the frontal
+    pass's last column is a tangential force with f0 = 0, so the equilibrium stress is
+    counted by one exact rank without a loaded column (not the last column's shortcut);
+    it agrees with the SVD, and the counts are hyperstatic, so nothing was lost."""
+    from rigidpts.nullity import sweep_nullity
+    from rigidpts.rank.incremental import incremental_ranks
+    from tests.grains.frictional_cases import with_forces
+
+    p = banked_packing(64, 1e-2, 1)
+    plain = ContactNetwork(p)
+    net = ContactNetwork(with_forces(p, plain.i, plain.j, plain.force,
+                                     np.zeros(plain.n_contacts), 0.5))
+    assert net.unknown_counts.min() == 2 and net.grains.jams_hypostatic
+    s = build_system(net, 8.5, (1.0, 0.0))
+    assert s.wraps and s.n_contacts == net.n_contacts
+    numeric = nullity(s, "numeric").nullity
+    assert sweep_nullity(net, [8.5], (1.0, 0.0)).records[0].nullity == numeric
+    assert nullity(s, "exact").nullity == numeric
+    ranks = incremental_ranks(net, (1.0, 0.0), [8.5])
+    assert ranks.details == {}  # the stored geometry kept the null vector

@@ -21,7 +21,7 @@ from rigidpts.scaling.friction import friction_fits, friction_json, friction_sta
 from rigidpts.study import read_frame, run_study, verify_store
 from rigidpts.study.columns import ADDED_COLUMNS, earlier_names, schema
 from rigidpts.study.manifest import Manifest, read_manifest
-from rigidpts.study.spec import canonical_study, parse_spec
+from rigidpts.study.spec import canonical_study, parse_spec, study_differences
 from rigidpts.study.store import load_trajectory, read_table
 from rigidpts.study.tasks import expand
 from rigidpts.system import build_system
@@ -41,6 +41,7 @@ sizes = "all"
 sizes = [3, 100]
 seconds = 0.3
 pressure = [0.01]
+bias = ["flat", "gauss:0.5"]
 """
 
 
@@ -63,6 +64,11 @@ def test_spec_of_a_frictional_study():
     # a frictionless study keeps its canonical form (no friction keys): same study as before
     plain = canonical_study(_spec({"n": [32], "seeds": 2, "dphi": [0.1]}))
     assert "friction" not in plain["packings"] and "pressure" not in plain["packings"]
+    # a measure added to a frictional study makes it another study (--extend to grow it)
+    biased = _spec(FR, {"nullity": {"pressure": 0.001, "friction": [1.0]},
+                        "correlation": {"bias": ["flat", "tilt:1"]}})
+    flat = _spec(FR, {"nullity": {"pressure": 0.001, "friction": [1.0]}, "correlation": {}})
+    assert study_differences(flat, biased) == ["measure.correlation.bias: added"]
 
 
 @pytest.mark.parametrize("packings, measure, key", [
@@ -153,10 +159,17 @@ def test_frictional_nullity_rows_agree_with_an_svd_rank(friction_store):
 
 @needs_lammps
 def test_frictional_correlation_and_report(friction_store):
-    corr = read_frame(friction_store, "correlation")
+    from rigidpts.scaling.data import load_tables
+
+    corr = load_tables(friction_store)[1]["correlation"]
     assert set(corr["pressure_target"]) == {0.01} and (corr["friction"] == 0.5).all()
-    whole = corr[corr["size"] >= corr["box_max"]]
+    assert set(corr["bias"]) == {"flat", "gauss:0.5"}
+    everything = corr[corr["size"] >= corr["box_max"]]
+    whole = everything[everything["bias"] == "flat"]
     assert len(whole) == 2 and whole["C"].between(0, 1).all() and (whole["C_se"] > 0).all()
+    # the pull toward f0 raises q0 over the flat ensemble's
+    pulled = everything[everything["bias"] != "flat"].set_index("packing_id")["C"]
+    assert (pulled > whole.set_index("packing_id")["C"]).all()
     # [f0] is the mean normal force of the region's contacts (ft would lower it)
     pk = read_frame(friction_store, "packing")
     for row in whole.itertuples():
@@ -168,6 +181,9 @@ def test_frictional_correlation_and_report(friction_store):
         assert row.eta_bar2 == pytest.approx(row.eta2 / row.f0_mean**2, rel=1e-12)
     states = friction_states(friction_store)
     assert len(states) == 4 and states["q0"].notna().sum() == 2
+    # q0 is the flat measure's (the biased rows are another ensemble)
+    q0 = states.dropna(subset=["q0"]).sort_values("seed")["q0"].to_numpy()
+    assert np.allclose(q0, whole.sort_values("seed")["C"].to_numpy(), rtol=0, atol=1e-15)
     (fit,) = friction_fits(states, n_boot=50)
     assert fit["packings"] == 2 and fit["nu_ci"] is None and "packings" in fit["nu_ci_reason"]
     rep = friction_json(friction_store, n_boot=50)
@@ -246,9 +262,14 @@ def test_study_report_command_on_a_frictional_store(friction_store, capsys, tmp_
     assert main(["study", "report", str(friction_store), "--json", "--boot", "20",
                  "--figures", str(tmp_path / "fig")]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert list(out) == ["study", "kind", "fits", "states", "correlation"]
+    assert list(out) == ["study", "kind", "max_saturated", "fits", "states", "correlation"]
     assert {p.name for p in (tmp_path / "fig").iterdir()} == {
         "report.md", "friction.json", "states.csv", "R0_pressure.png"}
+    assert main(["study", "report", str(friction_store), "--json", "--boot", "20",
+                 "--max-saturated", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["max_saturated"] == 1.0
+    assert main(["study", "report", str(friction_store), "--r0", "grid"]) == 2
+    assert "--max-saturated only" in capsys.readouterr().err
 
 
 def test_a_frictional_study_without_lammps_is_refused_before_it_runs(tmp_path, monkeypatch):
