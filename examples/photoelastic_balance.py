@@ -16,6 +16,10 @@ datasets (annulus frames and the square cell, walls fixed, rattlers removed) and
 - the same after adding every pair of grains within ``GAP`` of touching that the
   measurement did not list (a contact the detection may have missed, with zero measured
   force);
+- the smallest extra in-plane force per free grain (friction with the base plate, or what a
+  missed contact would carry) that lets the listed contacts carry the measured total load in
+  balance (:func:`rigidpts.sampling.balance.minimum_base_force`), over the mean measured
+  normal force;
 - at the data's ``mu = 0.3``: the nearest balanced network, its change ``|f* - f_m| /
   |f_m|``, iterations and seconds.
 
@@ -39,7 +43,7 @@ from scipy.spatial import cKDTree
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.packing.io_photoelastic import read_contact_list
-from rigidpts.sampling.balance import balance_forces, load_bearing
+from rigidpts.sampling.balance import balance_forces, load_bearing, minimum_base_force
 
 ANNULI = ("DataAnnulus/5", "DataAnnulus/6", "DataAnnulus/7", "DataAnnulus/8",
           "DataAnnulus/10")
@@ -96,7 +100,11 @@ def frame(read, name: str) -> dict:
         free, half, beyond = one_sided(net, mu)
         q, added = with_missed_contacts(p, GAP)
         bearing_q = load_bearing(ContactNetwork(q))
+        base = minimum_base_force(net)
         row["mu"][f"{mu:g}"] = {
+            "base_force": base.relative, "base_force_seconds": base.seconds,
+            "base_force_grains_at_bound": int(np.sum(np.abs(base.base).max(axis=1)
+                                                     > 0.5 * base.bound)),
             "contacts": net.n_contacts, "sliding": int(np.sum(net.unknown_counts == 1)),
             "load_bearing": int(bearing.sum()), "free_grains": free,
             "one_sided": half, "one_sided_beyond_cones": beyond,
@@ -119,16 +127,21 @@ def markdown(rows: list[dict]) -> str:
              " force in some network balancing every free grain inside the Coulomb cones."
              f" One-sided: free grains whose contacts leave more than 180 degrees (and more"
              f" than 180 + 2 atan(mu)) free. Missed: unlisted pairs within {GAP:g} of"
-             " touching, added with zero force.", "",
+             " touching, added with zero force. Base force: the smallest bound F on the"
+             " components of an extra force at each free grain's centre that lets the listed"
+             " contacts carry the measured total normal load in balance, over the mean"
+             " measured normal force (and the free grains whose extra force exceeds F/2).", "",
              "| frame | mu | contacts | sliding | load-bearing | free grains | one-sided |"
-             " beyond the cones | missed added | load-bearing with them |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             " beyond the cones | missed added | load-bearing with them | base force |"
+             " grains above F/2 |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         for mu, m in r["mu"].items():
             lines.append(f"| {r['dataset']} | {mu} | {m['contacts']} | {m['sliding']} |"
                          f" {m['load_bearing']} | {m['free_grains']} | {m['one_sided']} |"
                          f" {m['one_sided_beyond_cones']} | {m['missed_contacts_added']} |"
-                         f" {m['load_bearing_with_missed']} |")
+                         f" {m['load_bearing_with_missed']} | {m['base_force']:.3f} |"
+                         f" {m['base_force_grains_at_bound']} |")
     lines += ["", "The balanced network nearest to the measurement (mu = 0.3):", "",
               "| frame | measured residual | change | balanced max fn / measured mean |"
               " iterations | seconds |", "|---|---|---|---|---|---|"]

@@ -63,7 +63,8 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.system import force_matrix
 
-__all__ = ["BalancedForces", "balance_forces", "load_bearing", "project_cones"]
+__all__ = ["BalancedForces", "BaseForce", "balance_forces", "load_bearing", "minimum_base_force",
+           "project_cones"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,3 +272,122 @@ def load_bearing(network: ContactNetwork) -> NDArray[np.bool_]:
     if res.status != 0:
         raise ConvergenceError(f"load_bearing: the LP failed: {res.message}")
     return res.x[n:] > 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class BaseForce:
+    """The result of :func:`minimum_base_force`.
+
+    Attributes
+    ----------
+    bound : float
+        The smallest ``F`` such that a network inside the cones with the measured total
+        normal load balances every free grain with an extra in-plane force of components
+        ``|F_x|, |F_y| <= F`` at its centre; in force units.
+    relative : float
+        ``bound`` over the mean measured normal force.
+    forces : ndarray
+        That network's unknowns (the network's columns).
+    base : ndarray, shape (free grains, 2)
+        The extra force on each free grain (``free`` its indices).
+    free : ndarray of int
+    seconds : float
+    """
+
+    bound: float
+    relative: float
+    forces: NDArray[np.float64]
+    base: NDArray[np.float64]
+    free: NDArray[np.int64]
+    seconds: float
+
+
+def minimum_base_force(network: ContactNetwork) -> BaseForce:
+    """How large an extra force per grain (friction with the base plate, a missed contact)
+    the listed contacts need to carry the measured load in balance.
+
+    One LP (HiGHS): minimise ``F`` over networks ``f`` inside every cone (``|ft| <= mu fn``,
+    ``fn >= 0``) whose total normal force is the measured one, and extra forces ``F_g`` at
+    the centre of each free grain (no torque) with ``|F_gx|, |F_gy| <= F``, such that every
+    free grain balances, ``A f + F_g = 0`` (force rows; the torque rows with ``f`` alone).
+    ``F = 0`` exactly when the listed network can carry the load by itself; a frictionless
+    packing in force balance needs none. The bound is in the max norm per component (a
+    polytope; the Euclidean bound of the same forces is at most ``sqrt(2)`` times it).
+
+    Raises
+    ------
+    ParameterError
+        A model without Coulomb cones, or no contact.
+    ConvergenceError
+        The LP failed.
+
+    Examples
+    --------
+    Three touching free disks in a triangle carrying a total normal load of 3: no network
+    of their three contacts balances, and the disks need extra forces of more than a mean
+    contact force; a disk between two walls needs none.
+
+    >>> from rigidpts.grains import FrictionalDisks
+    >>> from rigidpts.network import ContactNetwork
+    >>> from rigidpts.packing import ContactForces, Packing
+    >>> t = ContactForces([0, 0, 1], [1, 2, 2], [1.0] * 3, [0.0] * 3, 0.5)
+    >>> p = Packing([[4, 4], [5, 4], [4.5, 4 + 3 ** 0.5 / 2]], [0.5] * 3, [16, 16],
+    ...             grain_model=FrictionalDisks(), contact_forces=t)
+    >>> b = minimum_base_force(ContactNetwork(p))
+    >>> round(b.relative, 4), round(float(b.forces[0::2].sum()), 9)
+    (1.6077, 3.0)
+    >>> t = ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], 0.5, fixed=[1, 2])
+    >>> p = Packing([[2, 2], [1, 2], [3, 2]], [0.5] * 3, [8, 8], grain_model=FrictionalDisks(),
+    ...             contact_forces=t)
+    >>> minimum_base_force(ContactNetwork(p)).bound
+    0.0
+    """
+    from scipy.optimize import linprog
+
+    from rigidpts.sampling.facets import coulomb_facets
+
+    t0 = time.perf_counter()
+    if not network.grains.coulomb_cones:
+        raise ParameterError(f"minimum_base_force needs a frictional packing;"
+                             f" {network.grains.name} grains have no Coulomb cones")
+    nc = network.n_contacts
+    if nc == 0:
+        raise ParameterError("the network has no contact")
+    contacts = np.arange(nc, dtype=np.int64)
+    grains = np.flatnonzero(~network.rattler)  # a wall's rows are empty: it takes any load
+    at = np.flatnonzero(~network.fixed[grains])
+    free = grains[at]
+    A = force_matrix(network, contacts, grains)
+    G, _ = coulomb_facets(network, contacts)
+    n, m, k = A.shape[1], len(free), network.rows_per_grain
+    first = np.concatenate([[0], np.cumsum(network.unknown_counts)[:-1]]).astype(np.int64)
+    # the extra force enters the force rows of its grain (rows k g, k g + 1)
+    rows = (k * at[:, None] + np.arange(2)[None, :]).ravel()
+    B = sp.csr_matrix((np.ones(2 * m), (rows, np.arange(2 * m))), shape=(A.shape[0], 2 * m))
+    # variables (f, F_g, F): G f <= 0, F_g - F <= 0, -F_g - F <= 0; A f + B F_g = 0,
+    # sum fn = the measured sum
+    ones = sp.csr_matrix(np.ones((2 * m, 1)))
+    eye = sp.identity(2 * m, format="csr")
+    a_ub = sp.vstack([sp.hstack([G, sp.csr_matrix((G.shape[0], 2 * m + 1))]),
+                      sp.hstack([sp.csr_matrix((2 * m, n)), eye, -ones]),
+                      sp.hstack([sp.csr_matrix((2 * m, n)), -eye, -ones])]).tocsr()
+    load = np.zeros((1, n))
+    load[0, first] = 1.0
+    a_eq = sp.vstack([sp.hstack([A, B, sp.csr_matrix((A.shape[0], 1))]),
+                      sp.hstack([sp.csr_matrix(load), sp.csr_matrix((1, 2 * m + 1))])]).tocsr()
+    measured = float(np.sum(network.force))
+    b_eq = np.zeros(a_eq.shape[0])
+    b_eq[-1] = measured
+    cost = np.zeros(n + 2 * m + 1)
+    cost[-1] = 1.0
+    # the interior-point solver (with HiGHS's crossover to a vertex): on a measured frame
+    # that balances without extra forces (F = 0, a degenerate optimum) the dual simplex
+    # did not finish in 5 minutes where this takes 5 s (annulus 6 at mu = 10)
+    res = linprog(cost, A_ub=a_ub, b_ub=np.zeros(a_ub.shape[0]), A_eq=a_eq, b_eq=b_eq,
+                  bounds=[(None, None)] * (n + 2 * m) + [(0, None)], method="highs-ipm")
+    if res.status != 0:
+        raise ConvergenceError(f"minimum_base_force: the LP failed: {res.message}")
+    bound = float(res.x[-1]) if res.x[-1] > 0 else 0.0  # (not -0.0)
+    return BaseForce(bound, bound / (measured / nc), res.x[:n].copy(),
+                     res.x[n:n + 2 * m].reshape(m, 2).copy(), free,
+                     time.perf_counter() - t0)

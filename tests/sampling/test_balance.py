@@ -11,7 +11,12 @@ from rigidpts.grains import FrictionalDisks
 from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.sampling import Sampler
-from rigidpts.sampling.balance import balance_forces, load_bearing, project_cones
+from rigidpts.sampling.balance import (
+    balance_forces,
+    load_bearing,
+    minimum_base_force,
+    project_cones,
+)
 from rigidpts.sampling.facets import coulomb_facets
 from rigidpts.system import build_system, force_matrix
 from tests.conftest import banked_packing
@@ -109,3 +114,46 @@ def test_a_jammed_network_bears_load_everywhere_and_a_one_sided_disk_nowhere(bal
     net = ContactNetwork(p)
     assert not load_bearing(net).any()
     assert np.allclose(balance_forces(net).forces, 0.0, atol=1e-9)
+
+
+def _triangle(mu: float = 0.5) -> ContactNetwork:
+    t = ContactForces([0, 0, 1], [1, 2, 2], [1.0] * 3, [0.0] * 3, mu)
+    return ContactNetwork(Packing([[4, 4], [5, 4], [4.5, 4 + 3 ** 0.5 / 2]], [0.5] * 3,
+                                  [16, 16], grain_model=FrictionalDisks(), contact_forces=t))
+
+
+def test_a_balanced_network_needs_no_base_force(balanced):
+    b = minimum_base_force(balanced)
+    assert b.relative < 1e-9 and len(b.free) == balanced.n_nonrattlers
+
+
+def test_the_minimum_base_force_is_a_certified_minimum():
+    """The LP's network and extra forces balance every grain, lie in the cones and carry the
+    measured load; with every extra force held 1 % below the bound, no network balances
+    (a feasibility LP of its own)."""
+    from scipy.optimize import linprog
+
+    net = _triangle()
+    b = minimum_base_force(net)
+    A = force_matrix(net, np.arange(3), np.arange(3)).toarray()
+    G, _ = coulomb_facets(net, np.arange(3))
+    total = A @ b.forces
+    total[[0, 1, 3, 4, 6, 7]] += b.base.ravel()
+    assert np.abs(total).max() < 1e-9 and (G @ b.forces).max() < 1e-9
+    assert np.abs(b.base).max() <= b.bound + 1e-12
+    assert b.forces[0::2].sum() == pytest.approx(3.0, abs=1e-9) and b.relative > 1
+    cap = 0.99 * b.bound
+    n = A.shape[1]
+    B = np.zeros((9, 6))
+    B[[0, 1, 3, 4, 6, 7], np.arange(6)] = 1.0
+    load = np.zeros(n + 6)
+    load[[0, 2, 4]] = 1.0
+    res = linprog(np.zeros(n + 6), A_ub=np.hstack([G.toarray(), np.zeros((G.shape[0], 6))]),
+                  b_ub=np.zeros(G.shape[0]), A_eq=np.vstack([np.hstack([A, B]), load]),
+                  b_eq=np.concatenate([np.zeros(9), [3.0]]),
+                  bounds=[(None, None)] * n + [(-cap, cap)] * 6, method="highs")
+    assert res.status == 2  # infeasible
+    # friction does not help here: the extra forces carry no torque, so each disk's torque
+    # row leaves its two tangential forces only the counter-rotating gear mode, which adds
+    # no net force
+    assert minimum_base_force(_triangle(2.0)).bound == pytest.approx(b.bound, rel=1e-9)
