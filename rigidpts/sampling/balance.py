@@ -323,19 +323,21 @@ def minimum_base_force(network: ContactNetwork) -> BaseForce:
 
     Examples
     --------
-    Three touching free disks in a triangle carrying a total normal load of 3: no network
-    of their three contacts balances, and the disks need extra forces of more than a mean
-    contact force; a disk between two walls needs none.
+    A free disk pressed by wall disks from the left and from below, measured load ``fn = 1 +
+    2``: nothing in the contacts balances it. Without friction the load splits 1.5 / 1.5 and
+    the extra force is ``(-1.5, -1.5)``; with ``mu`` the torque row allows ``ft = -+ tau``
+    on the two contacts, which takes ``tau <= mu fn`` off each component: ``F = 1.5 (1 -
+    mu)``. A disk between two walls needs none.
 
     >>> from rigidpts.grains import FrictionalDisks
     >>> from rigidpts.network import ContactNetwork
     >>> from rigidpts.packing import ContactForces, Packing
-    >>> t = ContactForces([0, 0, 1], [1, 2, 2], [1.0] * 3, [0.0] * 3, 0.5)
-    >>> p = Packing([[4, 4], [5, 4], [4.5, 4 + 3 ** 0.5 / 2]], [0.5] * 3, [16, 16],
-    ...             grain_model=FrictionalDisks(), contact_forces=t)
-    >>> b = minimum_base_force(ContactNetwork(p))
-    >>> round(b.relative, 4), round(float(b.forces[0::2].sum()), 9)
-    (1.6077, 3.0)
+    >>> def corner(mu):
+    ...     t = ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], mu, fixed=[1, 2])
+    ...     return ContactNetwork(Packing([[2, 2], [1, 2], [2, 1]], [0.5] * 3, [8, 8],
+    ...                                   grain_model=FrictionalDisks(), contact_forces=t))
+    >>> [round(minimum_base_force(corner(mu)).bound, 9) for mu in (0.0, 0.5)]
+    [1.5, 0.75]
     >>> t = ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], 0.5, fixed=[1, 2])
     >>> p = Packing([[2, 2], [1, 2], [3, 2]], [0.5] * 3, [8, 8], grain_model=FrictionalDisks(),
     ...             contact_forces=t)

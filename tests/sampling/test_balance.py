@@ -157,3 +157,15 @@ def test_the_minimum_base_force_is_a_certified_minimum():
     # row leaves its two tangential forces only the counter-rotating gear mode, which adds
     # no net force
     assert minimum_base_force(_triangle(2.0)).bound == pytest.approx(b.bound, rel=1e-9)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.3, 0.9])
+def test_a_disk_in_a_corner_needs_its_load_less_what_friction_turns(mu):
+    """Walls to the left and below, measured load 3: F = 1.5 (1 - mu) exactly (the torque
+    row pairs the tangential forces, each at most mu fn = 1.5 mu)."""
+    t = ContactForces([0, 0], [1, 2], [1.0, 2.0], [0.0, 0.0], mu, fixed=[1, 2])
+    net = ContactNetwork(Packing([[2, 2], [1, 2], [2, 1]], [0.5] * 3, [8, 8],
+                                 grain_model=FrictionalDisks(), contact_forces=t))
+    b = minimum_base_force(net)
+    assert b.bound == pytest.approx(1.5 * (1 - mu), abs=1e-9)
+    assert b.relative == pytest.approx(b.bound / 1.5, rel=1e-12)
