@@ -32,7 +32,7 @@ from rigidpts.indexing import inverse_index
 from rigidpts.network import ContactNetwork, stress_components
 from rigidpts.region import Boundary, Region
 
-__all__ = ["ForceBalanceSystem", "build_system", "force_matrix"]
+__all__ = ["ForceBalanceSystem", "build_system", "force_matrix", "region_loads"]
 
 
 def force_matrix(
@@ -159,12 +159,15 @@ class ForceBalanceSystem:
         return np.isin(self.grains, self.region.interior)
 
 
-def _rhs(network: ContactNetwork, region: Region) -> NDArray[np.float64]:
-    """b(R): minus the fixed contact forces on each boundary grain (plus V sigma if whole)."""
+def region_loads(network: ContactNetwork, region: Region,
+         unknown_forces: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """b(R): minus the fixed contact forces on each boundary grain (plus V sigma if whole);
+    the forces are the packing's, or ``unknown_forces`` (one per unknown of the network)."""
     row_of = region.row_of
     fixed = np.flatnonzero(region.col_of < 0)
     ext = np.zeros((region.n_grains, network.rows_per_grain))
-    f = network.unknown_forces[network.unknowns(fixed), None]
+    forces = network.unknown_forces if unknown_forces is None else unknown_forces
+    f = forces[network.unknowns(fixed), None]
     ends_i, ends_j = network.i[fixed], network.j[fixed]
     if network.unknowns_per_contact != 1:
         u = network.unknown_counts[fixed]
@@ -214,7 +217,7 @@ def build_system(
         )
     A = force_matrix(network, region.contacts, region.grains, stress_rows=region.is_whole)
     f0 = network.unknown_forces[network.unknowns(region.contacts)]
-    b = _rhs(network, region)
+    b = region_loads(network, region)
     mismatch = A @ f0 - b
     scale = float(np.mean(network.force)) if network.n_contacts else 1.0
     d, n_s = network.rows_per_grain, region.n_stress_rows

@@ -37,7 +37,7 @@ from scipy.optimize import linprog
 from rigidpts.errors import ParameterError
 from rigidpts.network import ContactNetwork
 
-__all__ = ["InteriorPoint", "coulomb_facets", "interior_point"]
+__all__ = ["InteriorPoint", "coulomb_facets", "interior_point", "implicit_equalities"]
 
 
 def coulomb_facets(network: ContactNetwork, contacts: ArrayLike
@@ -153,3 +153,60 @@ def interior_point(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, *,
     residual = float(np.max(np.abs(A @ x - b), initial=0.0) / max(np.max(np.abs(b),
                                                                           initial=0.0), 1.0))
     return InteriorPoint(x, distance, float(distance.min()), residual)
+
+
+def implicit_equalities(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, *,
+                        tol: float = 1e-9) -> NDArray[np.bool_]:
+    """The facets of ``{x : A x = b, G x <= h}`` that hold with equality at every point
+    (the polytope lies in them: a contact no network can load, an extra force at its bound
+    in every network), by a few LPs (HiGHS IPM): maximise ``sum t_i`` over the candidate
+    facets subject to ``A x = b``, ``G x + t_i |g_i| <= h``, ``0 <= t_i <= eps`` (``eps``
+    ``1e-3`` of the scale of ``b`` and ``h``); a facet with ``t_i > tol eps`` can be strict
+    and leaves the candidates, and the LP is solved again until none leaves. The polytope
+    is convex, so the facets that can be strict one at a time are strict together at some
+    point; the candidates left cannot be strict anywhere. Moved into the equations, they
+    leave a polytope with an interior in its affine hull.
+
+    Raises
+    ------
+    ParameterError
+        Mismatched shapes, a zero row of ``G``, or an empty polytope.
+
+    Examples
+    --------
+    ``0 <= x_1 <= 1`` and ``0 <= x_2 <= 0``: the second pair holds with equality.
+
+    >>> G = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]]
+    >>> implicit_equalities(np.zeros((0, 2)), [], G, [0.0, 1.0, 0.0, 0.0]).tolist()
+    [False, False, True, True]
+    """
+    from scipy.optimize import linprog
+
+    A = sp.csr_matrix(A, dtype=float)
+    G = sp.csr_matrix(G, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    h = np.asarray(h, dtype=float).ravel()
+    n, k = A.shape[1], G.shape[0]
+    if A.shape[0] != len(b) or G.shape != (len(h), n):
+        raise ParameterError(f"shapes do not match: A {A.shape}, b {b.shape}, G {G.shape},"
+                             f" h {h.shape}")
+    norms = np.sqrt(np.asarray(G.multiply(G).sum(axis=1)).ravel())
+    if np.any(norms == 0):
+        raise ParameterError(f"row {int(np.argmin(norms))} of G is zero: not a facet")
+    unit = max(float(np.max(np.abs(b), initial=0.0)), float(np.max(np.abs(h), initial=0.0)))
+    eps = 1e-3 * (unit if unit > 0 else 1.0)
+    a_ub = sp.hstack([G, sp.diags(norms)]).tocsr()
+    a_eq = sp.hstack([A, sp.csr_matrix((A.shape[0], k))]).tocsr() if A.shape[0] else None
+    candidate = np.ones(k, dtype=bool)
+    while candidate.any():
+        cost = np.concatenate([np.zeros(n), -candidate.astype(float)])
+        bounds = [(None, None)] * n + [(0.0, eps if c else 0.0) for c in candidate]
+        res = linprog(cost, A_ub=a_ub, b_ub=h, A_eq=a_eq, b_eq=b if A.shape[0] else None,
+                      bounds=bounds, method="highs-ipm")
+        if res.status != 0:
+            raise ParameterError(f"the polytope is empty or the LP failed: {res.message}")
+        strict = candidate & (res.x[n:] > tol * eps)
+        if not strict.any():
+            break
+        candidate &= ~strict
+    return candidate
