@@ -10,8 +10,9 @@ fixed, rattlers removed, the data's ``mu = 0.3``):
 2. for ``cap = 2 F*`` and ``4 F*``: the reference, the network balanced with extra forces of
    at most ``cap`` that is nearest to the measurement in L1
    (:func:`rigidpts.sampling.base_forces.nearest_with_base`), and its change;
-3. squares of ``SIZES`` mean diameters at ``CENTRES`` seeded random grain centres (skipping
-   squares that reach a wall or wrap): the uniform ensemble with the extra forces
+3. squares of ``SIZES`` mean diameters at ``CENTRES`` seeded random grain centres (walls in
+   a square are fixed grains; a square with no contact or a single network is skipped,
+   with the reason in the JSON): the uniform ensemble with the extra forces
    (:func:`rigidpts.sampling.base_forces.measured_region`, ``SECONDS`` each), ``C`` against
    the measured forces and against the reference, with standard errors;
 4. ``P(fn)`` of the ensemble of the largest squares against the measured normal forces of

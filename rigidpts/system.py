@@ -167,6 +167,9 @@ def region_loads(network: ContactNetwork, region: Region,
     fixed = np.flatnonzero(region.col_of < 0)
     ext = np.zeros((region.n_grains, network.rows_per_grain))
     forces = network.unknown_forces if unknown_forces is None else unknown_forces
+    if len(forces) != network.n_unknowns:
+        raise ValueError(f"{len(forces)} forces for the network's {network.n_unknowns}"
+                         " unknowns")
     f = forces[network.unknowns(fixed), None]
     ends_i, ends_j = network.i[fixed], network.j[fixed]
     if network.unknowns_per_contact != 1:

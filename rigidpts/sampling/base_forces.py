@@ -5,12 +5,14 @@ balance with its listed contacts alone (:func:`rigidpts.sampling.balance.load_be
 grains lean on the base plate, or contacts were missed. Give each free grain an extra
 in-plane force ``F_g`` at its centre (no torque), bounded by ``|F_gx|, |F_gy| <= cap`` (a
 box, so that the set stays a polytope; the Euclidean bound of the same forces is at most
-``sqrt 2`` times it). ``cap`` must be at least the frame's
-:func:`~rigidpts.sampling.balance.minimum_base_force`.
+``sqrt 2`` times it). Below the frame's
+:func:`~rigidpts.sampling.balance.minimum_base_force` no network carries the whole measured
+load, and the reference carries less.
 
 1. :func:`nearest_with_base`: the reference, the network ``(f*, F*)`` balanced with such
    forces that is nearest to the measurement in the Coulomb metric's L1 norm, ``sum_c
-   |fn - fn_m| + |ft - ft_m| / mu`` (one LP). A sub-region's loads cannot be the raw
+   |fn - fn_m| + |ft - ft_m| / mu`` (one LP; a sliding contact's tied ``ft`` makes its
+   ``fn`` count twice). A sub-region's loads cannot be the raw
    measured boundary forces: those are off balance by up to tens of mean forces
    (``docs/friction.md``).
 2. :func:`base_force_polytope`: the square ``R``'s polytope
@@ -135,7 +137,8 @@ def nearest_with_base(network: ContactNetwork, cap: float) -> BaseReference:
     Examples
     --------
     A disk pressed by walls from the left and below (measured fn = 1 and 2, mu = 0.5) needs
-    0.75 per component at least; with ``cap = 1`` the nearest network moves 0.5 of load.
+    0.75 per component at least; with ``cap = 1`` the nearest network moves one unit of
+    normal load (fn from (1, 2) to (1, 1)): a third of the measurement.
 
     >>> from rigidpts.grains import FrictionalDisks
     >>> from rigidpts.packing import ContactForces, Packing
@@ -160,12 +163,17 @@ def nearest_with_base(network: ContactNetwork, cap: float) -> BaseReference:
     G, _ = coulomb_facets(network, contacts)
     n, e = A.shape[1], B.shape[1]
     measured = np.asarray(network.unknown_forces, dtype=float)
-    # the Coulomb metric: ft in units of mu (sliding contacts have fn only)
+    # the Coulomb metric: ft in units of mu; a sliding contact's fn moves its tied ft / mu
+    # with it (|ft - ft_m| / mu = |fn - fn_m| on the cone), so it counts twice
     counts = network.unknown_counts
     weight = np.ones(n)
     start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     stick = counts == 2
-    weight[start[stick] + 1] = 1.0 / network.grains.friction(network)[stick]
+    mu = network.grains.friction(network)
+    if np.any(mu[stick] <= 0):
+        raise ParameterError("a sticking contact with mu = 0 has no cone to measure ft in")
+    weight[start[stick] + 1] = 1.0 / mu[stick]
+    weight[start[~stick]] = 2.0
     # variables (f, F, p, q): f - p + q = f_m, A f + B F = 0, G f <= 0, p, q >= 0
     eye = sp.identity(n, format="csr")
     a_eq = sp.vstack([sp.hstack([eye, sp.csr_matrix((n, e)), -eye, eye]),
@@ -283,7 +291,8 @@ def measured_region(network: ContactNetwork, reference: BaseReference, size: flo
     Raises
     ------
     ParameterError
-        No frictional model, no contact, or no interior (``cap`` at the frame's minimum).
+        No frictional model, no contact, or a polytope that is a single point (every facet
+        holds with equality: nothing to sample).
     RegionError
         A square that wraps around the box.
     """
@@ -293,6 +302,9 @@ def measured_region(network: ContactNetwork, reference: BaseReference, size: flo
 
     t0 = time.perf_counter()
     poly = base_force_polytope(network, reference, size, center)
+    if poly.G.shape[0] == 0:
+        raise ParameterError(f"the square of side {size:g} has a single network (every facet"
+                             " holds with equality): its ensemble has dimension 0")
     start = interior_point(poly.A, poly.b, poly.G, poly.h)
     # seconds bounds the walk; the set-up (the equalities' LPs, the lift, the rounding)
     # comes on top and is in the result's seconds (force: never refused for it)

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
-from rigidpts.errors import ParameterError
+from rigidpts.errors import ConvergenceError, ParameterError
 from rigidpts.network import ContactNetwork
 
 __all__ = ["InteriorPoint", "coulomb_facets", "interior_point", "implicit_equalities"]
@@ -156,12 +156,14 @@ def interior_point(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, *,
 
 
 def implicit_equalities(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, *,
-                        tol: float = 1e-9) -> NDArray[np.bool_]:
+                        tol: float = 1e-3) -> NDArray[np.bool_]:
     """The facets of ``{x : A x = b, G x <= h}`` that hold with equality at every point
     (the polytope lies in them: a contact no network can load, an extra force at its bound
     in every network), by a few LPs (HiGHS IPM): maximise ``sum t_i`` over the candidate
     facets subject to ``A x = b``, ``G x + t_i |g_i| <= h``, ``0 <= t_i <= eps`` (``eps``
     ``1e-3`` of the scale of ``b`` and ``h``); a facet with ``t_i > tol eps`` can be strict
+    (``tol eps`` is ``1e-6`` of that scale: far above the solver's round-off on the slack,
+    far below any facet the polytope really leaves)
     and leaves the candidates, and the LP is solved again until none leaves. The polytope
     is convex, so the facets that can be strict one at a time are strict together at some
     point; the candidates left cannot be strict anywhere. Moved into the equations, they
@@ -171,6 +173,8 @@ def implicit_equalities(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, 
     ------
     ParameterError
         Mismatched shapes, a zero row of ``G``, or an empty polytope.
+    ConvergenceError
+        An LP failed otherwise.
 
     Examples
     --------
@@ -203,8 +207,10 @@ def implicit_equalities(A: ArrayLike, b: ArrayLike, G: ArrayLike, h: ArrayLike, 
         bounds = [(None, None)] * n + [(0.0, eps if c else 0.0) for c in candidate]
         res = linprog(cost, A_ub=a_ub, b_ub=h, A_eq=a_eq, b_eq=b if A.shape[0] else None,
                       bounds=bounds, method="highs-ipm")
+        if res.status == 2:
+            raise ParameterError(f"the polytope is empty: {res.message}")
         if res.status != 0:
-            raise ParameterError(f"the polytope is empty or the LP failed: {res.message}")
+            raise ConvergenceError(f"implicit_equalities: the LP failed: {res.message}")
         strict = candidate & (res.x[n:] > tol * eps)
         if not strict.any():
             break

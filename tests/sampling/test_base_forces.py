@@ -104,3 +104,13 @@ def test_implicit_equalities_of_a_flat_box_and_a_wedge():
     assert not eq.any()
     with pytest.raises(ParameterError, match="empty"):
         implicit_equalities([[1.0, 1.0]], [3.0], box, [0.0, 1.0, 0.0, 1.0])
+
+
+def test_a_square_with_a_single_network_is_refused():
+    """cap = 0 on the corner disk: no network carries any load, the reference is zero and
+    every facet of the square holds with equality (dimension 0)."""
+    net = _corner()
+    ref = nearest_with_base(net, 0.0)
+    assert np.abs(ref.forces).max() < 1e-12
+    with pytest.raises(ParameterError, match="dimension 0"):
+        measured_region(net, ref, 2.5, (2.0, 2.0), seconds=0.1)
