@@ -63,8 +63,8 @@ from rigidpts.network import ContactNetwork
 from rigidpts.packing import ContactForces, Packing
 from rigidpts.system import force_matrix
 
-__all__ = ["BalancedForces", "BaseForce", "balance_forces", "load_bearing", "minimum_base_force",
-           "project_cones"]
+__all__ = ["BalancedForces", "BaseForce", "balance_forces", "extra_force_columns",
+           "load_bearing", "minimum_base_force", "project_cones"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,6 +274,29 @@ def load_bearing(network: ContactNetwork) -> NDArray[np.bool_]:
     return res.x[n:] > 0.5
 
 
+def extra_force_columns(network: ContactNetwork, grains: NDArray[np.int64], n_rows: int
+                        ) -> tuple[sp.csr_matrix, NDArray[np.int64]]:
+    """``B`` (``n_rows x 2 m``): an extra in-plane force on the two force rows of each free
+    grain among the constraint ``grains`` (rows ``k i``, ``k i + 1`` of grain ``grains[i]``;
+    walls, fixed grains, get none), and those ``m`` free grains.
+
+    Examples
+    --------
+    >>> from rigidpts.data import jammed_network
+    >>> net = jammed_network(30, 0.05, seed=1)
+    >>> grains = np.flatnonzero(~net.rattler)
+    >>> B, free = extra_force_columns(net, grains, 2 * len(grains))
+    >>> B.shape == (2 * len(grains), 2 * len(free)), bool(B.sum() == 2 * len(free))
+    (True, True)
+    """
+    k = network.rows_per_grain
+    at = np.flatnonzero(~network.fixed[grains])
+    rows = (k * at[:, None] + np.arange(2)[None, :]).ravel()
+    B = sp.csr_matrix((np.ones(2 * len(at)), (rows, np.arange(2 * len(at)))),
+                      shape=(n_rows, 2 * len(at)))
+    return B, grains[at]
+
+
 @dataclass(frozen=True, eq=False)
 class BaseForce:
     """The result of :func:`minimum_base_force`.
@@ -357,15 +380,11 @@ def minimum_base_force(network: ContactNetwork) -> BaseForce:
         raise ParameterError("the network has no contact")
     contacts = np.arange(nc, dtype=np.int64)
     grains = np.flatnonzero(~network.rattler)  # a wall's rows are empty: it takes any load
-    at = np.flatnonzero(~network.fixed[grains])
-    free = grains[at]
     A = force_matrix(network, contacts, grains)
+    B, free = extra_force_columns(network, grains, A.shape[0])
     G, _ = coulomb_facets(network, contacts)
-    n, m, k = A.shape[1], len(free), network.rows_per_grain
+    n, m = A.shape[1], len(free)
     first = np.concatenate([[0], np.cumsum(network.unknown_counts)[:-1]]).astype(np.int64)
-    # the extra force enters the force rows of its grain (rows k g, k g + 1)
-    rows = (k * at[:, None] + np.arange(2)[None, :]).ravel()
-    B = sp.csr_matrix((np.ones(2 * m), (rows, np.arange(2 * m))), shape=(A.shape[0], 2 * m))
     # variables (f, F_g, F): G f <= 0, F_g - F <= 0, -F_g - F <= 0; A f + B F_g = 0,
     # sum fn = the measured sum
     ones = sp.csr_matrix(np.ones((2 * m, 1)))

@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rigidpts.errors import ConvergenceError, ParameterError
 from rigidpts.network import ContactNetwork
+from rigidpts.sampling.balance import extra_force_columns
 
 __all__ = ["BaseReference", "BaseForcePolytope", "MeasuredRegion", "nearest_with_base",
            "base_force_polytope", "measured_region", "coulomb_vectors"]
@@ -82,18 +83,6 @@ def coulomb_vectors(network: ContactNetwork, contacts: NDArray[np.int64],
     out = np.empty(fn.shape[:-1] + (2 * len(contacts),))
     out[..., 0::2], out[..., 1::2] = fn, tangential
     return out
-
-
-def _extra_columns(network: ContactNetwork, grains: NDArray[np.int64], n_rows: int
-                   ) -> tuple[sp.csr_matrix, NDArray[np.int64]]:
-    """``B``: an extra force on the two force rows of each free grain among ``grains``
-    (rows ``k m``, ``k m + 1`` of grain ``grains[m]``), and those free grains."""
-    k = network.rows_per_grain
-    at = np.flatnonzero(~network.fixed[grains])
-    rows = (k * at[:, None] + np.arange(2)[None, :]).ravel()
-    B = sp.csr_matrix((np.ones(2 * len(at)), (rows, np.arange(2 * len(at)))),
-                      shape=(n_rows, 2 * len(at)))
-    return B, grains[at]
 
 
 def _check(network: ContactNetwork, cap: float) -> None:
@@ -159,7 +148,7 @@ def nearest_with_base(network: ContactNetwork, cap: float) -> BaseReference:
     contacts = np.arange(network.n_contacts, dtype=np.int64)
     grains = np.flatnonzero(~network.rattler)  # a wall's rows are empty: it takes any load
     A = force_matrix(network, contacts, grains)
-    B, free = _extra_columns(network, grains, A.shape[0])
+    B, free = extra_force_columns(network, grains, A.shape[0])
     G, _ = coulomb_facets(network, contacts)
     n, e = A.shape[1], B.shape[1]
     measured = np.asarray(network.unknown_forces, dtype=float)
@@ -223,7 +212,7 @@ def base_force_polytope(network: ContactNetwork, reference: BaseReference, size:
         raise RegionError(f"the square of side {size:g} wraps around the box: take a square"
                           " inside it")
     b = region_loads(network, system.region, reference.forces)
-    B, free = _extra_columns(network, system.grains, system.A.shape[0])
+    B, free = extra_force_columns(network, system.grains, system.A.shape[0])
     cones, _ = coulomb_facets(network, system.contacts)
     eye = sp.identity(B.shape[1], format="csr")
     G = sp.block_diag([cones, sp.vstack([eye, -eye])], format="csr")
