@@ -13,22 +13,24 @@ former two-component code. Every per-axis sum starts from ``0.0`` and adds the a
 order, so a 2D run also rounds exactly as that code did (``0.0 + x*x + y*y`` equals
 ``x*x + y*y`` bit for bit).
 
-Two force kernels. :func:`_forces` is the serial reference: one loop over the half Verlet
-list (pairs ``i < j``), scattering ``+/-`` pair forces into one array. Disks below 8192
-grains always use it, so their minimisations are bit-identical to every committed 2D
-result.
-:func:`_forces_parallel` (``parallel=True``) cuts the pair list into ``T`` contiguous
-chunks, accumulates each chunk into its own buffer ``buf[c]`` of shape (N, d) in a
-``prange`` over the chunks, then adds the buffers in the fixed order ``buf[0] + buf[1] +
-...`` and the per-chunk energy, force sum and contact count likewise. The chunk boundaries
-depend only on the pair count and ``T``, so the result is deterministic for a given ``T``
-(whatever the thread scheduling), and equals :func:`_forces` bit for bit when ``T = 1``;
-for ``T > 1`` it differs from it by round-off only (summation order). :func:`_fire` takes
-the number of chunks (``chunks=0``: the serial kernel, the default); which runs use which
-is decided in :func:`rigidpts.generate.fire._fire_chunks` (spheres from ``N >= 512``,
-disks from ``N >= 8192``, ``T = numba.get_num_threads()``), so those minimisations are
-reproducible for a fixed ``NUMBA_NUM_THREADS`` but not bit-identical to the serial
-kernel.
+Two FIRE loops for central forces. :func:`_fire_loop` with the serial kernel
+(:func:`_fire_central`) is the reference: one loop over the half Verlet list (pairs
+``i < j``), scattering ``+/-`` pair forces into one array, then serial passes over the
+grains. Disks below 8192 grains always use it, so their minimisations are bit-identical to
+every committed 2D result. :func:`_fire_blocked` (:func:`_fire_central_blocked`) threads
+the whole step: the grains are cut into ``B`` contiguous blocks (numbered along the cell
+rows, :func:`rigidpts.generate.fire.spatial_order`, so a block is a strip of the box), one
+per thread, for the Verlet list (:func:`_neighbor_list_blocked`, the serial list exactly),
+the forces (:func:`rigidpts.grains._central_kernels.blocked_forces`), the residual and
+norms (:func:`_block_sums`) and the fused update (:func:`_block_step`). Every sum over
+grains is taken per block in grain order and the blocks are added in order, so a run is
+fixed by ``B`` whatever the thread schedule, is the serial loop bit for bit at ``B = 1``,
+and differs from it by round-off only (summation order) for ``B > 1``. :func:`_fire` takes
+the number of blocks (``chunks=0``: the serial loop, the default); which runs use which is
+decided in :func:`rigidpts.generate.fire._fire_chunks` (spheres from ``N >= 512``, disks
+from ``N >= 8192``, ``B = numba.get_num_threads()`` when that is above 1), so those
+minimisations are reproducible for a fixed ``NUMBA_NUM_THREADS`` but not bit-identical to
+the serial loop.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from rigidpts.grains import _central_kernels as _central
 from rigidpts.grains import _ellipse_kernels as _ellipse
@@ -104,6 +106,66 @@ def _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j, out_o, fill):
 
 
 @njit(cache=True)
+def _cell_grid(pos, radii, box, skin):
+    """The periodic cell list of :func:`_scan_pairs`: cells no smaller than the largest
+    cutoff, counts ``(ncx, ncy, ncz)`` (``ncz = 1`` in 2D), linked lists ``head``/``nxt``
+    and each grain's cell. ``ncx = 0`` when a box has fewer than three cells along an axis
+    (the stencil would repeat a cell): then all pairs are tried."""
+    n = pos.shape[0]
+    three = len(box) == 3
+    rc = 2.0 * radii.max() + skin
+    ncx = int(box[0] / rc)
+    ncy = int(box[1] / rc)
+    ncz = int(box[2] / rc) if three else 1
+    if ncx < 3 or ncy < 3 or (three and ncz < 3):
+        ncx = 0
+        ncy = ncz = 1
+    head = -np.ones(max(ncx, 1) * ncy * ncz, np.int64)
+    nxt = -np.ones(n, np.int64)
+    cells = np.zeros((n, 3), np.int64)
+    if ncx == 0:
+        return ncx, ncy, ncz, head, nxt, cells
+    for i in range(n):
+        cx = min(int(pos[i, 0] / box[0] * ncx), ncx - 1)
+        cy = min(int(pos[i, 1] / box[1] * ncy), ncy - 1)
+        cz = min(int(pos[i, 2] / box[2] * ncz), ncz - 1) if three else 0
+        cells[i, 0] = cx
+        cells[i, 1] = cy
+        cells[i, 2] = cz
+        c = (cx * ncy + cy) * ncz + cz
+        nxt[i] = head[c]
+        head[c] = i
+    return ncx, ncy, ncz, head, nxt, cells
+
+
+@njit(cache=True)
+def _scan_grain(pos, radii, box, skin, i, ncx, ncy, ncz, head, nxt, cells, count, out_i,
+                out_j, out_o, fill):
+    """The pairs ``(i, j > i)`` of grain ``i`` in :func:`_scan_pairs`'s order: the 3x3 (or
+    27) neighbour cells in raster order, each cell's grains in list order (all ``j > i``
+    in index order without a grid); returns ``count`` plus their number."""
+    if ncx == 0:
+        for j in range(i + 1, pos.shape[0]):
+            count = _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j, out_o, fill)
+        return count
+    three = len(box) == 3
+    reach_z = 1 if three else 0
+    for dx in range(-1, 2):
+        cx = (cells[i, 0] + dx) % ncx
+        for dy in range(-1, 2):
+            cy = (cells[i, 1] + dy) % ncy
+            for dz in range(-reach_z, reach_z + 1):
+                cz = (cells[i, 2] + dz) % ncz if three else 0
+                j = head[(cx * ncy + cy) * ncz + cz]
+                while j >= 0:
+                    if j > i:
+                        count = _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j,
+                                          out_o, fill)
+                    j = nxt[j]
+    return count
+
+
+@njit(cache=True)
 def _scan_pairs(pos, radii, box, skin, out_i, out_j, out_o, fill):
     """Count (and if ``fill``, store) pairs with ``r < R_i + R_j + skin``.
 
@@ -112,48 +174,11 @@ def _scan_pairs(pos, radii, box, skin, out_i, out_j, out_o, fill):
     (``ncz = 1`` in 2D: the (x, y) order it always had). Boxes with fewer than three cells
     along an axis fall back to all pairs (the stencil would repeat a cell).
     """
-    n = pos.shape[0]
-    three = len(box) == 3
-    rc = 2.0 * radii.max() + skin
-    ncx = int(box[0] / rc)
-    ncy = int(box[1] / rc)
-    ncz = int(box[2] / rc) if three else 1
+    ncx, ncy, ncz, head, nxt, cells = _cell_grid(pos, radii, box, skin)
     count = 0
-    if ncx < 3 or ncy < 3 or (three and ncz < 3):
-        for i in range(n):
-            for j in range(i + 1, n):
-                count = _try_pair(pos, radii, box, skin, i, j, count, out_i, out_j, out_o,
-                                  fill)
-        return count
-    head = -np.ones(ncx * ncy * ncz, np.int64)
-    nxt = -np.ones(n, np.int64)
-    cell_x = np.empty(n, np.int64)
-    cell_y = np.empty(n, np.int64)
-    cell_z = np.zeros(n, np.int64)
-    for i in range(n):
-        cx = min(int(pos[i, 0] / box[0] * ncx), ncx - 1)
-        cy = min(int(pos[i, 1] / box[1] * ncy), ncy - 1)
-        cz = min(int(pos[i, 2] / box[2] * ncz), ncz - 1) if three else 0
-        cell_x[i] = cx
-        cell_y[i] = cy
-        cell_z[i] = cz
-        c = (cx * ncy + cy) * ncz + cz
-        nxt[i] = head[c]
-        head[c] = i
-    reach_z = 1 if three else 0
-    for i in range(n):
-        for dx in range(-1, 2):
-            cx = (cell_x[i] + dx) % ncx
-            for dy in range(-1, 2):
-                cy = (cell_y[i] + dy) % ncy
-                for dz in range(-reach_z, reach_z + 1):
-                    cz = (cell_z[i] + dz) % ncz if three else 0
-                    j = head[(cx * ncy + cy) * ncz + cz]
-                    while j >= 0:
-                        if j > i:
-                            count = _try_pair(pos, radii, box, skin, i, j, count, out_i,
-                                              out_j, out_o, fill)
-                        j = nxt[j]
+    for i in range(pos.shape[0]):
+        count = _scan_grain(pos, radii, box, skin, i, ncx, ncy, ncz, head, nxt, cells, count,
+                            out_i, out_j, out_o, fill)
     return count
 
 
@@ -169,6 +194,37 @@ def _neighbor_list(pos, radii, box, skin):
     pj = np.empty(m, np.int64)
     po = np.empty((m, d), np.float64)
     _scan_pairs(pos, radii, box, skin, pi, pj, po, True)
+    return pi, pj, po
+
+
+@njit(cache=True, parallel=True)
+def _neighbor_list_blocked(pos, radii, box, skin, blocks):
+    """:func:`_neighbor_list` with the scan over the grains cut into ``blocks`` contiguous
+    blocks, one per thread: each block counts its pairs, then fills its stretch of the
+    list. The same pairs in the same order as :func:`_neighbor_list` (the same
+    :func:`_scan_grain` per grain), on any number of blocks."""
+    n = pos.shape[0]
+    d = len(box)
+    ncx, ncy, ncz, head, nxt, cells = _cell_grid(pos, radii, box, skin)
+    dummy_i = np.empty(0, np.int64)
+    dummy_o = np.empty((0, d), np.float64)
+    counts = np.zeros(blocks + 1, np.int64)
+    for c in prange(blocks):
+        m = 0
+        for i in range((n * c) // blocks, (n * (c + 1)) // blocks):
+            m = _scan_grain(pos, radii, box, skin, i, ncx, ncy, ncz, head, nxt, cells, m,
+                            dummy_i, dummy_i, dummy_o, False)
+        counts[c + 1] = m
+    for c in range(blocks):
+        counts[c + 1] += counts[c]
+    pi = np.empty(counts[blocks], np.int64)
+    pj = np.empty(counts[blocks], np.int64)
+    po = np.empty((counts[blocks], d), np.float64)
+    for c in prange(blocks):
+        m = counts[c]
+        for i in range((n * c) // blocks, (n * (c + 1)) // blocks):
+            m = _scan_grain(pos, radii, box, skin, i, ncx, ncy, ncz, head, nxt, cells, m, pi,
+                            pj, po, True)
     return pi, pj, po
 
 
@@ -370,17 +426,6 @@ def _fire_central(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
 
 
 @njit(cache=True)
-def _fire_central_threaded(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
-                           dt_max, alpha0, n_delay, skin, patience, energy_floor, floor_abs,
-                           best, buf):
-    """:func:`_fire_loop` with the threaded central-force kernel over ``buf.shape[0]``
-    chunks (spheres from ``N >= 512``, disks from ``N >= 8192``)."""
-    return _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
-                      alpha0, n_delay, skin, patience, energy_floor, floor_abs, best,
-                      _central.fire_forces_threaded, buf)
-
-
-@njit(cache=True)
 def _fire_ellipse(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
                   alpha0, n_delay, skin, patience, energy_floor, floor_abs, best, buf):
     """:func:`_fire_loop` with the Perram-Wertheim kernel (ellipses, ``q = (x, y, theta)``)."""
@@ -389,16 +434,270 @@ def _fire_ellipse(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
                       _ellipse.fire_forces, buf)
 
 
+# ---------------------------------------------------------------------------------------
+# The threaded loop of central-force grains: blocks of grains, one per thread.
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def block_layout(pi, pj, n, blocks):
+    """Blocks of the half Verlet list ``(pi, pj)`` (sorted by first grain, ``pi < pj``) for
+    :func:`rigidpts.grains._central_kernels.blocked_forces`.
+
+    Returns ``gstart`` (blocks + 1): block ``c`` holds the grains ``[gstart[c],
+    gstart[c + 1])``, ``n c / blocks`` rounded down; ``pstart`` (blocks + 1): its pairs,
+    those whose first grain it holds; ``slot`` (m): for a pair whose second grain lies in
+    a later block its spill slot (numbered in pair order), else -1; ``sgrain``: the second
+    grain of each slot. Grains numbered along the cell rows (:func:`~rigidpts.generate.fire.
+    spatial_order`) put only the pairs across a block's last rows and across the box in
+    slots: a few per cent of the list.
+    """
+    m = pi.shape[0]
+    gstart = np.empty(blocks + 1, np.int64)
+    for c in range(blocks + 1):
+        gstart[c] = (n * c) // blocks
+    pstart = np.empty(blocks + 1, np.int64)
+    p = 0
+    for c in range(blocks + 1):
+        while p < m and pi[p] < gstart[c]:
+            if p > 0 and pi[p] < pi[p - 1]:
+                raise ValueError("the pair list is not sorted by first grain")
+            p += 1
+        pstart[c] = p
+    pstart[blocks] = m
+    slot = -np.ones(m, np.int64)
+    count = 0
+    for c in range(blocks):
+        for q in range(pstart[c], pstart[c + 1]):
+            if pj[q] >= gstart[c + 1]:
+                slot[q] = count
+                count += 1
+    sgrain = np.empty(count, np.int64)
+    for q in range(m):
+        if slot[q] >= 0:
+            sgrain[slot[q]] = pj[q]
+    return gstart, pstart, slot, sgrain
+
+
+@njit(cache=True, parallel=True)
+def _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, part):
+    """Per block of grains, after the forces: zero the pinned grains' forces, then
+    ``part[c]`` = (max |F_g|^2, power F.v, |v + dt_up F|^2, |0 + dt_down F|^2, |F|^2), each
+    summed over the grains in order as :func:`_fire_loop` sums them: the velocity norm of
+    the next step is known for either sign of the power before it is decided."""
+    d = frc.shape[1]
+    for c in prange(gstart.shape[0] - 1):
+        big = 0.0
+        power = 0.0
+        up = 0.0
+        down = 0.0
+        fnorm2 = 0.0
+        for g in range(gstart[c], gstart[c + 1]):
+            if not mobile[g]:
+                for a in range(d):
+                    frc[g, a] = 0.0
+            f2 = 0.0
+            fv = 0.0
+            for a in range(d):
+                f2 += frc[g, a] * frc[g, a]
+                fv += frc[g, a] * vel[g, a]
+            if f2 > big:
+                big = f2
+            power += fv
+            for a in range(d):
+                v = vel[g, a] + dt_up * frc[g, a]
+                up += v * v
+                v = 0.0 + dt_down * frc[g, a]
+                down += v * v
+                fnorm2 += frc[g, a] * frc[g, a]
+        part[c, 0] = big
+        part[c, 1] = power
+        part[c, 2] = up
+        part[c, 3] = down
+        part[c, 4] = fnorm2
+
+
+@njit(cache=True, parallel=True)
+def _block_step(q, vel, frc, disp, best, gstart, keep_best, stop, dt, alpha, mix, part):
+    """One FIRE update per block of grains, fused: ``best <- q`` if ``keep_best``, half a
+    step back and ``v = 0`` if ``stop``, then ``v += dt F``, the mixing and ``q += dt v``;
+    ``part[c]`` the block's largest squared Verlet displacement."""
+    d = q.shape[1]
+    for c in prange(gstart.shape[0] - 1):
+        maxd2 = 0.0
+        for i in range(gstart[c], gstart[c + 1]):
+            if keep_best:
+                for a in range(d):
+                    best[i, a] = q[i, a]
+            d2 = 0.0
+            for a in range(d):
+                if stop:
+                    q[i, a] -= 0.5 * dt * vel[i, a]
+                    disp[i, a] -= 0.5 * dt * vel[i, a]
+                    vel[i, a] = 0.0
+                vel[i, a] += dt * frc[i, a]
+                vel[i, a] = (1.0 - alpha) * vel[i, a] + mix * frc[i, a]
+                q[i, a] += dt * vel[i, a]
+                disp[i, a] += dt * vel[i, a]
+                d2 += disp[i, a] * disp[i, a]
+            if d2 > maxd2:
+                maxd2 = d2
+        part[c] = maxd2
+
+
+@njit(cache=True, parallel=True)
+def _copy_rows(dst, src, gstart):
+    for c in prange(gstart.shape[0] - 1):
+        for i in range(gstart[c], gstart[c + 1]):
+            for a in range(src.shape[1]):
+                dst[i, a] = src[i, a]
+
+
+@njit(cache=True)
+def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay, skin,
+                  patience, energy_floor, floor_abs, best, blocks):
+    """:func:`_fire_loop` of central-force grains on ``blocks`` contiguous blocks of grains,
+    every O(N) pass threaded; same arguments, same returns.
+
+    Each step is three parallel loops over the blocks: the forces
+    (:func:`~rigidpts.grains._central_kernels.blocked_forces`), the block sums
+    (:func:`_block_sums`: the residual, the power and both candidate velocity norms) and
+    the fused update (:func:`_block_step`); the serial FIRE logic between them is
+    :func:`_fire_loop`'s, operation for operation. Every sum over grains is taken per
+    block in grain order and the blocks are added in order, so a run depends on
+    ``blocks`` only, never on the thread schedule, and one block is :func:`_fire_loop`
+    with the serial kernel bit for bit. The serial loop's passes (power, velocity, mixing,
+    residual, best copy) become two; the Verlet list is rebuilt serially.
+    """
+    f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
+    dt_min = 0.02 * dt_max
+    n = q.shape[0]
+    d = len(box)
+    vel = np.zeros_like(q)
+    frc = np.zeros_like(q)
+    disp = np.zeros((n, d))
+    part_e = np.empty(blocks)
+    part_f = np.empty(blocks)
+    part_n = np.empty(blocks, np.int64)
+    sums = np.empty((blocks, 5))
+    moved = np.empty(blocks)
+    _wrap_inplace(q, box)
+    pi, pj, po = _neighbor_list_blocked(q, radii, box, skin, blocks)
+    gstart, pstart, slot, sgrain = block_layout(pi, pj, n, blocks)
+    spill = np.empty((sgrain.shape[0], d))
+    dt = min(0.1, dt_max)
+    alpha = alpha0
+    n_pos = 0
+    # the two time steps the first step can take (power > 0, power <= 0): see the loop
+    dt_up = min(dt * f_inc, dt_max) if n_pos + 1 > n_delay else dt
+    dt_down = max(dt * f_dec, dt_min) if 1 > n_delay else dt
+    energy, fsum, nc = _central.blocked_forces(q, radii, box, k, pi, pj, po, gstart, pstart,
+                                               slot, sgrain, spill, frc, part_e, part_f,
+                                               part_n)
+    _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, sums)
+    big, power, up, down, fnorm2 = _add_sums(sums)
+    _copy_rows(best, q, gstart)
+    mean_f = fsum / nc if nc else 0.0
+    if mean_f == 0.0 or energy <= energy_floor * n:
+        return _ZERO_ENERGY, 0, 0.0
+    res = math.sqrt(big) / mean_f
+    best_res = res
+    if res <= tol:
+        return _CONVERGED, 0, best_res
+    mark_res, mark_energy, mark_step = res, energy, 0
+    half_skin2 = 0.25 * skin * skin
+    keep_best = False
+    for step in range(1, max_steps + 1):
+        if power > 0.0:
+            n_pos += 1
+            if n_pos > n_delay:
+                dt = min(dt * f_inc, dt_max)
+                alpha *= f_alpha
+            stop = False
+            vnorm2 = up
+        else:
+            n_pos = 0
+            if step > n_delay:
+                dt = max(dt * f_dec, dt_min)
+                alpha = alpha0
+            stop = True
+            vnorm2 = down
+        mix = alpha * math.sqrt(vnorm2 / fnorm2) if fnorm2 > 0.0 else 0.0
+        _block_step(q, vel, frc, disp, best, gstart, keep_best, stop, dt, alpha, mix, moved)
+        keep_best = False
+        maxd2 = moved.max()
+        if maxd2 > half_skin2:
+            _wrap_inplace(q, box)
+            pi, pj, po = _neighbor_list_blocked(q, radii, box, skin, blocks)
+            gstart, pstart, slot, sgrain = block_layout(pi, pj, n, blocks)
+            spill = np.empty((sgrain.shape[0], d))
+            disp[:, :] = 0.0
+        dt_up = min(dt * f_inc, dt_max) if n_pos + 1 > n_delay else dt
+        dt_down = max(dt * f_dec, dt_min) if step + 1 > n_delay else dt
+        energy, fsum, nc = _central.blocked_forces(q, radii, box, k, pi, pj, po, gstart,
+                                                   pstart, slot, sgrain, spill, frc, part_e,
+                                                   part_f, part_n)
+        _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, sums)
+        big, power, up, down, fnorm2 = _add_sums(sums)
+        mean_f = fsum / nc if nc else 0.0
+        if mean_f == 0.0 or energy <= energy_floor * n:
+            _copy_rows(best, q, gstart)
+            return _ZERO_ENERGY, step, 0.0
+        res = math.sqrt(big) / mean_f
+        if res < best_res:
+            best_res = res
+            keep_best = True  # copied at the start of the next update, before q moves
+            if res <= tol:
+                _copy_rows(best, q, gstart)
+                return _CONVERGED, step, best_res
+        if res < 0.5 * mark_res or energy < (1.0 - 1e-10) * mark_energy:
+            mark_res, mark_energy, mark_step = min(res, mark_res), energy, step
+        else:
+            near_floor = best_res * mean_f <= 3.0 * floor_abs
+            if step - mark_step > (patience // 40 if near_floor else patience):
+                if keep_best:
+                    _copy_rows(best, q, gstart)
+                return _STAGNATED, step, best_res
+    if keep_best:
+        _copy_rows(best, q, gstart)
+    return _MAX_STEPS, max_steps, best_res
+
+
+@njit(cache=True)
+def _add_sums(sums):
+    """The block sums of :func:`_block_sums` over the blocks in order (max for the first)."""
+    big = sums[0, 0]
+    power = sums[0, 1]
+    up = sums[0, 2]
+    down = sums[0, 3]
+    fnorm2 = sums[0, 4]
+    for c in range(1, sums.shape[0]):
+        big = max(big, sums[c, 0])
+        power += sums[c, 1]
+        up += sums[c, 2]
+        down += sums[c, 3]
+        fnorm2 += sums[c, 4]
+    return big, power, up, down, fnorm2
+
+
+@njit(cache=True)
+def _fire_central_blocked(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
+                          dt_max, alpha0, n_delay, skin, patience, energy_floor, floor_abs,
+                          best, buf):
+    """:func:`_fire_blocked` behind the signature of the other loops, on ``buf.shape[0]``
+    blocks (``mass``, ``scale``: empty for central forces)."""
+    return _fire_blocked(q, reach, box, k, mobile, tol, max_steps, dt_max, alpha0, n_delay,
+                         skin, patience, energy_floor, floor_abs, best, buf.shape[0])
+
+
 def _fire(pos: np.ndarray, radii: np.ndarray, box: tuple[float, ...], k: float,
           mobile: np.ndarray, tol: float, max_steps: int, dt_max: float, alpha0: float,
           n_delay: int, skin: float, patience: int, energy_floor: float, floor_abs: float,
           best: np.ndarray, chunks: int = 0) -> tuple[int, int, float]:
     """FIRE of central-force grains at unit masses: ``pos`` (N, d) is the state, ``best``
-    receives the lowest-residual one; ``chunks = 0`` sums the forces serially,
-    ``chunks = T >= 1`` threaded over T chunks. Returns (status, steps, best residual)."""
+    receives the lowest-residual one; ``chunks = 0`` runs the serial loop, ``chunks = B >=
+    1`` the threaded loop on B blocks of grains. Returns (status, steps, best residual)."""
     none = np.empty((pos.shape[0], 0))  # no coordinates but the positions
-    run = _fire_central_threaded if chunks > 0 else _fire_central
-    buf = np.empty((max(chunks, 0), *pos.shape))
+    run = _fire_central_blocked if chunks > 0 else _fire_central
+    buf = np.empty((max(chunks, 0), 0))
     return run(pos, radii, radii, box, k, none, none, mobile, tol, max_steps, dt_max, alpha0,
                n_delay, skin, patience, energy_floor, floor_abs, best, buf)
 

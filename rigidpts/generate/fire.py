@@ -36,21 +36,24 @@ halved up to three times, and one that lowers the energy is kept.
 
 Threads: sphere packings with ``N >= 512`` (:data:`_PARALLEL_MIN_N`) and disk packings with
 ``N >= 8192`` (:data:`DISK_PARALLEL_MIN_N`, the size from which :func:`minimize` renumbers
-the grains anyway) evaluate the forces of their FIRE loops (the main rounds and the rattler
-relaxation) on ``T = numba.get_num_threads()`` threads (:func:`_fire_chunks`,
-:func:`rigidpts.grains._central_kernels._forces_parallel`); everything else (smaller
-packings, ellipses) runs the serial kernel, so every disk packing below 8192 grains is bit
-for bit what it always was. The threaded forces add the same pair terms in another order,
-so a threaded minimisation is reproducible bit for bit for a fixed ``NUMBA_NUM_THREADS``
-but differs from the serial one by round-off (which FIRE can amplify into a slightly
-different path to the same minimum). With ``NUMBA_NUM_THREADS=1`` (as in the study's worker
-processes) it is the serial kernel. :func:`energy_and_forces` and the Newton polish stay
-serial: they run a handful of times per minimisation, not once per FIRE step. The threads
-meet once per FIRE step, so they need cores of their own: with both cores busy elsewhere,
-numba's OpenMP layer (GNU libgomp, spin-waiting by default) was measured at ~7 ms per
-parallel region against ~4 us with ``OMP_WAIT_POLICY=passive`` and ~25 us with
-``NUMBA_THREADING_LAYER=workqueue``. On a shared machine run with ``NUMBA_NUM_THREADS=1``
-(or one of those settings).
+the grains anyway) run their FIRE loops (the main rounds and the rattler relaxation)
+threaded on ``B = numba.get_num_threads()`` blocks of grains (:func:`_fire_chunks`,
+:func:`rigidpts.generate._fire_kernels._fire_blocked`): the Verlet list, the forces, the
+residual and the update are each one parallel loop over the blocks, three parallel regions
+per step. Everything else (smaller packings, ellipses) runs the serial loop, so every disk
+packing below 8192 grains is bit for bit what it always was. The threaded loop adds the
+same terms in another order, so a threaded minimisation is reproducible bit for bit for a
+fixed ``NUMBA_NUM_THREADS`` but differs from the serial one by round-off (which FIRE can
+amplify into a slightly different path to the same minimum); on one block it is the serial
+loop bit for bit. With ``NUMBA_NUM_THREADS=1`` (as in the study's worker processes) it is
+the serial loop. :func:`energy_and_forces` and the Newton polish stay serial: they run a
+handful of times per minimisation, not once per FIRE step. The threads meet three times
+per FIRE step, so they need cores of their own: with both cores busy elsewhere, numba's
+OpenMP layer (GNU libgomp, spin-waiting by default) was measured at ~7 ms per parallel
+region against ~12 us with ``OMP_WAIT_POLICY=passive``, which ``import rigidpts`` sets
+unless the user chose otherwise (on idle cores a passive region costs ~50 us, a spinning
+one ~2 us: ``GOMP_SPINCOUNT=1000`` buys that back on a machine of one's own). On a shared
+machine run with ``NUMBA_NUM_THREADS=1``.
 """
 
 from __future__ import annotations
@@ -73,7 +76,7 @@ from rigidpts.generate._fire_kernels import (
     _MAX_STEPS,
     _ZERO_ENERGY,
     _fire_central,
-    _fire_central_threaded,
+    _fire_central_blocked,
     _fire_ellipse,
     box_tuple,
     generalised_forces,
@@ -87,32 +90,31 @@ from rigidpts.packing.model import Packing, require_grains
 __all__ = ["MinimizeResult", "energy_and_forces", "minimize", "minimize_ellipses"]
 
 
-# Smallest sphere packing whose FIRE forces run threaded. One FIRE step of a 3D packing
-# costs about 0.09 us per grain on the serial kernel (375 us at N = 4096), so at N = 512 the
-# force loop is ~45 us, well above the cost of a parallel region (a few us) and of the
-# serial chunk reduction (~1 us); below that the gain shrinks to nothing. Chosen, not yet
-# measured on idle cores: benchmarks/bench_fire_parallel.py --n 512 checks it. Tests set
-# it to 0 to force the threaded path on small systems (or very large to disable it).
+# Smallest sphere packing whose FIRE loop runs threaded. One FIRE step of a 3D packing
+# costs about 0.09 us per grain on the serial loop (375 us at N = 4096), so at N = 512 the
+# step is ~45 us, against three parallel regions of a few us each (spinning) to ~50 us
+# (passive, idle cores); below that the gain shrinks to nothing. Chosen, not measured on
+# idle cores: benchmarks/bench_fire_parallel.py --n 512 checks it. Tests set it to 0 to
+# force the threaded path on small systems (or very large to disable it).
 _PARALLEL_MIN_N = 512
 
-# Smallest disk packing whose FIRE forces run threaded: the size from which minimize
+# Smallest disk packing whose FIRE loop runs threaded: the size from which minimize
 # already renumbers the grains (SPATIAL_SORT_MIN_N), so every disk packing below it, and
-# every stored 2D result, stays bit for bit what the serial kernel made. Measured with 2
-# threads on the shared 2-core machine while other jobs held both cores
-# (benchmarks/bench_fire_parallel.py --kernel-only --dim 2, docs/generation.md): the bare
-# FIRE step took 163 ns of wall time per grain threaded against 134 serial at N = 16384,
-# and 164 against 118 at 65536, at about the same CPU time: threads need idle cores; on a
-# shared machine run with NUMBA_NUM_THREADS=1. Tests set it to 0 to force the threaded path on
-# small disk systems.
+# every stored 2D result, stays bit for bit what the serial loop made. Measured on the idle
+# 2-core machine (benchmarks/bench_fire_parallel.py --kernel-only --dim 2,
+# docs/generation.md): the bare FIRE step took 46.7 ns of wall time per grain on 2 threads
+# against 62.9 serial at N = 16384, 30.2 against 53.4 at 65536 and 41.3 against 57.8 at
+# 131072. With the cores busy elsewhere threads lose; on a shared machine run with
+# NUMBA_NUM_THREADS=1. Tests set it to 0 to force the threaded path on small disk systems.
 DISK_PARALLEL_MIN_N = 8192
 
 
 def _fire_chunks(packing: Packing) -> int:
-    """Chunks (threads) of the FIRE force kernel for ``packing``: 0 means serial.
+    """Blocks (threads) of the threaded FIRE loop for ``packing``: 0 means the serial loop.
 
     Spheres thread from :data:`_PARALLEL_MIN_N` grains, disks from
     :data:`DISK_PARALLEL_MIN_N` (below it their results stay bit-identical to the serial
-    kernel's), with ``T = numba.get_num_threads()`` chunks, unless that is 1.
+    loop's), on ``B = numba.get_num_threads()`` blocks, unless that is 1.
     """
     threshold = _PARALLEL_MIN_N if packing.dim == 3 else DISK_PARALLEL_MIN_N
     if packing.n < threshold:
@@ -175,10 +177,10 @@ def _central_hooks(packing: Packing) -> _GrainHooks:
     chunks = _fire_chunks(packing)
     shape = (packing.n, packing.dim)
     return _GrainHooks(
-        fire=_fire_central_threaded if chunks else _fire_central,
+        fire=_fire_central_blocked if chunks else _fire_central,
         kernel=_central_kernels.fire_forces, params=packing.radii, reach=packing.radii,
         mass=np.empty((packing.n, 0)), scale=np.empty((packing.n, 0)),
-        buf=np.empty((chunks, *shape)),
+        buf=np.empty((chunks, 0)),  # its first axis: the blocks of the threaded loop
         coords=lambda p: np.array(p.positions, dtype=np.float64, order="C"),
         with_coords=lambda p, q: p.with_positions(q), network_forces=lambda net: net.net_force,
         hessian=_central_hessian, fixed=np.zeros(shape, bool), tries=1, descent=False)

@@ -13,30 +13,28 @@ rounds exactly as the former two-component code did.
 Two force sums. :func:`_forces` is the serial reference: one loop over the pairs,
 scattering ``+/-`` pair forces into one array (disks below 8192 grains always use it, so
 their minimisations are bit-identical to every committed 2D result).
-:func:`_forces_parallel` (``parallel=True``) cuts the pair list into ``T`` contiguous
-chunks, accumulates each chunk into its own buffer ``buf[c]`` of shape (N, d) in a
-``prange`` over the chunks, then adds the buffers in the fixed order ``buf[0] + buf[1] +
-...`` and the per-chunk energy, force sum and contact count likewise. The chunk boundaries
-depend only on the pair count and ``T``, so the result is deterministic for a given ``T``
-(whatever the thread scheduling), equals :func:`_forces` bit for bit when ``T = 1`` and
-differs from it by round-off only (summation order) for ``T > 1``.
+:func:`blocked_forces` (``parallel=True``) is the sum of the threaded FIRE loop
+(:func:`rigidpts.generate._fire_kernels._fire_blocked`): the grains are cut into ``B``
+contiguous blocks, each thread fills the rows of its own block and writes the few forces
+on grains of later blocks into slots of their own, added afterwards in a fixed order. No
+thread writes a row of another, no (N, d) buffer per thread is zeroed and summed, and the
+result depends on ``B`` only (bit for bit :func:`_forces` at ``B = 1``).
 
-:func:`fire_forces` and :func:`fire_forces_threaded` are the same sums behind the
-signature every pair kernel of the generator's one FIRE loop has
-(:mod:`rigidpts.generate._fire_kernels`): ``(q, params, box, k, pi, pj, po, out, state,
-buf)``, generalised coordinates ``q`` (here the positions, (N, d)), per-grain parameters
-(here the radii), per-pair scratch ``state`` (unused by central forces) and the thread
-buffers ``buf``. This module imports numpy and numba only.
+:func:`fire_forces` is the serial sum behind the signature every pair kernel of the
+generator's one FIRE loop has (:mod:`rigidpts.generate._fire_kernels`): ``(q, params, box,
+k, pi, pj, po, out, state, buf)``, generalised coordinates ``q`` (here the positions,
+(N, d)), per-grain parameters (here the radii), per-pair scratch ``state`` (unused by
+central forces) and the thread buffers ``buf`` (unused). This module imports numba
+only.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-__all__ = ["fire_forces", "fire_forces_threaded"]
+__all__ = ["blocked_forces", "fire_forces"]
 
 
 @njit(cache=True)
@@ -49,8 +47,7 @@ def _forces(pos, radii, box, k, pi, pj, po, out):
 @njit(cache=True)
 def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
     """The pair forces of the pairs ``lo <= p < hi``, added into ``out`` (not zeroed);
-    returns (energy, sum of contact forces, contacts). :func:`_forces` is the whole list,
-    :func:`_forces_parallel` one chunk per thread."""
+    returns (energy, sum of contact forces, contacts). :func:`_forces` is the whole list."""
     d = len(box)
     energy = 0.0
     fsum = 0.0
@@ -79,47 +76,87 @@ def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
     return energy, fsum, nc
 
 
-@njit(cache=True, parallel=True)
-def _forces_parallel(pos, radii, box, k, pi, pj, po, out, buf):
-    """:func:`_forces` in ``T = buf.shape[0]`` chunks, run in parallel over numba's
-    threads; ``buf`` (T, N, d) is scratch.
-
-    Chunk ``c`` takes the pairs ``[m c / T, m (c + 1) / T)`` of the list (m pairs) and
-    accumulates into ``buf[c]``; then ``out = buf[0] + buf[1] + ...`` and the energy, force
-    sum and contact count are summed over the chunks in the same order. Deterministic for
-    a given ``T``; equal to :func:`_forces` up to summation order (bit for bit if T = 1).
-    Only the chunk loop runs in parallel (one parallel region per call); the reduction is
-    a serial O(T N d) pass.
-    """
-    t = buf.shape[0]
-    if t == 0:  # no chunks: the serial kernel
-        return _forces(pos, radii, box, k, pi, pj, po, out)
+@njit(cache=True)
+def _block_range(pos, radii, box, k, pi, pj, po, lo, hi, ghi, slot, spill, out):
+    """The pair forces of the pairs ``lo <= p < hi``, whose first grain lies in a block of
+    grains that ends before ``ghi``: a pair's force on a second grain inside the block is
+    added to ``out`` (the block's rows, zeroed by the caller), on one beyond it written to
+    ``spill[slot[p]]`` (zero for a pair out of contact). The arithmetic of each pair is
+    :func:`_forces_range`'s; returns (energy, sum of contact forces, contacts)."""
     d = len(box)
-    m = pi.shape[0]
-    part_e = np.empty(t, np.float64)
-    part_f = np.empty(t, np.float64)
-    part_n = np.empty(t, np.int64)
-    for c in prange(t):
-        lo = (m * c) // t
-        hi = (m * (c + 1)) // t
-        b = buf[c]
-        for i in range(b.shape[0]):
+    energy = 0.0
+    fsum = 0.0
+    nc = 0
+    for p in range(lo, hi):
+        i = pi[p]
+        j = pj[p]
+        r2 = 0.0
+        for a in range(d):
+            va = (pos[j, a] + po[p, a]) - pos[i, a]
+            r2 += va * va
+        s = radii[i] + radii[j]
+        if r2 >= s * s:
+            if j >= ghi:
+                for a in range(d):
+                    spill[slot[p], a] = 0.0
+            continue
+        r = math.sqrt(r2)
+        dd = 1.0 - r / s
+        f = (k / s) * dd
+        energy += 0.5 * k * dd * dd
+        fsum += f
+        nc += 1
+        w = f / r
+        if j < ghi:
             for a in range(d):
-                b[i, a] = 0.0
-        e, f, n_c = _forces_range(pos, radii, box, k, pi, pj, po, b, lo, hi)
+                pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+                out[j, a] += pa
+                out[i, a] -= pa
+        else:
+            c = slot[p]
+            for a in range(d):
+                pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+                spill[c, a] = pa
+                out[i, a] -= pa
+    return energy, fsum, nc
+
+
+@njit(cache=True, parallel=True)
+def blocked_forces(pos, radii, box, k, pi, pj, po, gstart, pstart, slot, sgrain, spill, out,
+                   part_e, part_f, part_n):
+    """Fill ``out`` with -dU/dx, one block of grains per thread; return (energy, sum of
+    contact forces, contacts).
+
+    Block ``c`` holds the grains ``gstart[c] <= g < gstart[c + 1]`` and the pairs
+    ``pstart[c] <= p < pstart[c + 1]`` of the half list sorted by first grain, i.e. those
+    whose first grain it holds (:func:`rigidpts.generate._fire_kernels.block_layout`). Each
+    block zeroes and fills its own rows of ``out``, so no two threads write one row: a
+    pair's force on a second grain in a later block goes to its slot ``spill[slot[p]]``,
+    and after the parallel loop the spilled forces are added to their grains
+    ``sgrain`` in slot order (the pairs' order). The energy, force sum and contact count
+    are summed over the blocks in block order (``part_*``: scratch of one entry per block).
+    So the result is fixed by the number of blocks, whatever the thread schedule; with one
+    block it is :func:`_forces` bit for bit, with more it differs by round-off (summation
+    order) only.
+    """
+    blocks = gstart.shape[0] - 1
+    d = len(box)
+    for c in prange(blocks):
+        for g in range(gstart[c], gstart[c + 1]):
+            for a in range(d):
+                out[g, a] = 0.0
+        e, f, n_c = _block_range(pos, radii, box, k, pi, pj, po, pstart[c], pstart[c + 1],
+                                 gstart[c + 1], slot, spill, out)
         part_e[c] = e
         part_f[c] = f
         part_n[c] = n_c
-    for i in range(out.shape[0]):
+    for s in range(sgrain.shape[0]):
         for a in range(d):
-            acc = buf[0, i, a]
-            for c in range(1, t):
-                acc += buf[c, i, a]
-            out[i, a] = acc
+            out[sgrain[s], a] += spill[s, a]
     energy = part_e[0]
     fsum = part_f[0]
     nc = part_n[0]
-    for c in range(1, t):
+    for c in range(1, blocks):
         energy += part_e[c]
         fsum += part_f[c]
         nc += part_n[c]
@@ -130,10 +167,3 @@ def _forces_parallel(pos, radii, box, k, pi, pj, po, out, buf):
 def fire_forces(q, radii, box, k, pi, pj, po, out, state, buf):
     """The FIRE pair kernel: :func:`_forces` (``state`` and ``buf`` unused)."""
     return _forces(q, radii, box, k, pi, pj, po, out)
-
-
-@njit(cache=True)
-def fire_forces_threaded(q, radii, box, k, pi, pj, po, out, state, buf):
-    """The threaded FIRE pair kernel: :func:`_forces_parallel` over ``buf.shape[0]``
-    chunks (``state`` unused)."""
-    return _forces_parallel(q, radii, box, k, pi, pj, po, out, buf)

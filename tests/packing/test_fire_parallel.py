@@ -1,15 +1,20 @@
-"""The threaded force kernel against the serial one, and the minimiser's choice of them:
+"""The threaded FIRE loop against the serial one, and the minimiser's choice of them:
 spheres from ``fire._PARALLEL_MIN_N`` grains, disks from ``fire.DISK_PARALLEL_MIN_N``.
 
-:func:`rigidpts.grains._central_kernels._forces_parallel` splits the half Verlet list into T
-contiguous chunks with one force buffer each and adds the buffers in a fixed order: the
-result depends on T, never on the thread schedule, and differs from the serial
-:func:`~rigidpts.grains._central_kernels._forces` by round-off only (bit for bit at T = 1).
+The threaded loop (:func:`rigidpts.generate._fire_kernels._fire_blocked`) cuts the grains
+into B contiguous blocks, one per thread. Its force sum
+(:func:`rigidpts.grains._central_kernels.blocked_forces`) fills each block's rows from the
+pairs whose first grain it holds and puts the forces on grains of later blocks in slots,
+added in a fixed order; its neighbour list is built block by block
+(:func:`~rigidpts.generate._fire_kernels._neighbor_list_blocked`); every sum over grains is
+taken per block and the blocks added in order. So the result depends on B, never on the
+thread schedule, one block is the serial loop bit for bit, and more blocks differ from it by
+round-off only.
 
-The minimisations below force the threaded kernel (``chunks = 2``) on small systems but
-run it on one numba thread: the chunks, hence the bits, are the same on any number of
-threads (checked on two threads over a short run), and on a machine whose cores are busy
-every parallel region can cost a scheduler time slice, far too slow for a test.
+The minimisations below force the threaded loop (``chunks = 2``) on small systems but run
+it on one numba thread: the blocks, hence the bits, are the same on any number of threads
+(checked on two threads over a short run), and on a machine whose cores are busy every
+parallel region can cost a scheduler time slice, far too slow for a test.
 """
 
 from __future__ import annotations
@@ -19,9 +24,15 @@ import numpy as np
 import pytest
 
 import rigidpts.generate.fire as fire
-from rigidpts.generate._fire_kernels import _fire, _neighbor_list, box_tuple
+from rigidpts.generate._fire_kernels import (
+    _fire,
+    _neighbor_list,
+    _neighbor_list_blocked,
+    block_layout,
+    box_tuple,
+)
 from rigidpts.generate.starts import random_packing
-from rigidpts.grains._central_kernels import _forces, _forces_parallel
+from rigidpts.grains._central_kernels import _forces, blocked_forces
 from rigidpts.network import ContactNetwork
 from rigidpts.packing.model import Packing
 from rigidpts.packing.reference import grain_forces
@@ -29,15 +40,17 @@ from rigidpts.packing.reference import grain_forces
 
 @pytest.fixture
 def one_thread():
-    """Run the threaded kernel on one numba thread (same chunks, same bits)."""
+    """Run the threaded loop on one numba thread (same blocks, same bits)."""
     old = numba.get_num_threads()
     numba.set_num_threads(1)
     yield
     numba.set_num_threads(old)
 
 
-def _system(n: int, seed: int, phi: float = 0.72):
-    p = random_packing(n, phi, seed, dim=3)
+def _system(n: int, seed: int, phi: float = 0.72, dim: int = 3):
+    p = random_packing(n, phi, seed, dim=dim)
+    if dim == 2:  # numbered along the cell rows, as minimize does from 8192 disks
+        p = fire.permuted(p, fire.spatial_order(p))
     pos = np.ascontiguousarray(p.positions)
     box = box_tuple(p.box)
     pi, pj, po = _neighbor_list(pos, p.radii, box, fire._safe_skin(p, 0.3))
@@ -50,20 +63,24 @@ def _serial(p, pos, box, pi, pj, po):
     return e, f, nc, out
 
 
-def _threaded(p, pos, box, pi, pj, po, t):
+def _blocked(p, pos, box, pi, pj, po, t):
     out = np.full_like(pos, np.nan)  # every entry must be written
-    buf = np.full((t, *pos.shape), np.nan)  # scratch: zeroed by the kernel
-    e, f, nc = _forces_parallel(pos, p.radii, box, p.k, pi, pj, po, out, buf)
+    gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, t)
+    spill = np.full((len(sgrain), p.dim), np.nan)  # every slot must be written
+    e, f, nc = blocked_forces(pos, p.radii, box, p.k, pi, pj, po, gstart, pstart, slot,
+                              sgrain, spill, out, np.empty(t), np.empty(t),
+                              np.empty(t, np.int64))
     return e, f, nc, out
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("t", [2, 3, 4, 7])
-def test_parallel_forces_match_serial(seed, t):
-    p, pos, box, pi, pj, po = _system(256, seed)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_blocked_forces_match_serial(seed, t, dim):
+    p, pos, box, pi, pj, po = _system(256, seed, 0.72 if dim == 3 else 0.9, dim)
     e0, f0, n0, out0 = _serial(p, pos, box, pi, pj, po)
-    e1, f1, n1, out1 = _threaded(p, pos, box, pi, pj, po, t)
-    assert n0 > 500 and n1 == n0  # an overlapping start: many contacts
+    e1, f1, n1, out1 = _blocked(p, pos, box, pi, pj, po, t)
+    assert n0 > 300 and n1 == n0  # an overlapping start: many contacts
     assert e1 == pytest.approx(e0, rel=1e-14, abs=0)
     assert f1 == pytest.approx(f0, rel=1e-14, abs=0)
     scale = np.abs(out0).max()
@@ -71,34 +88,72 @@ def test_parallel_forces_match_serial(seed, t):
     assert np.abs(out1.sum(axis=0)).max() <= 1e-13 * scale  # still Newton's third law
 
 
+@pytest.mark.parametrize("t", [1, 2, 5])
+def test_block_layout(t):
+    """Every pair in the block holding its first grain; the slots are exactly the pairs
+    whose second grain lies in a later block, numbered in pair order."""
+    p, pos, box, pi, pj, po = _system(300, 3, 0.9, dim=2)
+    gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, t)
+    assert gstart[0] == 0 and gstart[-1] == p.n and pstart[0] == 0 and pstart[-1] == len(pi)
+    block_of = np.searchsorted(gstart, np.arange(p.n), side="right") - 1
+    for c in range(t):
+        mine = slice(pstart[c], pstart[c + 1])
+        assert np.all(block_of[pi[mine]] == c)
+    spilled = block_of[pj] > block_of[pi]
+    assert np.array_equal(slot >= 0, spilled)
+    np.testing.assert_array_equal(slot[spilled], np.arange(spilled.sum()))
+    np.testing.assert_array_equal(sgrain, pj[spilled])
+    if t == 1:
+        assert len(sgrain) == 0
+    with pytest.raises(ValueError, match="not sorted"):
+        block_layout(pi[::-1].copy(), pj[::-1].copy(), p.n, t)
+
+
+@pytest.mark.parametrize(("dim", "n", "phi"), [(2, 300, 0.9), (3, 200, 0.72), (2, 12, 0.8)])
+@pytest.mark.parametrize("t", [1, 2, 3, 7])
+def test_blocked_neighbour_list_is_the_serial_list(dim, n, phi, t):
+    """The same pairs, in the same order, with the same image offsets (the 12-disk box has
+    too few cells: every pair is tried)."""
+    p = random_packing(n, phi, 4, dim=dim)
+    pos = np.ascontiguousarray(p.positions)
+    box, skin = box_tuple(p.box), fire._safe_skin(p, 0.3)
+    ref = _neighbor_list(pos, p.radii, box, skin)
+    got = _neighbor_list_blocked(pos, p.radii, box, skin, t)
+    assert len(ref[0]) > n  # overlapping starts: a real list
+    for a, b in zip(ref, got, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 @pytest.mark.threads
 @pytest.mark.parametrize("seed", [0, 3])
-def test_one_chunk_is_the_serial_kernel_bit_for_bit(seed):
+def test_one_block_is_the_serial_kernel_bit_for_bit(seed):
     p, pos, box, pi, pj, po = _system(256, seed)
     e0, f0, n0, out0 = _serial(p, pos, box, pi, pj, po)
-    e1, f1, n1, out1 = _threaded(p, pos, box, pi, pj, po, 1)
+    e1, f1, n1, out1 = _blocked(p, pos, box, pi, pj, po, 1)
     assert (e1, f1, n1) == (e0, f0, n0)
     np.testing.assert_array_equal(out1, out0)
 
 
-def test_more_chunks_than_pairs_and_empty_list():
+def test_more_blocks_than_grains_and_empty_list():
     p, pos, box, pi, pj, po = _system(64, 4)
     few = slice(0, 3)
     ref = _serial(p, pos, box, pi[few], pj[few], po[few])
-    got = _threaded(p, pos, box, pi[few], pj[few], po[few], 8)  # five empty chunks
+    got = _blocked(p, pos, box, pi[few], pj[few], po[few], 8)  # blocks without pairs
     assert got[2] == ref[2] and got[0] == pytest.approx(ref[0], rel=1e-15, abs=0)
     np.testing.assert_allclose(got[3], ref[3], rtol=0, atol=1e-15 * np.abs(ref[3]).max())
-    e, f, nc, out = _threaded(p, pos, box, pi[:0], pj[:0], po[:0], 2)
+    assert np.abs(_blocked(p, pos, box, pi, pj, po, 100)[3] - _serial(p, pos, box, pi, pj,
+                                                                      po)[3]).max() < 1e-14
+    e, f, nc, out = _blocked(p, pos, box, pi[:0], pj[:0], po[:0], 2)
     assert (e, f, nc) == (0.0, 0.0, 0) and not out.any()
 
 
 @pytest.mark.threads
 @pytest.mark.parametrize("t", [2, 3])
-def test_parallel_forces_are_deterministic(t):
+def test_blocked_forces_are_deterministic(t):
     p, pos, box, pi, pj, po = _system(256, 5)
-    first = _threaded(p, pos, box, pi, pj, po, t)
+    first = _blocked(p, pos, box, pi, pj, po, t)
     for _ in range(5):
-        again = _threaded(p, pos, box, pi, pj, po, t)
+        again = _blocked(p, pos, box, pi, pj, po, t)
         assert again[:3] == first[:3]
         np.testing.assert_array_equal(again[3], first[3])
 
@@ -132,12 +187,50 @@ def test_fire_threads_do_not_change_the_bits():
 
 
 @pytest.mark.threads
-def test_fire_one_chunk_is_the_serial_loop(one_thread):
-    p = random_packing(96, 0.72, 7, dim=3)
-    c0, s0, r0, b0 = _run_fire(p, 0)
-    c1, s1, r1, b1 = _run_fire(p, 1)
-    assert (c0, s0, r0) == (c1, s1, r1) and c0 == fire._CONVERGED
+@pytest.mark.parametrize(("dim", "n", "phi", "mobile"), [(3, 96, 0.72, None),
+                                                        (2, 400, 0.9, None),
+                                                        (2, 400, 0.9, 3)])
+def test_fire_one_block_is_the_serial_loop(one_thread, dim, n, phi, mobile):
+    """The threaded loop on one block: the serial loop operation for operation, through
+    the Verlet rebuilds, the uphill stops and (every third grain pinned) the pinned
+    grains of the rattler relaxation."""
+    p = random_packing(n, phi, 7, dim=dim)
+    moving = np.ones(p.n, np.bool_)
+    if mobile:
+        moving[::mobile] = False
+    runs = []
+    for chunks in (0, 1):
+        pos = np.array(p.positions, order="C")
+        best = np.empty_like(pos)
+        runs.append((*_fire(pos, p.radii, box_tuple(p.box), p.k, moving, 1e-9, 1_000_000,
+                            0.4, 0.25, 20, fire._safe_skin(p, 0.3), 20_000, 1e-30,
+                            fire._floor_force(p), best, chunks), best, pos))
+    (c0, s0, r0, b0, q0), (c1, s1, r1, b1, q1) = runs
+    assert (c0, s0, r0) == (c1, s1, r1) and c0 == fire._CONVERGED and s0 > 300
     np.testing.assert_array_equal(b0, b1)
+    np.testing.assert_array_equal(q0, q1)
+    if mobile:
+        np.testing.assert_array_equal(b0[::mobile], np.asarray(p.positions)[::mobile] % p.box)
+
+
+@pytest.mark.parametrize("blocks", [2, 3, 5])
+def test_fire_blocks_reach_the_serial_minimum(one_thread, blocks):
+    """More blocks: another summation order, the same minimum (FIRE to 1e-9: the energy to
+    a relative 1e-9, the positions up to a rigid shift)."""
+    p = random_packing(300, 0.9, 2)
+    out = []
+    for chunks in (0, blocks):
+        pos = np.array(p.positions, order="C")
+        best = np.empty_like(pos)
+        code, _, res = _fire(pos, p.radii, box_tuple(p.box), p.k, np.ones(p.n, np.bool_),
+                             1e-10, 1_000_000, 0.4, 0.25, 20, fire._safe_skin(p, 0.3), 20_000,
+                             1e-30, fire._floor_force(p), best, chunks)
+        assert code == fire._CONVERGED and res <= 1e-10
+        out.append(Packing(best, p.radii, p.box))
+    a, b = (ContactNetwork.from_packing(q) for q in out)
+    np.testing.assert_array_equal(a.i, b.i)
+    np.testing.assert_array_equal(a.j, b.j)
+    np.testing.assert_allclose(b.force, a.force, rtol=1e-6, atol=1e-9 * a.force.max())
 
 
 def _force_chunks(monkeypatch, chunks: int) -> None:
@@ -233,7 +326,7 @@ def test_disk_chunk_choice(monkeypatch):
     small = random_packing(64, 0.9, 1)
     assert fire._fire_chunks(small) == on
     assert fire._fire_chunks(random_packing(64, 0.72, 1, dim=3)) == 0
-    assert fire._central_hooks(small).buf.shape == (on, 64, 2)  # one buffer per chunk
+    assert fire._central_hooks(small).buf.shape[0] == on  # the blocks of the threaded loop
     # ellipses never take the central-force kernels, threaded or not
     ell = random_packing(64, 0.9, 1, grain_aspect=1.5)
     assert fire._grain_hooks(ell).buf.shape[0] == 0

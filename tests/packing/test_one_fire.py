@@ -19,7 +19,12 @@ import numpy as np
 import pytest
 
 from rigidpts.generate import fire
-from rigidpts.generate._fire_kernels import _neighbor_list, box_tuple, generalised_forces
+from rigidpts.generate._fire_kernels import (
+    _neighbor_list,
+    block_layout,
+    box_tuple,
+    generalised_forces,
+)
 from rigidpts.generate.ellipse import axes, coordinates
 from rigidpts.generate.starts import random_packing
 from rigidpts.grains import _central_kernels
@@ -36,9 +41,15 @@ def _kernel(p: Packing, chunks: int = 0) -> tuple[float, np.ndarray]:
     q = hooks.coords(p)
     pi, pj, po = _neighbor_list(q, hooks.reach, box_tuple(p.box), fire._safe_skin(p, 0.3))
     out = np.full_like(q, np.nan)  # every entry must be written
-    kernel = _central_kernels.fire_forces_threaded if chunks else hooks.kernel
-    energy, fsum, nc = kernel(q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, out,
-                              -np.ones(len(pi)), np.empty((chunks, *q.shape)))
+    if chunks:  # the threaded loop's sum, over ``chunks`` blocks of grains
+        gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, chunks)
+        energy, fsum, nc = _central_kernels.blocked_forces(
+            q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, gstart, pstart, slot, sgrain,
+            np.full((len(sgrain), p.dim), np.nan), out, np.empty(chunks), np.empty(chunks),
+            np.empty(chunks, np.int64))
+        return energy, out
+    energy, fsum, nc = hooks.kernel(q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, out,
+                                    -np.ones(len(pi)), np.empty((0, *q.shape)))
     return energy, out
 
 
@@ -171,8 +182,8 @@ def test_disk_run_compiles_only_the_serial_kernel(tmp_path):
         "from rigidpts.generate import _fire_kernels as fk\n"
         "from rigidpts.grains import _central_kernels as ck\n"
         "minimize(random_packing(32, 0.9, 1))\n"
-        "print(len(fk._fire_central.signatures), len(fk._fire_central_threaded.signatures),"
-        " len(ck._forces_parallel.signatures), len(fk._fire_ellipse.signatures))\n"
+        "print(len(fk._fire_central.signatures), len(fk._fire_central_blocked.signatures),"
+        " len(ck.blocked_forces.signatures), len(fk._fire_ellipse.signatures))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
