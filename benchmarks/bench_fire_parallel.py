@@ -25,7 +25,10 @@ may differ slightly between the cases; the states must still converge.
 ``--kernel-only [--dim 2] [--sizes 16384 65536] [--kernel-steps 2000] [--omp-passive]``
 times only the bare FIRE step, serial against threaded on ``NUMBA_NUM_THREADS`` threads
 (:func:`kernel_case`: wall and CPU per step, ns per grain and step, the load average), and
-appends to benchmarks/results/fire_parallel_kernel.json.
+appends to benchmarks/results/fire_parallel_kernel.json. With ``--interleaved R`` each N runs
+in one process that alternates the serial and the threaded loop R times from the same
+relaxed state (:func:`kernel_interleaved`: medians, and their ratio measured at the same
+moments: the cores of a virtual machine change speed between runs).
 
 Needs idle cores: with the cores busy every parallel region waits for a time slice. Writes
 benchmarks/results/fire_parallel.json (not with ``--quick``: a smoke run at N = 256 with
@@ -121,6 +124,84 @@ def kernel_case(n: int, dim: int, seed: int, steps: int, warmup: int, chunks: in
             "cpu_us_per_step": 1e6 * cpu_s, "wall_ns_per_grain_step": 1e9 * wall_s / n,
             "cpu_ns_per_grain_step": 1e9 * cpu_s / n, "all_reps_wall_cpu_s": rows,
             "load_average": os.getloadavg()}
+
+
+def kernel_interleaved(n: int, dim: int, seed: int, steps: int, warmup: int, chunks: int,
+                       reps: int) -> dict:
+    """The bare FIRE step of :func:`kernel_case`, serial (0) and threaded (``chunks``)
+    alternately ``reps`` times in one process from the same relaxed state: medians of the
+    wall and CPU ns per grain and step, and the serial/threaded ratio of the wall medians.
+    The cores of this virtual machine change speed by 20-30 % between runs; alternating
+    the two in one run measures their ratio at the same moments."""
+    import numba
+
+    from rigidpts.generate import fire
+    from rigidpts.generate._fire_kernels import _fire, box_tuple
+    from rigidpts.generate.starts import random_packing
+
+    p = random_packing(n, KERNEL_PHI[dim], seed, dim=dim)
+    if n >= fire.SPATIAL_SORT_MIN_N:
+        p = fire.permuted(p, fire.spatial_order(p))
+    box, skin, floor = box_tuple(p.box), fire._safe_skin(p, 0.3), fire._floor_force(p)
+    everyone = np.ones(p.n, np.bool_)
+
+    def run(pos: np.ndarray, count: int, k: int) -> int:
+        best = np.empty_like(pos)
+        return _fire(pos, p.radii, box, p.k, everyone, 0.0, count, 0.4, 0.25, 20, skin,
+                     10**9, 0.0, floor, best, k)[1]
+
+    start = np.array(p.positions, order="C")
+    run(start, warmup, 0)
+    run(start.copy(), 5, chunks)
+    times: dict[int, list] = {0: [], chunks: []}
+    for _ in range(reps):
+        for k in (0, chunks):
+            pos = start.copy()
+            wall, cpu = time.perf_counter(), time.process_time()
+            taken = run(pos, steps, k)
+            times[k].append((1e9 * (time.perf_counter() - wall) / taken / n,
+                             1e9 * (time.process_time() - cpu) / taken / n))
+    med = {k: np.median(np.array(v), axis=0).tolist() for k, v in times.items()}
+    return {"n": n, "dim": dim, "chunks": chunks, "threads": numba.get_num_threads(),
+            "steps": steps, "warmup": warmup, "reps": reps,
+            "serial_wall_ns": med[0][0], "serial_cpu_ns": med[0][1],
+            "threaded_wall_ns": med[chunks][0], "threaded_cpu_ns": med[chunks][1],
+            "speedup_wall": med[0][0] / med[chunks][0], "all_reps": times[0] + times[chunks],
+            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+            "gomp_spincount": os.environ.get("GOMP_SPINCOUNT"),
+            "load_average": os.getloadavg()}
+
+
+def kernel_only_interleaved(sizes: list[int], dim: int, seed: int, steps: int,
+                            reps: int) -> int:
+    """``--kernel-only --interleaved R``: :func:`kernel_interleaved` per N (each N in its
+    own process); appends to benchmarks/results/fire_parallel_kernel.json."""
+    import numba
+
+    threads = numba.config.NUMBA_NUM_THREADS
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    rows = []
+    print(f"{'N':>7} {'T':>2} {'serial wall':>11} {'threaded wall':>13} {'threaded CPU':>12}"
+          f" {'speed-up':>8} {'load':>5}   (ns per grain and step, medians of {reps})")
+    for n in sizes:
+        spec = {"interleaved": {"n": n, "dim": dim, "seed": seed, "steps": steps,
+                                "warmup": steps, "chunks": threads, "reps": reps}}
+        done = subprocess.run([sys.executable, __file__, "--worker", json.dumps(spec)],
+                              capture_output=True, text=True, check=True, env=env)
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+        rows.append(r)
+        print(f"{n:>7} {threads:>2} {r['serial_wall_ns']:>11.1f} {r['threaded_wall_ns']:>13.1f}"
+              f" {r['threaded_cpu_ns']:>12.1f} {r['speedup_wall']:>8.2f}"
+              f" {r['load_average'][0]:>5.2f}", flush=True)
+    old = json.loads(KERNEL_OUT.read_text())["runs"] if KERNEL_OUT.exists() else []
+    KERNEL_OUT.write_text(json.dumps({
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "cpu_count": os.cpu_count()},
+        "runs": [*old, {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                        "numba_num_threads": threads, "interleaved": True, "rows": rows}]},
+        indent=1))
+    print(f"\nappended to {KERNEL_OUT}")
+    return 0
 
 
 def kernel_only(sizes: list[int], dim: int, seed: int, steps: int, omp_passive: bool) -> int:
@@ -239,13 +320,22 @@ def main(argv: list[str] | None = None) -> int:
                     help="dimension of --kernel-only (default 2: disks)")
     ap.add_argument("--sizes", type=int, nargs="+", default=None,
                     help="grain counts of --kernel-only (default 16384)")
+    ap.add_argument("--interleaved", type=int, default=0, metavar="R",
+                    help="with --kernel-only: serial and threaded alternately R times in one"
+                         " process per N, medians and their ratio (default steps 600)")
     ap.add_argument("--worker", type=str, help=argparse.SUPPRESS)  # JSON case spec
     args = ap.parse_args(argv)
     if args.worker is not None:  # child process: one case, JSON on stdout
         spec = json.loads(args.worker)
-        result = kernel_case(**spec["kernel"]) if "kernel" in spec else run_case(**spec)
+        if "interleaved" in spec:
+            result = kernel_interleaved(**spec["interleaved"])
+        else:
+            result = kernel_case(**spec["kernel"]) if "kernel" in spec else run_case(**spec)
         print(json.dumps(result))
         return 0
+    if args.kernel_only and args.interleaved:
+        return kernel_only_interleaved(args.sizes or [16384], args.dim, args.seed,
+                                       args.kernel_steps or 600, args.interleaved)
     if args.kernel_only:
         return kernel_only(args.sizes or [16384], args.dim, args.seed,
                            args.kernel_steps or 2000, args.omp_passive)

@@ -21,8 +21,9 @@ every committed 2D result. :func:`_fire_blocked` (:func:`_fire_central_blocked`)
 the whole step: the grains are cut into ``B`` contiguous blocks (numbered along the cell
 rows, :func:`rigidpts.generate.fire.spatial_order`, so a block is a strip of the box), one
 per thread, for the Verlet list (:func:`_neighbor_list_blocked`, the serial list exactly),
-the forces (:func:`rigidpts.grains._central_kernels.blocked_forces`), the residual and
-norms (:func:`_block_sums`) and the fused update (:func:`_block_step`). Every sum over
+the forces with the residual and norms (:func:`_block_forces_sums`, on
+:func:`rigidpts.grains._central_kernels.block_forces`) and the fused update
+(:func:`_block_step`). Every sum over
 grains is taken per block in grain order and the blocks are added in order, so a run is
 fixed by ``B`` whatever the thread schedule, is the serial loop bit for bit at ``B = 1``,
 and differs from it by round-off only (summation order) for ``B > 1``. :func:`_fire` takes
@@ -440,51 +441,61 @@ def _fire_ellipse(q, params, reach, box, k, mass, scale, mobile, tol, max_steps,
 @njit(cache=True)
 def block_layout(pi, pj, n, blocks):
     """Blocks of the half Verlet list ``(pi, pj)`` (sorted by first grain, ``pi < pj``) for
-    :func:`rigidpts.grains._central_kernels.blocked_forces`.
+    :func:`rigidpts.grains._central_kernels.block_forces`.
 
     Returns ``gstart`` (blocks + 1): block ``c`` holds the grains ``[gstart[c],
-    gstart[c + 1])``, ``n c / blocks`` rounded down; ``pstart`` (blocks + 1): its pairs,
-    those whose first grain it holds; ``slot`` (m): for a pair whose second grain lies in
-    a later block its spill slot (numbered in pair order), else -1; ``sgrain``: the second
-    grain of each slot. Grains numbered along the cell rows (:func:`~rigidpts.generate.fire.
-    spatial_order`) put only the pairs across a block's last rows and across the box in
-    slots: a few per cent of the list.
+    gstart[c + 1])``, ``n c / blocks`` rounded down; ``pstart`` (blocks + 1): its own
+    pairs, those whose first grain it holds; ``incoming`` and ``istart`` (blocks + 1): the
+    pairs whose second grain it holds and whose first grain an earlier block holds, in pair
+    order, are ``incoming[istart[c]:istart[c + 1]]``. With grains numbered along the cell
+    rows (:func:`~rigidpts.generate.fire.spatial_order`) those are the pairs across a
+    block's first rows and across the box: a few per cent of the list.
+
+    Raises ``ValueError`` if the list is not sorted by first grain.
     """
     m = pi.shape[0]
     gstart = np.empty(blocks + 1, np.int64)
     for c in range(blocks + 1):
         gstart[c] = (n * c) // blocks
-    pstart = np.empty(blocks + 1, np.int64)
-    p = 0
-    for c in range(blocks + 1):
-        while p < m and pi[p] < gstart[c]:
-            if p > 0 and pi[p] < pi[p - 1]:
-                raise ValueError("the pair list is not sorted by first grain")
-            p += 1
-        pstart[c] = p
-    pstart[blocks] = m
-    slot = -np.ones(m, np.int64)
-    count = 0
+    for q in range(1, m):
+        if pi[q] < pi[q - 1]:
+            raise ValueError("the pair list is not sorted by first grain")
+    pstart = np.searchsorted(pi, gstart)
+    owner_j = np.searchsorted(gstart, pj, side="right") - 1
+    counts = np.zeros(blocks + 1, np.int64)
     for c in range(blocks):
         for q in range(pstart[c], pstart[c + 1]):
-            if pj[q] >= gstart[c + 1]:
-                slot[q] = count
-                count += 1
-    sgrain = np.empty(count, np.int64)
-    for q in range(m):
-        if slot[q] >= 0:
-            sgrain[slot[q]] = pj[q]
-    return gstart, pstart, slot, sgrain
+            if owner_j[q] > c:
+                counts[owner_j[q] + 1] += 1
+    istart = np.cumsum(counts)
+    fill = istart[:-1].copy()
+    incoming = np.empty(istart[blocks], np.int64)
+    for q in range(m):  # in pair order: each block's incoming pairs stay in pair order
+        c = owner_j[q]
+        if pi[q] < gstart[c]:
+            incoming[fill[c]] = q
+            fill[c] += 1
+    return gstart, pstart, incoming, istart
 
 
 @njit(cache=True, parallel=True)
-def _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, part):
-    """Per block of grains, after the forces: zero the pinned grains' forces, then
-    ``part[c]`` = (max |F_g|^2, power F.v, |v + dt_up F|^2, |0 + dt_down F|^2, |F|^2), each
-    summed over the grains in order as :func:`_fire_loop` sums them: the velocity norm of
-    the next step is known for either sign of the power before it is decided."""
-    d = frc.shape[1]
+def _block_forces_sums(q, radii, box, k, pi, pj, po, gstart, pstart, incoming, istart, frc,
+                       vel, mobile, dt_up, dt_down, part_e, part_f, part_n, sums):
+    """The forces of each block of grains
+    (:func:`~rigidpts.grains._central_kernels.block_forces`), then in the same thread its
+    sums: the pinned grains' forces zeroed, and ``sums[c]`` = (max |F_g|^2, power F.v,
+    |v + dt_up F|^2, |0 + dt_down F|^2, |F|^2), each summed over the grains in order as
+    :func:`_fire_loop` sums them. The velocity norm of the next step is so known for
+    either sign of the power before the power is, and one parallel region per step does
+    the forces and all sums."""
+    d = len(box)
     for c in prange(gstart.shape[0] - 1):
+        e, f, n_c = _central.block_forces(q, radii, box, k, pi, pj, po, gstart[c],
+                                          gstart[c + 1], pstart[c], pstart[c + 1],
+                                          incoming[istart[c]:istart[c + 1]], frc)
+        part_e[c] = e
+        part_f[c] = f
+        part_n[c] = n_c
         big = 0.0
         power = 0.0
         up = 0.0
@@ -508,11 +519,11 @@ def _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, part):
                 v = 0.0 + dt_down * frc[g, a]
                 down += v * v
                 fnorm2 += frc[g, a] * frc[g, a]
-        part[c, 0] = big
-        part[c, 1] = power
-        part[c, 2] = up
-        part[c, 3] = down
-        part[c, 4] = fnorm2
+        sums[c, 0] = big
+        sums[c, 1] = power
+        sums[c, 2] = up
+        sums[c, 3] = down
+        sums[c, 4] = fnorm2
 
 
 @njit(cache=True, parallel=True)
@@ -557,15 +568,15 @@ def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_de
     """:func:`_fire_loop` of central-force grains on ``blocks`` contiguous blocks of grains,
     every O(N) pass threaded; same arguments, same returns.
 
-    Each step is three parallel loops over the blocks: the forces
-    (:func:`~rigidpts.grains._central_kernels.blocked_forces`), the block sums
-    (:func:`_block_sums`: the residual, the power and both candidate velocity norms) and
-    the fused update (:func:`_block_step`); the serial FIRE logic between them is
+    Each step is two parallel loops over the blocks: the forces and the block sums
+    (:func:`_block_forces_sums`: the residual, the power and both candidate velocity
+    norms) and the fused update (:func:`_block_step`); the serial FIRE logic between them is
     :func:`_fire_loop`'s, operation for operation. Every sum over grains is taken per
     block in grain order and the blocks are added in order, so a run depends on
     ``blocks`` only, never on the thread schedule, and one block is :func:`_fire_loop`
     with the serial kernel bit for bit. The serial loop's passes (power, velocity, mixing,
-    residual, best copy) become two; the Verlet list is rebuilt serially.
+    residual, best copy) become two; the Verlet list is rebuilt block by block
+    (:func:`_neighbor_list_blocked`).
     """
     f_inc, f_dec, f_alpha = 1.1, 0.5, 0.99
     dt_min = 0.02 * dt_max
@@ -581,19 +592,16 @@ def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_de
     moved = np.empty(blocks)
     _wrap_inplace(q, box)
     pi, pj, po = _neighbor_list_blocked(q, radii, box, skin, blocks)
-    gstart, pstart, slot, sgrain = block_layout(pi, pj, n, blocks)
-    spill = np.empty((sgrain.shape[0], d))
+    gstart, pstart, incoming, istart = block_layout(pi, pj, n, blocks)
     dt = min(0.1, dt_max)
     alpha = alpha0
     n_pos = 0
     # the two time steps the first step can take (power > 0, power <= 0): see the loop
     dt_up = min(dt * f_inc, dt_max) if n_pos + 1 > n_delay else dt
     dt_down = max(dt * f_dec, dt_min) if 1 > n_delay else dt
-    energy, fsum, nc = _central.blocked_forces(q, radii, box, k, pi, pj, po, gstart, pstart,
-                                               slot, sgrain, spill, frc, part_e, part_f,
-                                               part_n)
-    _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, sums)
-    big, power, up, down, fnorm2 = _add_sums(sums)
+    _block_forces_sums(q, radii, box, k, pi, pj, po, gstart, pstart, incoming, istart, frc,
+                       vel, mobile, dt_up, dt_down, part_e, part_f, part_n, sums)
+    energy, fsum, nc, big, power, up, down, fnorm2 = _add_sums(part_e, part_f, part_n, sums)
     _copy_rows(best, q, gstart)
     mean_f = fsum / nc if nc else 0.0
     if mean_f == 0.0 or energy <= energy_floor * n:
@@ -627,16 +635,14 @@ def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_de
         if maxd2 > half_skin2:
             _wrap_inplace(q, box)
             pi, pj, po = _neighbor_list_blocked(q, radii, box, skin, blocks)
-            gstart, pstart, slot, sgrain = block_layout(pi, pj, n, blocks)
-            spill = np.empty((sgrain.shape[0], d))
+            gstart, pstart, incoming, istart = block_layout(pi, pj, n, blocks)
             disp[:, :] = 0.0
         dt_up = min(dt * f_inc, dt_max) if n_pos + 1 > n_delay else dt
         dt_down = max(dt * f_dec, dt_min) if step + 1 > n_delay else dt
-        energy, fsum, nc = _central.blocked_forces(q, radii, box, k, pi, pj, po, gstart,
-                                                   pstart, slot, sgrain, spill, frc, part_e,
-                                                   part_f, part_n)
-        _block_sums(frc, vel, mobile, gstart, dt_up, dt_down, sums)
-        big, power, up, down, fnorm2 = _add_sums(sums)
+        _block_forces_sums(q, radii, box, k, pi, pj, po, gstart, pstart, incoming, istart,
+                           frc, vel, mobile, dt_up, dt_down, part_e, part_f, part_n, sums)
+        energy, fsum, nc, big, power, up, down, fnorm2 = _add_sums(part_e, part_f, part_n,
+                                                                   sums)
         mean_f = fsum / nc if nc else 0.0
         if mean_f == 0.0 or energy <= energy_floor * n:
             _copy_rows(best, q, gstart)
@@ -662,20 +668,27 @@ def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_de
 
 
 @njit(cache=True)
-def _add_sums(sums):
-    """The block sums of :func:`_block_sums` over the blocks in order (max for the first)."""
+def _add_sums(part_e, part_f, part_n, sums):
+    """The per-block energies, force sums, contact counts and :func:`_block_forces_sums`
+    sums over the blocks in block order (the largest |F_g|^2: their maximum)."""
+    energy = part_e[0]
+    fsum = part_f[0]
+    nc = part_n[0]
     big = sums[0, 0]
     power = sums[0, 1]
     up = sums[0, 2]
     down = sums[0, 3]
     fnorm2 = sums[0, 4]
     for c in range(1, sums.shape[0]):
+        energy += part_e[c]
+        fsum += part_f[c]
+        nc += part_n[c]
         big = max(big, sums[c, 0])
         power += sums[c, 1]
         up += sums[c, 2]
         down += sums[c, 3]
         fnorm2 += sums[c, 4]
-    return big, power, up, down, fnorm2
+    return energy, fsum, nc, big, power, up, down, fnorm2
 
 
 @njit(cache=True)

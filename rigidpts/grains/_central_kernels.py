@@ -15,8 +15,8 @@ scattering ``+/-`` pair forces into one array (disks below 8192 grains always us
 their minimisations are bit-identical to every committed 2D result).
 :func:`blocked_forces` (``parallel=True``) is the sum of the threaded FIRE loop
 (:func:`rigidpts.generate._fire_kernels._fire_blocked`): the grains are cut into ``B``
-contiguous blocks, each thread fills the rows of its own block and writes the few forces
-on grains of later blocks into slots of their own, added afterwards in a fixed order. No
+contiguous blocks, each thread fills the rows of its own block, computing the few pairs
+that reach into it from an earlier block once more for their force on its grain. No
 thread writes a row of another, no (N, d) buffer per thread is zeroed and summed, and the
 result depends on ``B`` only (bit for bit :func:`_forces` at ``B = 1``).
 
@@ -24,14 +24,15 @@ result depends on ``B`` only (bit for bit :func:`_forces` at ``B = 1``).
 generator's one FIRE loop has (:mod:`rigidpts.generate._fire_kernels`): ``(q, params, box,
 k, pi, pj, po, out, state, buf)``, generalised coordinates ``q`` (here the positions,
 (N, d)), per-grain parameters (here the radii), per-pair scratch ``state`` (unused by
-central forces) and the thread buffers ``buf`` (unused). This module imports numba
-only.
+central forces) and the thread buffers ``buf`` (unused). This module imports numpy and
+numba only.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 __all__ = ["blocked_forces", "fire_forces"]
@@ -77,17 +78,51 @@ def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
 
 
 @njit(cache=True)
-def _block_range(pos, radii, box, k, pi, pj, po, lo, hi, ghi, slot, spill, out):
-    """The pair forces of the pairs ``lo <= p < hi``, whose first grain lies in a block of
-    grains that ends before ``ghi``: a pair's force on a second grain inside the block is
-    added to ``out`` (the block's rows, zeroed by the caller), on one beyond it written to
-    ``spill[slot[p]]`` (zero for a pair out of contact). The arithmetic of each pair is
-    :func:`_forces_range`'s; returns (energy, sum of contact forces, contacts)."""
+def _pair_force(pos, radii, k, pi, pj, po, p, out_j):
+    """Force of pair ``p`` on its second grain into ``out_j`` (d,), zero out of contact:
+    the arithmetic of :func:`_forces_range`, so both grains of a pair see one number."""
+    d = out_j.shape[0]
+    i = pi[p]
+    j = pj[p]
+    r2 = 0.0
+    for a in range(d):
+        va = (pos[j, a] + po[p, a]) - pos[i, a]
+        r2 += va * va
+    s = radii[i] + radii[j]
+    if r2 >= s * s:
+        for a in range(d):
+            out_j[a] = 0.0
+        return
+    r = math.sqrt(r2)
+    dd = 1.0 - r / s
+    f = (k / s) * dd
+    w = f / r
+    for a in range(d):
+        out_j[a] = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+
+
+@njit(cache=True)
+def block_forces(pos, radii, box, k, pi, pj, po, glo, ghi, plo, phi, incoming, out):
+    """-dU/dx on the block of grains ``glo <= g < ghi``: its rows of ``out``, zeroed here
+    and written by this call only; returns (energy, sum of contact forces, contacts) of its
+    own pairs.
+
+    Its own pairs are ``plo <= p < phi``, those whose first grain it holds (the half list
+    sorted by first grain, ``pi < pj``): each pushes its first grain and, if it is in the
+    block too, its second, in pair order as :func:`_forces_range` does. ``incoming`` are
+    the pairs of earlier blocks whose second grain it holds, in pair order: their force on
+    that grain is computed here once more, with the same arithmetic (:func:`_pair_force`),
+    and added after the block's own pairs. So no two blocks write one row, and one block
+    (no incoming pairs) is :func:`_forces` bit for bit.
+    """
     d = len(box)
+    for g in range(glo, ghi):
+        for a in range(d):
+            out[g, a] = 0.0
     energy = 0.0
     fsum = 0.0
     nc = 0
-    for p in range(lo, hi):
+    for p in range(plo, phi):
         i = pi[p]
         j = pj[p]
         r2 = 0.0
@@ -96,9 +131,6 @@ def _block_range(pos, radii, box, k, pi, pj, po, lo, hi, ghi, slot, spill, out):
             r2 += va * va
         s = radii[i] + radii[j]
         if r2 >= s * s:
-            if j >= ghi:
-                for a in range(d):
-                    spill[slot[p], a] = 0.0
             continue
         r = math.sqrt(r2)
         dd = 1.0 - r / s
@@ -107,52 +139,41 @@ def _block_range(pos, radii, box, k, pi, pj, po, lo, hi, ghi, slot, spill, out):
         fsum += f
         nc += 1
         w = f / r
-        if j < ghi:
-            for a in range(d):
-                pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+        mine = j < ghi
+        for a in range(d):
+            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+            if mine:
                 out[j, a] += pa
-                out[i, a] -= pa
-        else:
-            c = slot[p]
-            for a in range(d):
-                pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
-                spill[c, a] = pa
-                out[i, a] -= pa
+            out[i, a] -= pa
+    push = np.empty(d)
+    for q in incoming:
+        _pair_force(pos, radii, k, pi, pj, po, q, push)
+        for a in range(d):
+            out[pj[q], a] += push[a]
     return energy, fsum, nc
 
 
 @njit(cache=True, parallel=True)
-def blocked_forces(pos, radii, box, k, pi, pj, po, gstart, pstart, slot, sgrain, spill, out,
-                   part_e, part_f, part_n):
-    """Fill ``out`` with -dU/dx, one block of grains per thread; return (energy, sum of
-    contact forces, contacts).
-
-    Block ``c`` holds the grains ``gstart[c] <= g < gstart[c + 1]`` and the pairs
-    ``pstart[c] <= p < pstart[c + 1]`` of the half list sorted by first grain, i.e. those
-    whose first grain it holds (:func:`rigidpts.generate._fire_kernels.block_layout`). Each
-    block zeroes and fills its own rows of ``out``, so no two threads write one row: a
-    pair's force on a second grain in a later block goes to its slot ``spill[slot[p]]``,
-    and after the parallel loop the spilled forces are added to their grains
-    ``sgrain`` in slot order (the pairs' order). The energy, force sum and contact count
-    are summed over the blocks in block order (``part_*``: scratch of one entry per block).
-    So the result is fixed by the number of blocks, whatever the thread schedule; with one
-    block it is :func:`_forces` bit for bit, with more it differs by round-off (summation
-    order) only.
+def blocked_forces(pos, radii, box, k, pi, pj, po, gstart, pstart, incoming, istart, out):
+    """:func:`block_forces` on every block of grains, one per thread; fills ``out`` with
+    -dU/dx and returns (energy, sum of contact forces, contacts), summed over the blocks in
+    block order. Block ``c`` holds the grains ``[gstart[c], gstart[c + 1])``, its pairs
+    ``[pstart[c], pstart[c + 1])`` and its incoming pairs ``incoming[istart[c]:istart[c +
+    1]]`` (:func:`rigidpts.generate._fire_kernels.block_layout`). The result depends on the
+    blocks only, never on the thread schedule; with one block it is :func:`_forces` bit for
+    bit, with more it differs by round-off (summation order) only.
     """
     blocks = gstart.shape[0] - 1
-    d = len(box)
+    part_e = np.empty(blocks)
+    part_f = np.empty(blocks)
+    part_n = np.empty(blocks, np.int64)
     for c in prange(blocks):
-        for g in range(gstart[c], gstart[c + 1]):
-            for a in range(d):
-                out[g, a] = 0.0
-        e, f, n_c = _block_range(pos, radii, box, k, pi, pj, po, pstart[c], pstart[c + 1],
-                                 gstart[c + 1], slot, spill, out)
+        e, f, n_c = block_forces(pos, radii, box, k, pi, pj, po, gstart[c], gstart[c + 1],
+                                 pstart[c], pstart[c + 1],
+                                 incoming[istart[c]:istart[c + 1]], out)
         part_e[c] = e
         part_f[c] = f
         part_n[c] = n_c
-    for s in range(sgrain.shape[0]):
-        for a in range(d):
-            out[sgrain[s], a] += spill[s, a]
     energy = part_e[0]
     fsum = part_f[0]
     nc = part_n[0]

@@ -4,8 +4,8 @@ spheres from ``fire._PARALLEL_MIN_N`` grains, disks from ``fire.DISK_PARALLEL_MI
 The threaded loop (:func:`rigidpts.generate._fire_kernels._fire_blocked`) cuts the grains
 into B contiguous blocks, one per thread. Its force sum
 (:func:`rigidpts.grains._central_kernels.blocked_forces`) fills each block's rows from the
-pairs whose first grain it holds and puts the forces on grains of later blocks in slots,
-added in a fixed order; its neighbour list is built block by block
+pairs whose first grain it holds and, once more, from the pairs of earlier blocks that
+reach into it; its neighbour list is built block by block
 (:func:`~rigidpts.generate._fire_kernels._neighbor_list_blocked`); every sum over grains is
 taken per block and the blocks added in order. So the result depends on B, never on the
 thread schedule, one block is the serial loop bit for bit, and more blocks differ from it by
@@ -65,11 +65,9 @@ def _serial(p, pos, box, pi, pj, po):
 
 def _blocked(p, pos, box, pi, pj, po, t):
     out = np.full_like(pos, np.nan)  # every entry must be written
-    gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, t)
-    spill = np.full((len(sgrain), p.dim), np.nan)  # every slot must be written
-    e, f, nc = blocked_forces(pos, p.radii, box, p.k, pi, pj, po, gstart, pstart, slot,
-                              sgrain, spill, out, np.empty(t), np.empty(t),
-                              np.empty(t, np.int64))
+    gstart, pstart, incoming, istart = block_layout(pi, pj, p.n, t)
+    e, f, nc = blocked_forces(pos, p.radii, box, p.k, pi, pj, po, gstart, pstart, incoming,
+                              istart, out)
     return e, f, nc, out
 
 
@@ -90,21 +88,25 @@ def test_blocked_forces_match_serial(seed, t, dim):
 
 @pytest.mark.parametrize("t", [1, 2, 5])
 def test_block_layout(t):
-    """Every pair in the block holding its first grain; the slots are exactly the pairs
-    whose second grain lies in a later block, numbered in pair order."""
+    """Every pair among the own pairs of the block holding its first grain, and among the
+    incoming pairs (in pair order) of the block holding its second grain exactly when
+    that is a later block."""
     p, pos, box, pi, pj, po = _system(300, 3, 0.9, dim=2)
-    gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, t)
+    gstart, pstart, incoming, istart = block_layout(pi, pj, p.n, t)
     assert gstart[0] == 0 and gstart[-1] == p.n and pstart[0] == 0 and pstart[-1] == len(pi)
     block_of = np.searchsorted(gstart, np.arange(p.n), side="right") - 1
+    crossing = np.flatnonzero(block_of[pj] > block_of[pi])
     for c in range(t):
-        mine = slice(pstart[c], pstart[c + 1])
-        assert np.all(block_of[pi[mine]] == c)
-    spilled = block_of[pj] > block_of[pi]
-    assert np.array_equal(slot >= 0, spilled)
-    np.testing.assert_array_equal(slot[spilled], np.arange(spilled.sum()))
-    np.testing.assert_array_equal(sgrain, pj[spilled])
+        assert np.all(block_of[pi[pstart[c]:pstart[c + 1]]] == c)
+        mine = incoming[istart[c]:istart[c + 1]]
+        np.testing.assert_array_equal(mine, crossing[block_of[pj[crossing]] == c])
+    assert istart[-1] == len(incoming) == len(crossing)
     if t == 1:
-        assert len(sgrain) == 0
+        assert len(incoming) == 0
+    else:
+        assert len(incoming) > 0
+    if t == 2:
+        assert len(incoming) < 0.2 * len(pi)  # two strips of the box: few pairs cross
     with pytest.raises(ValueError, match="not sorted"):
         block_layout(pi[::-1].copy(), pj[::-1].copy(), p.n, t)
 

@@ -42,11 +42,10 @@ def _kernel(p: Packing, chunks: int = 0) -> tuple[float, np.ndarray]:
     pi, pj, po = _neighbor_list(q, hooks.reach, box_tuple(p.box), fire._safe_skin(p, 0.3))
     out = np.full_like(q, np.nan)  # every entry must be written
     if chunks:  # the threaded loop's sum, over ``chunks`` blocks of grains
-        gstart, pstart, slot, sgrain = block_layout(pi, pj, p.n, chunks)
+        gstart, pstart, incoming, istart = block_layout(pi, pj, p.n, chunks)
         energy, fsum, nc = _central_kernels.blocked_forces(
-            q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, gstart, pstart, slot, sgrain,
-            np.full((len(sgrain), p.dim), np.nan), out, np.empty(chunks), np.empty(chunks),
-            np.empty(chunks, np.int64))
+            q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, gstart, pstart, incoming,
+            istart, out)
         return energy, out
     energy, fsum, nc = hooks.kernel(q, hooks.params, box_tuple(p.box), p.k, pi, pj, po, out,
                                     -np.ones(len(pi)), np.empty((0, *q.shape)))
