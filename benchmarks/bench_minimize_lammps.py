@@ -41,9 +41,10 @@ LAMMPS lives in its own virtual environment and is never a project dependency:
     python benchmarks/bench_minimize_lammps.py [--sizes 900 4096 16384 65536 131072]
         [--lammps-python /tmp/lammpsvenv/bin/python] [--seed 1] [--tols 1e-10 1e-12]
 
-Both codes run on one core: LAMMPS as one MPI rank without OpenMP, rigidpts' 2D FIRE is
-serial (the threads used are recorded). Wall and CPU seconds are both reported; the cores
-are shared, so CPU seconds are the steadier measure. Writes
+LAMMPS runs as one MPI rank without OpenMP; rigidpts with its defaults (the threads used
+are recorded): the serial loop below 8192 disks, the threaded loop on
+``numba.get_num_threads()`` blocks of grains from 8192 on. Wall and CPU seconds are both
+reported; the cores are shared, so CPU seconds are the steadier measure. Writes
 benchmarks/results/bench_minimize_lammps.json (partial results after each size).
 """
 

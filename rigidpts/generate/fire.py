@@ -39,16 +39,16 @@ Threads: sphere packings with ``N >= 512`` (:data:`_PARALLEL_MIN_N`) and disk pa
 the grains anyway) run their FIRE loops (the main rounds and the rattler relaxation)
 threaded on ``B = numba.get_num_threads()`` blocks of grains (:func:`_fire_chunks`,
 :func:`rigidpts.generate._fire_kernels._fire_blocked`): the Verlet list, the forces, the
-residual and the update are each one parallel loop over the blocks, three parallel regions
-per step. Everything else (smaller packings, ellipses) runs the serial loop, so every disk
+residual and the update are parallel loops over the blocks, two parallel regions per
+step. Everything else (smaller packings, ellipses) runs the serial loop, so every disk
 packing below 8192 grains is bit for bit what it always was. The threaded loop adds the
 same terms in another order, so a threaded minimisation is reproducible bit for bit for a
 fixed ``NUMBA_NUM_THREADS`` but differs from the serial one by round-off (which FIRE can
 amplify into a slightly different path to the same minimum); on one block it is the serial
 loop bit for bit. With ``NUMBA_NUM_THREADS=1`` (as in the study's worker processes) it is
 the serial loop. :func:`energy_and_forces` and the Newton polish stay serial: they run a
-handful of times per minimisation, not once per FIRE step. The threads meet three times
-per FIRE step, so they need cores of their own: with both cores busy elsewhere, numba's
+handful of times per minimisation, not once per FIRE step. The threads meet twice per
+FIRE step, so they need cores of their own: with both cores busy elsewhere, numba's
 OpenMP layer (GNU libgomp, spin-waiting by default) was measured at ~7 ms per parallel
 region against ~12 us with ``OMP_WAIT_POLICY=passive``, which ``import rigidpts`` sets
 unless the user chose otherwise (on idle cores a passive region costs ~50 us, a spinning
@@ -92,7 +92,7 @@ __all__ = ["MinimizeResult", "energy_and_forces", "minimize", "minimize_ellipses
 
 # Smallest sphere packing whose FIRE loop runs threaded. One FIRE step of a 3D packing
 # costs about 0.09 us per grain on the serial loop (375 us at N = 4096), so at N = 512 the
-# step is ~45 us, against three parallel regions of a few us each (spinning) to ~50 us
+# step is ~45 us, against two parallel regions of a few us each (spinning) to ~50 us
 # (passive, idle cores); below that the gain shrinks to nothing. Chosen, not measured on
 # idle cores: benchmarks/bench_fire_parallel.py --n 512 checks it. Tests set it to 0 to
 # force the threaded path on small systems (or very large to disable it).
@@ -101,11 +101,12 @@ _PARALLEL_MIN_N = 512
 # Smallest disk packing whose FIRE loop runs threaded: the size from which minimize
 # already renumbers the grains (SPATIAL_SORT_MIN_N), so every disk packing below it, and
 # every stored 2D result, stays bit for bit what the serial loop made. Measured on the idle
-# 2-core machine (benchmarks/bench_fire_parallel.py --kernel-only --dim 2,
-# docs/generation.md): the bare FIRE step took 46.7 ns of wall time per grain on 2 threads
-# against 62.9 serial at N = 16384, 30.2 against 53.4 at 65536 and 41.3 against 57.8 at
-# 131072. With the cores busy elsewhere threads lose; on a shared machine run with
-# NUMBA_NUM_THREADS=1. Tests set it to 0 to force the threaded path on small disk systems.
+# 2-core machine (benchmarks/bench_fire_parallel.py --kernel-only --interleaved 7,
+# docs/generation.md): the bare FIRE step took 41.5 ns of wall time per grain on 2 threads
+# against 46.5 serial at N = 16384, 42.2 against 58.9 at 65536 and 48.2 against 78.4 at
+# 131072 (1.12x, 1.40x, 1.63x). With the cores busy elsewhere threads lose; on a shared
+# machine run with NUMBA_NUM_THREADS=1. Tests set it to 0 to force the threaded path on
+# small disk systems.
 DISK_PARALLEL_MIN_N = 8192
 
 
