@@ -80,15 +80,12 @@ KERNEL_OUT = Path(__file__).parent / "results" / "fire_parallel_kernel.json"
 KERNEL_PHI = {2: 0.86, 3: 0.66}  # a little above phi_J (0.845 disks, 0.648 spheres)
 
 
-def kernel_case(n: int, dim: int, seed: int, steps: int, warmup: int, chunks: int) -> dict:
-    """Bare FIRE loop of ``n`` grains in ``dim`` D with ``chunks`` force chunks (0: serial):
-    wall and CPU seconds per step (best of three, CPU summed over threads) from a state
-    relaxed for ``warmup`` serial steps from the random start at :data:`KERNEL_PHI`, so the
-    Verlet list is rebuilt about as rarely as in a near-jamming trial; from
-    ``fire.SPATIAL_SORT_MIN_N`` grains numbered along the cell rows, as :func:`minimize`
-    does."""
-    import numba
-
+def _kernel_start(n: int, dim: int, seed: int, warmup: int, chunks: int):
+    """The relaxed start of the bare-step timings and the FIRE call ``run(pos, steps,
+    chunks) -> steps taken``: the random start at :data:`KERNEL_PHI` relaxed for ``warmup``
+    serial steps, so the Verlet list is rebuilt about as rarely as in a near-jamming trial;
+    from ``fire.SPATIAL_SORT_MIN_N`` grains numbered along the cell rows, as
+    :func:`minimize` does. The threaded loop is compiled (loaded) before it returns."""
     from rigidpts.generate import fire
     from rigidpts.generate._fire_kernels import _fire, box_tuple
     from rigidpts.generate.starts import random_packing
@@ -107,6 +104,19 @@ def kernel_case(n: int, dim: int, seed: int, steps: int, warmup: int, chunks: in
     start = np.array(p.positions, order="C")
     run(start, warmup, 0)  # relaxes ``start`` in place
     run(start.copy(), 5, chunks)  # load the compiled kernel
+    return start, run
+
+
+def kernel_case(n: int, dim: int, seed: int, steps: int, warmup: int, chunks: int) -> dict:
+    """Bare FIRE loop of ``n`` grains in ``dim`` D with ``chunks`` force chunks (0: serial):
+    wall and CPU seconds per step (best of three, CPU summed over threads) from a state
+    relaxed for ``warmup`` serial steps from the random start at :data:`KERNEL_PHI`, so the
+    Verlet list is rebuilt about as rarely as in a near-jamming trial; from
+    ``fire.SPATIAL_SORT_MIN_N`` grains numbered along the cell rows, as :func:`minimize`
+    does."""
+    import numba
+
+    start, run = _kernel_start(n, dim, seed, warmup, chunks)
     rows = []
     for _ in range(3):
         pos = start.copy()
@@ -135,24 +145,7 @@ def kernel_interleaved(n: int, dim: int, seed: int, steps: int, warmup: int, chu
     the two in one run measures their ratio at the same moments."""
     import numba
 
-    from rigidpts.generate import fire
-    from rigidpts.generate._fire_kernels import _fire, box_tuple
-    from rigidpts.generate.starts import random_packing
-
-    p = random_packing(n, KERNEL_PHI[dim], seed, dim=dim)
-    if n >= fire.SPATIAL_SORT_MIN_N:
-        p = fire.permuted(p, fire.spatial_order(p))
-    box, skin, floor = box_tuple(p.box), fire._safe_skin(p, 0.3), fire._floor_force(p)
-    everyone = np.ones(p.n, np.bool_)
-
-    def run(pos: np.ndarray, count: int, k: int) -> int:
-        best = np.empty_like(pos)
-        return _fire(pos, p.radii, box, p.k, everyone, 0.0, count, 0.4, 0.25, 20, skin,
-                     10**9, 0.0, floor, best, k)[1]
-
-    start = np.array(p.positions, order="C")
-    run(start, warmup, 0)
-    run(start.copy(), 5, chunks)
+    start, run = _kernel_start(n, dim, seed, warmup, chunks)
     times: dict[int, list] = {0: [], chunks: []}
     for _ in range(reps):
         for k in (0, chunks):

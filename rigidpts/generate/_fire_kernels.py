@@ -294,6 +294,21 @@ def _pinned_residual(frc, mobile, scale, box, energy, fsum, nc):
     return energy, math.sqrt(m) / mean_f, mean_f
 
 
+@njit(cache=True)
+def _stagnation(res, energy, step, mark_res, mark_energy, mark_step, best_res, mean_f,
+                floor_abs, patience):
+    """FIRE's stagnation clock after a step: the mark (residual, energy, step) moves on when
+    the residual halves or the energy drops by a relative 1e-10 (a slow rearrangement or
+    unjamming still lowers U; a state at the round-off floor does neither); returns the
+    mark and whether ``patience`` steps passed without that (40 times fewer within 3x of
+    the floor estimate ``floor_abs``)."""
+    if res < 0.5 * mark_res or energy < (1.0 - 1e-10) * mark_energy:
+        return min(res, mark_res), energy, step, False
+    near_floor = best_res * mean_f <= 3.0 * floor_abs
+    return (mark_res, mark_energy, mark_step,
+            step - mark_step > (patience // 40 if near_floor else patience))
+
+
 @njit(inline="always")
 def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt_max,
                alpha0, n_delay, skin, patience, energy_floor, floor_abs, best, forces, buf):
@@ -337,10 +352,7 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
     dt = min(0.1, dt_max)
     alpha = alpha0
     n_pos = 0
-    # Stagnation clock: reset when the residual halves or the energy drops by a relative
-    # 1e-10 (a slow rearrangement or unjamming still lowers U; a state at the round-off
-    # floor does neither). Within 3x of the floor estimate the clock runs 40x faster.
-    mark_res, mark_energy, mark_step = res, energy, 0
+    mark_res, mark_energy, mark_step = res, energy, 0  # the stagnation clock (_stagnation)
     half_skin2 = 0.25 * skin * skin
     for step in range(1, max_steps + 1):
         power = 0.0
@@ -404,12 +416,11 @@ def _fire_loop(q, params, reach, box, k, mass, scale, mobile, tol, max_steps, dt
             best[:, :] = q
             if res <= tol:
                 return _CONVERGED, step, best_res
-        if res < 0.5 * mark_res or energy < (1.0 - 1e-10) * mark_energy:
-            mark_res, mark_energy, mark_step = min(res, mark_res), energy, step
-        else:
-            near_floor = best_res * mean_f <= 3.0 * floor_abs
-            if step - mark_step > (patience // 40 if near_floor else patience):
-                return _STAGNATED, step, best_res
+        mark_res, mark_energy, mark_step, stuck = _stagnation(
+            res, energy, step, mark_res, mark_energy, mark_step, best_res, mean_f, floor_abs,
+            patience)
+        if stuck:
+            return _STAGNATED, step, best_res
     return _MAX_STEPS, max_steps, best_res
 
 
@@ -654,14 +665,13 @@ def _fire_blocked(q, radii, box, k, mobile, tol, max_steps, dt_max, alpha0, n_de
             if res <= tol:
                 _copy_rows(best, q, gstart)
                 return _CONVERGED, step, best_res
-        if res < 0.5 * mark_res or energy < (1.0 - 1e-10) * mark_energy:
-            mark_res, mark_energy, mark_step = min(res, mark_res), energy, step
-        else:
-            near_floor = best_res * mean_f <= 3.0 * floor_abs
-            if step - mark_step > (patience // 40 if near_floor else patience):
-                if keep_best:
-                    _copy_rows(best, q, gstart)
-                return _STAGNATED, step, best_res
+        mark_res, mark_energy, mark_step, stuck = _stagnation(
+            res, energy, step, mark_res, mark_energy, mark_step, best_res, mean_f, floor_abs,
+            patience)
+        if stuck:
+            if keep_best:
+                _copy_rows(best, q, gstart)
+            return _STAGNATED, step, best_res
     if keep_best:
         _copy_rows(best, q, gstart)
     return _MAX_STEPS, max_steps, best_res

@@ -40,48 +40,20 @@ __all__ = ["blocked_forces", "fire_forces"]
 
 @njit(cache=True)
 def _forces(pos, radii, box, k, pi, pj, po, out):
-    """Fill ``out`` with -dU/dx; return (energy, sum of contact forces, contacts)."""
-    out[:] = 0.0
-    return _forces_range(pos, radii, box, k, pi, pj, po, out, 0, pi.shape[0])
+    """Fill ``out`` with -dU/dx; return (energy, sum of contact forces, contacts): the
+    whole system as one block of :func:`block_forces` (every grain its own, no pair
+    coming from elsewhere)."""
+    return block_forces(pos, radii, box, k, pi, pj, po, 0, pos.shape[0], 0, pi.shape[0],
+                        np.empty(0, np.int64), out)
 
 
 @njit(cache=True)
-def _forces_range(pos, radii, box, k, pi, pj, po, out, lo, hi):
-    """The pair forces of the pairs ``lo <= p < hi``, added into ``out`` (not zeroed);
-    returns (energy, sum of contact forces, contacts). :func:`_forces` is the whole list."""
+def _pair(pos, radii, box, k, pi, pj, po, p):
+    """Pair ``p`` of the list: its overlap ``1 - r/s``, force magnitude ``f = (k/s)(1 -
+    r/s)`` and ``w = f / r`` (the force on the second grain is ``w (x_j + po - x_i)``, the
+    rounding of ``reference.grain_forces``); the overlap is -1 out of contact. Both grains
+    of a pair, in whichever block, see these numbers."""
     d = len(box)
-    energy = 0.0
-    fsum = 0.0
-    nc = 0
-    for p in range(lo, hi):
-        i = pi[p]
-        j = pj[p]
-        r2 = 0.0
-        for a in range(d):
-            va = (pos[j, a] + po[p, a]) - pos[i, a]
-            r2 += va * va
-        s = radii[i] + radii[j]
-        if r2 >= s * s:
-            continue
-        r = math.sqrt(r2)
-        dd = 1.0 - r / s
-        f = (k / s) * dd
-        energy += 0.5 * k * dd * dd
-        fsum += f
-        nc += 1
-        w = f / r  # same rounding as reference.grain_forces: (f / r) * vec
-        for a in range(d):
-            pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
-            out[j, a] += pa
-            out[i, a] -= pa
-    return energy, fsum, nc
-
-
-@njit(cache=True)
-def _pair_force(pos, radii, k, pi, pj, po, p, out_j):
-    """Force of pair ``p`` on its second grain into ``out_j`` (d,), zero out of contact:
-    the arithmetic of :func:`_forces_range`, so both grains of a pair see one number."""
-    d = out_j.shape[0]
     i = pi[p]
     j = pj[p]
     r2 = 0.0
@@ -90,15 +62,11 @@ def _pair_force(pos, radii, k, pi, pj, po, p, out_j):
         r2 += va * va
     s = radii[i] + radii[j]
     if r2 >= s * s:
-        for a in range(d):
-            out_j[a] = 0.0
-        return
+        return -1.0, 0.0, 0.0
     r = math.sqrt(r2)
     dd = 1.0 - r / s
     f = (k / s) * dd
-    w = f / r
-    for a in range(d):
-        out_j[a] = w * ((pos[j, a] + po[p, a]) - pos[i, a])
+    return dd, f, f / r
 
 
 @njit(cache=True)
@@ -109,11 +77,10 @@ def block_forces(pos, radii, box, k, pi, pj, po, glo, ghi, plo, phi, incoming, o
 
     Its own pairs are ``plo <= p < phi``, those whose first grain it holds (the half list
     sorted by first grain, ``pi < pj``): each pushes its first grain and, if it is in the
-    block too, its second, in pair order as :func:`_forces_range` does. ``incoming`` are
-    the pairs of earlier blocks whose second grain it holds, in pair order: their force on
-    that grain is computed here once more, with the same arithmetic (:func:`_pair_force`),
-    and added after the block's own pairs. So no two blocks write one row, and one block
-    (no incoming pairs) is :func:`_forces` bit for bit.
+    block too, its second, in pair order. ``incoming`` are the pairs of earlier blocks
+    whose second grain it holds, in pair order: their force on that grain is computed here
+    once more (:func:`_pair`, the same numbers) and added after the block's own pairs. So
+    no two blocks write one row, and one block (no incoming pairs) is :func:`_forces`.
     """
     d = len(box)
     for g in range(glo, ghi):
@@ -123,33 +90,28 @@ def block_forces(pos, radii, box, k, pi, pj, po, glo, ghi, plo, phi, incoming, o
     fsum = 0.0
     nc = 0
     for p in range(plo, phi):
-        i = pi[p]
-        j = pj[p]
-        r2 = 0.0
-        for a in range(d):
-            va = (pos[j, a] + po[p, a]) - pos[i, a]
-            r2 += va * va
-        s = radii[i] + radii[j]
-        if r2 >= s * s:
+        dd, f, w = _pair(pos, radii, box, k, pi, pj, po, p)
+        if dd < 0.0:
             continue
-        r = math.sqrt(r2)
-        dd = 1.0 - r / s
-        f = (k / s) * dd
         energy += 0.5 * k * dd * dd
         fsum += f
         nc += 1
-        w = f / r
+        i = pi[p]
+        j = pj[p]
         mine = j < ghi
         for a in range(d):
             pa = w * ((pos[j, a] + po[p, a]) - pos[i, a])
             if mine:
                 out[j, a] += pa
             out[i, a] -= pa
-    push = np.empty(d)
-    for q in incoming:
-        _pair_force(pos, radii, k, pi, pj, po, q, push)
+    for p in incoming:
+        dd, f, w = _pair(pos, radii, box, k, pi, pj, po, p)
+        if dd < 0.0:
+            continue
+        i = pi[p]
+        j = pj[p]
         for a in range(d):
-            out[pj[q], a] += push[a]
+            out[j, a] += w * ((pos[j, a] + po[p, a]) - pos[i, a])
     return energy, fsum, nc
 
 
