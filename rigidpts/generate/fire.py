@@ -132,7 +132,8 @@ class _GrainHooks:
     :mod:`rigidpts.generate._fire_kernels`), ``params`` the kernel's per-grain parameters,
     ``reach`` the bounding radius of the neighbour list, ``mass`` and ``scale`` (N, c - d)
     the mass and the residual's length scale of each coordinate but the positions (whose
-    mass and scale are 1), ``buf`` the kernel's thread buffers.
+    mass and scale are 1), ``buf`` the thread buffers (its first axis: the blocks of the
+    threaded loop).
     ``coords`` and ``with_coords`` map a packing to its coordinates ``q`` and back;
     ``network_forces`` gives the generalised forces of a contact network, ``hessian`` the
     Newton matrix over the free coordinates, ``fixed`` (N, c) the coordinates that are never
